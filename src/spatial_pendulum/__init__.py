@@ -1,0 +1,44 @@
+"""spatial-pendulum: dynamics of two-joint (spatial, Furuta-type) pendulums.
+
+The public API is re-exported here and imported lazily, so that ``import
+spatial_pendulum`` (and ``spatial-pendulum --version``) stays fast.
+
+>>> import spatial_pendulum as sp
+>>> params = sp.PendulumParams.uniform_rods(mass1=1, length1=1, mass2=1, length2=1)
+>>> run = sp.simulate(params, [0.0, 1.0471975511965976, 0.0, 0.0], 1.0, rtol=1e-12)
+>>> run.success, abs(run.energy_drift) < 1e-10
+(True, True)
+"""
+
+from importlib import import_module
+from typing import Any
+
+from spatial_pendulum._version import __version__
+
+_EXPORTS = {
+    "Body1": "spatial_pendulum.params",
+    "Body2": "spatial_pendulum.params",
+    "PendulumParams": "spatial_pendulum.params",
+    "Model": "spatial_pendulum.model",
+    "Trajectory": "spatial_pendulum.result",
+    "simulate": "spatial_pendulum.integrate.solve",
+    "load_config": "spatial_pendulum.config",
+    "RunConfig": "spatial_pendulum.config",
+    "ParameterError": "spatial_pendulum.errors",
+    "ConfigError": "spatial_pendulum.errors",
+    "SolverError": "spatial_pendulum.errors",
+}
+
+__all__ = ["__version__", *sorted(_EXPORTS)]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _EXPORTS:
+        value = getattr(import_module(_EXPORTS[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'spatial_pendulum' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return list(__all__)

@@ -1,0 +1,86 @@
+"""``spatial-pendulum``: a thin command line over the library.
+
+Each command lives in its own module of this package and exposes
+``register(subparsers)``; the module's function set as ``func`` receives the parsed
+arguments, calls the library and writes the output. Heavy modules (numba, sympy,
+matplotlib, mujoco) are imported inside the commands, so ``--version`` is fast.
+
+Errors of the package (bad parameters, configs, options) are printed as one line
+``spatial-pendulum: error: ...`` with exit status 2; a run that fails numerically
+exits with status 3.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from importlib import import_module
+
+from spatial_pendulum._version import __version__
+
+#: Command modules, in the order of ``--help``.
+COMMANDS = (
+    "spatial_pendulum.cli.simulate_cmd",
+    "spatial_pendulum.cli.paper_cmd",
+    "spatial_pendulum.cli.equations_cmd",
+    "spatial_pendulum.cli.validate_cmd",
+    "spatial_pendulum.cli.exact_cmd",
+)
+
+EXIT_USAGE = 2
+EXIT_FAILED_RUN = 3
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="spatial-pendulum",
+        description="Dynamics of two-joint spatial (Furuta-type) pendulums.",
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in COMMANDS:
+        try:
+            module = import_module(name)
+        except ModuleNotFoundError as exc:
+            if exc.name == name:  # a command not (yet) shipped
+                continue
+            raise
+        module.register(sub)
+    return parser
+
+
+def _fast_version(argv: Sequence[str]) -> bool:
+    if list(argv) == ["--version"]:
+        print(f"spatial-pendulum {__version__}")
+        return True
+    return False
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if _fast_version(argv):
+        return 0
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return EXIT_USAGE
+    from spatial_pendulum.errors import RunFailed, SpatialPendulumError
+
+    try:
+        args.func(args)
+    except RunFailed as exc:
+        print(f"spatial-pendulum: failed: {exc}", file=sys.stderr)
+        return EXIT_FAILED_RUN
+    except SpatialPendulumError as exc:
+        print(f"spatial-pendulum: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("spatial-pendulum: interrupted; no output written", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

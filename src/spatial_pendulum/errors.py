@@ -1,0 +1,33 @@
+"""Exceptions raised on bad input. Every message names the parameter, what was
+expected and what came in."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+
+class SpatialPendulumError(Exception):
+    """Base class of the package's own errors."""
+
+
+class ParameterError(SpatialPendulumError, ValueError):
+    """Invalid physical parameters. ``problems`` lists every problem found."""
+
+    def __init__(self, problems: Sequence[str] | str):
+        if isinstance(problems, str):
+            problems = [problems]
+        self.problems = tuple(problems)
+        super().__init__("; ".join(self.problems))
+
+
+class ConfigError(SpatialPendulumError, ValueError):
+    """An invalid configuration file or option."""
+
+
+class SolverError(SpatialPendulumError, ValueError):
+    """Invalid solver settings (step, tolerances, time span, initial state)."""
+
+
+class RunFailed(SpatialPendulumError):
+    """A run that did not reach its end (non-finite state, step budget); its
+    message says when and why. The CLI exits with status 3 and writes nothing."""

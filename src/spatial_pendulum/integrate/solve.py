@@ -1,0 +1,276 @@
+"""``simulate``: one entry point for every integrator."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from spatial_pendulum.errors import SolverError
+from spatial_pendulum.integrate import kernels as K
+from spatial_pendulum.model import Model
+from spatial_pendulum.params import PendulumParams
+from spatial_pendulum.result import Trajectory
+
+METHODS = ("rk4", "dop853")
+#: The smallest relative tolerance accepted: below 100 machine epsilons the error
+#: estimate is dominated by rounding (the bound SciPy uses too).
+RTOL_MIN = 100 * np.finfo(float).eps
+DEFAULT_SAMPLES = 1000
+_CHUNK = {"rk4": 1 << 16, "dop853": 1 << 11}
+_PROGRESS_AFTER_S = 1.0  # show a bar once a run has taken this long and is not done
+_MESSAGES = {
+    K.OK: "The solver successfully reached the end of the integration interval.",
+    K.NONFINITE: "The state became non-finite",
+    K.STEP_UNDERFLOW: "The step size fell below the resolution of t",
+    K.MAX_STEPS: "The step budget max_steps was exhausted",
+}
+
+
+def _finite_number(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
+        raise SolverError(f"{name} must be a real number, got {value!r}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise SolverError(f"{name} must be finite, got {v!r}")
+    return v
+
+
+def _initial_state(y0: Any) -> np.ndarray:
+    try:
+        y = np.array(y0, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError) as exc:
+        raise SolverError(
+            f"y0 must be 4 numbers (theta, phi, theta_dot, phi_dot), got {y0!r}"
+        ) from exc
+    if y.size != 4:
+        raise SolverError(
+            f"y0 must have 4 entries (theta, phi, theta_dot, phi_dot), got {y.size}"
+        )
+    if not np.all(np.isfinite(y)):
+        raise SolverError(f"all components of the initial state y0 must be finite, got {y0!r}")
+    return np.ascontiguousarray(y)
+
+
+def output_grid(t_end: float, output_dt: float) -> np.ndarray:
+    """0, dt, 2 dt, ... up to t_end (included), each sample computed as k*dt."""
+    n = int(math.floor(t_end / output_dt * (1 + 1e-12)))
+    grid = np.arange(n + 1, dtype=np.float64) * output_dt
+    if t_end - grid[-1] > 1e-9 * output_dt:
+        grid = np.append(grid, t_end)
+    else:
+        grid[-1] = min(grid[-1], t_end)
+    return grid
+
+
+def _validate(method, t_end, dt, rtol, atol, output_dt, t_eval, max_steps):
+    if method not in METHODS:
+        raise SolverError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    t_end = _finite_number("t_end", t_end)
+    if t_end <= 0:
+        raise SolverError(f"t_end must be > 0 s, got {t_end!r}")
+    settings: dict[str, Any] = {"method": method, "t_end": t_end}
+    if method == "rk4":
+        if dt is None:
+            raise SolverError("dt is required by method 'rk4' (fixed step)")
+        dt = _finite_number("dt", dt)
+        if dt <= 0:
+            raise SolverError(f"dt must be > 0 s, got {dt!r}")
+        if dt > t_end:
+            raise SolverError(f"dt must be <= t_end = {t_end!r} s, got {dt!r}")
+        settings["dt"] = dt
+    else:
+        rtol = _finite_number("rtol", rtol)
+        atol = _finite_number("atol", atol)
+        if not RTOL_MIN <= rtol < 1:
+            raise SolverError(f"rtol must lie in [{RTOL_MIN:.3g}, 1), got {rtol!r}")
+        if atol < 0:
+            raise SolverError(f"atol must be >= 0, got {atol!r}")
+        settings["rtol"] = rtol
+        settings["atol"] = atol
+        if dt is not None:
+            raise SolverError("dt is only used by method 'rk4'; dop853 chooses its steps")
+    if isinstance(max_steps, bool) or not isinstance(max_steps, int | np.integer):
+        raise SolverError(f"max_steps must be an integer, got {max_steps!r}")
+    if max_steps < 1:
+        raise SolverError(f"max_steps must be >= 1, got {max_steps!r}")
+    if t_eval is not None and output_dt is not None:
+        raise SolverError("give either t_eval or output_dt, not both")
+    if t_eval is not None:
+        try:
+            grid = np.array(t_eval, dtype=np.float64).reshape(-1)
+        except (TypeError, ValueError) as exc:
+            raise SolverError(f"t_eval must be an array of times, got {t_eval!r}") from exc
+        if grid.size == 0 or not np.all(np.isfinite(grid)):
+            raise SolverError("t_eval must be a non-empty array of finite times")
+        if np.any(np.diff(grid) <= 0) or grid[0] < 0 or grid[-1] > t_end:
+            raise SolverError(
+                f"t_eval must increase strictly within [0, t_end = {t_end!r}], "
+                f"got [{grid[0]!r} .. {grid[-1]!r}]"
+            )
+    else:
+        if output_dt is None:
+            output_dt = t_end / DEFAULT_SAMPLES
+        output_dt = _finite_number("output_dt", output_dt)
+        if not 0 < output_dt <= t_end:
+            raise SolverError(f"output_dt must lie in (0, t_end = {t_end!r}] s, got {output_dt!r}")
+        settings["output_dt"] = output_dt
+        grid = output_grid(t_end, output_dt)
+    return settings, np.ascontiguousarray(grid)
+
+
+class _Progress:
+    """A tqdm bar that appears only once a run has lasted ``_PROGRESS_AFTER_S``."""
+
+    def __init__(self, enabled: bool, t_end: float):
+        self.enabled = enabled
+        self.t_end = t_end
+        self.start = time.perf_counter()
+        self.bar = None
+        self.shown = 0.0
+
+    def update(self, t: float) -> None:
+        if not self.enabled:
+            return
+        if self.bar is None:
+            if time.perf_counter() - self.start < _PROGRESS_AFTER_S:
+                return
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=self.t_end, unit="s", unit_scale=True, desc="simulate",
+                            leave=False)
+        self.bar.update(t - self.shown)
+        self.shown = t
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def simulate(
+    system: Model | PendulumParams,
+    y0: Sequence[float] | np.ndarray,
+    t_end: float,
+    *,
+    method: str = "dop853",
+    dt: float | None = None,
+    rtol: float = 1e-10,
+    atol: float = 1e-10,
+    output_dt: float | None = None,
+    t_eval: Sequence[float] | np.ndarray | None = None,
+    max_steps: int = 10**9,
+    progress: bool = False,
+) -> Trajectory:
+    """Integrate the pendulum from ``y0`` at t = 0 to ``t_end``.
+
+    Parameters
+    ----------
+    system : Model or PendulumParams
+    y0 : array_like, shape (4,)
+        Initial (theta, phi, theta_dot, phi_dot) [rad, rad/s].
+    t_end : float
+        Final time > 0 [s].
+    method : {"dop853", "rk4"}
+        ``"rk4"``: classical Runge-Kutta with fixed step ``dt`` (the paper's method;
+        if t_end/dt is not an integer the step is shortened uniformly to
+        t_end / ceil(t_end/dt), recorded in ``settings["dt_used"]``).
+        ``"dop853"``: Dormand-Prince 8(5,3) with error control (``rtol``, ``atol``)
+        and 7th-order dense output [1]_.
+    output_dt, t_eval : optional
+        Output grid: every ``output_dt`` from 0 with t_end included, or the given
+        increasing times. Default: 1000 intervals. Independent of the steps.
+    max_steps : int
+        Budget of accepted steps (dop853).
+    progress : bool
+        Show a progress bar on runs that last more than about a second.
+
+    Returns
+    -------
+    Trajectory
+        With ``status`` 0 on success; on failure (non-finite state, step budget)
+        the samples stop before the failure and ``message`` says when it happened.
+
+    References
+    ----------
+    .. [1] E. Hairer, S. P. Norsett, G. Wanner, "Solving Ordinary Differential
+           Equations I", 2nd ed., Springer 1993, Sec. II.5, II.10.
+    """
+    model = system if isinstance(system, Model) else Model(system)
+    y = _initial_state(y0)
+    settings, grid = _validate(method, t_end, dt, rtol, atol, output_dt, t_eval, max_steps)
+    t_end = settings["t_end"]
+    p = model.p
+    rhs = model.rhs
+    n_out = grid.size
+    y_out = np.empty((n_out, 4))
+    info = np.zeros(4, dtype=np.int64)
+    f = np.empty(4)
+    rhs(0.0, y, p, f)
+    info[2] = 1
+    k = 0
+    if grid[0] == 0.0:
+        y_out[0] = y
+        k = 1
+    bar = _Progress(progress, t_end)
+    t_fail = math.nan
+    try:
+        if method == "rk4":
+            n_steps = max(1, math.ceil(t_end / settings["dt"] * (1 - 1e-12)))
+            h = t_end / n_steps
+            settings["dt_used"] = h
+            chunk = _CHUNK["rk4"]
+            for i0 in range(0, n_steps, chunk):
+                i1 = min(n_steps, i0 + chunk)
+                k = K.rk4_chunk(rhs, y, f, p, 0.0, h, i0, i1, grid, y_out, k, info)
+                if info[0] != K.OK:
+                    t_fail = (info[1] + 1) * h
+                    break
+                bar.update(i1 * h)
+        else:
+            h = K.dop853_initial_step(rhs, 0.0, y, f, p, t_end, settings["rtol"],
+                                      settings["atol"])
+            info[2] += 1
+            tstate = np.zeros(2)
+            t = 0.0
+            while t < t_end:
+                budget = min(_CHUNK["dop853"], max_steps - int(info[1]))
+                if budget <= 0:
+                    info[0] = K.MAX_STEPS
+                    t_fail = t
+                    break
+                h = K.dop853_chunk(rhs, y, f, p, t, h, t_end, settings["rtol"],
+                                   settings["atol"], budget, grid, y_out, k, info, tstate)
+                t, k = float(tstate[0]), int(tstate[1])
+                if info[0] != K.OK:
+                    t_fail = t
+                    break
+                bar.update(t)
+    finally:
+        bar.close()
+    status = int(info[0])
+    message = _MESSAGES[status]
+    if status != K.OK:
+        last = f"{grid[k - 1]:.6g} s" if k else "none"
+        message += f" at t = {t_fail:.6g} s; output stops at the last sample before it ({last})."
+    y_out = y_out[:k]
+    E = np.empty(k)
+    P = np.empty(k)
+    K.evaluate_scalar(model.invariants["energy"], y_out, p, E)
+    K.evaluate_scalar(model.invariants["p_theta"], y_out, p, P)
+    return Trajectory(
+        t=grid[:k].copy(),
+        y=y_out,
+        energy=E,
+        p_theta=P,
+        status=status,
+        message=message,
+        method=method,
+        nfev=int(info[2]),
+        nsteps=int(info[1]),
+        nrejected=int(info[3]),
+        params=model.params,
+        settings=settings,
+    )

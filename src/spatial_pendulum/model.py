@@ -1,0 +1,98 @@
+"""The pendulum as a compiled dynamical system: parameters plus compiled functions.
+
+:class:`Model` holds no state of a run; integrators receive its ``rhs`` (and ``jac``)
+as first-class compiled functions and its parameter vector. The functions are the
+generated :mod:`spatial_pendulum._equations`, compiled by numba once and cached on
+disk.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from spatial_pendulum import _equations as _eq
+from spatial_pendulum.integrate.kernels import JAC_SIGNATURE, RHS_SIGNATURE, SCALAR_SIGNATURE
+from spatial_pendulum.params import PendulumParams
+
+rhs = nb.njit(RHS_SIGNATURE, cache=True)(_eq.rhs)
+jac = nb.njit(JAC_SIGNATURE, cache=True)(_eq.jac)
+energy = nb.njit(SCALAR_SIGNATURE, cache=True)(_eq.energy)
+potential = nb.njit(SCALAR_SIGNATURE, cache=True)(_eq.potential)
+p_theta = nb.njit(SCALAR_SIGNATURE, cache=True)(_eq.p_theta)
+
+STATE_NAMES = _eq.STATE
+
+
+@dataclass(frozen=True)
+class Model:
+    """A compiled two-joint pendulum.
+
+    Parameters
+    ----------
+    params : PendulumParams
+
+    Attributes
+    ----------
+    p : ndarray, shape (14,)
+        Parameter vector in the order of ``_equations.PARAMETERS`` (a fresh copy on
+        every access: the model cannot be changed through it).
+    rhs, jac : compiled functions
+        ``rhs(t, y, p, out)``: dy/dt of y = (theta, phi, theta_dot, phi_dot);
+        ``jac(t, y, p, out)``: its 4x4 Jacobian.
+    invariants : dict of compiled scalar functions ``fn(y, p)``
+        ``energy`` (always conserved) and ``p_theta`` (conserved when tilt = 0).
+    """
+
+    params: PendulumParams
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.params, PendulumParams):
+            raise TypeError(f"params must be a PendulumParams, got {type(self.params).__name__}")
+
+    @property
+    def p(self) -> np.ndarray:
+        return np.array(self.params.vector, dtype=np.float64)
+
+    rhs = staticmethod(rhs)
+    jac = staticmethod(jac)
+
+    @property
+    def invariants(self) -> dict[str, object]:
+        return {"energy": energy, "p_theta": p_theta}
+
+    @property
+    def p_theta_conserved(self) -> bool:
+        """theta is cyclic (p_theta conserved) when the fixed axis is vertical."""
+        return self.params.tilt == 0.0 or self.params.g == 0.0
+
+    def acceleration(self, y: np.ndarray, t: float = 0.0) -> np.ndarray:
+        """dy/dt at one state (convenience; the integrators call ``rhs`` directly)."""
+        y = np.ascontiguousarray(y, dtype=np.float64)
+        out = np.empty(4)
+        rhs(float(t), y, self.p, out)
+        return out
+
+    def jacobian(self, y: np.ndarray, t: float = 0.0) -> np.ndarray:
+        y = np.ascontiguousarray(y, dtype=np.float64)
+        out = np.empty((4, 4))
+        jac(float(t), y, self.p, out)
+        return out
+
+    def energy(self, y: np.ndarray) -> float:
+        return float(energy(np.ascontiguousarray(y, dtype=np.float64), self.p))
+
+    def p_theta(self, y: np.ndarray) -> float:
+        return float(p_theta(np.ascontiguousarray(y, dtype=np.float64), self.p))
+
+    def mass_matrix(self, phi: float) -> np.ndarray:
+        a, b, c = _eq.mass_matrix(float(phi), self.params.vector)
+        return np.array([[a, b], [b, c]])
+
+    def kinematics(self, y: np.ndarray) -> np.ndarray:
+        """Rows O2, G1, G2 and the unit vector along rod 2 in the fixed frame [m]."""
+        out = np.empty((4, 3))
+        _eq.kinematics(np.asarray(y, dtype=float), self.params.vector, out)
+        return out

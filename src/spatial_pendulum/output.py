@@ -1,0 +1,137 @@
+"""Writing results: atomically (temporary file, then rename), never over an
+existing file unless asked, with metadata in every output."""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import os
+import tempfile
+from collections.abc import Iterator, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from spatial_pendulum._version import __version__
+from spatial_pendulum.errors import ConfigError
+
+
+def check_output_path(path: str | os.PathLike[str], *, force: bool = False,
+                      name: str = "--out") -> Path:
+    """Refuse an output path in a missing or unwritable folder, or an existing file
+    without ``force``. Returns the path."""
+    p = Path(path)
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise ConfigError(f"{name}: folder {str(parent)!r} does not exist (for {str(p)!r})")
+    if not os.access(parent, os.W_OK):
+        raise ConfigError(f"{name}: folder {str(parent)!r} is not writable")
+    if p.is_dir():
+        raise ConfigError(f"{name}: {str(p)!r} is a folder, expected a file name")
+    if p.exists() and not force:
+        raise ConfigError(f"{name}: {str(p)!r} exists; pass --force to overwrite it")
+    return p
+
+
+def check_output_dir(path: str | os.PathLike[str], *, name: str = "--out") -> Path:
+    """A folder for several outputs: created if its parent exists."""
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise ConfigError(f"{name}: {str(p)!r} exists and is not a folder")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise ConfigError(f"{name}: folder {str(parent)!r} does not exist (for {str(p)!r})")
+    target = p if p.exists() else parent
+    if not os.access(target, os.W_OK):
+        raise ConfigError(f"{name}: folder {str(target)!r} is not writable")
+    return p
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
+    """Yield a temporary path beside ``path``; rename it onto ``path`` only if the
+    block succeeds, remove it otherwise."""
+    target = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    os.close(fd)
+    tmp_path = Path(tmp)
+    try:
+        yield tmp_path
+        os.replace(tmp_path, target)
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            tmp_path.unlink()
+
+
+class Transaction:
+    """Several output files that appear together or not at all.
+
+    ``path(final)`` hands out a temporary path; ``commit()`` renames them all.
+    Used as a context manager, an exception removes every temporary file.
+    """
+
+    def __init__(self) -> None:
+        self._pending: list[tuple[Path, Path]] = []
+
+    def path(self, final: str | os.PathLike[str]) -> Path:
+        target = Path(final)
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp",
+                                   dir=target.parent)
+        os.close(fd)
+        self._pending.append((Path(tmp), target))
+        return Path(tmp)
+
+    def commit(self) -> None:
+        for tmp, target in self._pending:
+            os.replace(tmp, target)
+        self._pending.clear()
+
+    def rollback(self) -> None:
+        for tmp, _ in self._pending:
+            with contextlib.suppress(FileNotFoundError):
+                tmp.unlink()
+        self._pending.clear()
+
+    def __enter__(self) -> Transaction:
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is None:
+            self.commit()
+        else:
+            self.rollback()
+
+
+def input_hash(payload: Mapping[str, Any]) -> str:
+    """SHA-256 of the canonical JSON of the inputs (parameters, initial state, solver)."""
+    text = json.dumps(payload, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def metadata(inputs: Mapping[str, Any], extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """The metadata block of every output: version, inputs and their hash."""
+    meta: dict[str, Any] = {
+        "package": "spatial-pendulum",
+        "version": __version__,
+        "inputs": dict(inputs),
+        "input_sha256": input_hash(inputs),
+    }
+    if extra:
+        meta.update(extra)
+    return meta
+
+
+def write_json(path: str | os.PathLike[str], data: Mapping[str, Any]) -> None:
+    with Path(path).open("w") as fh:
+        json.dump(data, fh, indent=2, sort_keys=False, allow_nan=False)
+        fh.write("\n")
+
+
+def write_csv(path: str | os.PathLike[str], columns: Mapping[str, Sequence[float]]) -> None:
+    """CSV with a header row and full-precision floats (repr: round-trip exact)."""
+    names = list(columns)
+    cols = [list(map(float, columns[n])) for n in names]
+    with Path(path).open("w", newline="\n") as fh:
+        fh.write(",".join(names) + "\n")
+        for row in zip(*cols, strict=True):
+            fh.write(",".join(repr(v) for v in row) + "\n")

@@ -1,0 +1,143 @@
+"""The result of a run: a labelled, immutable trajectory with its diagnostics."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from spatial_pendulum.params import PendulumParams
+
+STATE_NAMES = ("theta", "phi", "theta_dot", "phi_dot")
+UNITS = {
+    "t": "s",
+    "theta": "rad",
+    "phi": "rad",
+    "theta_dot": "rad/s",
+    "phi_dot": "rad/s",
+    "energy": "J",
+    "p_theta": "kg m^2/s",
+}
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Output samples of one integration.
+
+    Attributes
+    ----------
+    t : ndarray, shape (n,)
+        Sample times [s].
+    y : ndarray, shape (n, 4)
+        States (theta, phi, theta_dot, phi_dot) [rad, rad, rad/s, rad/s].
+    energy, p_theta : ndarray, shape (n,)
+        Total energy [J] and p_theta = dT/d(theta_dot) [kg m^2/s] at every sample.
+    status : int
+        0 success; -1 the state became non-finite; -2 step size underflow;
+        -3 step budget exhausted. On failure the samples stop at the last finite
+        one before the failure, never NaN-filled.
+    message : str
+    method : str
+    nfev, nsteps, nrejected : int
+        Right-hand-side evaluations, accepted and rejected steps.
+    params : PendulumParams
+    settings : dict
+        Solver settings as used (method, dt, rtol, atol, t_end, ...).
+    """
+
+    t: np.ndarray
+    y: np.ndarray
+    energy: np.ndarray
+    p_theta: np.ndarray
+    status: int
+    message: str
+    method: str
+    nfev: int
+    nsteps: int
+    nrejected: int
+    params: PendulumParams
+    settings: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for name in ("t", "y", "energy", "p_theta"):
+            getattr(self, name).flags.writeable = False
+
+    @property
+    def success(self) -> bool:
+        return self.status == 0
+
+    @property
+    def theta(self) -> np.ndarray:
+        return self.y[:, 0]
+
+    @property
+    def phi(self) -> np.ndarray:
+        return self.y[:, 1]
+
+    @property
+    def theta_dot(self) -> np.ndarray:
+        return self.y[:, 2]
+
+    @property
+    def phi_dot(self) -> np.ndarray:
+        return self.y[:, 3]
+
+    @property
+    def energy_drift(self) -> float:
+        """max |E(t) - E(0)| over the samples [J]."""
+        return float(np.max(np.abs(self.energy - self.energy[0]))) if self.t.size else 0.0
+
+    @property
+    def p_theta_drift(self) -> float:
+        """max |p_theta(t) - p_theta(0)| [kg m^2/s]; meaningful when tilt = 0."""
+        return float(np.max(np.abs(self.p_theta - self.p_theta[0]))) if self.t.size else 0.0
+
+    def summary(self) -> dict[str, Any]:
+        """Plain-Python summary for metadata files and printed tables."""
+        return {
+            "status": self.status,
+            "message": self.message,
+            "method": self.method,
+            "samples": int(self.t.size),
+            "t_final": float(self.t[-1]) if self.t.size else None,
+            "nfev": self.nfev,
+            "nsteps": self.nsteps,
+            "nrejected": self.nrejected,
+            "energy_initial": float(self.energy[0]) if self.t.size else None,
+            "energy_drift": self.energy_drift,
+            "p_theta_initial": float(self.p_theta[0]) if self.t.size else None,
+            "p_theta_drift": self.p_theta_drift,
+        }
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """The output columns in the order of the CSV format."""
+        cols = {"t": self.t}
+        cols.update({n: self.y[:, i] for i, n in enumerate(STATE_NAMES)})
+        cols["energy"] = self.energy
+        cols["p_theta"] = self.p_theta
+        return cols
+
+    def to_xarray(self):  # -> xarray.Dataset (xarray imported lazily)
+        """The trajectory as an ``xarray.Dataset`` with dimension ``t``."""
+        import xarray as xr
+
+        cols = self.columns()
+        t = cols.pop("t")
+        ds = xr.Dataset(
+            {n: ("t", np.array(v), {"units": UNITS[n]}) for n, v in cols.items()},
+            coords={"t": ("t", np.array(t), {"units": "s"})},
+        )
+        ds.attrs.update(
+            {
+                "status": self.status,
+                "message": self.message,
+                "method": self.method,
+                "nfev": self.nfev,
+                "nsteps": self.nsteps,
+                "nrejected": self.nrejected,
+                "energy_drift": self.energy_drift,
+                "p_theta_drift": self.p_theta_drift,
+            }
+        )
+        return ds

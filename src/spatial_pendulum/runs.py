@@ -1,0 +1,52 @@
+"""Running a configuration and writing its outputs: the library side of the CLI."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from spatial_pendulum.config import RunConfig
+from spatial_pendulum.errors import RunFailed
+from spatial_pendulum.output import Transaction, metadata, write_csv, write_json
+from spatial_pendulum.result import Trajectory
+
+
+def run_config(cfg: RunConfig, *, progress: bool = False) -> Trajectory:
+    from spatial_pendulum.integrate.solve import simulate
+
+    return simulate(cfg.params, cfg.y0, progress=progress, **cfg.simulate_kwargs())
+
+
+def run_metadata(traj: Trajectory, cfg: RunConfig) -> dict[str, Any]:
+    return metadata(
+        cfg.inputs(),
+        {
+            "method": traj.method,
+            "settings": traj.settings,
+            "summary": traj.summary(),
+            "columns": list(traj.columns()),
+            "units": {"t": "s", "theta": "rad", "phi": "rad", "theta_dot": "rad/s",
+                      "phi_dot": "rad/s", "energy": "J", "p_theta": "kg m^2/s"},
+        },
+    )
+
+
+def write_run(traj: Trajectory, cfg: RunConfig, out: Path, meta_path: Path, *,
+              fmt: str = "csv") -> None:
+    """Write the trajectory and its metadata together, atomically; a failed run
+    writes nothing and raises :class:`RunFailed`."""
+    if not traj.success:
+        raise RunFailed(f"{traj.message} No output written.")
+    meta = run_metadata(traj, cfg)
+    with Transaction() as tx:
+        tmp = tx.path(out)
+        if fmt == "csv":
+            write_csv(tmp, traj.columns())
+        elif fmt == "netcdf":
+            ds = traj.to_xarray()
+            ds.attrs["metadata_json"] = json.dumps(meta)
+            ds.to_netcdf(tmp, engine="h5netcdf")
+        else:
+            raise ValueError(f"format must be 'csv' or 'netcdf', got {fmt!r}")
+        write_json(tx.path(meta_path), meta)
