@@ -47,14 +47,22 @@ def check_output_dir(path: str | os.PathLike[str], *, name: str = "--out") -> Pa
     return p
 
 
+def _temporary(target: Path) -> Path:
+    """An empty temporary file beside ``target``, with the permissions a plain
+    ``open`` would give (mkstemp makes it 0600)."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    os.close(fd)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)
+    return Path(tmp)
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; rename it onto ``path`` only if the
     block succeeds, remove it otherwise."""
-    target = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    os.close(fd)
-    tmp_path = Path(tmp)
+    tmp_path = _temporary(Path(path))
     try:
         yield tmp_path
         os.replace(tmp_path, target)
@@ -75,11 +83,9 @@ class Transaction:
 
     def path(self, final: str | os.PathLike[str]) -> Path:
         target = Path(final)
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp",
-                                   dir=target.parent)
-        os.close(fd)
-        self._pending.append((Path(tmp), target))
-        return Path(tmp)
+        tmp = _temporary(target)
+        self._pending.append((tmp, target))
+        return tmp
 
     def commit(self) -> None:
         for tmp, target in self._pending:

@@ -1,0 +1,45 @@
+"""``spatial-pendulum equations [CONFIG] [--latex] [--numeric]``."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "equations",
+        help="print the derived equations of motion (T, V, M, f, accelerations)",
+        description="Print T, V, M(q), f(q, q') and the solved accelerations, derived "
+        "symbolically. Without CONFIG: the paper's geometry with symbolic parameters. With "
+        "CONFIG: its geometry and inertia model (and, with --numeric, its values).",
+    )
+    p.add_argument("config", nargs="?", help="TOML run configuration")
+    p.add_argument("--latex", action="store_true", help="print LaTeX")
+    p.add_argument("--numeric", action="store_true",
+                   help="substitute the configuration's numeric parameters")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> None:
+    from spatial_pendulum.errors import ConfigError
+
+    if args.config is None:
+        if args.numeric:
+            raise ConfigError("--numeric needs a CONFIG file to take the values from")
+        kw: dict = {}
+    else:
+        from spatial_pendulum._equations import PARAMETERS
+        from spatial_pendulum.config import load_config
+
+        p = load_config(args.config).params
+        kw = {
+            "tilt_deg": math.degrees(p.tilt),
+            "axis_angle_deg": math.degrees(p.axis_angle),
+            "inertia_model": p.inertia_model,
+        }
+        if args.numeric:
+            kw["values"] = dict(zip(PARAMETERS[:10], p.vector[:10], strict=True))
+    from spatial_pendulum.symbolic.report import equations_text, substitutions
+
+    print(equations_text(substitutions(**kw), latex=args.latex))

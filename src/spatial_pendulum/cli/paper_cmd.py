@@ -1,0 +1,36 @@
+"""``spatial-pendulum paper --out DIR``: the paper's case, Figs. 4 and 5."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "paper",
+        help="reproduce the paper's case (Figs. 4 and 5) under both inertia models",
+        description="Two identical uniform rods (1 kg, 1 m), the second released from rest "
+        "at phi = pi/3, integrated with RK4 (dt = 1e-4 s, 10 s) under the paper's inertia "
+        "model (eq. 7) and the thin-rod model. Writes fig4_theta_dot.png, fig5_phi_dot.png, "
+        "paper_{paper,full}.csv/.json and summary.json into DIR and prints a summary table.",
+    )
+    p.add_argument("--out", required=True, help="output folder (created if missing)")
+    p.add_argument("--force", action="store_true", help="overwrite existing files in DIR")
+    p.add_argument("--quiet", action="store_true", help="print nothing on success")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> None:
+    from spatial_pendulum.output import check_output_dir, check_output_path
+    from spatial_pendulum.paper import output_files, run_paper, write_paper
+
+    out_dir = check_output_dir(args.out)
+    files = output_files(out_dir)
+    if out_dir.exists():
+        for path in files.values():
+            check_output_path(path, force=args.force)
+    result = run_paper(progress=not args.quiet)
+    write_paper(result, out_dir, files)
+    if not args.quiet:
+        print(result.table())
+        print(f"\nwrote {', '.join(p.name for p in files.values())} to {out_dir}/")

@@ -1,0 +1,87 @@
+"""The paper's case (Figs. 4 and 5): two identical uniform rods, the second
+released from rest at phi = pi/3, integrated with RK4 as in the paper, under the
+paper's inertia model (eq. 7) and the thin-rod ("full") model."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+from spatial_pendulum.analysis import SUMMARY_HEADER, OscillationSummary, format_table, summarize
+from spatial_pendulum.config import RunConfig
+from spatial_pendulum.params import InertiaModel, PendulumParams
+from spatial_pendulum.result import Trajectory
+
+#: Dimensions chosen for the paper's "two identical rods" (the text gives none).
+MASS = 1.0  # kg
+LENGTH = 1.0  # m
+PHI0 = math.pi / 3
+SOLVER = {"method": "rk4", "dt": 1e-4, "t_end": 10.0, "output_dt": 0.005}
+MODELS: tuple[InertiaModel, ...] = ("paper", "full")
+LABELS = {
+    "paper": "paper model (eq. 7: J_x2 = J_y2 = 0)",
+    "full": "thin rod (J_x2 = 0, J_y2 = J_z2)",
+}
+
+
+def paper_config(inertia_model: InertiaModel) -> RunConfig:
+    params = PendulumParams.uniform_rods(mass1=MASS, length1=LENGTH, mass2=MASS,
+                                         length2=LENGTH, inertia_model=inertia_model)
+    return RunConfig(params=params, y0=(0.0, PHI0, 0.0, 0.0), solver=dict(SOLVER),
+                     source=f"paper case ({inertia_model})")
+
+
+@dataclass(frozen=True)
+class PaperResult:
+    configs: dict[str, RunConfig]
+    runs: dict[str, Trajectory]
+    summaries: dict[str, OscillationSummary]
+
+    def table(self) -> str:
+        return format_table(SUMMARY_HEADER, [s.row() for s in self.summaries.values()])
+
+
+def run_paper(*, progress: bool = False) -> PaperResult:
+    from spatial_pendulum.runs import run_config
+
+    configs = {m: paper_config(m) for m in MODELS}
+    runs = {m: run_config(c, progress=progress) for m, c in configs.items()}
+    summaries = {m: summarize(r, m) for m, r in runs.items()}
+    return PaperResult(configs, runs, summaries)
+
+
+def output_files(out_dir: Path) -> dict[str, Path]:
+    names = {"fig4": "fig4_theta_dot.png", "fig5": "fig5_phi_dot.png",
+             "summary": "summary.json"}
+    for m in MODELS:
+        names[f"{m}_csv"] = f"paper_{m}.csv"
+        names[f"{m}_json"] = f"paper_{m}.json"
+    return {k: out_dir / v for k, v in names.items()}
+
+
+def write_paper(result: PaperResult, out_dir: Path, files: dict[str, Path]) -> None:
+    """Write figures, CSVs and metadata together (all or nothing)."""
+    from spatial_pendulum.errors import RunFailed
+    from spatial_pendulum.output import Transaction, write_csv, write_json
+    from spatial_pendulum.runs import run_metadata
+    from spatial_pendulum.viz.plots import save_rate_figure
+
+    for m, r in result.runs.items():
+        if not r.success:
+            raise RunFailed(f"{m} model: {r.message} No output written.")
+    out_dir.mkdir(exist_ok=True)
+    trajs = [result.runs[m] for m in MODELS]
+    labels = [LABELS[m] for m in MODELS]
+    styles = [{"color": "tab:red", "lw": 2.2, "alpha": 0.6}, {"color": "k", "lw": 1.0}]
+    with Transaction() as tx:
+        save_rate_figure(tx.path(files["fig4"]), trajs, labels, "theta_dot",
+                         "Fig. 4: angular velocity in the fixed joint", styles)
+        save_rate_figure(tx.path(files["fig5"]), trajs, labels, "phi_dot",
+                         "Fig. 5: angular velocity in the mobile joint", styles)
+        for m in MODELS:
+            write_csv(tx.path(files[f"{m}_csv"]), result.runs[m].columns())
+            write_json(tx.path(files[f"{m}_json"]),
+                       run_metadata(result.runs[m], result.configs[m]))
+        write_json(tx.path(files["summary"]),
+                   {m: s.__dict__ for m, s in result.summaries.items()})

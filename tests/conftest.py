@@ -1,0 +1,31 @@
+import math
+
+import numpy as np
+import pytest
+
+from spatial_pendulum.params import Body1, Body2, PendulumParams
+
+SEED_Y0 = (0.0, math.pi / 3, 0.0, 0.0)
+
+
+@pytest.fixture(scope="session")
+def seed_params() -> PendulumParams:
+    """The paper's case: two identical uniform rods, 1 kg and 1 m (thin-rod inertia)."""
+    return PendulumParams.uniform_rods(mass1=1.0, length1=1.0, mass2=1.0, length2=1.0)
+
+
+@pytest.fixture(scope="session")
+def asym_params() -> PendulumParams:
+    """An unequal, asymmetric member of the family with every inertia term active."""
+    return PendulumParams(
+        Body1(mass=0.7, length=0.45, com=0.2, inertia_z=0.013),
+        Body2(mass=0.3, length=0.6, com=0.35, inertia=(0.002, 0.011, 0.012)),
+        g=9.81,
+        tilt=0.4,
+        axis_angle=1.2,
+    )
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(20261212)
