@@ -1,0 +1,411 @@
+"""The package against MuJoCo: static checks at sampled states, then both engines
+integrated from the same state and compared on the same output grid.
+
+Static checks (no integration) at random states: MuJoCo's centres of mass
+(``xipos``), second joint (``xpos``) and rod direction against the package's
+kinematics (eq. 11), MuJoCo's mass matrix (``mj_fullM``) against M(phi), its
+accelerations (``qacc`` of ``mj_forward``) against M^-1 f, and its energy against
+the package's. Dynamic check: MuJoCo's RK4 with a fixed step against the package's
+RK4 with the same step (or DOP853), sampled at the same times: max and RMS
+differences of theta, phi, theta_dot, phi_dot and each engine's energy drift
+(each engine's own energy on its own states).
+
+Both RK4 integrators apply the classical tableau to the same ODE (a hinge's qpos
+advances linearly with qvel), so with equal accelerations the trajectories differ
+only by rounding, amplified by the flow's sensitivity over the run.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from spatial_pendulum import _equations as _eq
+from spatial_pendulum.errors import RunFailed, SolverError
+from spatial_pendulum.model import Model
+from spatial_pendulum.params import PendulumParams
+from spatial_pendulum.result import STATE_NAMES, Trajectory
+from spatial_pendulum.validate._mujoco import import_mujoco
+from spatial_pendulum.validate.mjcf import MjcfModel, PaperArmature, build_mjcf
+
+#: The seed's case (paper, Sec. 3): two uniform rods 1 kg, 1 m; rod 2 released from
+#: rest at phi = pi/3; RK4 with dt = 1e-4 s over 10 s.
+SEED_Y0 = (0.0, math.pi / 3, 0.0, 0.0)
+SEED_SETTINGS = {"t_end": 10.0, "dt": 1e-4, "output_dt": 0.01, "method": "rk4"}
+
+
+def seed_cases() -> dict[str, PendulumParams]:
+    """The seed's pendulum under both inertia models: thin rods ("full") and eq. 7."""
+    full = PendulumParams.uniform_rods(mass1=1.0, length1=1.0, mass2=1.0, length2=1.0)
+    return {"full": full, "paper": full.with_inertia_model("paper")}
+
+
+# ----------------------------------------------------------------- static checks
+@dataclass(frozen=True)
+class StaticCheck:
+    """Largest differences, MuJoCo minus package, over sampled states.
+
+    Attributes
+    ----------
+    states : int
+        Number of random states (angles uniform in [-pi, pi), rates normal with
+        standard deviation 3 rad/s).
+    com1, com2, joint2 : float
+        max |xipos - r_G1|, |xipos - r_G2|, |xpos - r_O2| [m].
+    rod2 : float
+        max |x axis of MuJoCo's body 2 - unit vector along rod 2| [-].
+    mass_matrix : float
+        max |mj_fullM - M(phi)| over the entries [kg m^2].
+    acceleration : float
+        max |qacc - (theta'', phi'')| [rad/s^2].
+    energy : float
+        max |E_MuJoCo - E_package| [J].
+    mass_matrix_equivalent, acceleration_equivalent : float or None
+        The same two differences against the package's equations evaluated with
+        the MJCF's exact moments (:attr:`MjcfModel.equivalent_vector`: floors and
+        armature folded in), which isolates the equations from the floors; None
+        where no parameter vector represents the MJCF.
+    """
+
+    states: int
+    com1: float
+    com2: float
+    joint2: float
+    rod2: float
+    mass_matrix: float
+    acceleration: float
+    energy: float
+    mass_matrix_equivalent: float | None = None
+    acceleration_equivalent: float | None = None
+
+    def summary(self) -> dict[str, Any]:
+        return {
+            "states": self.states,
+            "com1_m": self.com1,
+            "com2_m": self.com2,
+            "joint2_m": self.joint2,
+            "rod2": self.rod2,
+            "mass_matrix_kg_m2": self.mass_matrix,
+            "acceleration_rad_s2": self.acceleration,
+            "energy_J": self.energy,
+            "mass_matrix_equivalent_kg_m2": self.mass_matrix_equivalent,
+            "acceleration_equivalent_rad_s2": self.acceleration_equivalent,
+        }
+
+
+def random_states(n: int, seed: int = 0) -> np.ndarray:
+    """``n`` states: angles uniform in [-pi, pi), rates normal with sigma 3 rad/s."""
+    rng = np.random.default_rng(seed)
+    y = np.empty((n, 4))
+    y[:, :2] = rng.uniform(-math.pi, math.pi, (n, 2))
+    y[:, 2:] = rng.normal(0.0, 3.0, (n, 2))
+    return y
+
+
+def static_check(mjcf: MjcfModel, states: np.ndarray) -> StaticCheck:
+    """Compare MuJoCo's kinematics, mass matrix, accelerations and energy with the
+    package's at the given states (rows theta, phi, theta_dot, phi_dot)."""
+    mujoco = import_mujoco()
+    m = mjcf.compile()
+    d = mujoco.MjData(m)
+    model = Model(mjcf.params)
+    vec = mjcf.equivalent_vector
+    acc = np.empty(4)
+    arm, pend = m.body("arm").id, m.body("pendulum").id
+    err = dict.fromkeys(("com1", "com2", "joint2", "rod2", "M", "qacc", "E"), 0.0)
+    M = np.zeros((2, 2))
+    for y in np.asarray(states, dtype=float):
+        d.qpos[:] = y[:2]
+        d.qvel[:] = y[2:]
+        mujoco.mj_forward(m, d)
+        kin = model.kinematics(y)  # rows O2, G1, G2, unit x2
+        mujoco.mj_fullM(m, d, M)
+        upd = {
+            "com1": np.max(np.abs(d.xipos[arm] - kin[1])),
+            "com2": np.max(np.abs(d.xipos[pend] - kin[2])),
+            "joint2": np.max(np.abs(d.xpos[pend] - kin[0])),
+            "rod2": np.max(np.abs(d.xmat[pend].reshape(3, 3)[:, 0] - kin[3])),
+            "M": np.max(np.abs(M - model.mass_matrix(y[1]))),
+            "qacc": np.max(np.abs(d.qacc - model.acceleration(y)[2:])),
+            "E": abs(float(d.energy[0] + d.energy[1]) - model.energy(y)),
+        }
+        if vec is not None:
+            a, b, c = _eq.mass_matrix(float(y[1]), vec)
+            _eq.rhs(0.0, y, vec, acc)
+            upd["M_eq"] = np.max(np.abs(M - np.array([[a, b], [b, c]])))
+            upd["qacc_eq"] = np.max(np.abs(d.qacc - acc[2:]))
+        for k, v in upd.items():
+            err[k] = max(err.get(k, 0.0), float(v))
+    return StaticCheck(len(states), err["com1"], err["com2"], err["joint2"], err["rod2"],
+                       err["M"], err["qacc"], err["E"], err.get("M_eq"), err.get("qacc_eq"))
+
+
+# --------------------------------------------------------------------- dynamics
+@dataclass(frozen=True)
+class MujocoRun:
+    """MuJoCo's trajectory on an output grid.
+
+    Attributes
+    ----------
+    t : ndarray (n,)
+        Sample times [s] (step index times the time step).
+    y : ndarray (n, 4)
+        (theta, phi, theta_dot, phi_dot) = (qpos, qvel).
+    energy : ndarray (n,)
+        MuJoCo's own energy (``mjENBL_ENERGY``: potential + kinetic) [J].
+    steps : int
+        RK4 steps taken.
+    version : str
+        ``mujoco.__version__``.
+    """
+
+    t: np.ndarray
+    y: np.ndarray
+    energy: np.ndarray
+    steps: int
+    version: str
+
+    @property
+    def energy_drift(self) -> float:
+        return float(np.max(np.abs(self.energy - self.energy[0])))
+
+
+def _grid_steps(t_out: np.ndarray, dt: float) -> np.ndarray:
+    steps = np.rint(t_out / dt).astype(np.int64)
+    bad = np.abs(steps * dt - t_out) > 1e-9 * dt
+    if np.any(bad):
+        t_bad = float(t_out[np.argmax(bad)])
+        raise SolverError(
+            f"output time {t_bad!r} s is not a multiple of the MuJoCo time step {dt!r} s; "
+            "choose output_dt and t_end as multiples of dt"
+        )
+    if steps[0] < 0 or np.any(np.diff(steps) <= 0):
+        raise SolverError("output times must increase strictly from t >= 0")
+    return steps
+
+
+def simulate_mujoco(mjcf: MjcfModel, y0: Sequence[float], t_out: np.ndarray) -> MujocoRun:
+    """Integrate the MJCF model with MuJoCo's RK4 from ``y0`` at t = 0, sampling the
+    state and MuJoCo's energy at ``t_out`` (multiples of ``mjcf.timestep``).
+
+    Raises
+    ------
+    RunFailed
+        If MuJoCo's state becomes non-finite or MuJoCo raises a warning
+        (auto-reset is disabled in the model, so nothing is hidden).
+    """
+    mujoco = import_mujoco()
+    m = mjcf.compile()
+    d = mujoco.MjData(m)
+    t_out = np.asarray(t_out, dtype=float)
+    steps = _grid_steps(t_out, mjcf.timestep)
+    d.qpos[:] = np.asarray(y0[:2], dtype=float)
+    d.qvel[:] = np.asarray(y0[2:], dtype=float)
+    y = np.empty((t_out.size, 4))
+    E = np.empty(t_out.size)
+    done = 0
+    for k, n in enumerate(steps):
+        if n > done:
+            mujoco.mj_step(m, d, nstep=int(n - done))
+            done = int(n)
+        mujoco.mj_forward(m, d)  # refresh d.energy for this state (state unchanged)
+        y[k, :2] = d.qpos
+        y[k, 2:] = d.qvel
+        E[k] = d.energy[0] + d.energy[1]
+        warned = [w for w in range(len(d.warning)) if d.warning[w].number > 0]
+        if not np.all(np.isfinite(y[k])) or warned:
+            names = ", ".join(str(mujoco.mjtWarning(w)) for w in warned)
+            raise RunFailed(f"MuJoCo failed at t = {done * mjcf.timestep:.6g} s "
+                            f"(state {y[k].tolist()}, warnings: {names or 'none'})")
+    return MujocoRun(t=steps * mjcf.timestep, y=y, energy=E, steps=done,
+                     version=mujoco.__version__)
+
+
+def rk4_equations(vector: Sequence[float], y0: Sequence[float], t_out: np.ndarray,
+                  dt: float) -> np.ndarray:
+    """The package's compiled RK4 kernel on its generated equations with any
+    parameter vector (e.g. :attr:`MjcfModel.equivalent_vector`, which
+    :class:`PendulumParams` may refuse), sampled at ``t_out`` (multiples of ``dt``).
+
+    Returns
+    -------
+    ndarray (n, 4)
+    """
+    from spatial_pendulum.integrate import kernels as K
+    from spatial_pendulum.model import rhs
+
+    t_out = np.ascontiguousarray(t_out, dtype=float)
+    steps = _grid_steps(t_out, dt)
+    p = np.array(vector, dtype=float)
+    y = np.array(y0, dtype=float)
+    f = np.empty(4)
+    rhs(0.0, y, p, f)
+    y_out = np.full((t_out.size, 4), np.nan)
+    info = np.zeros(4, dtype=np.int64)
+    k = 0
+    if steps[0] == 0:
+        y_out[0] = y
+        k = 1
+    k = K.rk4_chunk(rhs, y, f, p, 0.0, float(dt), 0, int(steps[-1]), t_out, y_out, k, info)
+    if info[0] != K.OK or k != t_out.size:
+        raise RunFailed(f"RK4 on the MJCF-equivalent equations failed (status {info[0]})")
+    return y_out
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """One case run by both engines.
+
+    Attributes
+    ----------
+    name : str
+    mjcf : MjcfModel
+    package : Trajectory
+    mujoco : MujocoRun
+    static : StaticCheck
+    settings : dict
+        t_end, dt (MuJoCo's step, and the package's under RK4), output_dt, method.
+    equivalent : ndarray (n, 4) or None
+        The package's RK4 (step dt) on its equations with the MJCF's exact moments
+        (floors, armature folded in): isolates the equations from the floors.
+    """
+
+    name: str
+    mjcf: MjcfModel
+    package: Trajectory
+    mujoco: MujocoRun
+    static: StaticCheck
+    settings: dict[str, Any] = field(default_factory=dict)
+    equivalent: np.ndarray | None = None
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.package.t
+
+    @property
+    def diff(self) -> np.ndarray:
+        """Package minus MuJoCo, shape (n, 4) [rad, rad, rad/s, rad/s]."""
+        return self.package.y - self.mujoco.y
+
+    @property
+    def max_abs_diff(self) -> dict[str, float]:
+        d = np.max(np.abs(self.diff), axis=0)
+        return {n: float(v) for n, v in zip(STATE_NAMES, d, strict=True)}
+
+    @property
+    def rms_diff(self) -> dict[str, float]:
+        d = np.sqrt(np.mean(self.diff**2, axis=0))
+        return {n: float(v) for n, v in zip(STATE_NAMES, d, strict=True)}
+
+    @property
+    def equivalent_max_abs_diff(self) -> dict[str, float] | None:
+        """max |RK4 on the MJCF-equivalent equations - MuJoCo| per state variable."""
+        if self.equivalent is None:
+            return None
+        d = np.max(np.abs(self.equivalent - self.mujoco.y), axis=0)
+        return {n: float(v) for n, v in zip(STATE_NAMES, d, strict=True)}
+
+    @property
+    def energy_drift(self) -> dict[str, float]:
+        """Each engine's max |E(t) - E(0)| on its own states with its own energy [J]."""
+        return {"package": self.package.energy_drift, "mujoco": self.mujoco.energy_drift}
+
+    def summary(self) -> dict[str, Any]:
+        return {
+            "max_abs_diff": self.max_abs_diff,
+            "rms_diff": self.rms_diff,
+            "energy_drift": self.energy_drift,
+            "equivalent_max_abs_diff": self.equivalent_max_abs_diff,
+            "energy_initial": {"package": float(self.package.energy[0]),
+                               "mujoco": float(self.mujoco.energy[0])},
+            "static": self.static.summary(),
+            "mjcf": self.mjcf.summary(),
+            "package": self.package.summary(),
+            "mujoco": {"version": self.mujoco.version, "steps": self.mujoco.steps,
+                       "integrator": "RK4", "timestep": self.mjcf.timestep},
+            "settings": dict(self.settings),
+        }
+
+
+def compare(
+    params: PendulumParams,
+    y0: Sequence[float],
+    *,
+    name: str | None = None,
+    t_end: float = 10.0,
+    dt: float = 1e-4,
+    output_dt: float = 0.01,
+    method: str = "rk4",
+    rtol: float = 1e-13,
+    atol: float = 1e-13,
+    static_states: int = 100,
+    seed: int = 0,
+    paper_armature: PaperArmature = "auto",
+) -> Comparison:
+    """Run ``params`` from ``y0`` in both engines and compare them.
+
+    Parameters
+    ----------
+    params : PendulumParams
+    y0 : sequence of 4 floats
+        (theta, phi, theta_dot, phi_dot) at t = 0 [rad, rad/s].
+    t_end, dt, output_dt : float
+        Duration, MuJoCo's RK4 step (the package's too under ``method="rk4"``) and
+        the output interval [s]; output times must be multiples of ``dt``.
+    method : {"rk4", "dop853"}
+        The package's integrator; ``rtol``, ``atol`` apply to DOP853.
+    static_states, seed : int
+        Random states of the static check.
+    paper_armature : {"auto", "joint", "tendon"}
+        See :func:`~spatial_pendulum.validate.mjcf.build_mjcf`.
+
+    Returns
+    -------
+    Comparison
+
+    Raises
+    ------
+    RunFailed
+        If either engine fails to reach ``t_end``.
+    """
+    from spatial_pendulum.integrate.solve import output_grid, simulate
+
+    mjcf = build_mjcf(params, timestep=dt, paper_armature=paper_armature)
+    static = static_check(mjcf, random_states(static_states, seed))
+    kw: dict[str, Any] = {"method": method, "output_dt": output_dt}
+    if method == "rk4":
+        kw["dt"] = dt
+    else:
+        kw.update(rtol=rtol, atol=atol)
+    grid = output_grid(t_end, output_dt)
+    _grid_steps(grid, dt)  # refuse a grid MuJoCo cannot sample before running
+    package = simulate(params, y0, t_end, **kw)
+    if not package.success:
+        raise RunFailed(f"the package's run failed: {package.message}")
+    mj = simulate_mujoco(mjcf, y0, grid)
+    vec = mjcf.equivalent_vector
+    equivalent = None if vec is None else rk4_equations(vec, y0, grid, dt)
+    settings = {"t_end": float(t_end), "dt": float(dt), "output_dt": float(output_dt),
+                "method": method, "y0": [float(v) for v in y0]}
+    if method != "rk4":
+        settings.update(rtol=rtol, atol=atol)
+    return Comparison(name=name or params.inertia_model, mjcf=mjcf, package=package,
+                      mujoco=mj, static=static, settings=settings, equivalent=equivalent)
+
+
+def model_difference(a: Comparison, b: Comparison) -> dict[str, dict[str, float]]:
+    """How far two models are apart: the package's run of ``a`` minus that of ``b``
+    on their common grid (max and RMS of each state variable)."""
+    if a.t.shape != b.t.shape or not np.array_equal(a.t, b.t):
+        raise SolverError(f"cases {a.name!r} and {b.name!r} have different output grids")
+    d = a.package.y - b.package.y
+    return {
+        "max_abs_diff": dict(zip(STATE_NAMES, map(float, np.max(np.abs(d), axis=0)),
+                                 strict=True)),
+        "rms_diff": dict(zip(STATE_NAMES, map(float, np.sqrt(np.mean(d**2, axis=0))),
+                             strict=True)),
+    }

@@ -1,0 +1,90 @@
+"""Counterparts of the paper's Figs. 4 and 5: the rates of both joints from the
+package and from MuJoCo, their difference, and (with two inertia models) how far
+the paper's model is from the thin rod's.
+
+matplotlib is imported inside the functions and figures are drawn on the Agg
+canvas directly (no pyplot, no global backend state).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from spatial_pendulum.validate.compare import Comparison
+
+RATES = {
+    "theta_dot": (2, r"$\dot\theta$", "Fig. 4: angular velocity in the fixed joint"),
+    "phi_dot": (3, r"$\dot\varphi$", "Fig. 5: angular velocity in the mobile joint"),
+}
+_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
+_LOG_FLOOR = 1e-18  # |difference| shown at this level where it is exactly 0
+
+
+def rate_figure(comparisons: Mapping[str, Comparison], rate: str, *,
+                reference: str | None = None) -> Any:
+    """A figure of one rate (``"theta_dot"`` or ``"phi_dot"``).
+
+    Panels: (a) the rate from both engines for every case; (b) |package - MuJoCo|
+    on a log scale; (c) only with two or more cases, each case's package run minus
+    that of ``reference`` (default: the first case), e.g. paper minus thin rod.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    if rate not in RATES:
+        raise ValueError(f"rate must be one of {', '.join(RATES)}, got {rate!r}")
+    col, label, title = RATES[rate]
+    names = list(comparisons)
+    if not names:
+        raise ValueError("no comparisons to draw")
+    reference = names[0] if reference is None else reference
+    others = [n for n in names if n != reference]
+    n_panels = 3 if others else 2
+    fig = Figure(figsize=(8.0, 2.6 * n_panels + 0.6), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(n_panels, 1, sharex=True)
+    ax_rate, ax_diff = axes[0], axes[1]
+    for i, name in enumerate(names):
+        c = comparisons[name]
+        colour = _COLOURS[i % len(_COLOURS)]
+        t = c.t
+        ax_rate.plot(t, c.package.y[:, col], color=colour, lw=1.2,
+                     label=f"{name}: spatial-pendulum ({c.package.method})")
+        step = max(1, t.size // 60)
+        ax_rate.plot(t[::step], c.mujoco.y[::step, col], ls="none", marker="o", ms=3,
+                     mfc="none", color=colour, label=f"{name}: MuJoCo {c.mujoco.version}")
+        d = np.abs(c.diff[:, col])
+        ax_diff.semilogy(t, np.maximum(d, _LOG_FLOOR), color=colour, lw=1.0,
+                         label=f"{name}: max {d.max():.2g} rad/s")
+    ax_rate.set_ylabel(f"{label} [rad/s]")
+    ax_rate.legend(fontsize="small", ncol=2 if len(names) > 1 else 1)
+    ax_rate.set_title(f"Counterpart of the paper's {title}")
+    ax_diff.set_ylabel("|package - MuJoCo| [rad/s]")
+    ax_diff.legend(fontsize="small")
+    if others:
+        ax_model = axes[2]
+        ref = comparisons[reference]
+        for i, name in enumerate(names):
+            if name == reference:
+                continue
+            c = comparisons[name]
+            d = c.package.y[:, col] - ref.package.y[:, col]
+            ax_model.plot(c.t, d, color=_COLOURS[i % len(_COLOURS)], lw=1.0,
+                          label=f"{name} - {reference}: max |.| {np.abs(d).max():.3g} rad/s")
+        ax_model.axhline(0.0, color="0.6", lw=0.6)
+        ax_model.set_ylabel(f"model difference of {label} [rad/s]")
+        ax_model.legend(fontsize="small")
+    axes[-1].set_xlabel("t [s]")
+    return fig
+
+
+def save_png(fig: Any, path: Any) -> None:
+    """Write ``fig`` as PNG to ``path`` (any suffix, e.g. a temporary file)."""
+    fig.savefig(path, format="png", dpi=120)
