@@ -64,7 +64,9 @@ def rate_figure(comparisons: Mapping[str, Comparison], rate: str, *,
         ax_diff.semilogy(t, np.maximum(d, _LOG_FLOOR), color=colour, lw=1.0,
                          label=f"{name}: max {d.max():.2g} rad/s")
     ax_rate.set_ylabel(f"{label} [rad/s]")
-    ax_rate.legend(fontsize="small", ncol=2 if len(names) > 1 else 1)
+    top = max(float(np.max(np.abs(comparisons[n].package.y[:, col]))) for n in names)
+    ax_rate.set_ylim(-1.1 * top, 1.75 * top)  # headroom for the legend
+    ax_rate.legend(fontsize="small", ncol=2 if len(names) > 1 else 1, loc="upper center")
     ax_rate.set_title(f"Counterpart of the paper's {title}")
     ax_diff.set_ylabel("|package - MuJoCo| [rad/s]")
     ax_diff.legend(fontsize="small")
