@@ -225,12 +225,20 @@ def test_dop853_against_mujoco_rk4(asym_params):
 
 
 @pytest.mark.mujoco
-def test_mujoco_failure_is_reported(seed_params, capfd):
+def test_mujoco_failure_is_reported(seed_params, capfd, tmp_path, monkeypatch):
+    # A state that overflows: MuJoCo's warning goes into the error, not to the
+    # terminal or to MUJOCO_LOG.TXT (auto-reset is disabled, so nothing is hidden).
     from spatial_pendulum.errors import RunFailed
 
-    with pytest.raises(RunFailed, match="MuJoCo failed"):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(RunFailed, match="MuJoCo failed.*QVEL"):
         simulate_mujoco(build_mjcf(seed_params), (0.0, 0.0, 1e11, 0.0), np.arange(3) * 0.01)
-    capfd.readouterr()  # MuJoCo's own warnings on stdout
+    out = capfd.readouterr()
+    assert "WARNING" not in out.out + out.err
+    assert list(tmp_path.iterdir()) == []
+    import mujoco
+
+    assert mujoco.get_mju_user_warning() is None  # the handler is restored
 
 
 @pytest.mark.mujoco

@@ -208,19 +208,25 @@ def simulate_mujoco(mjcf: MjcfModel, y0: Sequence[float], t_out: np.ndarray) -> 
     y = np.empty((t_out.size, 4))
     E = np.empty(t_out.size)
     done = 0
-    for k, n in enumerate(steps):
-        if n > done:
-            mujoco.mj_step(m, d, nstep=int(n - done))
-            done = int(n)
-        mujoco.mj_forward(m, d)  # refresh d.energy for this state (state unchanged)
-        y[k, :2] = d.qpos
-        y[k, 2:] = d.qvel
-        E[k] = d.energy[0] + d.energy[1]
-        warned = [w for w in range(len(d.warning)) if d.warning[w].number > 0]
-        if not np.all(np.isfinite(y[k])) or warned:
-            names = ", ".join(str(mujoco.mjtWarning(w)) for w in warned)
-            raise RunFailed(f"MuJoCo failed at t = {done * mjcf.timestep:.6g} s "
-                            f"(state {y[k].tolist()}, warnings: {names or 'none'})")
+    # MuJoCo's warnings go to the error message, not to stdout and MUJOCO_LOG.TXT
+    messages: list[str] = []
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(messages.append)
+    try:
+        for k, n in enumerate(steps):
+            if n > done:
+                mujoco.mj_step(m, d, nstep=int(n - done))
+                done = int(n)
+            mujoco.mj_forward(m, d)  # refresh d.energy for this state (state unchanged)
+            y[k, :2] = d.qpos
+            y[k, 2:] = d.qvel
+            E[k] = d.energy[0] + d.energy[1]
+            if not np.all(np.isfinite(y[k])) or messages:
+                text = "; ".join(dict.fromkeys(mm.strip() for mm in messages)) or "none"
+                raise RunFailed(f"MuJoCo failed by t = {done * mjcf.timestep:.6g} s "
+                                f"(state {y[k].tolist()}; MuJoCo's warnings: {text})")
+    finally:
+        mujoco.set_mju_user_warning(previous)
     return MujocoRun(t=steps * mjcf.timestep, y=y, energy=E, steps=done,
                      version=mujoco.__version__)
 
