@@ -217,8 +217,10 @@ def test_dynamic_agreement_rk4_10s(case, y0, asym_params):
 @pytest.mark.mujoco
 def test_dop853_against_mujoco_rk4(asym_params):
     # DOP853 at rtol = atol = 1e-13 against MuJoCo's RK4 at dt = 1e-4: the
-    # difference is RK4's truncation error, <= ~1e5 steps x 1e-16 = 1e-11 per unit
-    # of sensitivity, plus DOP853's ~1e-12 (measured 7e-12).
+    # difference is DOP853's own error at this tolerance (~1e-13 per unit time,
+    # times the flow's sensitivity over 10 s; its energy drift is ~5e-12 J against
+    # RK4's 1e-13 J) plus RK4's truncation error (<= 1e5 steps x ~1e-16); measured
+    # 7e-12 rad/s, bound 1e-9 rad/s.
     c = compare(asym_params, ASYM_Y0, t_end=10.0, dt=1e-4, method="dop853", rtol=1e-13,
                 atol=1e-13, static_states=5)
     assert max(c.max_abs_diff.values()) < 1e-9, c.max_abs_diff
