@@ -233,7 +233,7 @@ def test_mujoco_failure_is_reported(seed_params, capfd, tmp_path, monkeypatch):
     from spatial_pendulum.errors import RunFailed
 
     monkeypatch.chdir(tmp_path)
-    with pytest.raises(RunFailed, match="MuJoCo failed.*QVEL"):
+    with pytest.raises(RunFailed, match=r"MuJoCo failed.*QVEL"):
         simulate_mujoco(build_mjcf(seed_params), (0.0, 0.0, 1e11, 0.0), np.arange(3) * 0.01)
     out = capfd.readouterr()
     assert "WARNING" not in out.out + out.err

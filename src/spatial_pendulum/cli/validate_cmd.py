@@ -38,6 +38,7 @@ def _cases(args: argparse.Namespace):
     from spatial_pendulum.config import RunConfig, load_config
     from spatial_pendulum.validate.compare import SEED_SETTINGS, SEED_Y0, seed_cases
 
+    settings: dict[str, Any]
     if args.config is None:
         cases = seed_cases()
         settings = dict(SEED_SETTINGS)
@@ -47,7 +48,7 @@ def _cases(args: argparse.Namespace):
     solver = cfg.solver
     t_end = float(solver["t_end"])
     dt = float(solver.get("dt", DEFAULT_DT))
-    settings: dict[str, Any] = {
+    settings = {
         "t_end": t_end,
         "dt": dt,
         "output_dt": float(solver.get("output_dt", t_end / 1000)),
