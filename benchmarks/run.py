@@ -1,0 +1,715 @@
+"""Benchmarks of spatial-pendulum against a plain C RK4 and SciPy, all in one run.
+
+Usage (from the repository root; ``make bench`` runs the first line)::
+
+    .venv/bin/python benchmarks/run.py                  # full run, about 1-2 minutes
+    .venv/bin/python benchmarks/run.py --quick          # smoke run, a few seconds
+    .venv/bin/python benchmarks/run.py --json PATH      # results JSON (default below)
+
+Every case is the seed's pendulum: two uniform rods of 1 kg and 1 m, ``full``
+inertia, released from rest at phi0 = pi/3 (theta0 = 0). Measured, in this order:
+
+1. ``rk4``: ns per RK4 step of ``simulate(method="rk4")`` (the compiled kernel
+   ``integrate.kernels.rk4_chunk``, sparse output) against ``rk4.c``, a plain C RK4
+   of the same generated equations (``pendulum_rhs.h``) built with ``gcc -O3``.
+   Diagnostic variants explain the ratio (see ``docs/benchmarks.md``).
+2. ``dop853``: ``simulate(method="dop853")`` against ``scipy.integrate.solve_ivp
+   (method="DOP853")`` with a Python right-hand side, both at rtol = atol = 1e-12
+   over 10 s; their errors against a tight reference are reported side by side.
+3. ``cli``: a 5e7-step RK4 run through ``spatial-pendulum simulate`` (process wall
+   time, start-up included) against the C program doing the same 5e7 steps.
+4. ``paper``, ``version``: wall time of ``spatial-pendulum paper --out DIR`` (after
+   one untimed run that fills numba's cache) and of ``spatial-pendulum --version``.
+
+The machine is shared, so the cases are interleaved round by round and every
+figure is the **minimum** over the repeats (the run least disturbed by other
+processes); medians are in the JSON as well. In-process step costs use CPU time
+(``time.process_time``, ``CLOCK_PROCESS_CPUTIME_ID`` in C), which does not count
+time the process spent descheduled; whole-process figures use wall time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import importlib.util
+import inspect
+import json
+import math
+import os
+import platform
+import resource
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import textwrap
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+BUILD = HERE / "build"
+DEFAULT_JSON = BUILD / "results.json"
+CLI = Path(sys.executable).with_name("spatial-pendulum")
+CFLAGS = ("-O3", "-std=c99", "-D_POSIX_C_SOURCE=199309L", "-Wall", "-Wextra")
+
+#: The seed case.
+PHI0 = math.pi / 3
+Y0 = (0.0, PHI0, 0.0, 0.0)
+
+#: Targets of the issue (ratios are package / baseline, except dop853: scipy / package).
+TARGETS = {
+    "rk4_ratio_max": 1.2,
+    "dop853_speedup_min": 100.0,
+    "cli_ratio_max": 1.5,
+    "paper_s_max": 3.0,
+    "version_s_max": 0.5,
+}
+
+#: Top-level keys of the results JSON (tests/test_benchmarks_smoke.py checks them).
+RESULT_KEYS = ("meta", "machine", "rk4", "rk4_diagnosis", "dop853", "cli", "paper", "version",
+               "summary")
+
+FULL = {"rk4_steps": 1_000_000, "rk4_repeat": 7, "dop_t_end": 10.0, "dop_repeat": 15,
+        "scipy_repeat": 3, "cli_steps": 50_000_000, "cli_repeat": 3, "paper_repeat": 3,
+        "version_repeat": 7}
+QUICK = {"rk4_steps": 100_000, "rk4_repeat": 2, "dop_t_end": 1.0, "dop_repeat": 3,
+         "scipy_repeat": 1, "cli_steps": 1_000_000, "cli_repeat": 1, "paper_repeat": 0,
+         "version_repeat": 2}
+
+
+# ----------------------------------------------------------------- helpers
+def log(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def stats(values: list[float]) -> dict[str, Any]:
+    return {"min": min(values), "median": statistics.median(values), "all": values}
+
+
+def f17(x: float) -> str:
+    """A float as text that C's strtod reads back exactly."""
+    return format(float(x), ".17g")
+
+
+def run_process(args: list[str], **kw: Any) -> tuple[subprocess.CompletedProcess[str], float,
+                                                      float]:
+    """Run a command; return it with its wall time and the CPU time (user + sys) of
+    the child, from the kernel's accounting of terminated children."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    proc = subprocess.run(args, capture_output=True, text=True, **kw)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return proc, wall, cpu
+
+
+def check(proc: subprocess.CompletedProcess[str], what: str) -> None:
+    if proc.returncode != 0:
+        raise SystemExit(f"benchmarks: {what} failed (exit {proc.returncode}):\n"
+                         f"{proc.stdout}{proc.stderr}")
+
+
+def machine() -> dict[str, Any]:
+    cpu_model = platform.processor() or "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu_model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    gcc = subprocess.run(["gcc", "--version"], capture_output=True, text=True).stdout
+    import numba
+    import numpy
+    import scipy
+
+    return {
+        "nproc": os.cpu_count(),
+        "cpu_model": cpu_model,
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "gcc": gcc.splitlines()[0] if gcc else "unknown",
+        "numpy": numpy.__version__,
+        "numba": numba.__version__,
+        "scipy": scipy.__version__,
+        "loadavg_start": list(os.getloadavg()),
+    }
+
+
+def git_commit() -> str:
+    try:
+        rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
+                             capture_output=True, text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--", "src", "benchmarks"],
+                               cwd=ROOT, capture_output=True, text=True).stdout.strip()
+        return rev + ("+dirty" if dirty else "")
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+# ---------------------------------------------------------------- C build
+def c_header_status() -> str:
+    """Whether pendulum_rhs.h is what gen_c.py writes from the derivation now."""
+    if importlib.util.find_spec("sympy") is None:
+        return "not checked (sympy not installed)"
+    sys.path.insert(0, str(HERE))
+    try:
+        import gen_c
+    finally:
+        sys.path.pop(0)
+    current = (HERE / "pendulum_rhs.h").read_text()
+    if gen_c.generate() != current:
+        raise SystemExit("benchmarks: benchmarks/pendulum_rhs.h is stale; rerun "
+                         ".venv/bin/python benchmarks/gen_c.py")
+    return "up to date with spatial_pendulum.symbolic.derive"
+
+
+def build_c() -> dict[str, Path]:
+    """``rk4`` (the baseline) and ``rk4_indirect`` (diagnostic: the right-hand side
+    called through an opaque function pointer, as a numba kernel calls it)."""
+    if shutil.which("gcc") is None:
+        raise SystemExit("benchmarks: gcc not found; the C baseline needs it")
+    BUILD.mkdir(parents=True, exist_ok=True)
+    exes = {}
+    for name, extra in (("rk4", ()), ("rk4_indirect", ("-DSP_INDIRECT",))):
+        exe = BUILD / name
+        proc = subprocess.run(["gcc", *CFLAGS, *extra, "-o", str(exe), str(HERE / "rk4.c"),
+                               "-lm"], capture_output=True, text=True)
+        check(proc, f"gcc ({name})")
+        exes[name] = exe
+    return exes
+
+
+def c_args(exe: Path, n_steps: int, h: float, out_every: int, p: tuple[float, ...]) -> list[str]:
+    return [str(exe), str(n_steps), f17(h), str(out_every), *map(f17, Y0), *map(f17, p)]
+
+
+# ------------------------------------------------------------ 1. RK4 step
+def numba_variants(model: Any) -> dict[str, Callable[..., Any]]:
+    """Diagnostic re-compilations of ``rk4_chunk`` (not cached, not part of the
+    package): each changes one thing so that its cost can be measured."""
+    import numba as nb
+
+    from spatial_pendulum import _equations as eq
+    from spatial_pendulum.integrate import kernels as K
+
+    out: dict[str, Callable[..., Any]] = {}
+    for name, kernel in (("rk4_n4", K.rk4_chunk), ("dop853_n4", K.dop853_chunk)):
+        src = textwrap.dedent(inspect.getsource(kernel.py_func))
+        src = src[src.index("def "):]
+        if "n = y.size" in src:
+            ns = dict(vars(K))
+            exec(compile(src.replace("n = y.size", "n = 4"), f"<{name}>", "exec"), ns)
+            out[name] = nb.njit(kernel.nopython_signatures[0])(ns[kernel.__name__])
+    # the right-hand side without ZeroDivisionError checks (det > 0 is validated)
+    out["rhs_numpy_errors"] = nb.njit(K.RHS_SIGNATURE, error_model="numpy")(eq.rhs)
+    # the ideal: state in scalars, the right-hand side inlined (no arrays, no call)
+    rsrc = textwrap.dedent(inspect.getsource(eq.rhs))
+    names = ("theta", "phi", "theta_dot", "phi_dot")
+    if all(f"{v} = y[{i}]" in rsrc for i, v in enumerate(names)) and "    out[0]" in rsrc:
+        rsrc = rsrc.replace("def rhs(t, y, p, out):", "def rhs_s(t, y0, y1, y2, y3, p):")
+        for i, v in enumerate(names):
+            rsrc = rsrc.replace(f"{v} = y[{i}]", f"{v} = y{i}")
+        rsrc = (rsrc[:rsrc.index("    out[0]")] + "    return (theta_dot, phi_dot, "
+                "(c * f0 - b * f1) / det, (a * f1 - b * f0) / det)\n")
+        ns = {"math": math}
+        exec(compile(rsrc, "<rhs, scalar>", "exec"), ns)
+        rhs_s = nb.njit(inline="always")(ns["rhs_s"])
+
+        @nb.njit
+        def rk4_scalar(y, p, h, n):  # pragma: no cover - compiled
+            pt = (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11],
+                  p[12], p[13])
+            a0, a1, a2, a3 = y[0], y[1], y[2], y[3]
+            for i in range(n):
+                t = i * h
+                k10, k11, k12, k13 = rhs_s(t, a0, a1, a2, a3, pt)
+                k20, k21, k22, k23 = rhs_s(t + 0.5 * h, a0 + 0.5 * h * k10, a1 + 0.5 * h * k11,
+                                           a2 + 0.5 * h * k12, a3 + 0.5 * h * k13, pt)
+                k30, k31, k32, k33 = rhs_s(t + 0.5 * h, a0 + 0.5 * h * k20, a1 + 0.5 * h * k21,
+                                           a2 + 0.5 * h * k22, a3 + 0.5 * h * k23, pt)
+                k40, k41, k42, k43 = rhs_s(t + h, a0 + h * k30, a1 + h * k31, a2 + h * k32,
+                                           a3 + h * k33, pt)
+                a0 += h / 6.0 * (k10 + 2.0 * (k20 + k30) + k40)
+                a1 += h / 6.0 * (k11 + 2.0 * (k21 + k31) + k41)
+                a2 += h / 6.0 * (k12 + 2.0 * (k22 + k32) + k42)
+                a3 += h / 6.0 * (k13 + 2.0 * (k23 + k33) + k43)
+            y[0], y[1], y[2], y[3] = a0, a1, a2, a3
+
+        out["scalar_inline"] = rk4_scalar
+    return out
+
+
+def bench_rk4(cfg: dict[str, Any], exes: dict[str, Path], model: Any,
+              variants: dict[str, Callable[..., Any]]) -> tuple[dict[str, Any], dict[str, Any]]:
+    import numpy as np
+
+    from spatial_pendulum.integrate import kernels as K
+    from spatial_pendulum.integrate.solve import simulate
+
+    n = cfg["rk4_steps"]
+    h = 1e-5
+    t_end = n * h
+    p = model.p
+    pv = tuple(float(v) for v in p)
+    log(f"rk4: {n} steps of {h} s, {cfg['rk4_repeat']} rounds")
+
+    def kernel_call(kernel: Callable[..., Any], rhs: Any) -> Callable[[], np.ndarray]:
+        def run() -> np.ndarray:
+            y = np.array(Y0)
+            f = np.empty(4)
+            rhs(0.0, y, p, f)
+            t_out = np.array([t_end])
+            y_out = np.empty((1, 4))
+            info = np.zeros(4, dtype=np.int64)
+            kernel(rhs, y, f, p, 0.0, h, 0, n, t_out, y_out, 0, info)
+            return y
+        return run
+
+    def via_simulate() -> np.ndarray:
+        tr = simulate(model, Y0, t_end, method="rk4", dt=h, output_dt=t_end / 10)
+        assert tr.success and tr.nsteps == n, tr.message
+        return tr.y[-1]
+
+    def c_run(exe: Path) -> Callable[[], tuple[float, float, np.ndarray]]:
+        args = c_args(exe, n, h, n // 10, pv)
+
+        def run() -> tuple[float, float, np.ndarray]:
+            proc = subprocess.run(args, capture_output=True, text=True)
+            check(proc, exe.name)
+            d = json.loads(proc.stdout)
+            return d["loop_s"], d["loop_cpu_s"], np.array(d["y"])
+        return run
+
+    cases: dict[str, Callable[[], Any]] = {
+        "package_simulate": via_simulate,
+        "package_kernel": kernel_call(K.rk4_chunk, model.rhs),
+        "c": c_run(exes["rk4"]),
+        "c_indirect_call": c_run(exes["rk4_indirect"]),
+    }
+    if "rk4_n4" in variants:
+        cases["kernel_n4"] = kernel_call(variants["rk4_n4"], model.rhs)
+        cases["kernel_n4_rhs_numpy_errors"] = kernel_call(variants["rk4_n4"],
+                                                          variants["rhs_numpy_errors"])
+    if "scalar_inline" in variants:
+        fn = variants["scalar_inline"]
+
+        def scalar() -> np.ndarray:
+            y = np.array(Y0)
+            fn(y, p, h, n)
+            return y
+        cases["numba_scalar_inlined"] = scalar
+    for run in cases.values():  # compile / warm up (not timed)
+        run()
+    wall: dict[str, list[float]] = {k: [] for k in cases}
+    cpu: dict[str, list[float]] = {k: [] for k in cases}
+    final: dict[str, Any] = {}
+    for _ in range(cfg["rk4_repeat"]):
+        for name, run in cases.items():
+            w0, c0 = time.perf_counter(), time.process_time()
+            r = run()
+            w, c = time.perf_counter() - w0, time.process_time() - c0
+            if isinstance(r, tuple):  # the C program timed its own loop
+                w, c, r = r
+            wall[name].append(w / n * 1e9)
+            cpu[name].append(c / n * 1e9)
+            final[name] = r
+    ref = final["c"]
+    res = {name: {"ns_per_step_cpu": stats(cpu[name]), "ns_per_step_wall": stats(wall[name]),
+                  "final_state_max_abs_diff_vs_c": float(np.max(np.abs(final[name] - ref)))}
+           for name in cases}
+    pkg, c = res["package_simulate"], res["c"]
+    ratio = pkg["ns_per_step_cpu"]["min"] / c["ns_per_step_cpu"]["min"]
+    main = {
+        "case": f"seed case, h = {h} s, {n} steps, 11 output samples",
+        "steps": n,
+        "h": h,
+        "statistic": "min over rounds of CPU ns per step",
+        "package_ns_per_step": pkg["ns_per_step_cpu"]["min"],
+        "c_ns_per_step": c["ns_per_step_cpu"]["min"],
+        "ratio": ratio,
+        "ratio_wall_min": pkg["ns_per_step_wall"]["min"] / c["ns_per_step_wall"]["min"],
+        "target_ratio_max": TARGETS["rk4_ratio_max"],
+        "meets_target": ratio <= TARGETS["rk4_ratio_max"],
+        "final_state_max_abs_diff_vs_c": pkg["final_state_max_abs_diff_vs_c"],
+        "c_flags": " ".join(CFLAGS),
+    }
+    diag = {
+        "note": "diagnostic variants, not part of the package; ratios are to 'c' "
+                "(CPU-time minima)",
+        "variants": res,
+        "ratios_to_c": {k: v["ns_per_step_cpu"]["min"] / c["ns_per_step_cpu"]["min"]
+                        for k, v in res.items()},
+        "missing_variants": sorted({"kernel_n4", "kernel_n4_rhs_numpy_errors",
+                                    "numba_scalar_inlined"} - set(cases)),
+    }
+    return main, diag
+
+
+# --------------------------------------------------------- 2. DOP853/scipy
+def bench_dop853(cfg: dict[str, Any], model: Any,
+                 variants: dict[str, Callable[..., Any]]) -> dict[str, Any]:
+    import numpy as np
+    from scipy.integrate import solve_ivp
+
+    from spatial_pendulum import _equations as eq
+    from spatial_pendulum.integrate import kernels as K
+    from spatial_pendulum.integrate.solve import RTOL_MIN, simulate
+
+    t_end = cfg["dop_t_end"]
+    tol = 1e-12
+    grid = np.linspace(0.0, t_end, 101)
+    log(f"dop853: rtol = atol = {tol} over {t_end} s")
+    # Reference: the smallest tolerance simulate accepts; its own error is bounded by
+    # its distance to the run at 10x that tolerance (far below the errors at 1e-12).
+    ref_tol = math.ceil(RTOL_MIN * 1e16) / 1e16
+    ref = simulate(model, Y0, t_end, method="dop853", rtol=ref_tol, atol=ref_tol, t_eval=grid)
+    ref10 = simulate(model, Y0, t_end, method="dop853", rtol=10 * ref_tol, atol=10 * ref_tol,
+                     t_eval=grid)
+    p = model.p
+    pv = tuple(float(v) for v in p)
+    rhs = model.rhs
+
+    def f_python(t: float, y: np.ndarray) -> np.ndarray:
+        """The generated equations (_equations.rhs) run as plain Python."""
+        out = np.empty(4)
+        eq.rhs(t, y.tolist(), pv, out)
+        return out
+
+    def f_acceleration(t: float, y: np.ndarray) -> np.ndarray:
+        return model.acceleration(y, t)
+
+    def f_compiled(t: float, y: np.ndarray) -> np.ndarray:
+        """The thinnest Python callable: scipy's own per-step cost dominates."""
+        out = np.empty(4)
+        rhs(t, y, p, out)
+        return out
+
+    def package() -> Any:
+        return simulate(model, Y0, t_end, method="dop853", rtol=tol, atol=tol, t_eval=grid)
+
+    def package_one_step() -> Any:  # simulate's cost that does not scale with the steps
+        return simulate(model, Y0, 1e-9, method="dop853", rtol=tol, atol=tol)
+
+    def scipy_run(f: Callable[..., Any]) -> Callable[[], Any]:
+        def run() -> Any:
+            return solve_ivp(f, (0.0, t_end), Y0, method="DOP853", rtol=tol, atol=tol,
+                             t_eval=grid)
+        return run
+
+    def raw_kernel(kernel: Callable[..., Any], f_rhs: Any) -> Callable[[], Any]:
+        """initial step + one dop853_chunk call, as simulate does, without the rest."""
+        def run() -> Any:
+            y = np.array(Y0)
+            f = np.empty(4)
+            f_rhs(0.0, y, p, f)
+            h = K.dop853_initial_step(f_rhs, 0.0, y, f, p, t_end, tol, tol)
+            y_out = np.empty((grid.size, 4))
+            y_out[0] = y
+            info = np.zeros(4, dtype=np.int64)
+            kernel(f_rhs, y, f, p, 0.0, h, t_end, tol, tol, 10**9, grid, y_out, 1, info,
+                   np.zeros(2))
+            return info
+        return run
+
+    cases: dict[str, Callable[[], Any]] = {
+        "package": package,
+        "scipy_python_rhs": scipy_run(f_python),
+        "scipy_model_acceleration": scipy_run(f_acceleration),
+        "scipy_compiled_rhs": scipy_run(f_compiled),
+        "package_one_step": package_one_step,
+        "kernel": raw_kernel(K.dop853_chunk, rhs),
+    }
+    if "dop853_n4" in variants:
+        cases["kernel_n4_rhs_numpy_errors"] = raw_kernel(variants["dop853_n4"],
+                                                         variants["rhs_numpy_errors"])
+    repeat = {k: cfg["scipy_repeat"] if k.startswith("scipy") else cfg["dop_repeat"]
+              for k in cases}
+    for run in cases.values():
+        run()
+    times: dict[str, list[float]] = {k: [] for k in cases}
+    last: dict[str, Any] = {}
+    for r in range(max(repeat.values())):
+        for name, run in cases.items():
+            if r < repeat[name]:
+                t0 = time.perf_counter()
+                last[name] = run()
+                times[name].append(time.perf_counter() - t0)
+    out: dict[str, Any] = {
+        "case": f"seed case, rtol = atol = {tol}, t_end = {t_end} s, 101 output samples",
+        "t_end": t_end,
+        "statistic": "min over rounds of wall time of the whole call",
+        "reference": {"rtol": ref_tol, "steps": ref.nsteps,
+                      "self_error_bound": float(np.max(np.abs(ref.y - ref10.y)))},
+    }
+    nsteps = last["package"].nsteps
+    for name in ("package", "scipy_python_rhs", "scipy_model_acceleration",
+                 "scipy_compiled_rhs"):
+        res = last[name]
+        y = res.y if name == "package" else res.y.T
+        out[name] = {"seconds": stats(times[name]), "nfev": int(res.nfev),
+                     "us_per_step": min(times[name]) / nsteps * 1e6,
+                     "max_abs_error_vs_reference": float(np.max(np.abs(y - ref.y)))}
+    out["package"]["nsteps"] = nsteps
+    pkg = out["package"]["seconds"]["min"]
+    for name in ("scipy_python_rhs", "scipy_model_acceleration", "scipy_compiled_rhs"):
+        out[name]["speedup_of_package"] = out[name]["seconds"]["min"] / pkg
+    speedup = min(out[n]["speedup_of_package"]
+                  for n in ("scipy_python_rhs", "scipy_model_acceleration"))
+    fixed = min(times["package_one_step"])
+    out["diagnosis"] = {
+        "simulate_fixed_seconds": fixed,
+        "note": "simulate_fixed_seconds: simulate over 1e-9 s (one step); kernel_*: "
+                "initial step + one dop853_chunk call, us per accepted step",
+        **{f"{k}_us_per_step": min(times[k]) / nsteps * 1e6 for k in cases
+           if k.startswith("kernel")},
+    }
+    out.update({
+        "speedup": speedup,
+        "speedup_note": "against the faster of the two Python right-hand sides "
+                        "(plain-Python equations, Model.acceleration)",
+        "speedup_vs_compiled_rhs": out["scipy_compiled_rhs"]["speedup_of_package"],
+        "target_speedup_min": TARGETS["dop853_speedup_min"],
+        "meets_target": speedup >= TARGETS["dop853_speedup_min"],
+    })
+    return out
+
+
+# ------------------------------------------------------------------ 3. CLI
+CONFIG = """\
+# benchmarks/run.py: the seed case, {n} RK4 steps
+[body1]
+mass = 1.0
+length = 1.0
+
+[body2]
+mass = 1.0
+length = 1.0
+
+[model]
+inertia = "full"
+
+[initial]
+phi = {phi0}
+
+[solver]
+method = "rk4"
+dt = {dt}
+t_end = {t_end}
+output_dt = {output_dt}
+"""
+
+
+def bench_cli(cfg: dict[str, Any], exes: dict[str, Path], model: Any, tmp: Path) -> dict[str, Any]:
+    import numpy as np
+
+    n = cfg["cli_steps"]
+    t_end = 10.0
+    dt = t_end / n
+    output_dt = 0.1
+    log(f"cli: {n} RK4 steps through spatial-pendulum simulate, {cfg['cli_repeat']} rounds")
+    conf = tmp / "cli.toml"
+    conf.write_text(CONFIG.format(n=n, phi0=f17(PHI0), dt=f17(dt), t_end=f17(t_end),
+                                  output_dt=f17(output_dt)))
+    # the same command on 10 steps: the start-up and output cost alone
+    tiny = tmp / "startup.toml"
+    tiny.write_text(CONFIG.format(n=10, phi0=f17(PHI0), dt=f17(1e-3), t_end=f17(1e-2),
+                                  output_dt=f17(1e-2)))
+    pv = tuple(float(v) for v in model.p)
+    c_cmd = c_args(exes["rk4"], n, dt, round(output_dt / dt), pv)
+    wall: dict[str, list[float]] = {"cli": [], "c": [], "startup": []}
+    cpu: dict[str, list[float]] = {"cli": [], "c": [], "startup": []}
+    final: dict[str, Any] = {}
+    for r in range(cfg["cli_repeat"]):
+        proc, w, c = run_process([str(CLI), "simulate", str(tiny), "--out",
+                                  str(tmp / f"startup_{r}.csv"), "--quiet"])
+        check(proc, "spatial-pendulum simulate (10 steps)")
+        wall["startup"].append(w)
+        cpu["startup"].append(c)
+        out = tmp / f"cli_{r}.csv"
+        proc, w, c = run_process([str(CLI), "simulate", str(conf), "--out", str(out),
+                                  "--quiet"])
+        check(proc, "spatial-pendulum simulate")
+        wall["cli"].append(w)
+        cpu["cli"].append(c)
+        last = out.read_text().strip().splitlines()[-1].split(",")
+        final["cli"] = np.array([float(v) for v in last[1:5]])
+        proc, w, c = run_process(c_cmd)
+        check(proc, "rk4 (C)")
+        wall["c"].append(w)
+        cpu["c"].append(c)
+        final["c"] = np.array(json.loads(proc.stdout)["y"])
+    ratio = min(wall["cli"]) / min(wall["c"])
+    return {
+        "case": f"seed case, {n} steps of {dt:g} s over {t_end} s, output every {output_dt} s",
+        "command": f"spatial-pendulum simulate CONFIG --out FILE --quiet ({conf.name} below)",
+        "config": conf.read_text(),
+        "statistic": "min over rounds of process wall time (start-up included)",
+        "steps": n,
+        "cli_seconds": stats(wall["cli"]),
+        "c_seconds": stats(wall["c"]),
+        "cli_cpu_seconds": stats(cpu["cli"]),
+        "c_cpu_seconds": stats(cpu["c"]),
+        "startup_seconds": stats(wall["startup"]),
+        "startup_cpu_seconds": stats(cpu["startup"]),
+        "cli_ns_per_step_without_startup_cpu": (min(cpu["cli"]) - min(cpu["startup"])) / n * 1e9,
+        "c_ns_per_step_cpu": min(cpu["c"]) / n * 1e9,
+        "ratio": ratio,
+        "ratio_cpu_min": min(cpu["cli"]) / min(cpu["c"]),
+        "target_ratio_max": TARGETS["cli_ratio_max"],
+        "meets_target": ratio <= TARGETS["cli_ratio_max"],
+        "final_state_max_abs_diff_vs_c": float(np.max(np.abs(final["cli"] - final["c"]))),
+    }
+
+
+# ------------------------------------------------------- 4. paper, version
+def bench_paper(cfg: dict[str, Any], tmp: Path) -> dict[str, Any]:
+    target = TARGETS["paper_s_max"]
+    base = {"command": "spatial-pendulum paper --out DIR", "target_s_max": target}
+    if importlib.util.find_spec("spatial_pendulum.cli.paper_cmd") is None:
+        log("paper: command not available (spatial_pendulum.cli.paper_cmd does not exist)")
+        return {**base, "status": "command not available", "meets_target": None}
+    if cfg["paper_repeat"] == 0:
+        return {**base, "status": "skipped (--quick)", "meets_target": None}
+    log(f"paper: 1 untimed run (fills the numba cache) + {cfg['paper_repeat']} timed")
+    times = []
+    for r in range(cfg["paper_repeat"] + 1):
+        proc, w, _ = run_process([str(CLI), "paper", "--out", str(tmp / f"paper_{r}")])
+        check(proc, "spatial-pendulum paper")
+        if r > 0:
+            times.append(w)
+    s = stats(times)
+    return {**base, "status": "measured", "statistic": "min over runs of process wall time",
+            "seconds": s, "meets_target": s["min"] < target}
+
+
+def bench_version(cfg: dict[str, Any]) -> dict[str, Any]:
+    times = []
+    for _ in range(cfg["version_repeat"]):
+        proc, w, _ = run_process([str(CLI), "--version"])
+        check(proc, "spatial-pendulum --version")
+        times.append(w)
+    s = stats(times)
+    return {"command": "spatial-pendulum --version", "output": proc.stdout.strip(),
+            "statistic": "min over runs of process wall time", "seconds": s,
+            "target_s_max": TARGETS["version_s_max"],
+            "meets_target": s["min"] < TARGETS["version_s_max"]}
+
+
+# ------------------------------------------------------------------ report
+def table(res: dict[str, Any]) -> str:
+    rk4, dop, cli = res["rk4"], res["dop853"], res["cli"]
+    paper, ver = res["paper"], res["version"]
+
+    def ok(flag: Any) -> str:
+        return {True: "yes", False: "**no**", None: "n/a"}[flag]
+
+    rows = [
+        ("RK4, ns per step (CPU, min)",
+         f"{rk4['package_ns_per_step']:.1f} ns", f"C -O3: {rk4['c_ns_per_step']:.1f} ns",
+         f"{rk4['ratio']:.2f}x", "<= 1.2x", ok(rk4["meets_target"])),
+        (f"DOP853 rtol = atol = 1e-12, {dop['t_end']:g} s (wall, min)",
+         f"{dop['package']['seconds']['min'] * 1e3:.2f} ms",
+         f"scipy DOP853, plain-Python rhs: {dop['scipy_python_rhs']['seconds']['min'] * 1e3:.1f}"
+         f" ms; `Model.acceleration`: "
+         f"{dop['scipy_model_acceleration']['seconds']['min'] * 1e3:.1f} ms",
+         f"{dop['speedup']:.0f}x faster", ">= 100x", ok(dop["meets_target"])),
+        ("... scipy with the compiled rhs (its own overhead only)", "",
+         f"{dop['scipy_compiled_rhs']['seconds']['min'] * 1e3:.1f} ms",
+         f"{dop['speedup_vs_compiled_rhs']:.0f}x faster", "", ""),
+        (f"CLI, {cli['steps']:.0e} RK4 steps (wall, min)",
+         f"{cli['cli_seconds']['min']:.2f} s", f"C -O3: {cli['c_seconds']['min']:.2f} s",
+         f"{cli['ratio']:.2f}x", "<= 1.5x", ok(cli["meets_target"])),
+        ("`paper --out DIR` (wall, min)",
+         f"{paper['seconds']['min']:.2f} s" if paper["status"] == "measured"
+         else paper["status"], "", "", "< 3 s", ok(paper["meets_target"])),
+        ("`--version` (wall, min)", f"{ver['seconds']['min'] * 1e3:.0f} ms", "", "",
+         "< 0.5 s", ok(ver["meets_target"])),
+    ]
+    head = ("| case | package | baseline | ratio | target | met |\n"
+            "|---|---|---|---|---|---|")
+    return head + "\n" + "\n".join("| " + " | ".join(r) + " |" for r in rows)
+
+
+def diagnosis_table(diag: dict[str, Any]) -> str:
+    labels = {
+        "package_simulate": "package: `simulate(method=\"rk4\")`",
+        "package_kernel": "package: `rk4_chunk` called directly",
+        "kernel_n4": "`rk4_chunk` with `n = 4` instead of `n = y.size`",
+        "kernel_n4_rhs_numpy_errors": "... and the rhs compiled with `error_model=\"numpy\"`",
+        "numba_scalar_inlined": "numba, scalar state, rhs inlined (no arrays, no call)",
+        "c": "C -O3 (the baseline; rhs inlined by gcc)",
+        "c_indirect_call": "C -O3, rhs through an opaque function pointer",
+    }
+    rows = ["| variant | ns/step (CPU, min) | ns/step (CPU, median) | / C |", "|---|---|---|---|"]
+    for name, v in diag["variants"].items():
+        s = v["ns_per_step_cpu"]
+        rows.append(f"| {labels.get(name, name)} | {s['min']:.1f} | {s['median']:.1f} | "
+                    f"{diag['ratios_to_c'][name]:.2f} |")
+    return "\n".join(rows)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="smoke run: small sizes, 1-3 rounds")
+    parser.add_argument("--json", type=Path, default=DEFAULT_JSON,
+                        help=f"results file (default: {DEFAULT_JSON.relative_to(ROOT)})")
+    args = parser.parse_args(argv)
+    cfg = QUICK if args.quick else FULL
+    t_start = time.perf_counter()
+    if not CLI.exists():
+        raise SystemExit(f"benchmarks: {CLI} not found; install the package into this venv")
+    header = c_header_status()
+    exes = build_c()
+
+    from spatial_pendulum.model import Model
+    from spatial_pendulum.params import PendulumParams
+
+    model = Model(PendulumParams.uniform_rods(mass1=1.0, length1=1.0, mass2=1.0, length2=1.0))
+    res: dict[str, Any] = {
+        "meta": {
+            "date": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+            "command": " ".join([".venv/bin/python", "benchmarks/run.py",
+                                 *(["--quick"] if args.quick else [])]),
+            "quick": args.quick,
+            "git_commit": git_commit(),
+            "c_header": header,
+            "settings": cfg,
+            "case": "uniform rods 1 kg, 1 m, inertia 'full', y0 = (0, pi/3, 0, 0)",
+        },
+        "machine": machine(),
+    }
+    with tempfile.TemporaryDirectory(prefix="sp-bench-") as tmp_name:
+        tmp = Path(tmp_name)
+        log("compiling the diagnostic variants")
+        variants = numba_variants(model)
+        res["rk4"], res["rk4_diagnosis"] = bench_rk4(cfg, exes, model, variants)
+        res["dop853"] = bench_dop853(cfg, model, variants)
+        res["cli"] = bench_cli(cfg, exes, model, tmp)
+        res["paper"] = bench_paper(cfg, tmp)
+        res["version"] = bench_version(cfg)
+    res["machine"]["loadavg_end"] = list(os.getloadavg())
+    flags = {k: res[k]["meets_target"] for k in ("rk4", "dop853", "cli", "paper", "version")}
+    res["summary"] = {"meets_target": flags, "total_seconds": time.perf_counter() - t_start,
+                      "table": table(res), "diagnosis_table": diagnosis_table(res["rk4_diagnosis"])}
+    args.json.parent.mkdir(parents=True, exist_ok=True)
+    args.json.write_text(json.dumps(res, indent=2) + "\n")
+    m = res["machine"]
+    print(f"{res['meta']['date']}  {m['cpu_model']}, nproc {m['nproc']}, load "
+          f"{m['loadavg_start'][0]:.2f} -> {m['loadavg_end'][0]:.2f}, commit "
+          f"{res['meta']['git_commit']}")
+    print(res["summary"]["table"])
+    print()
+    print(res["summary"]["diagnosis_table"])
+    print(f"\nwrote {args.json} ({res['summary']['total_seconds']:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
