@@ -1,0 +1,639 @@
+"""Exact solutions for a vertical fixed axis: Routh reduction to quadratures.
+
+With tilt = 0 the coordinate theta is cyclic, so besides the energy E the
+momentum p_theta is conserved, and the motion reduces to one degree of freedom
+(derivation in ``docs/exact.md``). With the entries of the project's mass matrix
+M(phi) = [[A(phi), B(phi)], [B(phi), C]] (``_equations.mass_matrix``),
+
+    p_theta = A theta_dot + B phi_dot,
+    E = p_theta^2 / (2 A) + D phi_dot^2 / 2 + V(phi),      D = C - B^2 / A,
+    phi_dot^2 = f(phi) = 2 (E - U(phi)) / D(phi),         U = V + p_theta^2 / (2 A),
+    theta_dot = (p_theta - B phi_dot) / A.
+
+U is the effective potential. The motion of phi is a libration between two
+turning points a < b (simple zeros of f), a rotation (f > 0 on the whole circle),
+an equilibrium (phi at a critical point of U at rest in phi; with p_theta != 0 a
+steady rotation of theta) or a separatrix (E at a maximum of U: infinite period,
+refused with :class:`SeparatrixError`).
+
+Quadrature. For a libration, phi = m + r sin u (m = (a+b)/2, r = (b-a)/2) turns
+T = 2 int_a^b dphi / sqrt(f) into
+
+    T = int_0^{2 pi} w(u) du,      w(u) = 1 / sqrt(h(phi(u))),
+    h(phi) = f(phi) / ((phi - a)(b - phi)),
+
+with h smooth and positive on [a, b]: the endpoint singularities are gone, and
+u runs once around the circle per period (u increases with t; phi_dot = r cos u
+/ w). The integrand is smooth and 2 pi-periodic, so the trapezoidal rule -- the
+mean of the discrete Fourier transform -- converges exponentially. A rotation
+uses u = s (phi - phi_0), s = sign(phi_dot), and w = 1 / sqrt(f). In both
+cases the advance of theta per period is the integral of
+
+    dtheta/du = (p_theta / A) w - (B / A) dphi/du
+
+over a period, and the Fourier series of w and dtheta/du, integrated term by
+term, give t(u) and theta(u) everywhere; phi(t) and theta(t) on a time grid
+follow by inverting the monotone t(u) (safeguarded Newton).
+
+The effective force is taken from the generated equations: at phi_dot = 0 and
+theta_dot = p_theta / A, dU/dphi = -(B theta_ddot + C phi_ddot). Everything is
+numeric and compiled; no sympy at run time. Both inertia models work (the
+parameter vector carries the effective moments).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numba as nb
+import numpy as np
+from scipy.optimize import brentq
+
+from spatial_pendulum import _equations as _eq
+from spatial_pendulum.errors import ParameterError, SolverError, SpatialPendulumError
+from spatial_pendulum.model import Model
+from spatial_pendulum.model import potential as _potential
+from spatial_pendulum.model import rhs as _rhs
+from spatial_pendulum.params import PendulumParams
+
+Motion = Literal["libration", "rotation", "equilibrium"]
+
+_mass = nb.njit(cache=True)(_eq.mass_matrix)
+
+#: Samples of U' on the circle used to bracket the critical points of U. U is a
+#: ratio of trigonometric polynomials of degree <= 2, so 1024 points resolve it.
+CRITICAL_GRID = 1024
+#: E closer than this (relative to the range of U) to a maximum of U that bounds
+#: the motion is the separatrix: the period, which grows like -log(distance),
+#: cannot be resolved in double precision closer than that.
+SEPARATRIX_RTOL = 1e-12
+#: A state at rest in phi whose |U'| is below this (relative to max |U'|) is an
+#: equilibrium (the rounding of U' at an exact critical point is ~1e-16).
+EQUILIBRIUM_RTOL = 1e-12
+#: Fourier modes: start, cap; converged when the modes in the upper half of the
+#: spectrum fall below SPECTRAL_TOL relative to the largest one, or when the
+#: period changes by less than PERIOD_RTOL on doubling.
+N_START = 128
+N_MAX = 1 << 18
+SPECTRAL_TOL = 1e-13
+PERIOD_RTOL = 4 * np.finfo(float).eps
+
+
+class SeparatrixError(SpatialPendulumError, ValueError):
+    """The motion lies on a separatrix: its period is infinite."""
+
+
+@nb.njit(cache=True)
+def _reduced_terms(phis, p, p_theta, out):
+    """Rows (A, B, C, V, U, U') at every phi (see the module docstring)."""
+    y = np.zeros(4)
+    acc = np.empty(4)
+    for i in range(phis.size):
+        phi = phis[i]
+        a, b, c = _mass(phi, p)
+        y[0] = 0.0
+        y[1] = phi
+        y[2] = 0.0
+        y[3] = 0.0
+        v = _potential(y, p)
+        w = p_theta / a
+        y[2] = w
+        _rhs(0.0, y, p, acc)
+        out[i, 0] = a
+        out[i, 1] = b
+        out[i, 2] = c
+        out[i, 3] = v
+        out[i, 4] = v + 0.5 * p_theta * w
+        out[i, 5] = -(b * acc[2] + c * acc[3])
+
+
+def _require_reducible(params: PendulumParams) -> None:
+    if not Model(params).p_theta_conserved:
+        raise ParameterError(
+            "exact solutions need a vertical fixed axis (model.tilt = 0, got "
+            f"{math.degrees(params.tilt):.6g} degrees): with a tilted axis gravity turns "
+            "theta, p_theta is not conserved and the motion does not reduce to quadratures"
+        )
+
+
+@dataclass(frozen=True)
+class Reduction:
+    """The Routh-reduced one-degree-of-freedom system for a given p_theta.
+
+    Parameters
+    ----------
+    params : PendulumParams
+        With tilt = 0 (or g = 0), else :class:`ParameterError`.
+    p_theta : float
+        The conserved momentum [kg m^2/s].
+    """
+
+    params: PendulumParams
+    p_theta: float
+    _p: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        _require_reducible(self.params)
+        object.__setattr__(self, "p_theta", float(self.p_theta))
+        object.__setattr__(self, "_p", np.array(self.params.vector, dtype=np.float64))
+
+    def terms(self, phi: np.ndarray | float) -> np.ndarray:
+        """Columns A, B, C [kg m^2], V, U [J], dU/dphi [J/rad], shape (n, 6)."""
+        phis = np.ascontiguousarray(np.atleast_1d(np.asarray(phi, dtype=np.float64)).ravel())
+        out = np.empty((phis.size, 6))
+        _reduced_terms(phis, self._p, self.p_theta, out)
+        return out
+
+    def effective_potential(self, phi: np.ndarray | float) -> np.ndarray:
+        """U(phi) = V(phi) + p_theta^2 / (2 A(phi)) [J]."""
+        return self.terms(phi)[:, 4]
+
+    def phi_dot_squared(self, phi: np.ndarray | float, energy: float) -> np.ndarray:
+        """f(phi) = 2 (E - U(phi)) / (C - B^2 / A) [rad^2/s^2]."""
+        T = self.terms(phi)
+        return 2.0 * (energy - T[:, 4]) / (T[:, 2] - T[:, 1] ** 2 / T[:, 0])
+
+
+@dataclass(frozen=True)
+class _Series:
+    """Real Fourier series on sigma in [0, 2 pi): values and running integral."""
+
+    coef: np.ndarray  # complex, k = 0 .. K (rfft / N, Nyquist dropped)
+
+    @classmethod
+    def from_samples(cls, values: np.ndarray) -> _Series:
+        n = values.size
+        c = np.fft.rfft(values) / n
+        c[1:] *= 2.0
+        if n % 2 == 0:
+            c = c[:-1]  # the Nyquist mode: no well-defined integral; negligible
+        c.flags.writeable = False
+        return cls(c)
+
+    @property
+    def mean(self) -> float:
+        return float(self.coef[0].real)
+
+    def tail(self) -> float:
+        """Largest |coefficient| in the upper half of the spectrum, relative."""
+        a = np.abs(self.coef)
+        big = a.max()
+        return float(a[a.size // 2:].max() / big) if big > 0 else 0.0
+
+    def _modes(self, sigma: np.ndarray, integral: bool) -> np.ndarray:
+        k = np.arange(1, self.coef.size)
+        out = np.empty(sigma.size)
+        step = max(1, (1 << 21) // max(1, k.size))
+        for i in range(0, sigma.size, step):
+            s = sigma[i:i + step]
+            e = np.exp(1j * np.outer(s, k))
+            if integral:
+                out[i:i + step] = ((e - 1.0) @ (self.coef[1:] / (1j * k))).real
+            else:
+                out[i:i + step] = (e @ self.coef[1:]).real
+        return out
+
+    def __call__(self, sigma: np.ndarray) -> np.ndarray:
+        return self.mean + self._modes(sigma, False)
+
+    def integral(self, sigma: np.ndarray) -> np.ndarray:
+        """int_0^sigma of the series (sigma may exceed 2 pi)."""
+        return self.mean * sigma + self._modes(sigma, True)
+
+
+@dataclass(frozen=True)
+class Orbit:
+    """The exact motion through one initial state of a pendulum with tilt = 0.
+
+    Attributes
+    ----------
+    params : PendulumParams
+    y0 : tuple of 4 floats
+        Initial (theta, phi, theta_dot, phi_dot) [rad, rad/s].
+    energy, p_theta : float
+        The conserved energy [J] and momentum [kg m^2/s].
+    motion : {"libration", "rotation", "equilibrium"}
+    period : float or None
+        Period of phi [s]; None for an equilibrium.
+    phi_turning_points : tuple of 2 floats or None
+        (a, b) of a libration [rad]; (phi0, phi0) at an equilibrium; None for a
+        rotation.
+    theta_advance : float or None
+        Change of theta over one period [rad]; None for an equilibrium.
+    direction : int
+        Sign of phi_dot of a rotation, 0 otherwise.
+    stable : bool or None
+        For an equilibrium: whether U has a minimum there (None if U is flat).
+    modes : int
+        Samples of the quadrature (0 for an equilibrium).
+    """
+
+    params: PendulumParams
+    y0: tuple[float, float, float, float]
+    energy: float
+    p_theta: float
+    motion: Motion
+    period: float | None
+    phi_turning_points: tuple[float, float] | None
+    theta_advance: float | None
+    direction: int
+    stable: bool | None
+    modes: int
+    _w: _Series | None = field(default=None, repr=False, compare=False)
+    _dtheta: _Series | None = field(default=None, repr=False, compare=False)
+    _sigma0: float = field(default=0.0, repr=False, compare=False)
+    _u_start: float = field(default=0.0, repr=False, compare=False)
+    _map: tuple[float, float] = field(default=(0.0, 1.0), repr=False, compare=False)
+
+    @property
+    def mean_theta_rate(self) -> float:
+        """Average theta_dot [rad/s]: theta_advance / period (theta_dot at an equilibrium)."""
+        if self.motion == "equilibrium":
+            return float(self.y0[2])
+        assert self.theta_advance is not None and self.period is not None
+        return self.theta_advance / self.period
+
+    def _phi(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """phi(u) and dphi/du."""
+        if self.motion == "libration":
+            m, r = self._map
+            return m + r * np.sin(u), r * np.cos(u)
+        phi_c, kappa = self._map
+        psi, dpsi = _circle_map(u, kappa)
+        s = float(self.direction)
+        return phi_c + s * psi, s * dpsi
+
+    def state(self, t: np.ndarray | float) -> np.ndarray:
+        """The exact state (theta, phi, theta_dot, phi_dot) at times ``t`` [s].
+
+        Returns an array of shape (n, 4) (times may be negative or unordered).
+        """
+        t = np.atleast_1d(np.asarray(t, dtype=np.float64)).ravel()
+        if not np.all(np.isfinite(t)):
+            raise SolverError("times must be finite")
+        th0, ph0, thd0, _ = self.y0
+        out = np.empty((t.size, 4))
+        if self.motion == "equilibrium":
+            out[:, 0] = th0 + thd0 * t
+            out[:, 1] = ph0
+            out[:, 2] = thd0
+            out[:, 3] = 0.0
+            return out
+        w, dth = self._w, self._dtheta
+        assert w is not None and dth is not None and self.period is not None
+        T = self.period
+        s0 = np.array([self._sigma0])
+        tau = t + w.integral(s0)[0]  # F(sigma) = tau, F = int_0^sigma w
+        n = np.floor(tau / T)
+        rem = tau - n * T
+        sig = _invert(w, rem, T)
+        sigma = sig + 2.0 * math.pi * n
+        u = sigma + self._u_start
+        phi, dphi_du = self._phi(u)
+        wu = w(sig)
+        phi_dot = dphi_du / wu
+        theta = th0 + n * (self.theta_advance or 0.0) + dth.integral(sig) - dth.integral(s0)[0]
+        red = Reduction(self.params, self.p_theta)
+        terms = red.terms(phi)
+        out[:, 0] = theta
+        out[:, 1] = phi
+        out[:, 2] = (self.p_theta - terms[:, 1] * phi_dot) / terms[:, 0]
+        out[:, 3] = phi_dot
+        return out
+
+    def trajectory(self, t: np.ndarray):  # -> Trajectory
+        """The exact solution on the increasing times ``t`` as a
+        :class:`~spatial_pendulum.result.Trajectory` (method "exact")."""
+        from spatial_pendulum.integrate.kernels import evaluate_scalar
+        from spatial_pendulum.model import energy, p_theta
+        from spatial_pendulum.result import Trajectory
+
+        t = np.ascontiguousarray(np.asarray(t, dtype=np.float64).ravel())
+        y = np.ascontiguousarray(self.state(t))
+        p = np.array(self.params.vector)
+        E = np.empty(t.size)
+        P = np.empty(t.size)
+        evaluate_scalar(energy, y, p, E)
+        evaluate_scalar(p_theta, y, p, P)
+        return Trajectory(t=t, y=y, energy=E, p_theta=P, status=0,
+                          message="Exact solution (reduction to quadratures).",
+                          method="exact", nfev=0, nsteps=0, nrejected=0,
+                          params=self.params,
+                          settings={"method": "exact", "modes": self.modes})
+
+    def summary(self) -> dict[str, object]:
+        """The JSON record of the ``exact`` command (without normal modes)."""
+        return {
+            "motion": self.motion,
+            "period": self.period,
+            "phi_turning_points": (list(self.phi_turning_points)
+                                   if self.phi_turning_points is not None else None),
+            "theta_advance_per_period": self.theta_advance,
+        }
+
+
+def _invert(w: _Series, target: np.ndarray, T: float) -> np.ndarray:
+    """sigma in [0, 2 pi] with int_0^sigma w = target in [0, T): safeguarded Newton."""
+    lo = np.zeros(target.size)
+    hi = np.full(target.size, 2.0 * math.pi)
+    sig = 2.0 * math.pi * target / T
+    for _ in range(100):
+        F = w.integral(sig) - target
+        lo = np.where(F <= 0, sig, lo)
+        hi = np.where(F > 0, sig, hi)
+        new = sig - F / w(sig)
+        bad = ~((new > lo) & (new < hi))
+        new = np.where(bad, 0.5 * (lo + hi), new)
+        step = np.abs(new - sig)
+        sig = new
+        if np.all(step <= 4e-16 * (1.0 + np.abs(sig))):
+            break
+    return sig
+
+
+def orbit(system: Model | PendulumParams, y0: np.ndarray | tuple[float, ...]) -> Orbit:
+    """The exact orbit through ``y0`` by reduction to quadratures.
+
+    Parameters
+    ----------
+    system : Model or PendulumParams
+        With tilt = 0 (or g = 0); otherwise :class:`ParameterError`.
+    y0 : array_like, shape (4,)
+        Initial (theta, phi, theta_dot, phi_dot) [rad, rad/s].
+
+    Returns
+    -------
+    Orbit
+
+    Raises
+    ------
+    SeparatrixError
+        If E lies within SEPARATRIX_RTOL of a maximum of U that bounds the
+        motion: the period is infinite.
+
+    Notes
+    -----
+    E - U(phi) is never formed by subtracting energies, which would lose all
+    relative accuracy at small amplitudes and near turning points: it is
+    G(phi) = D(phi0) phi_dot0^2 / 2 - int_phi0^phi U' (Gauss-Legendre on pieces
+    of at most 0.2 rad), and inside the quadrature it is accumulated from the
+    nearer turning point (or from the highest maximum of U for a rotation).
+
+    Examples
+    --------
+    >>> import math
+    >>> from spatial_pendulum.params import PendulumParams
+    >>> params = PendulumParams.uniform_rods(mass1=1, length1=1, mass2=1, length2=1)
+    >>> o = orbit(params, [0.0, math.pi / 3, 0.0, 0.0])
+    >>> o.motion, [round(v, 12) for v in o.phi_turning_points]
+    ('libration', [-1.047197551197, 1.047197551197])
+    """
+    params = system.params if isinstance(system, Model) else system
+    if not isinstance(params, PendulumParams):
+        raise TypeError(f"system must be a Model or PendulumParams, got {type(system).__name__}")
+    _require_reducible(params)
+    try:
+        y = np.array(y0, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError) as exc:
+        raise SolverError(f"y0 must be 4 numbers (theta, phi, theta_dot, phi_dot), got {y0!r}") \
+            from exc
+    if y.size != 4 or not np.all(np.isfinite(y)):
+        raise SolverError(f"y0 must be 4 finite numbers (theta, phi, theta_dot, phi_dot), "
+                          f"got {y0!r}")
+    y = np.ascontiguousarray(y)
+    pv = np.array(params.vector, dtype=np.float64)
+    E = float(_eq.energy(y, pv))
+    P = float(_eq.p_theta(y, pv))
+    red = Reduction(params, P)
+    th0, ph0, thd0, phd0 = (float(v) for v in y)
+    y0t = (th0, ph0, thd0, phd0)
+    A0, B0, C0, _, _, dU0 = red.terms(ph0)[0]
+    G0 = 0.5 * (C0 - B0 * B0 / A0) * phd0 * phd0  # E - U(phi0), exactly >= 0
+
+    def dU(phi: float) -> float:
+        return float(red.terms(phi)[0, 5])
+
+    def G(phi: float) -> float:
+        return G0 - _integral_dU(red, ph0, phi)
+
+    grid = ph0 + 2.0 * math.pi * np.arange(CRITICAL_GRID + 1) / CRITICAL_GRID
+    Tg = red.terms(grid)
+    Ug, dUg = Tg[:, 4], Tg[:, 5]
+    du_scale = float(np.abs(dUg).max())
+    u_range = float(Ug.max() - Ug.min())
+    flat = du_scale <= 1e-14 * max(1.0, float(np.abs(Ug).max()))
+    base = dict(params=params, y0=y0t, energy=E, p_theta=P)
+    if phd0 == 0.0 and (flat or abs(dU0) <= EQUILIBRIUM_RTOL * du_scale):
+        stable = None if flat else _second_derivative(dU, ph0) > 0
+        return Orbit(**base, motion="equilibrium", period=None,  # type: ignore[arg-type]
+                     phi_turning_points=(ph0, ph0), theta_advance=None, direction=0,
+                     stable=stable, modes=0)
+
+    # maxima and minima of U on (phi0, phi0 + 2 pi), in increasing order
+    maxima: list[float] = []
+    minima: list[float] = []
+    if not flat:
+        for j in range(CRITICAL_GRID):
+            d0, d1 = dUg[j], dUg[j + 1]
+            if (d0 > 0 and d1 <= 0) or (d0 < 0 and d1 >= 0):
+                c = (float(grid[j + 1]) if d1 == 0 else
+                     brentq(dU, grid[j], grid[j + 1], xtol=1e-17, rtol=8.9e-16, maxiter=200))
+                if ph0 < c < ph0 + 2 * math.pi:
+                    (maxima if d0 > 0 else minima).append(c)
+    G_max = [G(c) for c in maxima]
+    sep = SEPARATRIX_RTOL * u_range
+
+    def bound(side: int) -> float | None:
+        """The turning point on one side of phi0 (+1 right, -1 left), or None."""
+        order = range(len(maxima)) if side > 0 else range(len(maxima) - 1, -1, -1)
+        for i in order:
+            if G_max[i] <= sep:
+                c = maxima[i] if side > 0 else maxima[i] - 2 * math.pi
+                if abs(G_max[i]) <= sep:
+                    raise SeparatrixError(
+                        f"the motion from y0 = {list(y0t)!r} lies on a separatrix: its energy "
+                        f"{E!r} J equals (to {SEPARATRIX_RTOL:g} of the range of U) the maximum "
+                        f"of the effective potential U at phi = {c!r} rad, which the motion "
+                        "approaches without ever reaching it: the period is infinite"
+                    )
+                if G0 == 0.0 and side * dU0 > 0:
+                    return ph0  # phi0 itself is this turning point
+                # bracket [x, c] with x the lowest minimum of U between phi0 and c
+                # (phi0 if there is none): G(x) > 0, and G has no other zero between
+                # phi0 and c, since every other maximum there has G > sep
+                inside = [mn for mn in minima if (mn < maxima[i] if side > 0 else
+                                                  mn > maxima[i])]
+                x = ph0
+                if inside:
+                    G_in = [G(mn) for mn in inside]
+                    k = int(np.argmax(G_in))
+                    if G_in[k] > G0:
+                        x = inside[k] if side > 0 else inside[k] - 2 * math.pi
+                lo, hi = (x, c) if side > 0 else (c, x)
+                return float(brentq(G, lo, hi, xtol=1e-18 * (hi - lo), rtol=8.9e-16,
+                                    maxiter=200))
+        return None
+
+    b = bound(+1)
+    a = bound(-1)
+    if a is None and b is None:
+        if maxima:
+            i = int(np.argmin(G_max))
+            return _rotation(red, base, y0t, maxima[i], G_max[i], dU)
+        return _rotation(red, base, y0t, ph0, G0, dU)
+    if a is None or b is None:  # pragma: no cover - a bounded side implies the other
+        raise SolverError("found one turning point only; please report the parameters")
+    return _libration(red, base, y0t, a, b)
+
+
+#: Gauss-Legendre rule on pieces of at most _GL_PIECE rad: U' is analytic, its
+#: complex singularities (zeros of A) O(1) away, so 8 points reach rounding.
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
+_GL_PIECE = 0.2
+
+
+def _integral_dU(red: Reduction, x0: float, x1: float) -> float:
+    """int_x0^x1 U'(phi) dphi (= U(x1) - U(x0), without the cancellation)."""
+    n = max(1, math.ceil(abs(x1 - x0) / _GL_PIECE))
+    span = (x1 - x0) / n
+    lo = x0 + span * np.arange(n)
+    return float(_segment_integrals(red, lo, np.full(n, span)).sum())
+
+
+def _segment_integrals(red: Reduction, lo: np.ndarray, span: np.ndarray) -> np.ndarray:
+    """int_lo^(lo + span) U' for each pair (short segments; the spans are given, not
+    differenced, to keep their relative accuracy next to a turning point)."""
+    X = lo[:, None] + span[:, None] * (0.5 * (_GL_X + 1.0))[None, :]
+    dU = red.terms(X.ravel())[:, 5].reshape(X.shape)
+    return 0.5 * span * (dU @ _GL_W)
+
+
+def _second_derivative(dU, phi: float) -> float:
+    h = 1e-5
+    return (dU(phi + h) - dU(phi - h)) / (2 * h)
+
+
+def _converged_series(sample) -> tuple[_Series, _Series, int]:
+    """Sample w and dtheta/du at N points, doubling N until converged."""
+    n = N_START
+    prev_T = None
+    while True:
+        w_vals, dth_vals = sample(n)
+        if not (np.all(np.isfinite(w_vals)) and np.all(w_vals > 0)):
+            raise SolverError("the quadrature met a non-positive phi_dot^2 inside the motion; "
+                              "the turning points are inconsistent (please report)")
+        w = _Series.from_samples(w_vals)
+        dth = _Series.from_samples(dth_vals)
+        T = 2 * math.pi * w.mean
+        if (w.tail() <= SPECTRAL_TOL and dth.tail() <= SPECTRAL_TOL) or (
+                prev_T is not None and abs(T - prev_T) <= PERIOD_RTOL * T):
+            return w, dth, n
+        if n >= N_MAX:
+            raise SeparatrixError(
+                f"the quadrature did not converge with {n} samples: the motion is too close "
+                "to a separatrix to resolve its (logarithmically large) period"
+            )
+        prev_T = T
+        n *= 2
+
+
+def _libration(red: Reduction, base: dict, y0t, a: float, b: float) -> Orbit:
+    m, r = 0.5 * (a + b), 0.5 * (b - a)
+    P = red.p_theta
+
+    def sample(n: int):
+        half = n // 2  # u_j and u_{n-1-j} = pi - u_j give the same phi
+        quarter = n // 4
+        # v = u + pi/2 = (j + 1/2) du in (0, pi): phi - a = 2 r sin^2(v/2),
+        # b - phi = 2 r cos^2(v/2), cos u = sin v, all without cancellation
+        v = (2 * math.pi / n) * (np.arange(half) + 0.5)
+        sa = 2 * r * np.sin(0.5 * v[:quarter]) ** 2  # distances from a, increasing
+        sb = 2 * r * np.cos(0.5 * v[quarter:]) ** 2  # distances from b, decreasing
+        # E - U = -int_a^phi U' (near a) and int_phi^b U' (near b), accumulated over
+        # the short segments between nodes: zeros exactly at a and b
+        Ia = _segment_integrals(red, a + np.r_[0.0, sa[:-1]], np.diff(sa, prepend=0.0))
+        Ib = _segment_integrals(red, b - sb, -np.diff(sb, append=0.0))
+        G = np.concatenate([-np.cumsum(Ia), np.cumsum(Ib[::-1])[::-1]])
+        phi = np.concatenate([a + sa, b - sb])
+        T = red.terms(phi)
+        A, B, C = T[:, 0], T[:, 1], T[:, 2]
+        D = C - B * B / A
+        cu = np.sin(v)
+        w = 1.0 / np.sqrt(2.0 * G / (D * r * r * cu * cu))
+        dth = (P / A) * w - (B / A) * r * cu
+        dth2 = (P / A) * w + (B / A) * r * cu  # at pi - u: cos u changes sign
+        return np.concatenate([w, w[::-1]]), np.concatenate([dth, dth2[::-1]])
+
+    w, dth, n = _converged_series(sample)
+    u_start = -0.5 * math.pi + math.pi / n  # the first node
+    ph0, phd0 = y0t[1], y0t[3]
+    # the initial u from phi0 and the sign of phi_dot0 (well conditioned at the ends)
+    if phd0 == 0.0:
+        su, cu = (-1.0 if ph0 == a else 1.0), 0.0
+    else:
+        su = (ph0 - m) / r
+        cu = math.copysign(math.sqrt(max(0.0, (ph0 - a) * (b - ph0))) / r, phd0)
+    u0 = math.atan2(su, cu)
+    sigma0 = (u0 - u_start) % (2 * math.pi)
+    return Orbit(**base, motion="libration", period=2 * math.pi * w.mean,
+                 phi_turning_points=(a, b), theta_advance=2 * math.pi * dth.mean,
+                 direction=0, stable=None, modes=n, _w=w, _dtheta=dth, _sigma0=sigma0,
+                 _u_start=u_start, _map=(m, r))
+
+
+def _circle_map(u: np.ndarray, kappa: float) -> tuple[np.ndarray, np.ndarray]:
+    """psi(u) = 2 atan(kappa tan(u/2)), continued so that psi(u + 2 pi) = psi(u) + 2 pi,
+    and its derivative. It maps the circle onto itself, analytic for kappa > 0,
+    with nodes kappa times denser than uniform near psi = 0."""
+    k = np.round(u / (2 * math.pi))
+    v = u - 2 * math.pi * k
+    half = 0.5 * v
+    c, s = np.cos(half), np.sin(half)
+    psi = 2.0 * np.arctan2(kappa * s, c) + 2 * math.pi * k
+    dpsi = kappa / (c * c + kappa * kappa * s * s)
+    return psi, dpsi
+
+
+def _rotation(red: Reduction, base: dict, y0t, phi_c: float, G_c: float, dU) -> Orbit:
+    """A rotation, phi = phi_c + s psi(u), with the nodes clustered (kappa < 1) at the
+    highest maximum phi_c of U, where a rotation near the separatrix is slowest:
+    there f ~ (2/D) (delta + |U''| (phi - phi_c)^2 / 2), a peak of width
+    eps = sqrt(2 delta / |U''|); kappa = sqrt(eps) balances its resolution
+    (width eps / kappa in u) against that of the rest of the turn (width ~kappa),
+    so that the samples needed grow only like delta^(-1/4). G_c = E - U(phi_c)."""
+    P = red.p_theta
+    s = 1.0 if y0t[3] > 0 else -1.0
+    ph0 = y0t[1]
+    curv = abs(_second_derivative(dU, phi_c))
+    eps = math.sqrt(2 * G_c / curv) if curv > 0 else 1.0
+    kappa = min(1.0, math.sqrt(eps))
+    # the copy of phi_c with phi0 - phi_c in [-pi, pi]
+    phi_c = ph0 - math.remainder(ph0 - phi_c, 2 * math.pi)
+    u_start = -math.pi
+
+    def sample(n: int):
+        u = u_start + (2 * math.pi / n) * np.arange(n)  # u = 0 (phi_c) at j = n/2
+        psi, dpsi = _circle_map(u, kappa)
+        phi = phi_c + s * psi
+        # E - U = G_c - int_phi_c^phi U', accumulated outwards from phi_c
+        I = _segment_integrals(red, phi[:-1], s * np.diff(psi))  # phi_j -> phi_{j+1}
+        c = n // 2
+        S = np.zeros(n)
+        S[c + 1:] = np.cumsum(I[c:])
+        S[:c] = -np.cumsum(I[:c][::-1])[::-1]
+        G = G_c - S
+        T = red.terms(phi)
+        A, B, C = T[:, 0], T[:, 1], T[:, 2]
+        D = C - B * B / A
+        w = dpsi / np.sqrt(2.0 * G / D)
+        return w, (P / A) * w - (B / A) * s * dpsi
+
+    w, dth, n = _converged_series(sample)
+    psi0 = s * (ph0 - phi_c)  # in [-pi, pi]
+    u0 = 2.0 * math.atan2(math.sin(0.5 * psi0), kappa * math.cos(0.5 * psi0))
+    return Orbit(**base, motion="rotation", period=2 * math.pi * w.mean,
+                 phi_turning_points=None, theta_advance=2 * math.pi * dth.mean,
+                 direction=int(s), stable=None, modes=n, _w=w, _dtheta=dth,
+                 _sigma0=u0 - u_start, _u_start=u_start, _map=(phi_c, kappa))

@@ -1,0 +1,271 @@
+"""The implicit midpoint rule: a compiled, fixed-step, symplectic kernel.
+
+One step of size h from x_n solves for the midpoint z
+
+    z = x_n + (h/2) F(t_n + h/2, z),        x_{n+1} = x_n + h F(t_n + h/2, z)
+
+(Hairer, Lubich & Wanner 2006 [1]_, Sec. II.1 and VI.3). The rule is of order 2,
+symmetric, conserves every quadratic first integral exactly, and is symplectic
+when ``F`` is a canonical Hamiltonian vector field F = J grad H -- for a
+non-separable H too. Its energy error then stays bounded, O(h^2), over
+exponentially long times instead of growing (backward error analysis, [1]_ IX.8).
+For the pendulum, ``F`` must therefore be the field in canonical coordinates,
+:func:`spatial_pendulum.hamiltonian.rhs`; the kernel itself is model-agnostic.
+
+Iteration. The nonlinear equation is solved by a simplified Newton iteration
+with the matrix W = I - (h/2) J, J = ``jac`` at the predictor
+z_0 = x_n + (h/2) F(z_{n-1}) (the previous step's midpoint slope), factorised
+once per step. It stops when the residual r = z - x_n - (h/2) F(z) satisfies
+
+    |r_j| <= atol + rtol * (|x_{n,j}| + (h/2) |F_j(z)|)    for every component j,
+
+``rtol`` = :data:`NEWTON_RTOL` = 1e-14 by default, about 45 machine epsilons: the
+smallest bound that the rounding of r itself cannot prevent; ``atol`` =
+:data:`NEWTON_ATOL` = 1e-14 (in the units of the state; for the pendulum rad and
+kg m^2/s) serves the components that vanish, such as a p_theta that is zero and
+conserved, whose computed residual is pure rounding noise. Because the
+iteration contracts by a factor ~ (h/2) |J(z) - J(z_0)| = O(h^2) per iteration,
+the error left in z when it stops is far below rounding, so the step is the
+exact midpoint step to rounding and its symplecticity is not spoilt by a
+systematic iteration error (which would show as a linear energy drift). A step
+that has not converged after ``max_iter`` iterations stops the run with status
+:data:`NOT_CONVERGED`; a residual that stalls within 100 times that bound because of rounding
+is accepted.
+
+State updates use compensated (Kahan) summation, so that rounding does not
+accumulate over 10^6 and more steps.
+
+Output samples inside a step are filled by cubic Hermite interpolation between
+x_n and x_{n+1} with the slopes F(x_n), F(x_{n+1}) (error O(h^4), below the
+method's O(h^2); two extra evaluations, only in steps holding a sample) and
+passed through ``out_map`` (e.g. from canonical momenta back to velocities).
+
+``info`` follows :mod:`spatial_pendulum.integrate.kernels`: (status, accepted
+steps, rhs evaluations, rejected steps = 0); ``stats`` = (jac evaluations,
+Newton iterations).
+
+References
+----------
+.. [1] E. Hairer, C. Lubich, G. Wanner, "Geometric Numerical Integration", 2nd ed.,
+       Springer 2006.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+from numba import types
+
+from spatial_pendulum.integrate.kernels import (
+    JAC_SIGNATURE,
+    NONFINITE,
+    OK,
+    RHS_TYPE,
+    _all_finite,
+)
+
+JAC_TYPE = types.FunctionType(JAC_SIGNATURE)
+
+#: Status: the Newton iteration of a step did not converge within ``max_iter``.
+NOT_CONVERGED = -4
+#: Default iteration tolerances (see the module docstring).
+NEWTON_RTOL = 1e-14
+NEWTON_ATOL = 1e-14
+#: Default cap on Newton iterations per step.
+MAX_ITER = 50
+MIDPOINT_ORDER = 2
+#: A residual that stops decreasing (ratio above this) within STALL_FACTOR * tol
+#: is at the rounding floor and accepted.
+_STALL_RATIO = 0.5
+STALL_FACTOR = 100.0
+
+_f8_1d = types.float64[::1]
+_f8_2d = types.float64[:, ::1]
+_i8_1d = types.int64[::1]
+
+
+@nb.njit(cache=True)
+def _lu_factor(W, piv):
+    """In-place LU factorisation with partial pivoting; False if singular."""
+    n = W.shape[0]
+    for c in range(n):
+        m = c
+        big = abs(W[c, c])
+        for r in range(c + 1, n):
+            if abs(W[r, c]) > big:
+                big = abs(W[r, c])
+                m = r
+        piv[c] = m
+        if big == 0.0 or not math.isfinite(big):
+            return False
+        if m != c:
+            for j in range(n):
+                tmp = W[c, j]
+                W[c, j] = W[m, j]
+                W[m, j] = tmp
+        for r in range(c + 1, n):
+            W[r, c] /= W[c, c]
+            f = W[r, c]
+            for j in range(c + 1, n):
+                W[r, j] -= f * W[c, j]
+    return True
+
+
+@nb.njit(cache=True)
+def _lu_solve(W, piv, b):
+    """Solve W x = b in place (b becomes x) with the factors of :func:`_lu_factor`."""
+    n = W.shape[0]
+    for c in range(n):
+        m = piv[c]
+        if m != c:
+            tmp = b[c]
+            b[c] = b[m]
+            b[m] = tmp
+    for r in range(n):
+        acc = b[r]
+        for j in range(r):
+            acc -= W[r, j] * b[j]
+        b[r] = acc
+    for r in range(n - 1, -1, -1):
+        acc = b[r]
+        for j in range(r + 1, n):
+            acc -= W[r, j] * b[j]
+        b[r] = acc / W[r, r]
+
+
+@nb.njit(
+    types.int64(RHS_TYPE, JAC_TYPE, RHS_TYPE, _f8_1d, _f8_1d, _f8_1d, _f8_1d, types.float64,
+                types.float64, types.int64, types.int64, _f8_1d, _f8_2d, types.int64,
+                types.float64, types.float64, types.int64, _i8_1d, _i8_1d),
+    cache=True,
+)
+def midpoint_chunk(rhs, jac, out_map, x, s, comp, p, t0, h, i_start, i_stop, t_out, y_out, k,
+                   rtol, atol, max_iter, info, stats):
+    """Implicit midpoint steps ``i_start .. i_stop-1`` of size ``h`` from ``t0``.
+
+    Parameters
+    ----------
+    rhs, jac : compiled functions
+        ``rhs(t, x, p, out)`` = F(t, x) and ``jac(t, x, p, out)`` = dF/dx (may be
+        approximate: it only enters the Newton matrix).
+    out_map : compiled function
+        ``out_map(t, x, p, out)`` writes an output sample from the state ``x``.
+    x, s, comp : ndarray, shape (n,)
+        State at step ``i_start``, the last midpoint slope (initially F(t0, x);
+        the predictor) and the Kahan compensation (initially zeros); updated in
+        place, so that chunked calls give bit-identical results.
+    t_out, y_out, k
+        Output times, output rows (shape (len(t_out), m)) and the next index.
+    rtol, atol, max_iter
+        Newton tolerances and iteration cap (see the module docstring).
+    info, stats : int64 arrays
+        (status, steps, rhs evaluations, 0) and (jac evaluations, iterations).
+
+    Returns
+    -------
+    int
+        The next output index.
+    """
+    n = x.size
+    z = np.empty(n)
+    F = np.empty(n)
+    r = np.empty(n)
+    x1 = np.empty(n)
+    fa = np.empty(n)
+    fb = np.empty(n)
+    tmp = np.empty(n)
+    row = np.empty(y_out.shape[1])
+    W = np.empty((n, n))
+    piv = np.empty(n, dtype=np.int64)
+    n_out = t_out.size
+    half = 0.5 * h
+    for i in range(i_start, i_stop):
+        t = t0 + i * h
+        tm = t + half
+        for j in range(n):
+            z[j] = x[j] + half * s[j]
+        jac(tm, z, p, W)
+        stats[0] += 1
+        for a in range(n):
+            for b in range(n):
+                W[a, b] = -half * W[a, b]
+            W[a, a] += 1.0
+        if not _lu_factor(W, piv):
+            info[0] = NONFINITE
+            return k
+        converged = False
+        last = math.inf
+        it = 0
+        while it < max_iter:
+            rhs(tm, z, p, F)
+            info[2] += 1
+            it += 1
+            if not (_all_finite(z) and _all_finite(F)):
+                info[0] = NONFINITE
+                stats[1] += it
+                return k
+            worst = 0.0  # max_j |r_j| / scale_j
+            for j in range(n):
+                r[j] = (z[j] - x[j]) - half * F[j]
+                sc = atol + rtol * (abs(x[j]) + half * abs(F[j]))
+                if sc > 0.0:
+                    q = abs(r[j]) / sc
+                elif r[j] != 0.0:
+                    q = math.inf
+                else:
+                    q = 0.0
+                worst = max(worst, q)
+            if worst <= 1.0 or (worst <= STALL_FACTOR and worst > _STALL_RATIO * last):
+                converged = True
+                break
+            last = worst
+            _lu_solve(W, piv, r)
+            for j in range(n):
+                z[j] -= r[j]
+        stats[1] += it
+        if not converged:
+            info[0] = NOT_CONVERGED
+            return k
+        # x_{n+1} = x_n + h F(z), compensated
+        for j in range(n):
+            inc = h * F[j] - comp[j]
+            tj = x[j] + inc
+            comp[j] = (tj - x[j]) - inc
+            x1[j] = tj
+            s[j] = F[j]
+        t1 = t0 + (i + 1) * h
+        have_slopes = False
+        while k < n_out and t_out[k] <= t1 + 1e-9 * h:
+            u = (t_out[k] - t) / h
+            if u >= 1.0 - 1e-9:
+                out_map(t1, x1, p, row)
+            else:
+                if not have_slopes:
+                    rhs(t, x, p, fa)
+                    rhs(t1, x1, p, fb)
+                    info[2] += 2
+                    have_slopes = True
+                h00 = (1.0 + 2.0 * u) * (1.0 - u) ** 2
+                h10 = u * (1.0 - u) ** 2
+                h01 = u * u * (3.0 - 2.0 * u)
+                h11 = u * u * (u - 1.0)
+                for j in range(n):
+                    tmp[j] = h00 * x[j] + h10 * h * fa[j] + h01 * x1[j] + h11 * h * fb[j]
+                out_map(t + u * h, tmp, p, row)
+            for j in range(row.size):
+                y_out[k, j] = row[j]
+            k += 1
+        for j in range(n):
+            x[j] = x1[j]
+        info[1] += 1
+    info[0] = OK
+    return k
+
+
+@nb.njit(types.void(types.float64, _f8_1d, _f8_1d, _f8_1d), cache=True)
+def identity_map(t, x, p, out):
+    """``out = x``: the output map of a system integrated in its own coordinates."""
+    for j in range(x.size):
+        out[j] = x[j]
