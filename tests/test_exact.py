@@ -1,0 +1,293 @@
+"""The exact reference (Routh reduction to quadratures) against independent
+numerics (DOP853 at rtol = atol = 1e-13 with root-refined events) and against the
+linearisation (small amplitudes, the separatrix asymptotics).
+
+Error budget of the numerical references, used for the tolerances below: DOP853
+at rtol = atol = 1e-13 keeps the global error of these runs (a few periods of
+~1-2 s, |y| ~ 10) below ~1e-11 for moderate amplitudes (measured against the
+exact states; 1e-10 at amplitude 2.6 rad). An event time then carries an error
+delta y / |d event/dt| <= 1e-11 s (the events' rates, |phi_ddot| at a turning
+point or |phi_dot| for a full turn, are >= 1). A period measured over m >= 3
+periods is therefore good to ~1e-11 / (3 * 1.4 s) ~ 3e-12 relative; the issue's
+1e-10 leaves a margin of 30.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from helpers import SEED_Y0
+from spatial_pendulum import exact, linear
+from spatial_pendulum.errors import ParameterError, SolverError
+from spatial_pendulum.integrate.solve import simulate
+from spatial_pendulum.model import Model
+from spatial_pendulum.params import PendulumParams
+
+NUM = {"rtol": 1e-13, "atol": 1e-13}
+#: The issue's bound on period and theta advance against the numerics.
+PERIOD_RTOL = 1e-10
+
+
+def _events(model, y0, t_end, event, rate, n_out=4000):
+    """Times and states where ``event(y)`` changes sign, from a DOP853 run,
+    refined by Newton's method on restarts from the sample before (``rate(y)``
+    = d event / dt)."""
+    run = simulate(model, y0, t_end, output_dt=t_end / n_out, **NUM)
+    assert run.success
+    e = np.array([event(y) for y in run.y])
+    times, states = [], []
+    for k in np.nonzero((e[:-1] != 0) & (e[:-1] * e[1:] <= 0))[0]:
+        yk = np.array(run.y[k])
+        h = run.t[k + 1] - run.t[k]
+        s = h * e[k] / (e[k] - e[k + 1])
+        for _ in range(5):
+            ys = np.array(simulate(model, yk, s, t_eval=[s], **NUM).y[-1])
+            s -= event(ys) / rate(ys)
+            assert 0 < s < 2 * h
+        ys = simulate(model, yk, s, t_eval=[s], **NUM).y[-1]
+        times.append(run.t[k] + s)
+        states.append(ys)
+    return np.array(times), np.array(states)
+
+
+def _phi_dot_zeros(model, y0, t_end):
+    return _events(model, y0, t_end, lambda y: y[3], lambda y: model.acceleration(y)[3])
+
+
+LIBRATIONS = {
+    # the seed: two uniform rods, 1 kg 1 m, released from rest at phi = pi/3 (p_theta = 0)
+    "seed": (PendulumParams.uniform_rods(mass1=1.0, length1=1.0, mass2=1.0, length2=1.0),
+             SEED_Y0),
+    # p_theta != 0, phi_dot0 != 0: theta turns while phi librates
+    "p_theta": (PendulumParams.uniform_rods(mass1=1.0, length1=1.0, mass2=1.0, length2=1.0),
+                (0.2, 0.5, 2.0, 0.3)),
+    # the paper's inertia model (eq. 7), unequal rods
+    "paper_inertia": (PendulumParams.uniform_rods(mass1=0.7, length1=0.45, mass2=0.3,
+                                                  length2=0.6, inertia_model="paper"),
+                      (0.0, -1.2, 1.5, -2.0)),
+}
+
+
+@pytest.mark.parametrize("case", sorted(LIBRATIONS))
+def test_libration_period_and_theta_advance_match_phi_dot_zero_crossings(case):
+    params, y0 = LIBRATIONS[case]
+    o = exact.orbit(params, y0)
+    assert o.motion == "libration"
+    m = 3
+    times, states = _phi_dot_zeros(Model(params), y0, (m + 0.75) * o.period)
+    # phi_dot vanishes twice per period, alternately at b and a; compare the
+    # crossings 2m apart (the same turning point), m periods later
+    assert len(times) >= 2 * m + 1
+    T_num = (times[2 * m] - times[0]) / m
+    assert T_num == pytest.approx(o.period, rel=PERIOD_RTOL)
+    adv_num = (states[2 * m, 0] - states[0, 0]) / m
+    assert abs(adv_num - o.theta_advance) <= PERIOD_RTOL * max(1.0, abs(o.theta_advance))
+    # the crossings sit at the turning points
+    a, b = o.phi_turning_points
+    assert {round(float(v), 9) for v in states[:2, 1]} == {round(a, 9), round(b, 9)}
+
+
+def test_seed_case_is_symmetric_and_theta_returns():
+    """From rest with p_theta = 0, U is even in phi: turning points -+pi/3 and
+    theta_dot = -B phi_dot / A integrates to zero over a period (B/A is even)."""
+    params, y0 = LIBRATIONS["seed"]
+    o = exact.orbit(params, y0)
+    a, b = o.phi_turning_points
+    assert b == y0[1]
+    assert a == pytest.approx(-math.pi / 3, abs=4e-16)
+    assert o.p_theta == 0.0
+    assert abs(o.theta_advance) <= 1e-15
+
+
+@pytest.mark.parametrize("direction", [1, -1])
+def test_rotation_period_and_theta_advance_match_full_turns(direction):
+    params = PendulumParams.uniform_rods(mass1=1.0, length1=1.0, mass2=1.0, length2=1.0)
+    y0 = (0.1, 0.3, 0.5 * direction, 12.0 * direction)
+    o = exact.orbit(params, y0)
+    assert o.motion == "rotation" and o.direction == direction
+    m = 4
+    model = Model(params)
+    # phi passes phi0 + 2 pi k direction: crossings of sin((phi - phi0) / 2)
+    times, states = _events(
+        model, y0, (m + 0.5) * o.period,
+        lambda y: math.sin(0.5 * (y[1] - y0[1])),
+        lambda y: 0.5 * math.cos(0.5 * (y[1] - y0[1])) * y[3])
+    assert len(times) >= m
+    T_num = (times[m - 1] - times[0]) / (m - 1)
+    assert T_num == pytest.approx(o.period, rel=PERIOD_RTOL)
+    assert times[0] == pytest.approx(o.period, rel=PERIOD_RTOL)
+    adv_num = (states[m - 1, 0] - states[0, 0]) / (m - 1)
+    assert adv_num == pytest.approx(o.theta_advance, rel=PERIOD_RTOL)
+
+
+@pytest.mark.parametrize("y0", [(0.2, 0.5, 2.0, 0.3), (0.1, 0.3, -0.5, -12.0),
+                                (0.0, 0.4, 3.0, 0.0), (1.0, -2.0, -1.0, 4.0)])
+def test_state_on_a_grid_matches_dop853(seed_params, y0):
+    """phi(t), theta(t) by inverting the quadrature, over 3 periods at unordered
+    times. What remains is DOP853's error: it falls tenfold with its tolerance
+    (1e-12 -> 1e-13; measured <= 1e-10 at 1e-13 on the fastest case, a libration
+    of amplitude 2.6 rad), so the exact states are better than that."""
+    o = exact.orbit(seed_params, y0)
+    t = np.linspace(0.0, 3.0 * o.period, 61)
+    perm = np.random.default_rng(3).permutation(t.size)
+    ye = o.state(t[perm])
+    err = {}
+    for tol in (1e-12, 1e-13):
+        run = simulate(seed_params, y0, t[-1], t_eval=t, rtol=tol, atol=tol)
+        err[tol] = np.abs(ye - run.y[perm]).max()
+    assert err[1e-13] <= 2e-10
+    assert err[1e-12] / err[1e-13] >= 5
+    # at t = 0 only the rounding of the inversion remains
+    assert np.allclose(o.state(0.0)[0], y0, rtol=0, atol=1e-13)
+
+
+def test_state_at_long_and_negative_times_uses_the_period(seed_params):
+    o = exact.orbit(seed_params, (0.2, 0.5, 2.0, 0.3))
+    t = np.array([0.37, 0.37 + 1000 * o.period, -0.37])
+    s = o.state(t)
+    assert np.allclose(s[1, 1:], s[0, 1:], rtol=0, atol=1e-11)  # phi and rates periodic
+    assert s[1, 0] - s[0, 0] == pytest.approx(1000 * o.theta_advance, rel=1e-13)
+    back = simulate(seed_params, s[2], 0.37, t_eval=[0.37], **NUM).y[-1]
+    assert np.allclose(back, o.y0, rtol=0, atol=1e-11)
+
+
+def test_reduced_formulas_hold_along_a_numerical_trajectory(seed_params):
+    """phi_dot^2 = f(phi) with f = 2 (E - V - p^2/(2A)) / (C - B^2/A) and
+    p_theta = A theta_dot + B phi_dot along a DOP853 run (both to its error
+    budget, 1e-11; energies ~10 J)."""
+    y0 = (0.2, 0.5, 2.0, 0.3)
+    run = simulate(seed_params, y0, 3.0, output_dt=0.05, **NUM)
+    red = exact.Reduction(seed_params, float(run.p_theta[0]))
+    f = red.phi_dot_squared(run.phi, float(run.energy[0]))
+    assert np.abs(f - run.phi_dot**2).max() <= 1e-10
+    T = red.terms(run.phi)
+    p = T[:, 0] * run.theta_dot + T[:, 1] * run.phi_dot
+    assert np.abs(p - red.p_theta).max() <= 1e-11  # the DOP853 budget
+    # U = V + p^2 / (2A) and U' from the generated equations, against differences
+    h = 1e-6
+    dU = (red.effective_potential(run.phi + h) - red.effective_potential(run.phi - h)) / (2 * h)
+    assert np.abs(dU - T[:, 5]).max() <= 1e-7
+
+
+@pytest.mark.parametrize("inertia_model", ["full", "paper"])
+def test_small_amplitude_period_is_the_normal_mode_period(inertia_model):
+    """T(eps) = T0 (1 + c eps^2 + O(eps^4)) with T0 = 2 pi / omega, omega from
+    the linearisation about the hanging equilibrium. The quadrature keeps its
+    relative accuracy at small amplitudes (no energy differences), so at
+    eps = 1e-6 T/T0 - 1 = c eps^2 ~ 5e-13; and the deviation scales as eps^2."""
+    params = PendulumParams.uniform_rods(mass1=0.8, length1=0.6, mass2=1.3, length2=0.9,
+                                         inertia_model=inertia_model)
+    lin = linear.normal_modes(params)
+    assert lin.kinds == ("neutral", "oscillatory")
+    T0 = 2 * math.pi / lin.frequencies[1]
+    dev = {eps: exact.orbit(params, (0.0, eps, 0.0, 0.0)).period / T0 - 1
+           for eps in (1e-6, 1e-3, 2e-3)}
+    assert abs(dev[1e-6]) <= 1e-12
+    # quadratic: dev(2 eps) / dev(eps) = 4 (1 + O(eps^2)), eps = 1e-3
+    assert dev[2e-3] / dev[1e-3] == pytest.approx(4.0, rel=1e-4)
+    # the same limit with phi_dot0 != 0 and p_theta = 0 (theta_dot0 = -B phi_dot0 / A)
+    A, B = Model(params).mass_matrix(0.0)[0]
+    o = exact.orbit(params, (0.0, 0.0, -B * 1e-6 / A, 1e-6))
+    assert o.p_theta == pytest.approx(0.0, abs=1e-21)
+    assert o.period / T0 - 1 == pytest.approx(0.0, abs=1e-12)
+
+
+def test_period_near_the_separatrix_grows_with_the_saddle_rate(seed_params):
+    """Near the separatrix of the inverted equilibrium (p_theta = 0) a libration
+    passes the saddle twice per period and each passage lasts (1/lambda)
+    ln(1/delta) + const, lambda the growth rate of the linearisation there:
+    T(delta / 100) - T(delta) -> 2 ln(100) / lambda, with corrections
+    O(delta ln delta); a rotation passes once."""
+    lam = linear.linearize(seed_params, linear.equilibria(seed_params)[-1]).growth_rates.max()
+    model = Model(seed_params)
+    A, B = model.mass_matrix(0.0)[0]
+    red = exact.Reduction(seed_params, 0.0)
+    gap = float(red.effective_potential(math.pi)[0] - red.effective_potential(0.0)[0])
+    D0 = model.mass_matrix(0.0)[1, 1] - B * B / A
+
+    def period(delta):  # energy E = U(pi) (1 - delta) relative to U(0)
+        v = math.sqrt(2 * gap * (1 - delta) / D0)
+        return exact.orbit(seed_params, (0.0, 0.0, -B * v / A, v))
+
+    lib = [period(d) for d in (1e-6, 1e-8)]
+    rot = [period(d) for d in (-1e-6, -1e-8)]
+    assert [o.motion for o in lib + rot] == ["libration"] * 2 + ["rotation"] * 2
+    assert (lib[1].period - lib[0].period) * lam / (2 * math.log(100)) == pytest.approx(
+        1.0, rel=1e-4)
+    assert (rot[1].period - rot[0].period) * lam / math.log(100) == pytest.approx(1.0, rel=1e-4)
+
+
+def test_separatrix_is_refused_with_infinite_period(seed_params):
+    model = Model(seed_params)
+    A, B = model.mass_matrix(0.0)[0]
+    red = exact.Reduction(seed_params, 0.0)
+    gap = float(red.effective_potential(math.pi)[0] - red.effective_potential(0.0)[0])
+    D0 = model.mass_matrix(0.0)[1, 1] - B * B / A
+    v = math.sqrt(2 * gap / D0)
+    with pytest.raises(exact.SeparatrixError, match=r"separatrix.*period is infinite"):
+        exact.orbit(seed_params, (0.0, 0.0, -B * v / A, v))
+
+
+def test_equilibria_at_rest(seed_params):
+    hang = exact.orbit(seed_params, (0.3, 0.0, 0.0, 0.0))
+    inv = exact.orbit(seed_params, (0.3, math.pi, 0.0, 0.0))
+    assert (hang.motion, hang.stable, hang.period) == ("equilibrium", True, None)
+    assert (inv.motion, inv.stable) == ("equilibrium", False)
+    assert np.array_equal(hang.state([0.0, 5.0]), [[0.3, 0.0, 0.0, 0.0]] * 2)
+
+
+def test_steady_conical_rotation_is_an_equilibrium_of_the_reduced_system(seed_params):
+    """With theta_dot != 0 and phi fixed where U'(phi) = 0 (p_theta = A theta_dot):
+    rod 2 stays at phi while the arm turns uniformly."""
+    from scipy.optimize import brentq
+
+    model = Model(seed_params)
+    phi = 0.6
+
+    def phi_ddot(w):
+        return model.acceleration(np.array([0.0, phi, w, 0.0]))[3]
+
+    w = brentq(phi_ddot, 1.0, 30.0, xtol=1e-15)
+    o = exact.orbit(seed_params, (0.0, phi, w, 0.0))
+    assert o.motion == "equilibrium" and o.mean_theta_rate == w
+    run = simulate(seed_params, o.y0, 5.0, t_eval=[5.0], **NUM)
+    assert np.allclose(run.y[-1], o.state(5.0)[0], rtol=0, atol=1e-9)
+
+
+def test_tilted_axis_is_refused_but_g0_is_reducible():
+    tilted = PendulumParams.uniform_rods(mass1=1, length1=1, mass2=1, length2=1, tilt=0.3)
+    with pytest.raises(ParameterError, match=r"tilt = 0.*p_theta is not conserved"):
+        exact.orbit(tilted, (0.0, 0.5, 0.0, 0.0))
+    free = PendulumParams.uniform_rods(mass1=1, length1=1, mass2=1, length2=1, tilt=0.3, g=0.0)
+    o = exact.orbit(free, (0.0, 0.5, 1.0, 2.0))
+    t = np.linspace(0, 2 * o.period, 9)
+    run = simulate(free, o.y0, t[-1], t_eval=t, **NUM)
+    assert np.abs(o.state(t) - run.y).max() <= 5e-11
+    assert exact.orbit(free, (0.0, 0.5, 0.0, 0.0)).motion == "equilibrium"
+
+
+def test_inertia_models_give_different_periods():
+    full = PendulumParams.uniform_rods(mass1=1, length1=1, mass2=1, length2=1)
+    paper = full.with_inertia_model("paper")
+    y0 = (0.0, 0.5, 2.0, 0.0)
+    assert exact.orbit(full, y0).period != pytest.approx(exact.orbit(paper, y0).period,
+                                                         rel=1e-3)
+
+
+def test_trajectory_is_a_labelled_exact_run(seed_params):
+    o = exact.orbit(seed_params, SEED_Y0)
+    traj = o.trajectory(np.linspace(0, 10, 101))
+    assert traj.method == "exact" and traj.success and traj.nfev == 0
+    # invariants of the exact states: rounding of energies ~5 J
+    assert traj.energy_drift <= 1e-13 * 5
+    assert traj.p_theta_drift <= 1e-14
+    assert o.summary() == {"motion": "libration", "period": o.period,
+                           "phi_turning_points": list(o.phi_turning_points),
+                           "theta_advance_per_period": o.theta_advance}
+
+
+@pytest.mark.parametrize("bad", [(0.0, 1.0, 2.0), (0.0, math.nan, 0.0, 0.0), "abcd"])
+def test_bad_initial_states_are_refused(seed_params, bad):
+    with pytest.raises(SolverError, match="y0 must be 4"):
+        exact.orbit(seed_params, bad)
