@@ -75,7 +75,7 @@ RESULT_KEYS = ("meta", "machine", "rk4", "rk4_diagnosis", "dop853", "cli", "pape
                "summary")
 
 FULL = {"rk4_steps": 1_000_000, "rk4_repeat": 7, "dop_t_end": 10.0, "dop_repeat": 15,
-        "scipy_repeat": 3, "cli_steps": 50_000_000, "cli_repeat": 3, "paper_repeat": 3,
+        "scipy_repeat": 5, "cli_steps": 50_000_000, "cli_repeat": 3, "paper_repeat": 3,
         "version_repeat": 7}
 QUICK = {"rk4_steps": 100_000, "rk4_repeat": 2, "dop_t_end": 1.0, "dop_repeat": 3,
          "scipy_repeat": 1, "cli_steps": 1_000_000, "cli_repeat": 1, "paper_repeat": 0,
@@ -83,8 +83,11 @@ QUICK = {"rk4_steps": 100_000, "rk4_repeat": 2, "dop_t_end": 1.0, "dop_repeat": 
 
 
 # ----------------------------------------------------------------- helpers
+_T0 = time.perf_counter()
+
+
 def log(msg: str) -> None:
-    print(msg, file=sys.stderr, flush=True)
+    print(f"[{time.perf_counter() - _T0:6.1f} s] {msg}", file=sys.stderr, flush=True)
 
 
 def stats(values: list[float]) -> dict[str, Any]:
@@ -171,13 +174,16 @@ def c_header_status() -> str:
 
 
 def build_c() -> dict[str, Path]:
-    """``rk4`` (the baseline) and ``rk4_indirect`` (diagnostic: the right-hand side
-    called through an opaque function pointer, as a numba kernel calls it)."""
+    """``rk4`` (the baseline) and two diagnostic builds: ``rk4_indirect`` (the
+    right-hand side called through an opaque function pointer, as a numba kernel calls
+    it) and ``rk4_no_sincos`` (sin and cos of one angle not merged into one ``sincos``
+    call, which gcc does and numba does not)."""
     if shutil.which("gcc") is None:
         raise SystemExit("benchmarks: gcc not found; the C baseline needs it")
     BUILD.mkdir(parents=True, exist_ok=True)
     exes = {}
-    for name, extra in (("rk4", ()), ("rk4_indirect", ("-DSP_INDIRECT",))):
+    for name, extra in (("rk4", ()), ("rk4_indirect", ("-DSP_INDIRECT",)),
+                        ("rk4_no_sincos", ("-fno-builtin-sin", "-fno-builtin-cos"))):
         exe = BUILD / name
         proc = subprocess.run(["gcc", *CFLAGS, *extra, "-o", str(exe), str(HERE / "rk4.c"),
                                "-lm"], capture_output=True, text=True)
@@ -191,6 +197,37 @@ def c_args(exe: Path, n_steps: int, h: float, out_every: int, p: tuple[float, ..
 
 
 # ------------------------------------------------------------ 1. RK4 step
+def _dop853_unrolled_source(K: Any) -> str | None:
+    """``dop853_chunk`` with n = 4 and the stage sums written out with the tableau's
+    non-zero coefficients as literals (what a generated step would be); None if the
+    kernel's source no longer has the expected loops. Skipping a zero coefficient
+    changes no finite result, so this variant is bit-identical to the kernel."""
+    src = textwrap.dedent(inspect.getsource(K.dop853_chunk.py_func))
+    src = src[src.index("def "):]
+    A, B, C, E3, E5, NS = K._A, K._B, K._C, K._E3, K._E5, K._NS
+    i12, i16 = " " * 12, " " * 16
+    stages = (f"{i12}for s in range(1, _NS):\n{i16}for j in range(n):\n{i16}    acc = 0.0\n"
+              f"{i16}    for r in range(s):\n{i16}        acc += _A[s, r] * K[r, j]\n"
+              f"{i16}    ytmp[j] = y[j] + hh * acc\n{i16}rhs(t + _C[s] * hh, ytmp, p, K[s])\n")
+    sol = (f"{i12}for j in range(n):\n{i16}acc = 0.0\n{i16}for r in range(_NS):\n"
+           f"{i16}    acc += _B[r] * K[r, j]\n{i16}y_new[j] = y[j] + hh * acc\n")
+    err = (f"{i16}for r in range(_NS + 1):\n{i16}    a5 += _E5[r] * K[r, j]\n"
+           f"{i16}    a3 += _E3[r] * K[r, j]\n")
+    if not all(x in src for x in (stages, sol, err, "n = y.size")):
+        return None
+
+    def comb(coef: Any, count: int) -> str:
+        return " + ".join(f"{coef[r]!r} * K[{r}, j]" for r in range(count) if coef[r] != 0.0)
+
+    new_stages = "".join(
+        f"{i12}for j in range(4):\n{i16}ytmp[j] = y[j] + hh * ({comb(A[s], s)})\n"
+        f"{i12}rhs(t + {C[s]!r} * hh, ytmp, p, K[{s}])\n" for s in range(1, NS))
+    new_sol = f"{i12}for j in range(4):\n{i16}y_new[j] = y[j] + hh * ({comb(B, NS)})\n"
+    new_err = f"{i16}a5 = {comb(E5, NS + 1)}\n{i16}a3 = {comb(E3, NS + 1)}\n"
+    return (src.replace(stages, new_stages).replace(sol, new_sol).replace(err, new_err)
+            .replace("n = y.size", "n = 4"))
+
+
 def numba_variants(model: Any) -> dict[str, Callable[..., Any]]:
     """Diagnostic re-compilations of ``rk4_chunk`` (not cached, not part of the
     package): each changes one thing so that its cost can be measured."""
@@ -209,6 +246,12 @@ def numba_variants(model: Any) -> dict[str, Callable[..., Any]]:
             out[name] = nb.njit(kernel.nopython_signatures[0])(ns[kernel.__name__])
     # the right-hand side without ZeroDivisionError checks (det > 0 is validated)
     out["rhs_numpy_errors"] = nb.njit(K.RHS_SIGNATURE, error_model="numpy")(eq.rhs)
+    unrolled = _dop853_unrolled_source(K)
+    if unrolled is not None:
+        ns = dict(vars(K))
+        exec(compile(unrolled, "<dop853_unrolled>", "exec"), ns)
+        out["dop853_unrolled"] = nb.njit(K.dop853_chunk.nopython_signatures[0])(
+            ns["dop853_chunk"])
     # the ideal: state in scalars, the right-hand side inlined (no arrays, no call)
     rsrc = textwrap.dedent(inspect.getsource(eq.rhs))
     names = ("theta", "phi", "theta_dot", "phi_dot")
@@ -220,9 +263,9 @@ def numba_variants(model: Any) -> dict[str, Callable[..., Any]]:
                 "(c * f0 - b * f1) / det, (a * f1 - b * f0) / det)\n")
         ns = {"math": math}
         exec(compile(rsrc, "<rhs, scalar>", "exec"), ns)
-        rhs_s = nb.njit(inline="always")(ns["rhs_s"])
+        rhs_s = nb.njit(inline="always", error_model="numpy")(ns["rhs_s"])
 
-        @nb.njit
+        @nb.njit(error_model="numpy")
         def rk4_scalar(y, p, h, n):  # pragma: no cover - compiled
             pt = (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11],
                   p[12], p[13])
@@ -292,6 +335,7 @@ def bench_rk4(cfg: dict[str, Any], exes: dict[str, Path], model: Any,
         "package_kernel": kernel_call(K.rk4_chunk, model.rhs),
         "c": c_run(exes["rk4"]),
         "c_indirect_call": c_run(exes["rk4_indirect"]),
+        "c_no_sincos": c_run(exes["rk4_no_sincos"]),
     }
     if "rk4_n4" in variants:
         cases["kernel_n4"] = kernel_call(variants["rk4_n4"], model.rhs)
@@ -305,7 +349,7 @@ def bench_rk4(cfg: dict[str, Any], exes: dict[str, Path], model: Any,
             fn(y, p, h, n)
             return y
         cases["numba_scalar_inlined"] = scalar
-    for run in cases.values():  # compile / warm up (not timed)
+    for run in cases.values():  # warm up (not timed)
         run()
     wall: dict[str, list[float]] = {k: [] for k in cases}
     cpu: dict[str, list[float]] = {k: [] for k in cases}
@@ -415,7 +459,7 @@ def bench_dop853(cfg: dict[str, Any], model: Any,
             info = np.zeros(4, dtype=np.int64)
             kernel(f_rhs, y, f, p, 0.0, h, t_end, tol, tol, 10**9, grid, y_out, 1, info,
                    np.zeros(2))
-            return info
+            return y_out
         return run
 
     cases: dict[str, Callable[[], Any]] = {
@@ -429,22 +473,27 @@ def bench_dop853(cfg: dict[str, Any], model: Any,
     if "dop853_n4" in variants:
         cases["kernel_n4_rhs_numpy_errors"] = raw_kernel(variants["dop853_n4"],
                                                          variants["rhs_numpy_errors"])
+    if "dop853_unrolled" in variants:
+        cases["kernel_unrolled_rhs_numpy_errors"] = raw_kernel(variants["dop853_unrolled"],
+                                                               variants["rhs_numpy_errors"])
     repeat = {k: cfg["scipy_repeat"] if k.startswith("scipy") else cfg["dop_repeat"]
               for k in cases}
     for run in cases.values():
         run()
     times: dict[str, list[float]] = {k: [] for k in cases}
     last: dict[str, Any] = {}
+    wall: dict[str, list[float]] = {k: [] for k in cases}
     for r in range(max(repeat.values())):
         for name, run in cases.items():
             if r < repeat[name]:
-                t0 = time.perf_counter()
+                w0, c0 = time.perf_counter(), time.process_time()
                 last[name] = run()
-                times[name].append(time.perf_counter() - t0)
+                times[name].append(time.process_time() - c0)
+                wall[name].append(time.perf_counter() - w0)
     out: dict[str, Any] = {
         "case": f"seed case, rtol = atol = {tol}, t_end = {t_end} s, 101 output samples",
         "t_end": t_end,
-        "statistic": "min over rounds of wall time of the whole call",
+        "statistic": "min over rounds of the CPU time of the whole call (wall in wall_seconds)",
         "reference": {"rtol": ref_tol, "steps": ref.nsteps,
                       "self_error_bound": float(np.max(np.abs(ref.y - ref10.y)))},
     }
@@ -453,7 +502,8 @@ def bench_dop853(cfg: dict[str, Any], model: Any,
                  "scipy_compiled_rhs"):
         res = last[name]
         y = res.y if name == "package" else res.y.T
-        out[name] = {"seconds": stats(times[name]), "nfev": int(res.nfev),
+        out[name] = {"seconds": stats(times[name]), "wall_seconds": stats(wall[name]),
+                     "nfev": int(res.nfev),
                      "us_per_step": min(times[name]) / nsteps * 1e6,
                      "max_abs_error_vs_reference": float(np.max(np.abs(y - ref.y)))}
     out["package"]["nsteps"] = nsteps
@@ -463,12 +513,26 @@ def bench_dop853(cfg: dict[str, Any], model: Any,
     speedup = min(out[n]["speedup_of_package"]
                   for n in ("scipy_python_rhs", "scipy_model_acceleration"))
     fixed = min(times["package_one_step"])
+    # one call of a compiled kernel that takes a first-class function, on no data:
+    # numba resolves the function's address in Python on every such call
+    no_rows, no_out = np.empty((0, 4)), np.empty(0)
+    energy = model.invariants["energy"]
+    dispatch = []
+    for _ in range(50):
+        t0 = time.process_time()
+        K.evaluate_scalar(energy, no_rows, p, no_out)
+        dispatch.append(time.process_time() - t0)
     out["diagnosis"] = {
         "simulate_fixed_seconds": fixed,
-        "note": "simulate_fixed_seconds: simulate over 1e-9 s (one step); kernel_*: "
-                "initial step + one dop853_chunk call, us per accepted step",
+        "first_class_call_seconds": min(dispatch),
+        "note": "simulate_fixed_seconds: simulate over 1e-9 s (one step); "
+                "first_class_call_seconds: evaluate_scalar(energy, <0 rows>) from Python, "
+                "the cost of one kernel call with a function argument (simulate makes 4); "
+                "kernel_*: initial step + one dop853_chunk call, us per accepted step",
         **{f"{k}_us_per_step": min(times[k]) / nsteps * 1e6 for k in cases
            if k.startswith("kernel")},
+        **{f"{k}_max_abs_diff_vs_kernel": float(np.max(np.abs(last[k] - last["kernel"])))
+           for k in cases if k.startswith("kernel_")},
     }
     out.update({
         "speedup": speedup,
@@ -614,7 +678,7 @@ def table(res: dict[str, Any]) -> str:
         ("RK4, ns per step (CPU, min)",
          f"{rk4['package_ns_per_step']:.1f} ns", f"C -O3: {rk4['c_ns_per_step']:.1f} ns",
          f"{rk4['ratio']:.2f}x", "<= 1.2x", ok(rk4["meets_target"])),
-        (f"DOP853 rtol = atol = 1e-12, {dop['t_end']:g} s (wall, min)",
+        (f"DOP853 rtol = atol = 1e-12, {dop['t_end']:g} s (CPU, min)",
          f"{dop['package']['seconds']['min'] * 1e3:.2f} ms",
          f"scipy DOP853, plain-Python rhs: {dop['scipy_python_rhs']['seconds']['min'] * 1e3:.1f}"
          f" ms; `Model.acceleration`: "
@@ -643,9 +707,10 @@ def diagnosis_table(diag: dict[str, Any]) -> str:
         "package_kernel": "package: `rk4_chunk` called directly",
         "kernel_n4": "`rk4_chunk` with `n = 4` instead of `n = y.size`",
         "kernel_n4_rhs_numpy_errors": "... and the rhs compiled with `error_model=\"numpy\"`",
-        "numba_scalar_inlined": "numba, scalar state, rhs inlined (no arrays, no call)",
+        "numba_scalar_inlined": "numba, scalar state, rhs inlined, `error_model=\"numpy\"`",
         "c": "C -O3 (the baseline; rhs inlined by gcc)",
         "c_indirect_call": "C -O3, rhs through an opaque function pointer",
+        "c_no_sincos": "C -O3, `-fno-builtin-sin -fno-builtin-cos` (no `sincos` merging)",
     }
     rows = ["| variant | ns/step (CPU, min) | ns/step (CPU, median) | / C |", "|---|---|---|---|"]
     for name, v in diag["variants"].items():
@@ -665,6 +730,7 @@ def main(argv: list[str] | None = None) -> int:
     t_start = time.perf_counter()
     if not CLI.exists():
         raise SystemExit(f"benchmarks: {CLI} not found; install the package into this venv")
+    log("checking benchmarks/pendulum_rhs.h against the derivation; building the C baseline")
     header = c_header_status()
     exes = build_c()
 
@@ -693,6 +759,7 @@ def main(argv: list[str] | None = None) -> int:
         res["dop853"] = bench_dop853(cfg, model, variants)
         res["cli"] = bench_cli(cfg, exes, model, tmp)
         res["paper"] = bench_paper(cfg, tmp)
+        log("version")
         res["version"] = bench_version(cfg)
     res["machine"]["loadavg_end"] = list(os.getloadavg())
     flags = {k: res[k]["meets_target"] for k in ("rk4", "dop853", "cli", "paper", "version")}
