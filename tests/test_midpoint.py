@@ -1,0 +1,206 @@
+"""The implicit midpoint kernel and the canonical form of the pendulum."""
+
+import itertools
+import math
+
+import numba as nb
+import numpy as np
+import pytest
+
+from helpers import SEED_Y0
+from spatial_pendulum import exact, hamiltonian
+from spatial_pendulum.integrate import midpoint as MP
+from spatial_pendulum.integrate import solve
+from spatial_pendulum.integrate.kernels import JAC_SIGNATURE, RHS_SIGNATURE
+from spatial_pendulum.integrate.solve import simulate
+from spatial_pendulum.model import Model
+from spatial_pendulum.model import jac as y_jac
+from spatial_pendulum.model import rhs as y_rhs
+from spatial_pendulum.params import PendulumParams
+
+#: Symplectic form in x = (q, p).
+J2 = np.block([[np.zeros((2, 2)), np.eye(2)], [-np.eye(2), np.zeros((2, 2))]])
+
+
+@nb.njit(RHS_SIGNATURE)
+def _osc_rhs(t, x, p, out):
+    out[0] = x[1]
+    out[1] = -x[0]
+
+
+@nb.njit(JAC_SIGNATURE)
+def _osc_jac(t, x, p, out):
+    out[0, 0] = 0.0
+    out[0, 1] = 1.0
+    out[1, 0] = -1.0
+    out[1, 1] = 0.0
+
+
+def _run(rhs, jac, x0, h, n, p, *, chunks=(None,), out_map=MP.identity_map, max_iter=MP.MAX_ITER):
+    """n steps of size h with the kernel, in the given chunks; returns the final
+    state, info, stats and the samples at every step end."""
+    x = np.array(x0, dtype=float)
+    s = np.empty(x.size)
+    rhs(0.0, x, p, s)
+    comp = np.zeros(x.size)
+    t_out = h * np.arange(1, n + 1)
+    y_out = np.empty((n, x.size))
+    info = np.zeros(4, dtype=np.int64)
+    stats = np.zeros(2, dtype=np.int64)
+    k = 0
+    edges = [0, *[c for c in chunks if c is not None], n]
+    for i0, i1 in itertools.pairwise(edges):
+        k = MP.midpoint_chunk(rhs, jac, out_map, x, s, comp, p, 0.0, h, i0, i1, t_out, y_out, k,
+                              MP.NEWTON_RTOL, MP.NEWTON_ATOL, max_iter, info, stats)
+    return x, info, stats, y_out[:k]
+
+
+def test_oscillator_is_the_exact_cayley_rotation():
+    """For x' = J x the midpoint step is the Cayley transform, a rotation by
+    2 atan(h/2) exactly: |x| is conserved to rounding (a quadratic invariant) and
+    the phase after n steps is n 2 atan(h/2). Rounding over 10^5 steps with
+    compensated summation: ~sqrt(n) eps ~ 1e-13."""
+    h, n = 0.01, 100_000
+    x, info, stats, ys = _run(_osc_rhs, _osc_jac, [1.0, 0.0], h, n, np.zeros(1))
+    assert info[0] == MP.OK and info[1] == n
+    r = np.hypot(ys[:, 0], ys[:, 1])
+    assert np.abs(r - 1.0).max() <= 1e-13
+    ang = n * 2 * math.atan(h / 2)
+    assert np.allclose(x, [math.cos(ang), -math.sin(ang)], rtol=0, atol=1e-12)
+    # a linear problem with the exact Jacobian: Newton converges in one iteration
+    # (plus the iteration that verifies it)
+    assert stats[1] <= 2 * n and stats[0] == n
+
+
+def test_chunks_do_not_change_a_bit(seed_params):
+    p = np.array(seed_params.vector)
+    x0 = np.empty(4)
+    hamiltonian.to_canonical(0.0, np.array([0.1, 0.9, 0.5, -1.0]), p, x0)
+    one = _run(hamiltonian.rhs, hamiltonian.jac, x0, 1e-3, 3000, p)
+    three = _run(hamiltonian.rhs, hamiltonian.jac, x0, 1e-3, 3000, p, chunks=(7, 1234))
+    assert np.array_equal(one[0], three[0]) and np.array_equal(one[3], three[3])
+
+
+def test_canonical_field_is_the_hamiltonian_vector_field(asym_params):
+    """dx/dt = J grad H(x) with H = p^T M^-1 p / 2 + V, against central
+    differences of H (step 1e-5: truncation ~1e-10 * |H'''|, rounding ~1e-11)."""
+    p = np.array(asym_params.vector)
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        y = rng.normal(size=4) * [2, 2, 3, 3]
+        x = np.empty(4)
+        hamiltonian.to_canonical(0.0, y, p, x)
+        back = np.empty(4)
+        hamiltonian.to_state(0.0, x, p, back)
+        assert np.allclose(back, y, rtol=1e-14, atol=1e-14)
+        assert x[2] == pytest.approx(Model(asym_params).p_theta(y), rel=1e-14)
+        F = np.empty(4)
+        hamiltonian.rhs(0.0, x, p, F)
+        grad = np.empty(4)
+        for j in range(4):
+            e = np.zeros(4)
+            e[j] = 1e-5
+            grad[j] = (hamiltonian.hamiltonian(x + e, p) - hamiltonian.hamiltonian(x - e, p)) / 2e-5
+        assert np.allclose(F, J2 @ grad, rtol=1e-8, atol=1e-8)
+        # and q_dot from the field is the velocity of y
+        assert np.allclose(F[:2], y[2:], rtol=1e-14, atol=1e-14)
+
+
+def _step_jacobian(step, x0):
+    D = np.empty((4, 4))
+    for j in range(4):
+        e = np.zeros(4)
+        e[j] = 1e-5
+        D[:, j] = (step(x0 + e) - step(x0 - e)) / 2e-5
+    return D
+
+
+def test_midpoint_is_symplectic_in_canonical_coordinates_only(seed_params):
+    """The one-step map Phi satisfies Phi^T J Phi = J (central differences, step
+    1e-5: error ~1e-10). The same rule applied to y = (q, q_dot) is not
+    symplectic: its defect is O(h^3) (measured 7e-4 at h = 0.025, 8e-2 at
+    h = 0.1) because M depends on phi; hence the canonical form."""
+    p = np.array(seed_params.vector)
+    x0 = np.array([0.3, 0.8, 1.1, -0.4])
+    h = 0.05
+
+    def canonical(x):
+        return _run(hamiltonian.rhs, hamiltonian.jac, x, h, 1, p)[0]
+
+    def velocity_form(x):
+        y = np.empty(4)
+        hamiltonian.to_state(0.0, np.array(x), p, y)
+        y1 = _run(y_rhs, y_jac, y, h, 1, p)[0]
+        x1 = np.empty(4)
+        hamiltonian.to_canonical(0.0, y1, p, x1)
+        return x1
+
+    D = _step_jacobian(canonical, x0)
+    assert np.abs(D.T @ J2 @ D - J2).max() <= 1e-9
+    D = _step_jacobian(velocity_form, x0)
+    assert np.abs(D.T @ J2 @ D - J2).max() >= 1e-3
+
+
+def test_a_converged_step_solves_the_midpoint_equation(asym_params):
+    """x1 - x0 = h F((x0 + x1)/2) to the Newton tolerance (rtol = atol = 1e-14 on
+    the residual of z; |x| ~ 1, so the residual of the step is ~2e-14)."""
+    p = np.array(asym_params.vector)
+    x0 = np.array([0.3, -0.8, 0.4, 0.9])
+    h = 0.02
+    x1 = _run(hamiltonian.rhs, hamiltonian.jac, x0, h, 1, p)[0]
+    F = np.empty(4)
+    hamiltonian.rhs(0.0, 0.5 * (x0 + x1), p, F)
+    assert np.abs(x1 - x0 - h * F).max() <= 1e-13
+
+
+def test_order_two_against_the_exact_solution(seed_params):
+    """Global error at t = 1 s falls by 4 per halving of dt (order 2); ratios
+    within 4 (1 +- 0.05) once dt omega << 1."""
+    y0 = (0.2, 0.5, 2.0, 0.3)
+    ref = exact.orbit(seed_params, y0).state(1.0)[0]
+    err = [np.abs(simulate(seed_params, y0, 1.0, method="midpoint", dt=dt,
+                           output_dt=1.0).y[-1] - ref).max()
+           for dt in (4e-3, 2e-3, 1e-3)]
+    assert err[0] / err[1] == pytest.approx(4.0, rel=0.05)
+    assert err[1] / err[2] == pytest.approx(4.0, rel=0.05)
+
+
+def test_energy_stays_bounded_over_a_million_steps():
+    """The seed case, dt = 1e-3 s, 10^6 steps (~690 periods). A symplectic method
+    keeps the energy error O(dt^2) for all time: its maximum over the last tenth
+    of the run is no larger than over the first tenth (a linear drift would make
+    it ~10 times larger; rounding, a random walk, adds ~sqrt(1e6) eps |E| ~ 3e-13
+    J). The bound is O(dt^2): twice the step gives 4 times the error (the first
+    correction of the modified Hamiltonian, H + dt^2 H_2, dominates; +-5%).
+    p_theta is linear in x, so midpoint conserves it to rounding."""
+    params = PendulumParams.uniform_rods(mass1=1.0, length1=1.0, mass2=1.0, length2=1.0)
+    y0 = (0.0, 1.0, 1.0, 0.0)
+    run = simulate(params, y0, 1000.0, method="midpoint", dt=1e-3, output_dt=0.01)
+    assert run.success and run.nsteps == 10**6
+    dE = np.abs(run.energy - run.energy[0])
+    n = dE.size // 10
+    first, last = dE[:n].max(), dE[-n:].max()
+    assert last <= 1.1 * first + 1e-12
+    coarse = simulate(params, y0, 100.0, method="midpoint", dt=2e-3, output_dt=0.01)
+    assert np.abs(coarse.energy - coarse.energy[0]).max() / first == pytest.approx(4.0,
+                                                                                   rel=0.05)
+    assert run.p_theta_drift <= 1e-12
+    assert run.settings["newton_iterations"] <= 4 * run.nsteps
+
+
+def test_nonconvergence_is_reported(seed_params):
+    p = np.array(seed_params.vector)
+    x0 = np.empty(4)
+    hamiltonian.to_canonical(0.0, np.array(SEED_Y0), p, x0)
+    _, info, _, ys = _run(hamiltonian.rhs, hamiltonian.jac, x0, 0.05, 10, p, max_iter=1)
+    assert info[0] == MP.NOT_CONVERGED and ys.shape[0] == 0
+    assert MP.NOT_CONVERGED in solve._MESSAGES
+
+
+def test_simulate_midpoint_settings_and_validation(seed_params):
+    run = simulate(seed_params, SEED_Y0, 1.0, method="midpoint", dt=0.03, output_dt=0.1)
+    assert run.method == "midpoint" and run.settings["dt_used"] == pytest.approx(1 / 34)
+    assert run.settings["newton_rtol"] == MP.NEWTON_RTOL
+    assert run.t.size == 11 and np.array_equal(run.y[0], SEED_Y0)
+    with pytest.raises(solve.SolverError, match="dt is required by method 'midpoint'"):
+        simulate(seed_params, SEED_Y0, 1.0, method="midpoint")
