@@ -645,7 +645,11 @@ def bench_paper(cfg: dict[str, Any], tmp: Path) -> dict[str, Any]:
     times = []
     for r in range(cfg["paper_repeat"] + 1):
         proc, w, _ = run_process([str(CLI), "paper", "--out", str(tmp / f"paper_{r}")])
-        check(proc, "spatial-pendulum paper")
+        if proc.returncode != 0:  # reported, not fatal: the other figures still stand
+            err = (proc.stderr or proc.stdout).strip().splitlines()
+            log(f"paper: failed (exit {proc.returncode})")
+            return {**base, "status": f"failed (exit {proc.returncode}): "
+                    f"{err[-1] if err else ''}", "meets_target": False}
         if r > 0:
             times.append(w)
     s = stats(times)
