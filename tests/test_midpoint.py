@@ -43,15 +43,17 @@ def _run(rhs, jac, x0, h, n, p, *, chunks=(None,), out_map=MP.identity_map, max_
     s = np.empty(x.size)
     rhs(0.0, x, p, s)
     comp = np.zeros(x.size)
+    W = np.empty((x.size, x.size))
+    piv = np.empty(x.size, dtype=np.int64)
     t_out = h * np.arange(1, n + 1)
     y_out = np.empty((n, x.size))
     info = np.zeros(4, dtype=np.int64)
-    stats = np.zeros(2, dtype=np.int64)
+    stats = np.zeros(3, dtype=np.int64)
     k = 0
     edges = [0, *[c for c in chunks if c is not None], n]
     for i0, i1 in itertools.pairwise(edges):
-        k = MP.midpoint_chunk(rhs, jac, out_map, x, s, comp, p, 0.0, h, i0, i1, t_out, y_out, k,
-                              MP.NEWTON_RTOL, MP.NEWTON_ATOL, max_iter, info, stats)
+        k = MP.midpoint_chunk(rhs, jac, out_map, x, s, comp, W, piv, p, 0.0, h, i0, i1, t_out,
+                              y_out, k, MP.NEWTON_RTOL, MP.NEWTON_ATOL, max_iter, info, stats)
     return x, info, stats, y_out[:k]
 
 
@@ -67,9 +69,9 @@ def test_oscillator_is_the_exact_cayley_rotation():
     assert np.abs(r - 1.0).max() <= 1e-13
     ang = n * 2 * math.atan(h / 2)
     assert np.allclose(x, [math.cos(ang), -math.sin(ang)], rtol=0, atol=1e-12)
-    # a linear problem with the exact Jacobian: Newton converges in one iteration
-    # (plus the iteration that verifies it)
-    assert stats[1] <= 2 * n and stats[0] == n
+    # a linear problem with the exact, constant Jacobian: one Newton matrix for the
+    # whole run, one iteration per step plus the one that verifies it
+    assert stats[1] <= 2 * n and stats[0] == 1
 
 
 def test_chunks_do_not_change_a_bit(seed_params):
@@ -185,7 +187,11 @@ def test_energy_stays_bounded_over_a_million_steps():
     assert np.abs(coarse.energy - coarse.energy[0]).max() / first == pytest.approx(4.0,
                                                                                    rel=0.05)
     assert run.p_theta_drift <= 1e-12
-    assert run.settings["newton_iterations"] <= 4 * run.nsteps
+    # the kept Newton matrix contracts by <= REFRESH_RATIO = 0.01 per iteration:
+    # from the predictor's error, (h^2/2) |dF/dt| ~ 1e-5, to the tolerance 1e-14
+    # takes <= 5 iterations, plus the one that verifies convergence (measured: 4.4
+    # per step on average, one Newton matrix for the whole run)
+    assert run.settings["newton_iterations"] <= 6 * run.nsteps
 
 
 def test_nonconvergence_is_reported(seed_params):

@@ -13,9 +13,12 @@ For the pendulum, ``F`` must therefore be the field in canonical coordinates,
 :func:`spatial_pendulum.hamiltonian.rhs`; the kernel itself is model-agnostic.
 
 Iteration. The nonlinear equation is solved by a simplified Newton iteration
-with the matrix W = I - (h/2) J, J = ``jac`` at the predictor
-z_0 = x_n + (h/2) F(z_{n-1}) (the previous step's midpoint slope), factorised
-once per step. It stops when the residual r = z - x_n - (h/2) F(z) satisfies
+from the predictor z_0 = x_n + (h/2) F(z_{n-1}) (the previous step's midpoint
+slope) with the matrix W = I - (h/2) J, J = ``jac``. W is factorised once and
+kept from step to step while the iteration contracts by REFRESH_RATIO or better
+per iteration; otherwise it is refreshed at the current iterate (at most once
+per step). The iteration stops when the residual r = z - x_n - (h/2) F(z)
+satisfies
 
     |r_j| <= atol + rtol * (|x_{n,j}| + (h/2) |F_j(z)|)    for every component j,
 
@@ -24,13 +27,14 @@ smallest bound that the rounding of r itself cannot prevent; ``atol`` =
 :data:`NEWTON_ATOL` = 1e-14 (in the units of the state; for the pendulum rad and
 kg m^2/s) serves the components that vanish, such as a p_theta that is zero and
 conserved, whose computed residual is pure rounding noise. Because the
-iteration contracts by a factor ~ (h/2) |J(z) - J(z_0)| = O(h^2) per iteration,
-the error left in z when it stops is far below rounding, so the step is the
+iteration contracts by a factor ~ (h/2) |J(z) - J_W| per iteration (J_W the
+Jacobian in W; with a fresh W this is O(h^2) and with a kept one at most
+REFRESH_RATIO), the error left in z when it stops is below rounding, so the step is the
 exact midpoint step to rounding and its symplecticity is not spoilt by a
 systematic iteration error (which would show as a linear energy drift). A step
 that has not converged after ``max_iter`` iterations stops the run with status
 :data:`NOT_CONVERGED`; a residual that stalls within 100 times that bound because of rounding
-is accepted.
+(contraction ratio above 1/2 with a fresh W) is accepted.
 
 State updates use compensated (Kahan) summation, so that rounding does not
 accumulate over 10^6 and more steps.
@@ -42,7 +46,7 @@ passed through ``out_map`` (e.g. from canonical momenta back to velocities).
 
 ``info`` follows :mod:`spatial_pendulum.integrate.kernels`: (status, accepted
 steps, rhs evaluations, rejected steps = 0); ``stats`` = (jac evaluations,
-Newton iterations).
+Newton iterations, 1 once ``W`` holds factors).
 
 References
 ----------
@@ -76,10 +80,13 @@ NEWTON_ATOL = 1e-14
 #: Default cap on Newton iterations per step.
 MAX_ITER = 50
 MIDPOINT_ORDER = 2
-#: A residual that stops decreasing (ratio above this) within STALL_FACTOR * tol
-#: is at the rounding floor and accepted.
+#: A residual that stops decreasing (ratio above this) within STALL_FACTOR times
+#: the tolerance, with a fresh Newton matrix, is at the rounding floor: accepted.
 _STALL_RATIO = 0.5
 STALL_FACTOR = 100.0
+#: The Newton matrix is kept while the residual falls by this factor or more per
+#: iteration, and refreshed otherwise.
+REFRESH_RATIO = 0.01
 
 _f8_1d = types.float64[::1]
 _f8_2d = types.float64[:, ::1]
@@ -135,14 +142,29 @@ def _lu_solve(W, piv, b):
         b[r] = acc / W[r, r]
 
 
+@nb.njit(cache=True)
+def _newton_matrix(jac, tm, z, p, half, W, piv, stats):
+    """W = LU(I - (h/2) jac(z)); False if singular or non-finite."""
+    n = z.size
+    jac(tm, z, p, W)
+    stats[0] += 1
+    for a in range(n):
+        for b in range(n):
+            W[a, b] = -half * W[a, b]
+        W[a, a] += 1.0
+    ok = _lu_factor(W, piv)
+    stats[2] = 1 if ok else 0
+    return ok
+
+
 @nb.njit(
-    types.int64(RHS_TYPE, JAC_TYPE, RHS_TYPE, _f8_1d, _f8_1d, _f8_1d, _f8_1d, types.float64,
-                types.float64, types.int64, types.int64, _f8_1d, _f8_2d, types.int64,
-                types.float64, types.float64, types.int64, _i8_1d, _i8_1d),
+    types.int64(RHS_TYPE, JAC_TYPE, RHS_TYPE, _f8_1d, _f8_1d, _f8_1d, _f8_2d, _i8_1d, _f8_1d,
+                types.float64, types.float64, types.int64, types.int64, _f8_1d, _f8_2d,
+                types.int64, types.float64, types.float64, types.int64, _i8_1d, _i8_1d),
     cache=True,
 )
-def midpoint_chunk(rhs, jac, out_map, x, s, comp, p, t0, h, i_start, i_stop, t_out, y_out, k,
-                   rtol, atol, max_iter, info, stats):
+def midpoint_chunk(rhs, jac, out_map, x, s, comp, W, piv, p, t0, h, i_start, i_stop, t_out,
+                   y_out, k, rtol, atol, max_iter, info, stats):
     """Implicit midpoint steps ``i_start .. i_stop-1`` of size ``h`` from ``t0``.
 
     Parameters
@@ -156,12 +178,16 @@ def midpoint_chunk(rhs, jac, out_map, x, s, comp, p, t0, h, i_start, i_stop, t_o
         State at step ``i_start``, the last midpoint slope (initially F(t0, x);
         the predictor) and the Kahan compensation (initially zeros); updated in
         place, so that chunked calls give bit-identical results.
+    W, piv : ndarray, shapes (n, n) and (n,)
+        The factorised Newton matrix, kept between steps and calls (valid once
+        ``stats[2]`` = 1; pass ``stats[2]`` = 0 initially).
     t_out, y_out, k
         Output times, output rows (shape (len(t_out), m)) and the next index.
     rtol, atol, max_iter
         Newton tolerances and iteration cap (see the module docstring).
     info, stats : int64 arrays
-        (status, steps, rhs evaluations, 0) and (jac evaluations, iterations).
+        (status, steps, rhs evaluations, 0) and (jac evaluations, iterations,
+        W valid).
 
     Returns
     -------
@@ -177,8 +203,6 @@ def midpoint_chunk(rhs, jac, out_map, x, s, comp, p, t0, h, i_start, i_stop, t_o
     fb = np.empty(n)
     tmp = np.empty(n)
     row = np.empty(y_out.shape[1])
-    W = np.empty((n, n))
-    piv = np.empty(n, dtype=np.int64)
     n_out = t_out.size
     half = 0.5 * h
     for i in range(i_start, i_stop):
@@ -186,15 +210,12 @@ def midpoint_chunk(rhs, jac, out_map, x, s, comp, p, t0, h, i_start, i_stop, t_o
         tm = t + half
         for j in range(n):
             z[j] = x[j] + half * s[j]
-        jac(tm, z, p, W)
-        stats[0] += 1
-        for a in range(n):
-            for b in range(n):
-                W[a, b] = -half * W[a, b]
-            W[a, a] += 1.0
-        if not _lu_factor(W, piv):
-            info[0] = NONFINITE
-            return k
+        fresh = False
+        if stats[2] == 0:
+            if not _newton_matrix(jac, tm, z, p, half, W, piv, stats):
+                info[0] = NONFINITE
+                return k
+            fresh = True
         converged = False
         last = math.inf
         it = 0
@@ -217,8 +238,18 @@ def midpoint_chunk(rhs, jac, out_map, x, s, comp, p, t0, h, i_start, i_stop, t_o
                 else:
                     q = 0.0
                 worst = max(worst, q)
-            if worst <= 1.0 or (worst <= STALL_FACTOR and worst > _STALL_RATIO * last):
+            if worst <= 1.0:
                 converged = True
+                break
+            if worst > REFRESH_RATIO * last and not fresh:
+                # slow contraction with a kept matrix: refresh it here
+                if not _newton_matrix(jac, tm, z, p, half, W, piv, stats):
+                    info[0] = NONFINITE
+                    stats[1] += it
+                    return k
+                fresh = True
+            elif worst <= STALL_FACTOR and worst > _STALL_RATIO * last:
+                converged = True  # the rounding floor
                 break
             last = worst
             _lu_solve(W, piv, r)
