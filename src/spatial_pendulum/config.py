@@ -17,13 +17,15 @@ from __future__ import annotations
 import difflib
 import math
 import os
+import re
+import sys
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from spatial_pendulum.errors import ConfigError, ParameterError
-from spatial_pendulum.params import Body1, Body2, PendulumParams
+from spatial_pendulum.params import Body1, Body2, PendulumParams, _half, show
 
 SCHEMA: dict[str, tuple[str, ...]] = {
     "body1": ("mass", "length", "com", "inertia_z"),
@@ -84,41 +86,94 @@ class RunConfig:
 
 def _suggest(key: str, valid: tuple[str, ...]) -> str:
     close = difflib.get_close_matches(key, valid, n=1, cutoff=0.5)
-    hint = f"; did you mean {close[0]!r}?" if close else ""
-    return f"{hint} valid keys: {', '.join(valid)}"
+    if close:
+        return f"; did you mean {close[0]!r}? Valid keys: {', '.join(valid)}"
+    return f"; valid keys: {', '.join(valid)}"
+
+
+def _bare(name: str) -> str:
+    """A TOML name as written bare, or quoted (escapes shown) if it is not a bare key."""
+    return name if re.fullmatch(r"[A-Za-z0-9_-]{1,40}", name) else show(name)
 
 
 def _number(section: str, key: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ConfigError(
-            f"[{section}] {key} must be a number, got {value!r} ({type(value).__name__}); "
+            f"[{section}] {key} must be a number, got {show(value)} ({type(value).__name__}); "
             "expressions are not evaluated"
         )
-    v = float(value)
+    try:
+        v = float(value)
+    except OverflowError:  # an integer beyond 1.8e308
+        raise ConfigError(f"[{section}] {key} must be finite, got {show(value)}") from None
     if not math.isfinite(v):
         raise ConfigError(f"[{section}] {key} must be finite, got {v!r}")
     return v
 
 
-def _check_keys(data: dict[str, Any]) -> None:
+def _check_keys(data: dict[Any, Any]) -> None:
     for section, body in data.items():
+        if not isinstance(section, str):
+            raise ConfigError(f"section names must be strings, got {show(section)}")
         if section not in SCHEMA:
-            raise ConfigError(f"unknown section [{section}]{_suggest(section, tuple(SCHEMA))}")
+            raise ConfigError(
+                f"unknown section [{_bare(section)}]{_suggest(section, tuple(SCHEMA))}"
+            )
         if not isinstance(body, dict):
-            raise ConfigError(f"{section} must be a table [{section}], got {body!r}")
+            raise ConfigError(
+                f"[{section}] must be a table of keys, got {show(body)} ({type(body).__name__})"
+            )
         for key in body:
+            if not isinstance(key, str):
+                raise ConfigError(f"keys in [{section}] must be strings, got {show(key)}")
             if key not in SCHEMA[section]:
                 raise ConfigError(
-                    f"unknown key {key!r} in [{section}]{_suggest(key, SCHEMA[section])}"
+                    f"unknown key {show(key)} in [{section}]{_suggest(key, SCHEMA[section])}"
                 )
     for section, keys in REQUIRED.items():
+        if section not in data:
+            raise ConfigError(f"missing section [{section}] (required keys: {', '.join(keys)})")
         for key in keys:
-            if key not in data.get(section, {}):
+            if key not in data[section]:
                 raise ConfigError(f"missing key {key!r} in [{section}] (required)")
 
 
+def _default_moment(section: str, mass: float, length: float) -> float:
+    """mass * length^2 / 12 of a uniform thin rod (0 where mass or length is invalid,
+    which validation reports by name)."""
+    if not (mass > 0 and length > 0):
+        return 0.0
+    j = mass * length * length / 12.0
+    if not math.isfinite(j):
+        raise ConfigError(
+            f"[{section}] the default moment of inertia mass * length^2 / 12 must be finite, "
+            f"got overflow from mass = {mass!r} kg, length = {length!r} m; give it "
+            "explicitly or choose other units"
+        )
+    return j
+
+
 def from_dict(data: dict[str, Any], source: str = "<dict>") -> RunConfig:
-    """Build a :class:`RunConfig` from parsed TOML data."""
+    """Build a :class:`RunConfig` from parsed TOML data.
+
+    Raises
+    ------
+    ConfigError
+        For every problem: unknown or misspelt keys (with the nearest valid one),
+        values of the wrong type, invalid parameters (the message of
+        :class:`~spatial_pendulum.errors.ParameterError`) or solver settings (of
+        :class:`~spatial_pendulum.errors.SolverError`). Messages are prefixed by
+        ``source`` unless it is the default ``"<dict>"``.
+    """
+    try:
+        return _from_dict(data, source)
+    except ConfigError as exc:
+        if source == "<dict>":
+            raise
+        raise ConfigError(f"{source}: {exc}") from exc
+
+
+def _from_dict(data: dict[str, Any], source: str) -> RunConfig:
     if not isinstance(data, dict):
         raise ConfigError(f"a configuration must be a table, got {type(data).__name__}")
     _check_keys(data)
@@ -126,77 +181,116 @@ def from_dict(data: dict[str, Any], source: str = "<dict>") -> RunConfig:
     b2 = data["body2"]
     model = data.get("model", {})
     inertia_model = model.get("inertia", "full")
-    if inertia_model not in ("full", "paper"):
-        raise ConfigError(f'[model] inertia must be "full" or "paper", got {inertia_model!r}')
+    if not isinstance(inertia_model, str) or inertia_model not in ("full", "paper"):
+        raise ConfigError(
+            f'[model] inertia must be "full" or "paper", got {show(inertia_model)}'
+        )
 
     m1 = _number("body1", "mass", b1["mass"])
     l1 = _number("body1", "length", b1["length"])
-    com1 = _number("body1", "com", b1["com"]) if "com" in b1 else l1 / 2
+    com1 = _number("body1", "com", b1["com"]) if "com" in b1 else _half(l1)
     j1 = (_number("body1", "inertia_z", b1["inertia_z"]) if "inertia_z" in b1
-          else m1 * l1**2 / 12)
+          else _default_moment("body1", m1, l1))
     m2 = _number("body2", "mass", b2["mass"])
     l2 = _number("body2", "length", b2["length"])
-    com2 = _number("body2", "com", b2["com"]) if "com" in b2 else l2 / 2
+    com2 = _number("body2", "com", b2["com"]) if "com" in b2 else _half(l2)
     if "inertia" in b2:
         raw = b2["inertia"]
-        if not isinstance(raw, list) or len(raw) != 3:
-            raise ConfigError(f"[body2] inertia must be a list of 3 numbers [Jx, Jy, Jz], got {raw!r}")
-        inertia = tuple(_number("body2", f"inertia[{i}]", v) for i, v in enumerate(raw))
+        if not isinstance(raw, list | tuple) or len(raw) != 3:
+            raise ConfigError(
+                f"[body2] inertia must be a list of 3 numbers [Jx, Jy, Jz], got {show(raw)}"
+            )
+        jx, jy, jz = (_number("body2", f"inertia[{i}]", v) for i, v in enumerate(raw))
     else:
-        jr = m2 * l2**2 / 12
-        inertia = (0.0, 0.0, jr) if inertia_model == "paper" else (0.0, jr, jr)
+        jr = _default_moment("body2", m2, l2)
+        jx, jy, jz = (0.0, 0.0, jr) if inertia_model == "paper" else (0.0, jr, jr)
     g = _number("model", "g", model["g"]) if "g" in model else 9.81
     tilt = _number("model", "tilt", model["tilt"]) if "tilt" in model else 0.0
     axis = _number("model", "axis_angle", model["axis_angle"]) if "axis_angle" in model else 90.0
     try:
         params = PendulumParams(
             Body1(m1, l1, com1, j1),
-            Body2(m2, l2, com2, inertia),  # type: ignore[arg-type]
+            Body2(m2, l2, com2, (jx, jy, jz)),
             g=g,
             tilt=math.radians(tilt),
             axis_angle=math.radians(axis),
-            inertia_model=inertia_model,
+            inertia_model=inertia_model,  # type: ignore[arg-type]
         )
     except ParameterError as exc:
-        raise ConfigError(f"{source}: {exc}") from exc
+        raise ConfigError(str(exc)) from exc
 
     init = data.get("initial", {})
-    y0 = tuple(_number("initial", k, init.get(k, 0.0)) for k in SCHEMA["initial"])
+    th, ph, thd, phd = (_number("initial", k, init.get(k, 0.0)) for k in SCHEMA["initial"])
+    return RunConfig(params=params, y0=(th, ph, thd, phd), solver=_solver(data), source=source)
 
-    solver_in = data.get("solver", {})
-    solver: dict[str, Any] = dict(SOLVER_DEFAULTS)
-    method = solver_in.get("method", solver["method"])
-    if method not in ("rk4", "dop853"):
-        raise ConfigError(f'[solver] method must be "rk4" or "dop853", got {method!r}')
-    solver["method"] = method
-    for key in ("dt", "rtol", "atol", "t_end", "output_dt"):
-        if key in solver_in:
-            solver[key] = _number("solver", key, solver_in[key])
-    if method == "rk4":
-        solver.pop("rtol", None)
-        solver.pop("atol", None)
-        if "dt" not in solver:
-            raise ConfigError('[solver] dt is required with method = "rk4"')
-    elif "dt" in solver:
-        raise ConfigError('[solver] dt is only used with method = "rk4"; give rtol/atol instead')
-    return RunConfig(params=params, y0=y0, solver=solver, source=source)  # type: ignore[arg-type]
+
+def _solver(data: dict[str, Any]) -> dict[str, Any]:
+    """The [solver] table checked by the rules of :func:`spatial_pendulum.simulate`."""
+    from spatial_pendulum.errors import SolverError
+    from spatial_pendulum.integrate.solve import _validate
+
+    given = data.get("solver", {})
+    method = given.get("method", SOLVER_DEFAULTS["method"])
+    if not isinstance(method, str):
+        raise ConfigError(f"[solver] method must be a string, got {show(method)}")
+    nums = {key: _number("solver", key, given[key])
+            for key in ("dt", "rtol", "atol", "t_end", "output_dt") if key in given}
+    kw = {key: nums.get(key, SOLVER_DEFAULTS.get(key)) for key in
+          ("t_end", "dt", "rtol", "atol", "output_dt")}
+    try:
+        settings, _ = _validate(method, kw["t_end"], kw["dt"], kw["rtol"], kw["atol"],
+                                kw["output_dt"], None, 10**9, grid=False)
+    except SolverError as exc:
+        raise ConfigError(f"[solver] {exc}") from exc
+    if "rtol" not in settings:  # a fixed-step method: tolerances would be ignored
+        for key in ("rtol", "atol"):
+            if key in nums:
+                raise ConfigError(
+                    f"[solver] {key} is not used by method = {method!r} (fixed step dt); "
+                    "remove it"
+                )
+    solver = {key: settings[key] for key in ("method", "t_end", "dt", "rtol", "atol")
+              if key in settings}
+    if "output_dt" in nums:
+        solver["output_dt"] = settings["output_dt"]
+    return solver
 
 
 def load_config(path: str | os.PathLike[str]) -> RunConfig:
-    """Read a TOML run configuration; every problem raises :class:`ConfigError`."""
+    """Read a TOML run configuration; every problem raises :class:`ConfigError`.
+
+    The message names the file; see ``docs/errors.md`` for the catalogue.
+    """
     p = Path(path)
+    name = repr(str(p))
     try:
         raw = p.read_bytes()
     except FileNotFoundError:
-        raise ConfigError(f"config file {str(p)!r} does not exist") from None
+        raise ConfigError(f"config file {name} does not exist") from None
     except IsADirectoryError:
-        raise ConfigError(f"config file {str(p)!r} is a folder") from None
+        raise ConfigError(f"config file {name} is a folder, expected a TOML file") from None
+    except PermissionError:
+        raise ConfigError(f"config file {name} cannot be read: permission denied") from None
     except OSError as exc:
-        raise ConfigError(f"config file {str(p)!r} cannot be read: {exc.strerror}") from None
+        raise ConfigError(f"config file {name} cannot be read: {exc.strerror}") from None
+    except ValueError:  # a NUL byte in the path
+        raise ConfigError(f"config file name must not contain NUL bytes, got {name}") from None
     try:
-        data = tomllib.loads(raw.decode("utf-8"))
-    except UnicodeDecodeError:
-        raise ConfigError(f"config file {str(p)!r} is not UTF-8 text") from None
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            f"config file {name} must be UTF-8 text, got byte {raw[exc.start]:#04x} at "
+            f"offset {exc.start}"
+        ) from None
+    try:
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"config file {str(p)!r} is not valid TOML: {exc}") from None
+        raise ConfigError(f"config file {name} is not valid TOML: {exc}") from None
+    except ValueError:  # int() beyond Python's digit limit, raised inside tomllib
+        raise ConfigError(
+            f"config file {name} is not valid TOML: an integer has more than "
+            f"{sys.get_int_max_str_digits()} digits"
+        ) from None
+    except RecursionError:
+        raise ConfigError(f"config file {name} is not valid TOML: nested too deeply") from None
     return from_dict(data, source=str(p))

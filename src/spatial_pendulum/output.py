@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from spatial_pendulum._version import __version__
-from spatial_pendulum.errors import ConfigError
+from spatial_pendulum.errors import ConfigError, RunFailed
 
 
 def check_output_path(path: str | os.PathLike[str], *, force: bool = False,
@@ -22,6 +22,8 @@ def check_output_path(path: str | os.PathLike[str], *, force: bool = False,
     without ``force``. Returns the path."""
     p = Path(path)
     parent = p.parent if str(p.parent) else Path(".")
+    if parent.exists() and not parent.is_dir():
+        raise ConfigError(f"{name}: {str(parent)!r} is not a folder (for {str(p)!r})")
     if not parent.is_dir():
         raise ConfigError(f"{name}: folder {str(parent)!r} does not exist (for {str(p)!r})")
     if not os.access(parent, os.W_OK):
@@ -62,7 +64,8 @@ def _temporary(target: Path) -> Path:
 def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; rename it onto ``path`` only if the
     block succeeds, remove it otherwise."""
-    tmp_path = _temporary(Path(path))
+    target = Path(path)
+    tmp_path = _temporary(target)
     try:
         yield tmp_path
         os.replace(tmp_path, target)
@@ -75,7 +78,11 @@ class Transaction:
     """Several output files that appear together or not at all.
 
     ``path(final)`` hands out a temporary path; ``commit()`` renames them all.
-    Used as a context manager, an exception removes every temporary file.
+    Used as a context manager, an exception removes every temporary file; an
+    ``OSError`` while writing (disk full, folder removed meanwhile) becomes
+    :class:`~spatial_pendulum.errors.RunFailed`, whose one-line message the CLI
+    prints. Asking twice for the same final path is refused (the second file
+    would silently replace the first).
     """
 
     def __init__(self) -> None:
@@ -83,13 +90,29 @@ class Transaction:
 
     def path(self, final: str | os.PathLike[str]) -> Path:
         target = Path(final)
-        tmp = _temporary(target)
+        key = os.path.abspath(target)
+        if any(os.path.abspath(t) == key for _, t in self._pending):
+            self.rollback()
+            raise ConfigError(
+                f"output files must have distinct names, got {str(target)!r} twice (is the "
+                "output named like its metadata file, with suffix .json?)"
+            )
+        try:
+            tmp = _temporary(target)
+        except OSError as exc:
+            self.rollback()
+            raise _write_failed(target, exc) from exc
         self._pending.append((tmp, target))
         return tmp
 
     def commit(self) -> None:
-        for tmp, target in self._pending:
-            os.replace(tmp, target)
+        for i, (tmp, target) in enumerate(self._pending):
+            try:
+                os.replace(tmp, target)
+            except OSError as exc:
+                self._pending = self._pending[i:]
+                self.rollback()
+                raise _write_failed(target, exc) from exc
         self._pending.clear()
 
     def rollback(self) -> None:
@@ -104,8 +127,19 @@ class Transaction:
     def __exit__(self, exc_type, exc, tb) -> None:
         if exc_type is None:
             self.commit()
-        else:
-            self.rollback()
+            return
+        # name the final file, not its temporary stand-in
+        names = {os.path.abspath(tmp): target for tmp, target in self._pending}
+        self.rollback()
+        if isinstance(exc, OSError):
+            failed = exc.filename if isinstance(exc.filename, str) else None
+            target = names.get(os.path.abspath(failed), Path(failed)) if failed else None
+            raise _write_failed(target or Path("the output"), exc) from exc
+
+
+def _write_failed(target: Path, exc: OSError) -> RunFailed:
+    reason = exc.strerror or str(exc)
+    return RunFailed(f"writing {str(target)!r} failed: {reason}; no output written")
 
 
 def input_hash(payload: Mapping[str, Any]) -> str:
@@ -131,6 +165,20 @@ def write_json(path: str | os.PathLike[str], data: Mapping[str, Any]) -> None:
     with Path(path).open("w") as fh:
         json.dump(data, fh, indent=2, sort_keys=False, allow_nan=False)
         fh.write("\n")
+
+
+def write_netcdf(path: str | os.PathLike[str], dataset: Any) -> None:
+    """An ``xarray.Dataset`` as NetCDF-4 through h5netcdf, which needs h5py: a
+    missing package is a one-line :class:`ConfigError`, not a traceback."""
+    for module in ("h5netcdf", "h5py"):
+        try:
+            __import__(module)
+        except ImportError as exc:
+            raise ConfigError(
+                f"--format netcdf needs the {module} package, got ImportError: {exc}; "
+                f"install it (pip install {module}) or use --format csv"
+            ) from None
+    dataset.to_netcdf(path, engine="h5netcdf")
 
 
 def write_csv(path: str | os.PathLike[str], columns: Mapping[str, Sequence[float]]) -> None:

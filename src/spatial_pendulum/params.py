@@ -19,9 +19,12 @@ Conventions (see ``docs/theory.md``):
 from __future__ import annotations
 
 import math
+import numbers
+import reprlib
+import sys
 from collections.abc import Iterable
 from dataclasses import dataclass, field, fields, replace
-from typing import Literal
+from typing import Literal, NoReturn
 
 from spatial_pendulum.errors import ParameterError
 
@@ -36,11 +39,39 @@ TRIANGLE_RTOL = 1e-9
 SINGULAR_RTOL = 1e-9
 
 
+_REPR = reprlib.Repr()
+_REPR.maxstring = _REPR.maxother = 60
+_REPR.maxlong = 40
+
+
+def show(value: object) -> str:
+    """``repr(value)`` cut to about 60 characters, for one-line error messages.
+
+    Never raises: integers beyond Python's 4300-digit ``str`` limit and objects
+    whose ``repr`` fails are described instead of shown.
+    """
+    if isinstance(value, int) and not isinstance(value, bool):
+        try:
+            text = repr(value)
+        except ValueError:  # more digits than sys.get_int_max_str_digits()
+            return f"an integer of about {int(value.bit_length() * 0.30103)} digits"
+        return text if len(text) <= 40 else f"{text[:18]}...{text[-18:]} ({len(text)} digits)"
+    try:
+        return _REPR.repr(value)
+    except Exception:  # a foreign object with a broken __repr__
+        return f"<{type(value).__name__} object>"
+
+
 def _check_real(errors: list[str], name: str, value: object) -> float | None:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        errors.append(f"{name} must be a real number, got {value!r} ({type(value).__name__})")
+    # numbers.Real: Python and NumPy ints and floats; bool is refused (True is no mass)
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        errors.append(f"{name} must be a real number, got {show(value)} ({type(value).__name__})")
         return None
-    v = float(value)
+    try:
+        v = float(value)
+    except (OverflowError, ValueError, TypeError):  # e.g. an int beyond 1.8e308
+        errors.append(f"{name} must be finite, got {show(value)}")
+        return None
     if not math.isfinite(v):
         errors.append(f"{name} must be finite, got {v!r}")
         return None
@@ -107,6 +138,12 @@ class Body2:
     com: float
     inertia: tuple[float, float, float]
 
+    def __post_init__(self) -> None:
+        # a list or an iterator becomes a tuple: read once, hashable, immutable
+        inertia = self.inertia
+        if not isinstance(inertia, tuple | str | bytes) and isinstance(inertia, Iterable):
+            object.__setattr__(self, "inertia", tuple(inertia))
+
     def _errors(self, prefix: str = "body2", *, rigid: bool = True) -> list[str]:
         errors: list[str] = []
         m = _check_real(errors, f"{prefix}.mass", self.mass)
@@ -118,17 +155,17 @@ class Body2:
             errors.append(f"{prefix}.length must be > 0 m, got {L!r}")
         if c is not None and L is not None and L > 0 and not 0 <= c <= L:
             errors.append(f"{prefix}.com must lie in [0, length] = [0, {L!r}] m, got {c!r}")
-        inertia = self.inertia
-        if isinstance(inertia, str | bytes) or not isinstance(inertia, Iterable):
+        raw: object = self.inertia
+        if isinstance(raw, str | bytes) or not isinstance(raw, Iterable):
             errors.append(
-                f"{prefix}.inertia must be a list of 3 numbers [Jx, Jy, Jz], got {inertia!r}"
+                f"{prefix}.inertia must be a list of 3 numbers [Jx, Jy, Jz], got {show(raw)}"
             )
             return errors
-        inertia = tuple(inertia)
+        inertia = tuple(raw)
         if len(inertia) != 3:
             errors.append(
                 f"{prefix}.inertia must have 3 entries [Jx, Jy, Jz], got {len(inertia)}: "
-                f"{list(inertia)!r}"
+                f"{show(list(inertia))}"
             )
             return errors
         vals = [_check_real(errors, f"{prefix}.inertia[{i}]", v) for i, v in enumerate(inertia)]
@@ -147,8 +184,9 @@ class Body2:
                 if a + b < cc * (1 - TRIANGLE_RTOL):
                     errors.append(
                         f"{prefix}.inertia = [{jx!r}, {jy!r}, {jz!r}] breaks the triangle "
-                        f"inequality {names} that every rigid body satisfies; use "
-                        f'inertia_model "paper" for the paper\'s eq. 7 moments'
+                        f"inequality {names} that every rigid body satisfies; use the "
+                        'inertia model "paper" ([model] inertia = "paper") for the paper\'s '
+                        "eq. 7 moments"
                     )
         return errors
 
@@ -208,18 +246,16 @@ class PendulumParams:
             v = _check_real(errors, f"model.{name}", getattr(self, name))
             if v is not None and not 0 <= v <= math.pi:
                 errors.append(
-                    f"model.{name} must lie in [0, 180] degrees, got {math.degrees(v)!r} degrees"
+                    f"model.{name} must lie in [0, 180] degrees, got {math.degrees(v):.10g} "
+                    f"degrees ({v:.10g} rad)"
                 )
         if errors:
             raise ParameterError(errors)
         # normalise numbers to float (ints are accepted on input)
         b1 = Body1(*(float(getattr(self.body1, f.name)) for f in fields(Body1)))
-        b2 = Body2(
-            float(self.body2.mass),
-            float(self.body2.length),
-            float(self.body2.com),
-            tuple(float(v) for v in self.body2.inertia),  # type: ignore[arg-type]
-        )
+        jx2, jy2, jz2 = (float(v) for v in self.body2.inertia)
+        b2 = Body2(float(self.body2.mass), float(self.body2.length), float(self.body2.com),
+                   (jx2, jy2, jz2))
         object.__setattr__(self, "body1", b1)
         object.__setattr__(self, "body2", b2)
         for name in ("g", "tilt", "axis_angle"):
@@ -246,32 +282,61 @@ class PendulumParams:
         return self._vector
 
     def _check_mass_matrix(self) -> None:
-        """Refuse parameters whose mass matrix M(phi) becomes singular.
+        """Refuse parameters whose mass matrix M(phi) is singular somewhere, or
+        whose entries leave the floating-point range.
 
         M depends on phi only; its entries are trigonometric polynomials of degree
-        2, so det M is one of degree 4 and a grid of 720 points resolves it.
+        2, so det M is one of degree 4 and a grid of 720 points resolves it. The
+        relative determinant det M / (M00 M11) = 1 - (M01/M00)(M01/M11) is formed
+        without products that could overflow. det M itself divides the
+        accelerations, so it must be a finite, normal float (between 2.2e-308 and
+        1.8e308): masses of 1e-300 kg or lengths of 1e200 m are refused here,
+        with a hint to change units, instead of failing inside the integrator.
         """
         from spatial_pendulum._equations import mass_matrix
 
         p = self._vector
-        worst = (math.inf, 0.0, 0.0)
+        worst = (math.inf, 0.0, 0.0)  # smallest relative determinant: (rel, phi, det)
+        smallest = (math.inf, 0.0)  # smallest determinant: (det, phi)
         for k in range(720):
             phi = 2 * math.pi * k / 720
-            a, b, c = mass_matrix(phi, p)
+            try:
+                a, b, c = mass_matrix(phi, p)
+            except OverflowError:  # float ** in the generated code
+                a = b = c = math.inf
             det = a * c - b * b
-            rel = det / (a * c) if a > 0 and c > 0 else -math.inf
+            if not (math.isfinite(a) and math.isfinite(c) and math.isfinite(det)):
+                self._out_of_range(math.inf, phi)
+            rel = 1.0 - (b / a) * (b / c) if a > 0 and c > 0 else -math.inf
             if rel < worst[0]:
                 worst = (rel, phi, det)
-        if worst[0] <= SINGULAR_RTOL:
+            if det < smallest[0]:
+                smallest = (det, phi)
+        rel, phi, det = worst
+        if not rel > SINGULAR_RTOL:
             raise ParameterError(
                 [
-                    "the mass matrix M(phi) is singular (det M = "
-                    f"{worst[2]:.3g} at phi = {math.degrees(worst[1]):.1f} degrees): "
-                    "the accelerations are undefined there. Give body 1 a moment about "
-                    "its axis (body1.mass with com > 0, or body1.inertia_z > 0) and "
-                    "body 2 a moment about its joint (body2.com > 0 or inertia[2] > 0)"
+                    "det M(phi) of the mass matrix must be > 0 at every phi, got det M = "
+                    f"{det:.3g} at phi = {math.degrees(phi):.1f} degrees: the accelerations "
+                    "are undefined there. Give body 1 a moment about its axis (body1.mass "
+                    "with com > 0, or body1.inertia_z > 0) and body 2 a moment about its "
+                    "joint (body2.com > 0 or inertia[2] > 0)"
                 ]
             )
+        if smallest[0] < sys.float_info.min:  # underflow: tiny masses or lengths
+            self._out_of_range(*smallest)
+
+    @staticmethod
+    def _out_of_range(det: float, phi: float) -> NoReturn:
+        raise ParameterError(
+            [
+                f"det M(phi) of the mass matrix must lie between {sys.float_info.min:.3g} "
+                f"and {sys.float_info.max:.3g} (floating-point range), got "
+                f"{'overflow' if not math.isfinite(det) else format(det, '.3g')} at "
+                f"phi = {math.degrees(phi):.1f} degrees: choose units that keep masses "
+                "and lengths nearer 1 (det M scales as mass^2 length^4)"
+            ]
+        )
 
     # ------------------------------------------------------------- constructors
     @classmethod
@@ -292,10 +357,16 @@ class PendulumParams:
         Body 1: xi1 = L1/2, J_G1 = M1 L1^2/12. Body 2: xi2 = L2/2,
         (J_x2, J_y2, J_z2) = (0, M2 L2^2/12, M2 L2^2/12) (``"paper"``: (0, 0, M2 L2^2/12)).
         """
-        j2 = _rod_moment(mass2, length2)
+        j1, j2 = _rod_moment(mass1, length1), _rod_moment(mass2, length2)
+        for i, (m, L, j) in enumerate(((mass1, length1, j1), (mass2, length2, j2)), 1):
+            if math.isinf(j):
+                raise ParameterError(
+                    f"body{i}: the uniform-rod moment mass * length^2 / 12 must be finite, "
+                    f"got overflow from mass = {m!r} kg, length = {L!r} m: choose other units"
+                )
         inertia = (0.0, 0.0, j2) if inertia_model == "paper" else (0.0, j2, j2)
         return cls(
-            Body1(mass1, length1, _half(length1), _rod_moment(mass1, length1)),
+            Body1(mass1, length1, _half(length1), j1),
             Body2(mass2, length2, _half(length2), inertia),  # type: ignore[arg-type]
             g=g,
             tilt=tilt,
@@ -332,14 +403,20 @@ class PendulumParams:
 
 
 def _rod_moment(mass: float, length: float) -> float:
+    """M L^2 / 12; 0 where mass or length is itself invalid (reported by name), inf on
+    overflow (reported as an infinite moment)."""
     try:
-        return float(mass) * float(length) ** 2 / 12.0
-    except (TypeError, ValueError):
-        return math.nan  # reported by validation with the parameter's name
+        m, L = float(mass), float(length)
+    except (TypeError, ValueError, OverflowError):
+        return 0.0
+    if not (m > 0 and L > 0 and math.isfinite(m) and math.isfinite(L)):
+        return 0.0
+    return m * L * L / 12.0  # L * L: inf on overflow, where L ** 2 would raise
 
 
 def _half(length: float) -> float:
     try:
-        return float(length) / 2.0
-    except (TypeError, ValueError):
-        return math.nan
+        L = float(length)
+    except (TypeError, ValueError, OverflowError):
+        return 0.0
+    return L / 2.0 if L > 0 and math.isfinite(L) else 0.0

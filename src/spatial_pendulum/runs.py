@@ -8,7 +8,7 @@ from typing import Any
 
 from spatial_pendulum.config import RunConfig
 from spatial_pendulum.errors import RunFailed
-from spatial_pendulum.output import Transaction, metadata, write_csv, write_json
+from spatial_pendulum.output import Transaction, metadata, write_csv, write_json, write_netcdf
 from spatial_pendulum.result import Trajectory
 
 
@@ -46,7 +46,7 @@ def write_run(traj: Trajectory, cfg: RunConfig, out: Path, meta_path: Path, *,
         elif fmt == "netcdf":
             ds = traj.to_xarray()
             ds.attrs["metadata_json"] = json.dumps(meta)
-            ds.to_netcdf(tmp, engine="h5netcdf")
+            write_netcdf(tmp, ds)
         else:
             raise ValueError(f"format must be 'csv' or 'netcdf', got {fmt!r}")
         write_json(tx.path(meta_path), meta)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 import time
 from collections.abc import Sequence
 from typing import Any
@@ -12,7 +13,7 @@ import numpy as np
 from spatial_pendulum.errors import SolverError
 from spatial_pendulum.integrate import kernels as K
 from spatial_pendulum.model import Model
-from spatial_pendulum.params import PendulumParams
+from spatial_pendulum.params import PendulumParams, show
 from spatial_pendulum.result import Trajectory
 
 METHODS = ("rk4", "dop853")
@@ -20,6 +21,10 @@ METHODS = ("rk4", "dop853")
 #: estimate is dominated by rounding (the bound SciPy uses too).
 RTOL_MIN = 100 * np.finfo(float).eps
 DEFAULT_SAMPLES = 1000
+#: Most output samples of one run (t_end / output_dt): 1e8 samples take 6.4 GB.
+MAX_SAMPLES = 10**8
+#: Most steps of a fixed-step method (t_end / dt), far beyond any run that ends.
+MAX_STEPS_FIXED = 10**15
 _CHUNK = {"rk4": 1 << 16, "dop853": 1 << 11}
 _PROGRESS_AFTER_S = 1.0  # show a bar once a run has taken this long and is not done
 _MESSAGES = {
@@ -31,27 +36,42 @@ _MESSAGES = {
 
 
 def _finite_number(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
-        raise SolverError(f"{name} must be a real number, got {value!r}")
-    v = float(value)
+    # numbers.Real: Python and NumPy ints and floats; bool is refused
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise SolverError(f"{name} must be a real number, got {show(value)}")
+    try:
+        v = float(value)
+    except (OverflowError, ValueError, TypeError):  # e.g. an int beyond 1.8e308
+        raise SolverError(f"{name} must be finite, got {show(value)}") from None
     if not math.isfinite(v):
         raise SolverError(f"{name} must be finite, got {v!r}")
     return v
 
 
 def _initial_state(y0: Any) -> np.ndarray:
-    try:
-        y = np.array(y0, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError) as exc:
-        raise SolverError(
-            f"y0 must be 4 numbers (theta, phi, theta_dot, phi_dot), got {y0!r}"
-        ) from exc
-    if y.size != 4:
-        raise SolverError(
-            f"y0 must have 4 entries (theta, phi, theta_dot, phi_dot), got {y.size}"
-        )
+    shape = "4 numbers (theta, phi, theta_dot, phi_dot)"
+    if isinstance(y0, str | bytes):
+        raise SolverError(f"y0 must be {shape}, got {show(y0)}")
+    arr = y0 if isinstance(y0, np.ndarray) else None
+    if arr is None:
+        try:
+            items = list(y0)
+        except TypeError:
+            raise SolverError(f"y0 must be {shape}, got {show(y0)}") from None
+        for v in items:  # numbers only: np.array would turn "1.5" or True into floats
+            if isinstance(v, bool | np.bool_) or not isinstance(v, numbers.Real):
+                raise SolverError(f"y0 must be {shape}, got {show(items)}")
+        try:
+            arr = np.array(items, dtype=np.float64)
+        except (OverflowError, ValueError, TypeError):
+            raise SolverError(f"all components of y0 must be finite, got {show(items)}") from None
+    if arr.dtype.kind not in "fiu":
+        raise SolverError(f"y0 must be {shape}, got an array of dtype {arr.dtype}")
+    if arr.shape != (4,):
+        raise SolverError(f"y0 must be {shape} (shape (4,)), got shape {arr.shape}")
+    y = np.array(arr, dtype=np.float64)
     if not np.all(np.isfinite(y)):
-        raise SolverError(f"all components of the initial state y0 must be finite, got {y0!r}")
+        raise SolverError(f"all components of the initial state y0 must be finite, got {show(y0)}")
     return np.ascontiguousarray(y)
 
 
@@ -66,9 +86,12 @@ def output_grid(t_end: float, output_dt: float) -> np.ndarray:
     return grid
 
 
-def _validate(method, t_end, dt, rtol, atol, output_dt, t_eval, max_steps):
-    if method not in METHODS:
-        raise SolverError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+def _validate(method, t_end, dt, rtol, atol, output_dt, t_eval, max_steps, *, grid=True):
+    """Check the solver settings; return them with the output grid (None where
+    ``grid`` is false: :mod:`spatial_pendulum.config` checks a file without
+    allocating the samples)."""
+    if not isinstance(method, str) or method not in METHODS:
+        raise SolverError(f"method must be one of {', '.join(METHODS)}, got {show(method)}")
     t_end = _finite_number("t_end", t_end)
     if t_end <= 0:
         raise SolverError(f"t_end must be > 0 s, got {t_end!r}")
@@ -81,14 +104,19 @@ def _validate(method, t_end, dt, rtol, atol, output_dt, t_eval, max_steps):
             raise SolverError(f"dt must be > 0 s, got {dt!r}")
         if dt > t_end:
             raise SolverError(f"dt must be <= t_end = {t_end!r} s, got {dt!r}")
+        if t_end / dt > MAX_STEPS_FIXED:
+            raise SolverError(
+                f"dt must be >= t_end / {MAX_STEPS_FIXED:.0e} = {t_end / MAX_STEPS_FIXED:.3g} s "
+                f"(at most {MAX_STEPS_FIXED:.0e} steps), got {dt!r}"
+            )
         settings["dt"] = dt
     else:
         rtol = _finite_number("rtol", rtol)
         atol = _finite_number("atol", atol)
         if not RTOL_MIN <= rtol < 1:
             raise SolverError(f"rtol must lie in [{RTOL_MIN:.3g}, 1), got {rtol!r}")
-        if atol < 0:
-            raise SolverError(f"atol must be >= 0, got {atol!r}")
+        if atol <= 0:  # atol = 0 divides by zero where a component of y crosses 0
+            raise SolverError(f"atol must be > 0, got {atol!r}")
         settings["rtol"] = rtol
         settings["atol"] = atol
         if dt is not None:
@@ -96,7 +124,7 @@ def _validate(method, t_end, dt, rtol, atol, output_dt, t_eval, max_steps):
     if isinstance(max_steps, bool) or not isinstance(max_steps, int | np.integer):
         raise SolverError(f"max_steps must be an integer, got {max_steps!r}")
     if max_steps < 1:
-        raise SolverError(f"max_steps must be >= 1, got {max_steps!r}")
+        raise SolverError(f"max_steps must be >= 1, got {show(max_steps)}")
     if t_eval is not None and output_dt is not None:
         raise SolverError("give either t_eval or output_dt, not both")
     if t_eval is not None:
@@ -109,7 +137,7 @@ def _validate(method, t_end, dt, rtol, atol, output_dt, t_eval, max_steps):
         if np.any(np.diff(grid) <= 0) or grid[0] < 0 or grid[-1] > t_end:
             raise SolverError(
                 f"t_eval must increase strictly within [0, t_end = {t_end!r}], "
-                f"got [{grid[0]!r} .. {grid[-1]!r}]"
+                f"got [{float(grid[0])!r} .. {float(grid[-1])!r}]"
             )
     else:
         if output_dt is None:
@@ -117,7 +145,14 @@ def _validate(method, t_end, dt, rtol, atol, output_dt, t_eval, max_steps):
         output_dt = _finite_number("output_dt", output_dt)
         if not 0 < output_dt <= t_end:
             raise SolverError(f"output_dt must lie in (0, t_end = {t_end!r}] s, got {output_dt!r}")
+        if t_end / output_dt > MAX_SAMPLES:
+            raise SolverError(
+                f"output_dt must be >= t_end / {MAX_SAMPLES:.0e} = {t_end / MAX_SAMPLES:.3g} s "
+                f"(at most {MAX_SAMPLES:.0e} samples), got {output_dt!r}"
+            )
         settings["output_dt"] = output_dt
+        if not grid:
+            return settings, None
         grid = output_grid(t_end, output_dt)
     return settings, np.ascontiguousarray(grid)
 

@@ -1,0 +1,302 @@
+"""The catalogue of bad inputs (docs/errors.md), command-line side: every entry
+exits with status 2 (bad input) or 3 (a run that failed), prints exactly one line
+``spatial-pendulum: error: ...`` (or ``failed: ...``) on stderr and no traceback,
+and leaves no output file, nor any temporary file, behind.
+
+Most tests call ``main([...])`` in-process (fast); two run the real
+``python -m spatial_pendulum.cli.main`` to check what a user's shell sees.
+"""
+
+from __future__ import annotations
+
+import errno
+import subprocess
+import sys
+from importlib.util import find_spec
+from pathlib import Path
+
+import pytest
+
+from spatial_pendulum.cli.main import EXIT_FAILED_RUN, EXIT_USAGE, main
+from test_bad_inputs import BLOW_UP, CONFIG_CASES, FILE_CASES, make, toml
+
+GOOD = toml(solver="t_end = 0.5")
+BLOW_UP_TOML = toml(initial="phi = 3.0\nphi_dot = 50.0",
+                    solver=f'method = "rk4"\ndt = {BLOW_UP["dt"]}\nt_end = {BLOW_UP["t_end"]}')
+
+
+def files_in(folder: Path) -> list[str]:
+    """Every file below ``folder`` (temporary ``.name.xxx.tmp`` files included)."""
+    return sorted(str(p.relative_to(folder)) for p in folder.rglob("*"))
+
+
+def run_cli(capsys, *argv: str) -> tuple[int, str, str]:
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def assert_one_line_error(err: str, expected: str) -> None:
+    assert err == expected + "\n", err
+    assert "Traceback" not in err
+
+
+@pytest.mark.parametrize("name, text, message", CONFIG_CASES, ids=[c[0] for c in CONFIG_CASES])
+def test_config_catalogue_through_the_cli(capsys, tmp_path, name, text, message):
+    cfg = tmp_path / "run.toml"
+    cfg.write_text(text, encoding="utf-8")
+    code, out, err = run_cli(capsys, "simulate", cfg, "--out", tmp_path / "run.csv", "--quiet")
+    assert code == EXIT_USAGE
+    assert out == ""
+    assert_one_line_error(err, f"spatial-pendulum: error: {cfg}: {message}")
+    assert files_in(tmp_path) == ["run.toml"]
+
+
+@pytest.mark.parametrize("name, content, message", FILE_CASES, ids=[c[0] for c in FILE_CASES])
+def test_file_catalogue_through_the_cli(capsys, tmp_path, name, content, message):
+    cfg = tmp_path / "run.toml"
+    make(cfg, content)
+    before = files_in(tmp_path)
+    code, out, err = run_cli(capsys, "simulate", cfg, "--out", tmp_path / "run.csv")
+    assert code == EXIT_USAGE and out == ""
+    assert_one_line_error(err, "spatial-pendulum: error: " + message.format(path=str(cfg)))
+    assert files_in(tmp_path) == before
+
+
+def test_unreadable_config(capsys, tmp_path, monkeypatch):
+    """Root ignores chmod 000: the permission error is injected (see test_bad_inputs)."""
+    cfg = tmp_path / "run.toml"
+    cfg.write_text(GOOD, encoding="utf-8")
+
+    def denied(self):
+        raise PermissionError(errno.EACCES, "Permission denied", str(self))
+
+    monkeypatch.setattr(Path, "read_bytes", denied)
+    code, _, err = run_cli(capsys, "simulate", cfg, "--out", tmp_path / "run.csv")
+    assert code == EXIT_USAGE
+    assert_one_line_error(
+        err, f"spatial-pendulum: error: config file {str(cfg)!r} cannot be read: permission denied")
+    assert files_in(tmp_path) == ["run.toml"]
+
+
+@pytest.fixture
+def cfg(tmp_path) -> Path:
+    path = tmp_path / "run.toml"
+    path.write_text(GOOD, encoding="utf-8")
+    return path
+
+
+def test_output_in_a_missing_folder(capsys, tmp_path, cfg):
+    out = tmp_path / "missing" / "run.csv"
+    code, _, err = run_cli(capsys, "simulate", cfg, "--out", out)
+    assert code == EXIT_USAGE
+    assert_one_line_error(err, f"spatial-pendulum: error: --out: folder {str(out.parent)!r} "
+                               f"does not exist (for {str(out)!r})")
+    assert files_in(tmp_path) == ["run.toml"]
+
+
+def test_output_folder_not_writable(capsys, tmp_path, cfg, monkeypatch):
+    """Root writes everywhere: the access check is answered 'no' for the folder."""
+    import spatial_pendulum.output as output
+
+    monkeypatch.setattr(output.os, "access", lambda path, mode: False)
+    code, _, err = run_cli(capsys, "simulate", cfg, "--out", tmp_path / "run.csv")
+    assert code == EXIT_USAGE
+    assert_one_line_error(err, f"spatial-pendulum: error: --out: folder {str(tmp_path)!r} "
+                               "is not writable")
+    assert files_in(tmp_path) == ["run.toml"]
+
+
+@pytest.mark.parametrize("existing", ["run.csv", "run.json"])
+def test_existing_output_refused_without_force(capsys, tmp_path, cfg, existing):
+    (tmp_path / existing).write_text("keep me")
+    code, _, err = run_cli(capsys, "simulate", cfg, "--out", tmp_path / "run.csv", "--quiet")
+    assert code == EXIT_USAGE
+    name = "--out" if existing == "run.csv" else "metadata file"
+    assert_one_line_error(err, f"spatial-pendulum: error: {name}: "
+                               f"{str(tmp_path / existing)!r} exists; pass --force to "
+                               "overwrite it")
+    assert (tmp_path / existing).read_text() == "keep me"
+    assert files_in(tmp_path) == sorted(["run.toml", existing])
+    # --force overwrites both, atomically
+    code, _, err = run_cli(capsys, "simulate", cfg, "--out", tmp_path / "run.csv", "--quiet",
+                           "--force")
+    assert code == 0 and err == ""
+    assert files_in(tmp_path) == ["run.csv", "run.json", "run.toml"]
+    assert (tmp_path / "run.csv").read_text().startswith("t,theta,phi,theta_dot,phi_dot")
+
+
+def test_output_named_like_its_metadata(capsys, tmp_path, cfg):
+    """``--out run.json`` would be replaced by its own metadata file."""
+    code, _, err = run_cli(capsys, "simulate", cfg, "--out", tmp_path / "run.json", "--quiet")
+    assert code == EXIT_USAGE
+    assert_one_line_error(err, "spatial-pendulum: error: output files must have distinct "
+                               f"names, got {str(tmp_path / 'run.json')!r} twice (is the "
+                               "output named like its metadata file, with suffix .json?)")
+    assert files_in(tmp_path) == ["run.toml"]
+
+
+def test_blow_up_exits_3_and_writes_nothing(capsys, tmp_path):
+    cfg = tmp_path / "run.toml"
+    cfg.write_text(BLOW_UP_TOML, encoding="utf-8")
+    code, out, err = run_cli(capsys, "simulate", cfg, "--out", tmp_path / "run.csv")
+    assert code == EXIT_FAILED_RUN and out == ""
+    assert_one_line_error(
+        err, "spatial-pendulum: failed: The state became non-finite at t = 2 s; output stops "
+             "at the last sample before it (1 s). No output written.")
+    assert files_in(tmp_path) == ["run.toml"]
+
+
+def test_rates_too_large_at_the_start(capsys, tmp_path):
+    cfg = tmp_path / "run.toml"
+    cfg.write_text(toml(initial="theta_dot = 1e300"), encoding="utf-8")
+    code, _, err = run_cli(capsys, "simulate", cfg, "--out", tmp_path / "run.csv")
+    assert code == EXIT_USAGE
+    assert_one_line_error(
+        err, "spatial-pendulum: error: the equations of motion are not finite at the initial "
+             "state y0 = [0.0, 0.0, 1e+300, 0.0] (dy/dt = [1e+300, 0.0, nan, nan]): rates "
+             "too large for double precision")
+    assert files_in(tmp_path) == ["run.toml"]
+
+
+def test_write_failure_exits_3_and_leaves_no_temporary_file(capsys, tmp_path, cfg,
+                                                            monkeypatch):
+    """A full disk while writing: one line, status 3, no half-written file."""
+    import spatial_pendulum.runs as runs
+
+    def full_disk(path, columns):
+        Path(path).write_text("t,theta\n0.0,")  # half a file, then the disk is full
+        raise OSError(errno.ENOSPC, "No space left on device", str(path))
+
+    monkeypatch.setattr(runs, "write_csv", full_disk)
+    code, _, err = run_cli(capsys, "simulate", cfg, "--out", tmp_path / "run.csv", "--quiet")
+    assert code == EXIT_FAILED_RUN
+    assert_one_line_error(err, f"spatial-pendulum: failed: writing {str(tmp_path / 'run.csv')!r}"
+                               " failed: No space left on device; no output written")
+    assert files_in(tmp_path) == ["run.toml"]
+
+
+def test_interrupt_writes_nothing(capsys, tmp_path, cfg, monkeypatch):
+    import spatial_pendulum.runs as runs
+
+    def interrupted(path, columns):
+        Path(path).write_text("t,theta\n")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(runs, "write_csv", interrupted)
+    code, _, err = run_cli(capsys, "simulate", cfg, "--out", tmp_path / "run.csv", "--quiet")
+    assert code == 130
+    assert_one_line_error(err, "spatial-pendulum: interrupted; no output written")
+    assert files_in(tmp_path) == ["run.toml"]
+
+
+def test_netcdf_without_h5py_is_one_line(capsys, tmp_path, cfg, monkeypatch):
+    """h5netcdf needs h5py to write; without it: a message, not an ImportError."""
+    monkeypatch.setitem(sys.modules, "h5py", None)  # import h5py now raises ImportError
+    code, _, err = run_cli(capsys, "simulate", cfg, "--out", tmp_path / "run.nc", "--quiet",
+                           "--format", "netcdf")
+    assert code == EXIT_USAGE
+    assert err.startswith("spatial-pendulum: error: --format netcdf needs the h5py package, "
+                          "got ImportError: ")
+    assert err.endswith("; install it (pip install h5py) or use --format csv\n")
+    assert err.count("\n") == 1
+    assert files_in(tmp_path) == ["run.toml"]
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["simulate"], "the following arguments are required: config, --out"),
+    (["simulate", "run.toml", "--out", "x.csv", "--format", "xlsx"],
+     "argument --format: invalid choice: 'xlsx'"),
+    (["simulte"], "argument COMMAND: invalid choice: 'simulte'"),
+])
+def test_usage_errors_exit_2(capsys, argv, fragment):
+    with pytest.raises(SystemExit) as info:
+        main(argv)
+    _, err = capsys.readouterr()
+    assert info.value.code == EXIT_USAGE
+    assert fragment in err and "Traceback" not in err
+
+
+# ------------------------------------------------------------ real processes
+def _process(tmp_path, *argv):
+    return subprocess.run([sys.executable, "-m", "spatial_pendulum.cli.main", *map(str, argv)],
+                          capture_output=True, text=True, cwd=tmp_path, timeout=300)
+
+
+def test_process_bad_config_one_line_no_traceback(tmp_path):
+    cfg = tmp_path / "run.toml"
+    cfg.write_text(toml(body1="mass = -1.0\nlength = 1.0"), encoding="utf-8")
+    proc = _process(tmp_path, "simulate", "run.toml", "--out", "run.csv")
+    assert proc.returncode == EXIT_USAGE
+    assert proc.stderr == ("spatial-pendulum: error: run.toml: body1.mass must be > 0 kg, "
+                           "got -1.0\n")
+    assert proc.stdout == "" and files_in(tmp_path) == ["run.toml"]
+
+
+def test_process_blow_up_one_line_no_traceback(tmp_path):
+    (tmp_path / "run.toml").write_text(BLOW_UP_TOML, encoding="utf-8")
+    proc = _process(tmp_path, "simulate", "run.toml", "--out", "run.csv", "--quiet")
+    assert proc.returncode == EXIT_FAILED_RUN
+    assert proc.stderr.count("\n") == 1 and proc.stderr.startswith("spatial-pendulum: failed:")
+    assert files_in(tmp_path) == ["run.toml"]
+
+
+# ------------------------------------------- other commands: generic behaviour
+def _has(module: str) -> bool:
+    return find_spec(f"spatial_pendulum.cli.{module}") is not None
+
+
+@pytest.mark.skipif(not _has("equations_cmd"), reason="no equations command")
+def test_equations_missing_config(capsys, tmp_path):
+    missing = tmp_path / "nope.toml"
+    code, out, err = run_cli(capsys, "equations", missing)
+    assert code == EXIT_USAGE and out == ""
+    assert_one_line_error(err, f"spatial-pendulum: error: config file {str(missing)!r} "
+                               "does not exist")
+
+
+@pytest.mark.skipif(not _has("validate_cmd"), reason="no validate command")
+def test_validate_missing_config(capsys, tmp_path):
+    missing = tmp_path / "nope.toml"
+    code, _, err = run_cli(capsys, "validate", missing, "--out", tmp_path / "out")
+    assert code == EXIT_USAGE
+    assert_one_line_error(err, f"spatial-pendulum: error: config file {str(missing)!r} "
+                               "does not exist")
+    assert files_in(tmp_path) == []
+
+
+@pytest.mark.skipif(not _has("validate_cmd") or find_spec("mujoco") is None,
+                    reason="no validate command or no mujoco")
+def test_validate_refuses_existing_output(capsys, tmp_path, cfg):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "fig4_theta_dot.png").write_text("keep me")
+    code, _, err = run_cli(capsys, "validate", cfg, "--out", out, "--quiet")
+    assert code == EXIT_USAGE
+    assert_one_line_error(err, f"spatial-pendulum: error: --out: "
+                               f"{str(out / 'fig4_theta_dot.png')!r} exists; pass --force to "
+                               "overwrite it")
+    assert files_in(out) == ["fig4_theta_dot.png"]
+    assert (out / "fig4_theta_dot.png").read_text() == "keep me"
+
+
+@pytest.mark.skipif(not _has("paper_cmd"), reason="no paper command")
+def test_paper_refuses_existing_output(capsys, tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "summary.json").write_text("keep me")
+    code, _, err = run_cli(capsys, "paper", "--out", out, "--quiet")
+    assert code == EXIT_USAGE
+    assert_one_line_error(err, f"spatial-pendulum: error: --out: {str(out / 'summary.json')!r}"
+                               " exists; pass --force to overwrite it")
+    assert files_in(out) == ["summary.json"]
+
+
+@pytest.mark.skipif(not _has("paper_cmd"), reason="no paper command")
+def test_paper_output_below_a_missing_folder(capsys, tmp_path):
+    out = tmp_path / "missing" / "out"
+    code, _, err = run_cli(capsys, "paper", "--out", out, "--quiet")
+    assert code == EXIT_USAGE
+    assert_one_line_error(err, f"spatial-pendulum: error: --out: folder {str(out.parent)!r} "
+                               f"does not exist (for {str(out)!r})")
+    assert files_in(tmp_path) == []
