@@ -77,7 +77,7 @@ def _initial_state(y0: Any) -> np.ndarray:
 
 def output_grid(t_end: float, output_dt: float) -> np.ndarray:
     """0, dt, 2 dt, ... up to t_end (included), each sample computed as k*dt."""
-    n = int(math.floor(t_end / output_dt * (1 + 1e-12)))
+    n = math.floor(t_end / output_dt * (1 + 1e-12))
     grid = np.arange(n + 1, dtype=np.float64) * output_dt
     if t_end - grid[-1] > 1e-9 * output_dt:
         grid = np.append(grid, t_end)
@@ -164,7 +164,7 @@ class _Progress:
         self.enabled = enabled
         self.t_end = t_end
         self.start = time.perf_counter()
-        self.bar = None
+        self.bar: Any = None  # a tqdm bar once shown
         self.shown = 0.0
 
     def update(self, t: float) -> None:
