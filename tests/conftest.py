@@ -5,7 +5,7 @@ import pytest
 
 from spatial_pendulum.params import Body1, Body2, PendulumParams
 
-SEED_Y0 = (0.0, math.pi / 3, 0.0, 0.0)
+from helpers import SEED_Y0  # noqa: F401  (re-exported for fixtures)
 
 
 @pytest.fixture(scope="session")

@@ -148,6 +148,8 @@ def dop853_initial_step(rhs, t0, y0, f0, p, t_bound, rtol, atol):
     d1 = _rms_scaled(f0, y0, rtol, atol)
     h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
     h0 = min(h0, interval)
+    if not h0 > 0.0:  # |f0| overflowed the scaled norm: start tiny, let control grow h
+        return 1e-12 * interval
     y1 = np.empty(n)
     for j in range(n):
         y1[j] = y0[j] + h0 * f0[j]
@@ -195,7 +197,7 @@ def dop853_chunk(rhs, y, f, p, t, h, t_end, rtol, atol, max_steps, t_out, y_out,
         accepted = False
         rejected = False
         while not accepted:
-            if h < min_step:
+            if not h >= min_step:  # also catches a NaN step
                 info[0] = STEP_UNDERFLOW
                 tstate[0] = t
                 tstate[1] = k
@@ -227,7 +229,7 @@ def dop853_chunk(rhs, y, f, p, t, h, t_end, rtol, atol, max_steps, t_out, y_out,
                 h = hh * _MIN_FACTOR
                 rejected = True
                 info[3] += 1
-                if h < min_step:
+                if not h >= min_step:  # also catches a NaN step
                     info[0] = NONFINITE
                     tstate[0] = t
                     tstate[1] = k

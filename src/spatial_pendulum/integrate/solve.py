@@ -16,7 +16,8 @@ from spatial_pendulum.model import Model
 from spatial_pendulum.params import PendulumParams, show
 from spatial_pendulum.result import Trajectory
 
-METHODS = ("rk4", "dop853")
+METHODS = ("rk4", "dop853", "midpoint")
+FIXED_STEP_METHODS = ("rk4", "midpoint")
 #: The smallest relative tolerance accepted: below 100 machine epsilons the error
 #: estimate is dominated by rounding (the bound SciPy uses too).
 RTOL_MIN = 100 * np.finfo(float).eps
@@ -25,13 +26,14 @@ DEFAULT_SAMPLES = 1000
 MAX_SAMPLES = 10**8
 #: Most steps of a fixed-step method (t_end / dt), far beyond any run that ends.
 MAX_STEPS_FIXED = 10**15
-_CHUNK = {"rk4": 1 << 16, "dop853": 1 << 11}
+_CHUNK = {"rk4": 1 << 16, "dop853": 1 << 11, "midpoint": 1 << 14}
 _PROGRESS_AFTER_S = 1.0  # show a bar once a run has taken this long and is not done
 _MESSAGES = {
     K.OK: "The solver successfully reached the end of the integration interval.",
     K.NONFINITE: "The state became non-finite",
     K.STEP_UNDERFLOW: "The step size fell below the resolution of t",
     K.MAX_STEPS: "The step budget max_steps was exhausted",
+    -4: "The Newton iteration of an implicit midpoint step did not converge",  # midpoint
 }
 
 
@@ -96,9 +98,9 @@ def _validate(method, t_end, dt, rtol, atol, output_dt, t_eval, max_steps, *, gr
     if t_end <= 0:
         raise SolverError(f"t_end must be > 0 s, got {t_end!r}")
     settings: dict[str, Any] = {"method": method, "t_end": t_end}
-    if method == "rk4":
+    if method in FIXED_STEP_METHODS:
         if dt is None:
-            raise SolverError("dt is required by method 'rk4' (fixed step)")
+            raise SolverError(f"dt is required by method {method!r} (fixed step)")
         dt = _finite_number("dt", dt)
         if dt <= 0:
             raise SolverError(f"dt must be > 0 s, got {dt!r}")
@@ -120,7 +122,8 @@ def _validate(method, t_end, dt, rtol, atol, output_dt, t_eval, max_steps, *, gr
         settings["rtol"] = rtol
         settings["atol"] = atol
         if dt is not None:
-            raise SolverError("dt is only used by method 'rk4'; dop853 chooses its steps")
+            raise SolverError("dt is only used by methods 'rk4' and 'midpoint'; dop853 chooses "
+                              "its steps")
     if isinstance(max_steps, bool) or not isinstance(max_steps, int | np.integer):
         raise SolverError(f"max_steps must be an integer, got {max_steps!r}")
     if max_steps < 1:
@@ -212,6 +215,12 @@ def simulate(
         ``"rk4"``: classical Runge-Kutta with fixed step ``dt`` (the paper's method;
         if t_end/dt is not an integer the step is shortened uniformly to
         t_end / ceil(t_end/dt), recorded in ``settings["dt_used"]``).
+        ``"midpoint"``: the implicit midpoint rule with fixed step ``dt`` (shortened
+        like rk4), applied in canonical coordinates (q, p), where it is symplectic:
+        the energy error stays bounded over long runs
+        (:mod:`spatial_pendulum.integrate.midpoint`; ``nfev`` counts evaluations of
+        the canonical field, each one rhs and one jac call of the generated
+        equations).
         ``"dop853"``: Dormand-Prince 8(5,3) with error control (``rtol``, ``atol``)
         and 7th-order dense output [1]_.
     output_dt, t_eval : optional
@@ -244,6 +253,11 @@ def simulate(
     info = np.zeros(4, dtype=np.int64)
     f = np.empty(4)
     rhs(0.0, y, p, f)
+    if not np.all(np.isfinite(f)):
+        raise SolverError(
+            f"the equations of motion are not finite at the initial state y0 = {y.tolist()!r} "
+            f"(dy/dt = {f.tolist()!r}): rates too large for double precision"
+        )
     info[2] = 1
     k = 0
     if grid[0] == 0.0:
@@ -264,6 +278,40 @@ def simulate(
                     t_fail = (info[1] + 1) * h
                     break
                 bar.update(i1 * h)
+        elif method == "midpoint":
+            # symplectic only in canonical coordinates x = (q, M q_dot): integrate x
+            from spatial_pendulum import hamiltonian as H
+            from spatial_pendulum.integrate import midpoint as MP
+
+            n_steps = max(1, math.ceil(t_end / settings["dt"] * (1 - 1e-12)))
+            h = t_end / n_steps
+            settings["dt_used"] = h
+            settings["newton_rtol"] = MP.NEWTON_RTOL
+            settings["newton_atol"] = MP.NEWTON_ATOL
+            x = np.empty(4)
+            H.to_canonical(0.0, y, p, x)
+            s = np.empty(4)
+            H.rhs(0.0, x, p, s)
+            comp = np.zeros(4)
+            W = np.empty((4, 4))
+            piv = np.empty(4, dtype=np.int64)
+            stats = np.zeros(3, dtype=np.int64)
+            info[2] += 1
+            chunk = _CHUNK["midpoint"]
+            for i0 in range(0, n_steps, chunk):
+                i1 = min(n_steps, i0 + chunk)
+                k = MP.midpoint_chunk(H.rhs, H.jac, H.to_state, x, s, comp, W, piv, p, 0.0, h,
+                                      i0, i1, grid, y_out, k, MP.NEWTON_RTOL, MP.NEWTON_ATOL,
+                                      MP.MAX_ITER, info, stats)
+                if info[0] != K.OK:
+                    t_fail = (info[1] + 1) * h
+                    break
+                bar.update(i1 * h)
+            # nfev counts canonical-field evaluations, those inside the
+            # finite-difference Newton matrices included
+            info[2] += H.JAC_RHS_CALLS * stats[0]
+            settings["njev"] = int(stats[0])
+            settings["newton_iterations"] = int(stats[1])
         else:
             h = K.dop853_initial_step(rhs, 0.0, y, f, p, t_end, settings["rtol"],
                                       settings["atol"])

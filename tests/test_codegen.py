@@ -1,0 +1,133 @@
+"""The generated, compiled equations against the symbolic derivation."""
+
+import math
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from spatial_pendulum import _equations
+from spatial_pendulum.model import Model
+from spatial_pendulum.params import Body1, Body2, PendulumParams
+from spatial_pendulum.symbolic import codegen
+from spatial_pendulum.symbolic import derive as d
+
+STATE = (d.theta, d.phi, d.theta_d, d.phi_d)
+
+
+def test_generated_module_is_up_to_date():
+    """_equations.py must be exactly what the derivation generates now."""
+    assert codegen.TARGET.read_text() == codegen.generate(), (
+        "run: python -m spatial_pendulum.symbolic.codegen"
+    )
+
+
+def test_parameter_order_matches_params_vector(asym_params):
+    names = _equations.PARAMETERS
+    v = dict(zip(names, asym_params.vector, strict=True))
+    assert v["M1"] == asym_params.body1.mass and v["xi2"] == asym_params.body2.com
+    assert v["cos_tau"] == math.cos(asym_params.tilt)
+    assert v["sin_alpha"] == math.sin(asym_params.axis_angle)
+
+
+def _random_params(rng) -> PendulumParams:
+    m1, m2 = rng.uniform(0.1, 3.0, 2)
+    l1, l2 = rng.uniform(0.1, 2.0, 2)
+    jy = rng.uniform(0.0, 0.2) * m2 * l2**2
+    jz = jy * rng.uniform(0.5, 1.0)
+    jx = rng.uniform(abs(jy - jz), jy + jz)
+    return PendulumParams(
+        Body1(m1, l1, rng.uniform(0.05, 1.0) * l1, rng.uniform(0, 0.1) * m1 * l1**2),
+        Body2(m2, l2, rng.uniform(0.05, 1.0) * l2, (jx, jy, jz)),
+        g=rng.uniform(1.0, 20.0),
+        tilt=rng.uniform(0, math.pi),
+        axis_angle=rng.uniform(0, math.pi),
+    )
+
+
+def _lambdified():
+    eq = d.derive()
+    args = (STATE, d.PARAMETERS)
+    acc = sp.lambdify(args, list(eq.accelerations()), "math")
+    energy = sp.lambdify(args, eq.T + eq.V, "math")
+    ptheta = sp.lambdify(args, eq.p[0], "math")
+    jac = sp.lambdify(
+        args, sp.Matrix([*d.qd, *eq.accelerations()]).jacobian(STATE).tolist(), "math"
+    )
+    return acc, energy, ptheta, jac
+
+
+def _symbolic_parameters(p: PendulumParams):
+    jx, jy, jz = p.effective_inertia2
+    return (p.body1.mass, p.body1.length, p.body1.com, p.body1.inertia_z, p.body2.mass,
+            p.body2.com, jx, jy, jz, p.g, p.tilt, p.axis_angle)
+
+
+@pytest.mark.slow
+def test_compiled_rhs_energy_momentum_jacobian_match_lambdified_symbolic(rng):
+    """At random states and random parameters of the whole family, the compiled
+    functions equal the lambdified symbolic expressions to 1e-12 relative: both
+    evaluate the same formulas in double precision; differences are rounding of
+    O(10) operations on O(1) terms, ~1e-15, and cancellation in f can amplify
+    that by the condition of M (<= 1e3 for these parameters)."""
+    acc, energy, ptheta, jac = _lambdified()
+    for _ in range(40):
+        params = _random_params(rng)
+        model = Model(params)
+        sym_p = _symbolic_parameters(params)
+        for _ in range(5):
+            y = np.concatenate([rng.uniform(-math.pi, math.pi, 2), rng.uniform(-5, 5, 2)])
+            ref = np.array([y[2], y[3], *acc(tuple(y), sym_p)])
+            got = model.acceleration(y)
+            scale = np.max(np.abs(ref)) + 1.0
+            np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12 * scale)
+            e_ref = energy(tuple(y), sym_p)
+            assert model.energy(y) == pytest.approx(e_ref, rel=1e-12, abs=1e-12)
+            assert model.p_theta(y) == pytest.approx(ptheta(tuple(y), sym_p), rel=1e-12,
+                                                     abs=1e-12)
+            J_ref = np.array(jac(tuple(y), sym_p), dtype=float)
+            np.testing.assert_allclose(model.jacobian(y), J_ref, rtol=0,
+                                       atol=1e-11 * (np.max(np.abs(J_ref)) + 1.0))
+
+
+def test_compiled_rhs_seed_case_against_eq19_by_hand(seed_params):
+    """A hand evaluation of eq. 19 with the thin-rod term, at one state."""
+    th, ph, thd, phd = 0.3, 0.7, -1.1, 2.3
+    m, L, xi = 1.0, 1.0, 0.5
+    jrod = m * L**2 / 12
+    A = jrod + m * xi**2 + m * L**2 + (m * xi**2 + jrod) * math.sin(ph) ** 2
+    B = m * L * xi * math.cos(ph)
+    C = jrod + m * xi**2
+    k = m * xi**2 + jrod  # M2 xi2^2 + J_y2 - J_x2
+    f0 = m * L * xi * phd**2 * math.sin(ph) - 2 * k * thd * phd * math.sin(ph) * math.cos(ph)
+    f1 = k * thd**2 * math.sin(ph) * math.cos(ph) - m * 9.81 * xi * math.sin(ph)
+    qdd = np.linalg.solve([[A, B], [B, C]], [f0, f1])
+    got = Model(seed_params).acceleration([th, ph, thd, phd])
+    np.testing.assert_allclose(got, [thd, phd, *qdd], rtol=1e-13)
+
+
+def test_jacobian_against_central_differences(asym_params):
+    """Central differences with step h have error O(h^2 f''') ~ 1e-10 for h = 1e-5
+    plus rounding O(eps/h) ~ 1e-11: agreement to 1e-8 relative."""
+    model = Model(asym_params)
+    y = np.array([0.4, -1.2, 0.8, -2.1])
+    J = model.jacobian(y)
+    h = 1e-5
+    for k in range(4):
+        e = np.zeros(4)
+        e[k] = h
+        col = (model.acceleration(y + e) - model.acceleration(y - e)) / (2 * h)
+        np.testing.assert_allclose(J[:, k], col, rtol=1e-8, atol=1e-8)
+
+
+def test_simulation_path_does_not_import_sympy():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, spatial_pendulum as sp\n"
+        "p = sp.PendulumParams.uniform_rods(mass1=1, length1=1, mass2=1, length2=1)\n"
+        "sp.simulate(p, [0, 1, 0, 0], 0.1)\n"
+        "assert 'sympy' not in sys.modules, 'sympy imported'\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)

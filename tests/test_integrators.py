@@ -1,0 +1,198 @@
+"""RK4 and DOP853: convergence order, conservation, time reversal, symmetry,
+output grids, and agreement with SciPy's DOP853."""
+
+import math
+
+import numpy as np
+import pytest
+
+from spatial_pendulum import simulate
+from spatial_pendulum.integrate import kernels as K
+from spatial_pendulum.model import Model
+
+from helpers import SEED_Y0
+
+Y_ASYM = (0.3, 1.1, 0.8, -1.5)
+
+
+def _fit_order(steps, errors) -> float:
+    slope, _ = np.polyfit(np.log(steps), np.log(errors), 1)
+    return -slope
+
+
+@pytest.fixture(scope="module")
+def reference(asym_params):
+    """DOP853 at rtol = atol = 3e-14 over 2 s: its error (~1e-13, cf. the energy
+    drift) is far below the errors being fitted (>= 1e-11)."""
+    run = simulate(asym_params, Y_ASYM, 2.0, rtol=3e-14, atol=3e-14, t_eval=[2.0])
+    assert run.success
+    return run.y[-1]
+
+
+def test_rk4_converges_with_order_4(asym_params, reference):
+    dts = np.array([0.004, 0.002, 0.001, 0.0005])
+    errs = [np.max(np.abs(simulate(asym_params, Y_ASYM, 2.0, method="rk4", dt=dt,
+                                   t_eval=[2.0]).y[-1] - reference)) for dt in dts]
+    # error ratios per halving are 13.4, 14.8, 15.5 on this grid: the O(dt^5) terms
+    # still show (fitted slope 3.86); +-0.2 admits them and rejects orders 3 and 5.
+    # The smallest error (2.7e-11) is 40x the reference's own error.
+    assert _fit_order(1 / dts, errs) == pytest.approx(4.0, abs=0.2)
+
+
+def test_dop853_converges_with_order_at_least_7(asym_params, reference):
+    """The DOP853 formula taken at fixed steps (tolerances so loose that every
+    trial step is accepted), error at t = 2 s against the reference."""
+    model = Model(asym_params)
+    p = model.p
+    errs = []
+    ns = np.array([16, 24, 32, 48])
+    for n in ns:
+        y = np.array(Y_ASYM, dtype=float)
+        f = np.empty(4)
+        model.rhs(0.0, y, p, f)
+        info = np.zeros(4, dtype=np.int64)
+        tstate = np.zeros(2)
+        h, t = 2.0 / n, 0.0
+        for i in range(n):
+            K.dop853_chunk(model.rhs, y, f, p, t, h, 2.0, 0.5, 1e6, 1, np.empty(0),
+                           np.empty((0, 4)), 0, info, tstate)
+            t = float(tstate[0])
+            assert t == pytest.approx((i + 1) * h, rel=1e-12)
+        assert info[3] == 0  # no rejected step: the steps were the given ones
+        errs.append(np.max(np.abs(y - reference)))
+    assert _fit_order(ns, errs) >= 7.0
+
+
+def test_dop853_steps_match_scipy(seed_params):
+    """Same tableau, error norm, step controller and initial step as SciPy's DOP853:
+    the same accepted steps, and the same end state to rounding (~1e-13 after
+    hundreds of steps)."""
+    scipy_integrate = pytest.importorskip("scipy.integrate")
+    model = Model(seed_params)
+    ref = scipy_integrate.solve_ivp(lambda t, y: model.acceleration(y, t), (0, 5),
+                                    SEED_Y0, method="DOP853", rtol=1e-10, atol=1e-10)
+    run = simulate(seed_params, SEED_Y0, 5.0, rtol=1e-10, atol=1e-10, t_eval=[5.0])
+    assert run.nsteps == ref.t.size - 1
+    np.testing.assert_allclose(run.y[-1], ref.y[:, -1], rtol=0, atol=1e-11)
+
+
+@pytest.mark.parametrize("rtol", [1e-8, 1e-10, 1e-12])
+def test_dop853_energy_and_p_theta_drift_scale_with_tolerance(seed_params, rtol):
+    """Each step's local error is held below rtol*|y| (+atol); the energy error is
+    a smooth function of it, so the drift over ~100 steps per second of 10 s stays
+    within a few hundred times rtol times |E|-scale (|E0| = 2.45 J). Measured:
+    8.6e-8, 8.1e-9, 4.5e-11 for the three tolerances."""
+    run = simulate(seed_params, SEED_Y0, 10.0, rtol=rtol, atol=rtol)
+    assert run.success
+    scale = abs(run.energy[0])
+    assert run.energy_drift < 100 * rtol * scale
+    assert run.p_theta_drift < 100 * rtol * scale
+
+
+@pytest.mark.parametrize("dt", [1e-2, 1e-3])
+def test_rk4_energy_drift_bound(seed_params, dt):
+    """RK4's energy error grows like C dt^4 t; C is fixed by the run at dt = 1e-2
+    (measured drift 2.4e-6 J over 10 s) and the bound is that drift scaled by dt^4,
+    with a factor 3 for the higher-order terms."""
+    run = simulate(seed_params, SEED_Y0, 10.0, method="rk4", dt=dt)
+    assert run.success
+    assert run.energy_drift < 3 * 2.4e-6 * (dt / 1e-2) ** 4 + 1e-13
+    assert run.p_theta_drift < 3 * 2.4e-6 * (dt / 1e-2) ** 4 + 1e-13
+
+
+def test_time_reversal_returns_to_the_initial_state(asym_params):
+    """The equations are reversible (T is quadratic in the rates, V independent
+    of them): run T forward, flip the rates, run T again, flip back. DOP853 at
+    rtol 1e-13: two runs of ~1e-11 error each."""
+    T = 3.0
+    fwd = simulate(asym_params, Y_ASYM, T, rtol=1e-13, atol=1e-13, t_eval=[T])
+    y = fwd.y[-1] * np.array([1, 1, -1, -1])
+    back = simulate(asym_params, y, T, rtol=1e-13, atol=1e-13, t_eval=[T])
+    np.testing.assert_allclose(back.y[-1] * np.array([1, 1, -1, -1]), Y_ASYM, atol=1e-9)
+
+
+def test_mirror_symmetry_phi_to_minus_phi(asym_params):
+    """Reflection in the plane of the fixed axis and rod 1 maps (theta, phi) to
+    (-theta, -phi) for the whole family (M even, f odd): the mirrored start gives
+    the mirrored trajectory. RK4 evaluates exactly mirrored arithmetic, so the
+    agreement is to rounding."""
+    a = simulate(asym_params, Y_ASYM, 2.0, method="rk4", dt=1e-3)
+    b = simulate(asym_params, -np.array(Y_ASYM), 2.0, method="rk4", dt=1e-3)
+    np.testing.assert_allclose(b.y, -a.y, rtol=0, atol=1e-12)
+
+
+def test_output_grid_is_independent_of_the_steps(seed_params):
+    """RK4 samples between steps come from a cubic Hermite interpolant (error
+    O(dt^4) like the method); on a step they are the step's value exactly."""
+    on = simulate(seed_params, SEED_Y0, 1.0, method="rk4", dt=1e-3, output_dt=0.1)
+    fine = simulate(seed_params, SEED_Y0, 1.0, method="rk4", dt=1e-3, output_dt=1e-3)
+    np.testing.assert_array_equal(on.y, fine.y[::100])
+    off = simulate(seed_params, SEED_Y0, 1.0, method="rk4", dt=1e-3, t_eval=[0.12345, 0.5])
+    ref = simulate(seed_params, SEED_Y0, 1.0, rtol=1e-13, atol=1e-13, t_eval=[0.12345, 0.5])
+    np.testing.assert_allclose(off.y, ref.y, atol=1e-10)
+    assert on.t[-1] == 1.0 and on.t.size == 11
+
+
+def test_dop853_dense_output_matches_tight_run(seed_params):
+    """The 7th-order dense output between steps at rtol 1e-10 agrees with a
+    tight run within the tolerance times the ~1e2 error growth of 3 s."""
+    grid = np.linspace(0, 3, 301)
+    loose = simulate(seed_params, SEED_Y0, 3.0, rtol=1e-10, atol=1e-10, t_eval=grid)
+    tight = simulate(seed_params, SEED_Y0, 3.0, rtol=3e-14, atol=3e-14, t_eval=grid)
+    np.testing.assert_allclose(loose.y, tight.y, atol=1e-7)
+
+
+def test_chunking_does_not_change_a_bit(seed_params, monkeypatch):
+    """The driver's chunk size (for the progress bar) must not change results."""
+    from spatial_pendulum.integrate import solve
+
+    a = simulate(seed_params, SEED_Y0, 2.0, rtol=1e-11)
+    b_rk = simulate(seed_params, SEED_Y0, 2.0, method="rk4", dt=1e-3)
+    monkeypatch.setitem(solve._CHUNK, "dop853", 7)
+    monkeypatch.setitem(solve._CHUNK, "rk4", 13)
+    np.testing.assert_array_equal(simulate(seed_params, SEED_Y0, 2.0, rtol=1e-11).y, a.y)
+    np.testing.assert_array_equal(
+        simulate(seed_params, SEED_Y0, 2.0, method="rk4", dt=1e-3).y, b_rk.y)
+
+
+def test_rk4_uneven_step_is_shortened_uniformly(seed_params):
+    run = simulate(seed_params, SEED_Y0, 1.0, method="rk4", dt=0.3)
+    assert run.nsteps == 4
+    assert run.settings["dt_used"] == 0.25
+
+
+def test_blow_up_stops_with_status_and_no_nan_rows(seed_params):
+    """A rate of 1e150 rad/s gives accelerations ~1e300: the second step overflows."""
+    run = simulate(seed_params, (0.0, 1.0, 1e150, 0.0), 1.0, method="rk4", dt=1e-3)
+    assert run.status == K.NONFINITE and not run.success
+    assert "non-finite at t = 0.001" in run.message
+    assert np.all(np.isfinite(run.y)) and run.t.size == 1
+    run = simulate(seed_params, (0.0, 1.0, 1e150, 0.0), 1.0)
+    assert run.status == K.NONFINITE and np.all(np.isfinite(run.y))
+
+
+def test_step_budget(seed_params):
+    run = simulate(seed_params, SEED_Y0, 10.0, rtol=1e-12, max_steps=10)
+    assert run.status == K.MAX_STEPS and run.nsteps == 10
+    assert run.t[-1] < 10.0
+
+
+def test_p_theta_conserved_only_for_vertical_axis(asym_params):
+    run = simulate(asym_params, Y_ASYM, 3.0, rtol=1e-12, atol=1e-12)
+    assert not Model(asym_params).p_theta_conserved
+    assert run.p_theta_drift > 1e-3  # gravity torques the tilted axis
+    assert run.energy_drift < 1e-9
+    vertical = simulate(asym_params.__class__(asym_params.body1, asym_params.body2,
+                                              axis_angle=1.2), Y_ASYM, 3.0, rtol=1e-12,
+                        atol=1e-12)
+    assert vertical.p_theta_drift < 1e-9
+
+
+def test_trajectory_to_xarray(seed_params):
+    run = simulate(seed_params, SEED_Y0, 0.5, output_dt=0.1)
+    ds = run.to_xarray()
+    assert list(ds.data_vars) == ["theta", "phi", "theta_dot", "phi_dot", "energy", "p_theta"]
+    assert ds["phi"].attrs["units"] == "rad"
+    np.testing.assert_array_equal(ds["t"].values, run.t)
+    assert ds.attrs["status"] == 0
+    assert math.isclose(ds.attrs["energy_drift"], run.energy_drift)
