@@ -291,3 +291,47 @@ def test_trajectory_is_a_labelled_exact_run(seed_params):
 def test_bad_initial_states_are_refused(seed_params, bad):
     with pytest.raises(SolverError, match="y0 must be 4"):
         exact.orbit(seed_params, bad)
+
+
+def _toml(initial: str, model: str = "") -> str:
+    return ("[body1]\nmass = 1.0\nlength = 1.0\n[body2]\nmass = 1.0\nlength = 1.0\n"
+            f"[model]\n{model}\n[initial]\n{initial}\n")
+
+
+def test_exact_command_prints_and_writes_the_issue_json(tmp_path, capsys):
+    import json
+
+    from spatial_pendulum.cli.main import main
+
+    cfg = tmp_path / "seed.toml"
+    cfg.write_text(_toml(f"phi = {math.pi / 3!r}"))
+    out = tmp_path / "exact.json"
+    assert main(["exact", str(cfg), "--json", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "libration" in text and "normal-mode frequencies" in text
+    rec = json.loads(out.read_text())
+    assert list(rec) == ["motion", "period", "phi_turning_points", "theta_advance_per_period",
+                         "normal_mode_frequencies"]
+    params, y0 = LIBRATIONS["seed"]
+    o = exact.orbit(params, y0)
+    assert rec["motion"] == "libration" and rec["period"] == o.period
+    assert rec["phi_turning_points"] == list(o.phi_turning_points)
+    # hanging equilibrium: theta free (0) and omega^2 = M2 g xi2 / (C - B^2/A) (test_linear)
+    w0, w1 = rec["normal_mode_frequencies"]
+    assert w0 == 0.0 and w1 == pytest.approx(math.sqrt(4.905 * 48 / 7), rel=1e-14)
+    assert main(["exact", str(cfg), "--json", str(out)]) == 2  # exists, no --force
+    assert "--force" in capsys.readouterr().err
+    # a rotation has no turning points, an equilibrium no period
+    cfg.write_text(_toml("phi = 0.3\nphi_dot = 12.0"))
+    assert main(["exact", str(cfg), "--json", str(out), "--force"]) == 0
+    rec = json.loads(out.read_text())
+    assert rec["motion"] == "rotation" and rec["phi_turning_points"] is None
+    cfg.write_text(_toml("phi = 0.0"))
+    assert main(["exact", str(cfg), "--json", str(out), "--force"]) == 0
+    rec = json.loads(out.read_text())
+    assert rec["motion"] == "equilibrium" and rec["period"] is None
+    # a tilted axis: one line, exit 2
+    cfg.write_text(_toml("phi = 0.5", "tilt = 20.0"))
+    capsys.readouterr()
+    assert main(["exact", str(cfg)]) == 2
+    assert "p_theta is not conserved" in capsys.readouterr().err

@@ -1,0 +1,484 @@
+"""Work-precision study against the exact reference (vertical fixed axis only).
+
+For one configuration every integrator runs from y0 to t_end at several steps or
+tolerances; its error is measured against the exact state at t_end from
+:mod:`spatial_pendulum.exact` (reduction to quadratures), and its cost as wall
+time and right-hand-side evaluations. The project's compiled integrators (RK4,
+DOP853, implicit midpoint) run beside SciPy's ``solve_ivp`` (DOP853, Radau,
+LSODA, with the compiled rhs and Jacobian wrapped for Python) and heyoka's Taylor
+integrator (built from the same generated equations), in the same process, so
+that their timings compare on the same machine.
+
+Error measure: the phase-space distance at t_end in radians,
+
+    e = max(|d theta|, |d phi|, |d theta_dot| / Omega, |d phi_dot| / Omega),
+
+with Omega = 2 pi / T the angular frequency of the exact motion of phi.
+
+Wall time: the least of repeated runs (repeated until 0.1 s is spent, at most
+``repeats`` times), after a warm-up run, so that compilation (numba, heyoka's
+LLVM) is excluded; heyoka's construction time is recorded separately.
+
+Right-hand-side evaluations: for the midpoint rule, evaluations of the canonical
+field (each one rhs and one jac call of the generated equations, those in its
+finite-difference Newton matrices included); heyoka's Taylor method evaluates
+no right-hand side (it computes Taylor coefficients): it appears in the wall-time
+panel only.
+
+A second study integrates 10^3 periods with RK4, DOP853 and the midpoint rule
+and records |E(t) - E(0)|: the symplectic method's error stays bounded, the
+others drift.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import platform
+import time
+import types
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from spatial_pendulum.errors import SolverError
+from spatial_pendulum.exact import Orbit, orbit
+from spatial_pendulum.model import Model
+from spatial_pendulum.params import PendulumParams
+
+SCIPY_METHODS = ("DOP853", "Radau", "LSODA")
+#: Spend at least this long on repeated timings of one setting [s].
+_TIMING_BUDGET_S = 0.1
+
+
+@dataclass(frozen=True)
+class StudySettings:
+    """The grids of a study (steps in s, tolerances rtol = atol)."""
+
+    rk4_dts: tuple[float, ...] = (2e-2, 1e-2, 5e-3, 2e-3, 1e-3, 5e-4, 2e-4)
+    midpoint_dts: tuple[float, ...] = (2e-2, 1e-2, 5e-3, 2e-3, 1e-3, 5e-4, 2e-4, 1e-4)
+    dop853_tols: tuple[float, ...] = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11,
+                                      1e-12, 1e-13)
+    scipy_tols: tuple[float, ...] = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11,
+                                     1e-12, 1e-13)
+    radau_tols: tuple[float, ...] = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10)
+    scipy_methods: tuple[str, ...] = SCIPY_METHODS
+    heyoka_tols: tuple[float, ...] = (1e-4, 1e-6, 1e-8, 1e-10, 1e-12, 1e-14, 1e-16)
+    repeats: int = 5
+    long_periods: int = 1000
+    long_steps_per_period: int = 100
+    long_dop853_rtol: float = 1e-9
+    long_samples_per_period: int = 32
+
+
+DEFAULT_SETTINGS = StudySettings()
+
+
+@dataclass(frozen=True)
+class Point:
+    """One integrator at one setting."""
+
+    integrator: str
+    setting: str
+    value: float
+    error: float
+    wall_time: float
+    nfev: int | None
+    nsteps: int | None
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class EnergyRun:
+    """|E(t) - E(0)| along a long run [J]."""
+
+    integrator: str
+    setting: str
+    t: np.ndarray
+    energy_error: np.ndarray
+    wall_time: float
+    nfev: int
+
+    def growth(self) -> tuple[float, float]:
+        """Max error over the first and over the last tenth of the run [J]."""
+        n = max(1, self.t.size // 10)
+        return float(self.energy_error[:n].max()), float(self.energy_error[-n:].max())
+
+
+@dataclass(frozen=True)
+class Study:
+    """A work-precision study and its long-run energy study."""
+
+    params: PendulumParams
+    y0: tuple[float, float, float, float]
+    t_end: float
+    orbit: Orbit
+    reference: tuple[float, float, float, float]
+    points: tuple[Point, ...]
+    energy_runs: tuple[EnergyRun, ...]
+    environment: dict[str, Any]
+
+    def to_dict(self) -> dict[str, Any]:
+        o = self.orbit
+        return {
+            "t_end": self.t_end,
+            "y0": list(self.y0),
+            "exact": {**o.summary(), "energy": o.energy, "p_theta": o.p_theta,
+                      "state_at_t_end": list(self.reference)},
+            "error_measure": "max(|d theta|, |d phi|, |d theta_dot|/Omega, |d phi_dot|/Omega) "
+                             "[rad], Omega = 2 pi / period",
+            "points": [asdict(p) for p in self.points],
+            "energy_runs": [
+                {"integrator": r.integrator, "setting": r.setting, "wall_time": r.wall_time,
+                 "nfev": r.nfev, "max_energy_error_first_tenth": r.growth()[0],
+                 "max_energy_error_last_tenth": r.growth()[1]}
+                for r in self.energy_runs
+            ],
+            "environment": self.environment,
+        }
+
+
+def _timed(fn: Callable[[], Any], repeats: int) -> tuple[Any, float]:
+    """(result, least wall time) of ``fn`` after one warm-up call."""
+    result = fn()
+    best = math.inf
+    spent = 0.0
+    for _ in range(max(1, repeats)):
+        t0 = time.perf_counter()
+        result = fn()
+        dt = time.perf_counter() - t0
+        best = min(best, dt)
+        spent += dt
+        if spent >= _TIMING_BUDGET_S:
+            break
+    return result, best
+
+
+def _error(y: np.ndarray, ref: np.ndarray, omega: float) -> float:
+    d = np.abs(np.asarray(y, dtype=float) - ref)
+    return float(max(d[0], d[1], d[2] / omega, d[3] / omega))
+
+
+def heyoka_system(params: PendulumParams) -> tuple[list, list]:
+    """heyoka variables and right-hand sides built from the generated equations.
+
+    ``_equations.rhs`` is plain Python on ``math``; run with heyoka's ``cos`` and
+    ``sin`` in place of ``math``'s and heyoka variables as the state, it returns
+    heyoka expressions of exactly the same formulas (parameters as numbers).
+    """
+    import heyoka as hy
+
+    from spatial_pendulum import _equations as _eq
+
+    shim = types.SimpleNamespace(cos=hy.cos, sin=hy.sin)
+    glb = dict(_eq.rhs.__globals__)
+    glb["math"] = shim
+    fn = types.FunctionType(_eq.rhs.__code__, glb)
+    state = list(hy.make_vars("theta", "phi", "theta_dot", "phi_dot"))
+    out: list = [None] * 4
+    fn(0.0, state, list(params.vector), out)
+    return state, out
+
+
+def environment() -> dict[str, Any]:
+    """Versions and machine of a timing run."""
+    import numba
+    import scipy
+
+    env: dict[str, Any] = {"python": platform.python_version(), "numpy": np.__version__,
+                           "scipy": scipy.__version__, "numba": numba.__version__,
+                           "machine": platform.machine(), "processor": platform.processor(),
+                           "cpu_count": os.cpu_count()}
+    try:
+        import heyoka
+
+        env["heyoka"] = heyoka.__version__
+    except ImportError:
+        env["heyoka"] = None
+    return env
+
+
+def work_precision(system: Model | PendulumParams, y0: Sequence[float], t_end: float, *,
+                   settings: StudySettings = DEFAULT_SETTINGS,
+                   progress: Callable[[str], None] | None = None) -> Study:
+    """Run the work-precision and the long-run energy studies.
+
+    Parameters
+    ----------
+    system : Model or PendulumParams
+        With tilt = 0 (the exact reference needs a conserved p_theta).
+    y0 : array_like, shape (4,)
+        A librating or rotating initial state (not an equilibrium or separatrix).
+    t_end : float
+        Time of the error measurement [s].
+    settings : StudySettings
+    progress : callable, optional
+        Called with a short text before each integrator.
+
+    Returns
+    -------
+    Study
+    """
+    from spatial_pendulum.integrate.solve import simulate
+
+    model = system if isinstance(system, Model) else Model(system)
+    o = orbit(model, y0)
+    if o.period is None:
+        raise SolverError("the initial state is an equilibrium: there is no motion whose "
+                          "error could be measured")
+    t_end = float(t_end)
+    ref = o.state(t_end)[0]
+    omega = 2 * math.pi / o.period
+    y0a = np.array(o.y0)
+    say = progress or (lambda _msg: None)
+    points: list[Point] = []
+
+    def ours(method: str, values: Sequence[float]) -> None:
+        say(f"{method} ({len(values)} settings)")
+        for v in values:
+            kw: dict[str, Any] = ({"dt": v} if method in ("rk4", "midpoint")
+                                  else {"rtol": v, "atol": v})
+            run, wall = _timed(lambda kw=kw: simulate(model, y0a, t_end, method=method,
+                                                       t_eval=[t_end], **kw), settings.repeats)
+            if not run.success:
+                continue
+            name = "dt" if "dt" in kw else "tol"
+            extra = ({"njev": run.settings.get("njev"),
+                      "newton_iterations": run.settings.get("newton_iterations")}
+                     if method == "midpoint" else {})
+            points.append(Point(method, f"{name}={v:g}", v, _error(run.y[-1], ref, omega), wall,
+                                run.nfev, run.nsteps, extra))
+
+    ours("rk4", settings.rk4_dts)
+    ours("dop853", settings.dop853_tols)
+    ours("midpoint", settings.midpoint_dts)
+    points += _scipy_points(model, y0a, t_end, ref, omega, settings, say)
+    points += _heyoka_points(model.params, y0a, t_end, ref, omega, settings, say)
+    energy_runs = long_run_energy(model, y0a, o, settings=settings, progress=say)
+    return Study(params=model.params, y0=o.y0, t_end=t_end, orbit=o,
+                 reference=tuple(float(v) for v in ref),  # type: ignore[arg-type]
+                 points=tuple(points), energy_runs=energy_runs, environment=environment())
+
+
+def _scipy_points(model: Model, y0: np.ndarray, t_end: float, ref: np.ndarray, omega: float,
+                  settings: StudySettings, say: Callable[[str], None]) -> list[Point]:
+    from scipy.integrate import solve_ivp
+
+    p = model.p
+    rhs, jac = model.rhs, model.jac
+
+    def fun(t: float, y: np.ndarray) -> np.ndarray:
+        out = np.empty(4)
+        rhs(t, np.ascontiguousarray(y, dtype=np.float64), p, out)
+        return out
+
+    def jacobian(t: float, y: np.ndarray) -> np.ndarray:
+        out = np.empty((4, 4))
+        jac(t, np.ascontiguousarray(y, dtype=np.float64), p, out)
+        return out
+
+    points = []
+    for method in settings.scipy_methods:
+        tols = settings.radau_tols if method == "Radau" else settings.scipy_tols
+        say(f"scipy {method} ({len(tols)} settings)")
+        for tol in tols:
+            kw: dict[str, Any] = {"method": method, "rtol": tol, "atol": tol}
+            if method in ("Radau", "LSODA"):
+                kw["jac"] = jacobian
+            sol, wall = _timed(lambda kw=kw: solve_ivp(fun, (0.0, t_end), y0, **kw),
+                               settings.repeats)
+            if not sol.success:
+                continue
+            points.append(Point(f"scipy-{method}", f"tol={tol:g}", tol,
+                                _error(sol.y[:, -1], ref, omega), wall, int(sol.nfev),
+                                int(sol.t.size - 1), {"njev": int(sol.njev)}))
+    return points
+
+
+def _heyoka_points(params: PendulumParams, y0: np.ndarray, t_end: float, ref: np.ndarray,
+                   omega: float, settings: StudySettings, say: Callable[[str], None]
+                   ) -> list[Point]:
+    if not settings.heyoka_tols:
+        return []
+    try:
+        import heyoka as hy
+    except ImportError:  # optional: the study runs without it
+        say("heyoka not installed: skipped")
+        return []
+    state, rhs = heyoka_system(params)
+    sys_ = list(zip(state, rhs, strict=True))
+    say(f"heyoka ({len(settings.heyoka_tols)} settings)")
+    points = []
+    for tol in settings.heyoka_tols:
+        t0 = time.perf_counter()
+        ta = hy.taylor_adaptive(sys_, list(y0), tol=tol)
+        build = time.perf_counter() - t0
+
+        def go(ta=ta) -> tuple[Any, np.ndarray]:
+            ta.time = 0.0
+            ta.state[:] = y0
+            res = ta.propagate_until(t_end)
+            return res, np.array(ta.state)
+
+        (res, yend), wall = _timed(go, settings.repeats)
+        if res[0] != hy.taylor_outcome.time_limit:
+            continue
+        points.append(Point("heyoka", f"tol={tol:g}", tol, _error(yend, ref, omega), wall,
+                            None, int(res[3]), {"order": int(ta.order), "build_time": build}))
+    return points
+
+
+def long_run_energy(system: Model | PendulumParams, y0: Sequence[float], o: Orbit | None = None,
+                    *, settings: StudySettings = DEFAULT_SETTINGS,
+                    progress: Callable[[str], None] | None = None) -> tuple[EnergyRun, ...]:
+    """|E(t) - E(0)| over ``settings.long_periods`` periods for RK4 and the midpoint
+    rule (step T / long_steps_per_period) and DOP853 (rtol = atol =
+    long_dop853_rtol)."""
+    from spatial_pendulum.integrate.solve import simulate
+
+    model = system if isinstance(system, Model) else Model(system)
+    o = o or orbit(model, y0)
+    if o.period is None:
+        raise SolverError("the initial state is an equilibrium: no period to run over")
+    T = o.period
+    t_end = settings.long_periods * T
+    dt = T / settings.long_steps_per_period
+    out_dt = T / settings.long_samples_per_period
+    say = progress or (lambda _msg: None)
+    runs = []
+    for method, kw, setting in (
+        ("rk4", {"dt": dt}, f"dt=T/{settings.long_steps_per_period}"),
+        ("dop853", {"rtol": settings.long_dop853_rtol, "atol": settings.long_dop853_rtol},
+         f"tol={settings.long_dop853_rtol:g}"),
+        ("midpoint", {"dt": dt}, f"dt=T/{settings.long_steps_per_period}"),
+    ):
+        say(f"long run: {method}, {settings.long_periods} periods")
+        t0 = time.perf_counter()
+        run = simulate(model, y0, t_end, method=method, output_dt=out_dt, **kw)
+        wall = time.perf_counter() - t0
+        if not run.success:
+            raise SolverError(f"long run with {method} failed: {run.message}")
+        runs.append(EnergyRun(method, setting, run.t / T, np.abs(run.energy - run.energy[0]),
+                              wall, run.nfev))
+    return tuple(runs)
+
+
+# ------------------------------------------------------------------ figures
+_STYLE = {"rk4": ("C0", "o"), "dop853": ("C1", "s"), "midpoint": ("C2", "D"),
+          "scipy-DOP853": ("C3", "^"), "scipy-Radau": ("C4", "v"), "scipy-LSODA": ("C5", "<"),
+          "heyoka": ("C6", "*")}
+
+
+def plot_work_precision(study: Study, fig=None):  # -> matplotlib.figure.Figure
+    """Error at t_end against wall time and against rhs evaluations (log-log)."""
+    from matplotlib.figure import Figure
+
+    fig = fig or Figure(figsize=(11, 4.6), layout="constrained")
+    ax_t, ax_n = fig.subplots(1, 2, sharey=True)
+    floor = 1e-17
+    for name in dict.fromkeys(p.integrator for p in study.points):
+        pts = sorted((p for p in study.points if p.integrator == name), key=lambda p: p.wall_time)
+        color, marker = _STYLE.get(name, ("k", "."))
+        err = [max(p.error, floor) for p in pts]
+        ax_t.loglog([p.wall_time for p in pts], err, marker=marker, color=color, label=name)
+        with_n = [(p.nfev, max(p.error, floor)) for p in pts if p.nfev is not None]
+        if with_n:
+            with_n.sort()
+            ax_n.loglog(*zip(*with_n, strict=True), marker=marker, color=color, label=name)
+    ax_t.set_xlabel("wall time [s]")
+    ax_n.set_xlabel("right-hand-side evaluations")
+    ax_t.set_ylabel("error at t_end vs exact [rad]")
+    for ax in (ax_t, ax_n):
+        ax.grid(True, which="both", alpha=0.3)
+    ax_t.legend(fontsize=8)
+    periods = study.t_end / study.orbit.period  # type: ignore[operator]
+    fig.suptitle(f"work-precision, t_end = {study.t_end:g} s ({periods:.3g} periods); "
+                 "heyoka: wall time only", fontsize=10)
+    return fig
+
+
+def energy_envelope(run: EnergyRun) -> tuple[np.ndarray, np.ndarray]:
+    """(k, max of |E - E(0)| over the samples in ((k - 1) T, k T]) for k = 1, 2, ...:
+    the envelope, free of the aliasing of an error that oscillates within each
+    period."""
+    keep = run.t > 0
+    k = np.maximum(np.ceil(run.t[keep] * (1 - 1e-12)).astype(np.int64), 1)
+    env = np.zeros(int(k.max()) + 1)
+    np.maximum.at(env, k, run.energy_error[keep])
+    return np.arange(1, env.size, dtype=float), env[1:]
+
+
+def plot_energy(runs: Sequence[EnergyRun], fig=None):  # -> matplotlib.figure.Figure
+    """The per-period maximum of |E(t) - E(0)| against t / T (log scale)."""
+    from matplotlib.figure import Figure
+
+    fig = fig or Figure(figsize=(8, 4.6), layout="constrained")
+    ax = fig.subplots()
+    for r in runs:
+        color, _ = _STYLE.get(r.integrator, ("k", "."))
+        k, env = energy_envelope(r)
+        ax.semilogy(k, np.maximum(env, 1e-17), color=color, lw=1.2,
+                    label=f"{r.integrator} ({r.setting}; {r.nfev:.3g} rhs evaluations, "
+                    f"{r.wall_time:.2g} s)")
+    ax.set_xlabel("t / T")
+    ax.set_ylabel("max over each period of |E(t) - E(0)| [J]")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig
+
+
+OUTPUT_FILES = ("accuracy.json", "work_precision.csv", "work_precision.png",
+                "energy_long_run.png")
+
+
+def output_paths(out_dir: str | os.PathLike[str], *, force: bool = False) -> list[Path]:
+    """The output files in ``out_dir``; ConfigError if the folder cannot be made or a
+    file exists without ``force`` (checked before a study, so that it fails fast)."""
+    from spatial_pendulum.output import check_output_dir, check_output_path
+
+    d = check_output_dir(out_dir)
+    if not d.exists():
+        return [d / n for n in OUTPUT_FILES]
+    return [check_output_path(d / n, force=force) for n in OUTPUT_FILES]
+
+
+def write_study(study: Study, out_dir: str | os.PathLike[str], inputs: dict[str, Any], *,
+                force: bool = False) -> list[Path]:
+    """Write accuracy.json, work_precision.csv and the two figures into ``out_dir``
+    (created if needed), all or nothing; existing files need ``force``."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    from spatial_pendulum.output import Transaction, metadata, write_csv, write_json
+
+    output_paths(out_dir, force=force)
+    Path(out_dir).mkdir(exist_ok=True)
+    paths = output_paths(out_dir, force=force)
+    meta = metadata(inputs, {"study": study.to_dict()})
+    cols = {
+        "error": [p.error for p in study.points],
+        "wall_time": [p.wall_time for p in study.points],
+        "nfev": [math.nan if p.nfev is None else p.nfev for p in study.points],
+        "value": [p.value for p in study.points],
+    }
+    with Transaction() as tx:
+        write_json(tx.path(paths[0]), meta)
+        tmp = tx.path(paths[1])
+        write_csv(tmp, cols)
+        _prefix_integrators(tmp, study.points)
+        for fig, path in ((plot_work_precision(study), paths[2]),
+                          (plot_energy(study.energy_runs), paths[3])):
+            FigureCanvasAgg(fig)
+            fig.savefig(tx.path(path), format="png", dpi=120)
+    return paths
+
+
+def _prefix_integrators(path: Path, points: Sequence[Point]) -> None:
+    """Prepend the text columns integrator,setting to the numeric CSV."""
+    lines = path.read_text().splitlines()
+    out = ["integrator,setting," + lines[0]]
+    out += [f"{p.integrator},{p.setting},{line}" for p, line in zip(points, lines[1:],
+                                                                      strict=True)]
+    path.write_text("\n".join(out) + "\n")
