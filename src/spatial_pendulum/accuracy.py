@@ -201,7 +201,8 @@ def environment() -> dict[str, Any]:
     return env
 
 
-def work_precision(system: Model | PendulumParams, y0: Sequence[float], t_end: float, *,
+def work_precision(system: Model | PendulumParams, y0: Sequence[float] | np.ndarray,
+                   t_end: float, *,
                    settings: StudySettings = DEFAULT_SETTINGS,
                    progress: Callable[[str], None] | None = None) -> Study:
     """Run the work-precision and the long-run energy studies.
@@ -241,8 +242,10 @@ def work_precision(system: Model | PendulumParams, y0: Sequence[float], t_end: f
         for v in values:
             kw: dict[str, Any] = ({"dt": v} if method in ("rk4", "midpoint")
                                   else {"rtol": v, "atol": v})
-            run, wall = _timed(lambda kw=kw: simulate(model, y0a, t_end, method=method,
-                                                       t_eval=[t_end], **kw), settings.repeats)
+            def go(kw: dict[str, Any] = kw) -> Any:
+                return simulate(model, y0a, t_end, method=method, t_eval=[t_end], **kw)
+
+            run, wall = _timed(go, settings.repeats)
             if not run.success:
                 continue
             name = "dt" if "dt" in kw else "tol"
@@ -288,8 +291,10 @@ def _scipy_points(model: Model, y0: np.ndarray, t_end: float, ref: np.ndarray, o
             kw: dict[str, Any] = {"method": method, "rtol": tol, "atol": tol}
             if method in ("Radau", "LSODA"):
                 kw["jac"] = jacobian
-            sol, wall = _timed(lambda kw=kw: solve_ivp(fun, (0.0, t_end), y0, **kw),
-                               settings.repeats)
+            def go(kw: dict[str, Any] = kw) -> Any:
+                return solve_ivp(fun, (0.0, t_end), y0, **kw)
+
+            sol, wall = _timed(go, settings.repeats)
             if not sol.success:
                 continue
             points.append(Point(f"scipy-{method}", f"tol={tol:g}", tol,
@@ -331,7 +336,8 @@ def _heyoka_points(params: PendulumParams, y0: np.ndarray, t_end: float, ref: np
     return points
 
 
-def long_run_energy(system: Model | PendulumParams, y0: Sequence[float], o: Orbit | None = None,
+def long_run_energy(system: Model | PendulumParams, y0: Sequence[float] | np.ndarray,
+                    o: Orbit | None = None,
                     *, settings: StudySettings = DEFAULT_SETTINGS,
                     progress: Callable[[str], None] | None = None) -> tuple[EnergyRun, ...]:
     """|E(t) - E(0)| over ``settings.long_periods`` periods for RK4 and the midpoint
@@ -349,12 +355,13 @@ def long_run_energy(system: Model | PendulumParams, y0: Sequence[float], o: Orbi
     out_dt = T / settings.long_samples_per_period
     say = progress or (lambda _msg: None)
     runs = []
-    for method, kw, setting in (
+    cases: tuple[tuple[str, dict[str, Any], str], ...] = (
         ("rk4", {"dt": dt}, f"dt=T/{settings.long_steps_per_period}"),
         ("dop853", {"rtol": settings.long_dop853_rtol, "atol": settings.long_dop853_rtol},
          f"tol={settings.long_dop853_rtol:g}"),
         ("midpoint", {"dt": dt}, f"dt=T/{settings.long_steps_per_period}"),
-    ):
+    )
+    for method, kw, setting in cases:
         say(f"long run: {method}, {settings.long_periods} periods")
         t0 = time.perf_counter()
         run = simulate(model, y0, t_end, method=method, output_dt=out_dt, **kw)

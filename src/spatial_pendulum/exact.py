@@ -44,6 +44,7 @@ parameter vector carries the effective moments).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -353,7 +354,7 @@ def _invert(w: _Series, target: np.ndarray, T: float) -> np.ndarray:
     return sig
 
 
-def orbit(system: Model | PendulumParams, y0: np.ndarray | tuple[float, ...]) -> Orbit:
+def orbit(system: Model | PendulumParams, y0: Sequence[float] | np.ndarray) -> Orbit:
     """The exact orbit through ``y0`` by reduction to quadratures.
 
     Parameters
