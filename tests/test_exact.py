@@ -142,6 +142,25 @@ def test_state_on_a_grid_matches_dop853(seed_params, y0):
     assert np.allclose(o.state(0.0)[0], y0, rtol=0, atol=1e-13)
 
 
+def test_states_agree_with_heyoka_taylor_at_rounding_level(seed_params):
+    """An independent engine at its tightest tolerance (Taylor series, tol = 1e-16,
+    from the same generated equations): over 3 periods the two agree to ~1e-13
+    relative to max(1, |y|) (measured <= 1.4e-13; rounding accumulates in both),
+    a hundred times below what DOP853 at 1e-13 can check."""
+    hy = pytest.importorskip("heyoka")
+    from spatial_pendulum.accuracy import heyoka_system
+
+    state, rhs = heyoka_system(seed_params)
+    ta = hy.taylor_adaptive(list(zip(state, rhs, strict=True)), [0.0] * 4, tol=1e-16)
+    for y0 in [SEED_Y0, (0.2, 0.5, 2.0, 0.3), (0.1, 0.3, -0.5, -12.0), (1.0, -2.0, -1.0, 4.0)]:
+        o = exact.orbit(seed_params, y0)
+        ta.time = 0.0
+        ta.state[:] = y0
+        t = np.linspace(0.0, 3 * o.period, 31)
+        ys = ta.propagate_grid(t)[-1]
+        assert np.max(np.abs(ys - o.state(t)) / np.maximum(1.0, np.abs(ys))) <= 1e-12
+
+
 def test_state_at_long_and_negative_times_uses_the_period(seed_params):
     o = exact.orbit(seed_params, (0.2, 0.5, 2.0, 0.3))
     t = np.array([0.37, 0.37 + 1000 * o.period, -0.37])
