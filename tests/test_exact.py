@@ -55,6 +55,30 @@ def _phi_dot_zeros(model, y0, t_end):
     return _events(model, y0, t_end, lambda y: y[3], lambda y: model.acceleration(y)[3])
 
 
+def test_mass_matrix_and_potential_are_the_ones_derived_in_docs_exact(rng):
+    """docs/exact.md writes A, B, C and V (tilt = 0) out by hand from the
+    project's M(phi); the generated code must agree to rounding (|terms| <= ~10)."""
+    from spatial_pendulum.params import Body1, Body2
+
+    for _ in range(20):
+        m1, l1, m2 = rng.uniform(0.1, 2.0, 3)
+        xi1, j1, xi2 = rng.uniform(0.0, 1.0) * l1, rng.uniform(0.0, 0.5), rng.uniform(0.05, 1.0)
+        jx, jy = rng.uniform(0.0, 0.3, 2)
+        jz = rng.uniform(abs(jx - jy), jx + jy)  # a rigid body
+        al, g, phi = rng.uniform(0.0, math.pi), rng.uniform(0.0, 20.0), rng.uniform(-4, 4)
+        prm = PendulumParams(Body1(m1, l1, xi1, j1), Body2(m2, 1.0, xi2, (jx, jy, jz)), g=g,
+                             axis_angle=al)
+        A = (j1 + m1 * xi1**2 + m2 * l1**2 + jz * math.cos(al) ** 2
+             + math.sin(al) ** 2 * (jx * math.cos(phi) ** 2 + jy * math.sin(phi) ** 2)
+             + m2 * xi2**2 * (1 - math.sin(al) ** 2 * math.cos(phi) ** 2)
+             + 2 * m2 * l1 * xi2 * math.cos(al) * math.cos(phi))
+        B = (jz + m2 * xi2**2) * math.cos(al) + m2 * l1 * xi2 * math.cos(phi)
+        C = jz + m2 * xi2**2
+        V = -m2 * g * xi2 * math.sin(al) * math.cos(phi)
+        terms = exact.Reduction(prm, 0.0).terms(phi)[0]
+        assert np.allclose(terms[:4], [A, B, C, V], rtol=1e-14, atol=1e-14)
+
+
 LIBRATIONS = {
     # the seed: two uniform rods, 1 kg 1 m, released from rest at phi = pi/3 (p_theta = 0)
     "seed": (PendulumParams.uniform_rods(mass1=1.0, length1=1.0, mass2=1.0, length2=1.0),
