@@ -61,7 +61,7 @@ from spatial_pendulum.params import PendulumParams
 
 Motion = Literal["libration", "rotation", "equilibrium"]
 
-_mass = nb.njit(cache=True)(_eq.mass_matrix)
+_mass = nb.njit(cache=True, error_model="numpy")(_eq.mass_matrix)  # as in hamiltonian.py
 
 #: Samples of U' on the circle used to bracket the critical points of U. U is a
 #: ratio of trigonometric polynomials of degree <= 2, so 1024 points resolve it.

@@ -21,8 +21,10 @@ exact for every Lagrangian L = v^T M v / 2 - V: one rhs call at v = 0 and one
 jac call at v. Check in one dimension, L = m(q) v^2/2 - V: f = -V' - m' v^2/2,
 G = -m' v, and (*) gives -V' + m' v^2/2 = dL/dq.
 
-All functions have the signature of :data:`~spatial_pendulum.integrate.kernels.RHS_TYPE`
-(``fn(t, x, p, out)``) or its Jacobian counterpart, compiled once and cached.
+All functions have the signature of
+:data:`~spatial_pendulum.integrate.kernels.RHS_TYPE` (``fn(t, x, p, out)``) or its
+Jacobian counterpart, compiled once and cached, with ``error_model="numpy"`` as the
+model's rhs and jac (det M > 0 is guaranteed by the parameter validation).
 """
 
 from __future__ import annotations
@@ -37,7 +39,7 @@ from spatial_pendulum.integrate.kernels import JAC_SIGNATURE, RHS_SIGNATURE
 from spatial_pendulum.model import jac as _jac_y
 from spatial_pendulum.model import rhs as _rhs_y
 
-_mass = nb.njit(cache=True)(_eq.mass_matrix)
+_mass = nb.njit(cache=True, error_model="numpy")(_eq.mass_matrix)
 
 #: Relative step of the forward differences in :func:`jac` (sqrt of machine
 #: epsilon: truncation and rounding errors balance at ~1e-8 relative).
@@ -46,7 +48,7 @@ FD_STEP = math.sqrt(np.finfo(float).eps)
 JAC_RHS_CALLS = 5
 
 
-@nb.njit(RHS_SIGNATURE, cache=True)
+@nb.njit(RHS_SIGNATURE, cache=True, error_model="numpy")
 def to_canonical(t, y, p, out):
     """x = (q, M(q) q_dot) from y = (q, q_dot)."""
     a, b, c = _mass(y[1], p)
@@ -56,7 +58,7 @@ def to_canonical(t, y, p, out):
     out[3] = b * y[2] + c * y[3]
 
 
-@nb.njit(RHS_SIGNATURE, cache=True)
+@nb.njit(RHS_SIGNATURE, cache=True, error_model="numpy")
 def to_state(t, x, p, out):
     """y = (q, M(q)^-1 p) from x = (q, p)."""
     a, b, c = _mass(x[1], p)
@@ -67,7 +69,7 @@ def to_state(t, x, p, out):
     out[3] = (a * x[3] - b * x[2]) / det
 
 
-@nb.njit(RHS_SIGNATURE, cache=True)
+@nb.njit(RHS_SIGNATURE, cache=True, error_model="numpy")
 def rhs(t, x, p, out):
     """dx/dt = (M^-1 p, dL/dq) by (*) of the module docstring."""
     a, b, c = _mass(x[1], p)
@@ -98,7 +100,7 @@ def rhs(t, x, p, out):
     out[3] = f1 - 0.5 * (g01 * v0 + g11 * v1)
 
 
-@nb.njit(JAC_SIGNATURE, cache=True)
+@nb.njit(JAC_SIGNATURE, cache=True, error_model="numpy")
 def jac(t, x, p, out):
     """d(rhs)/dx by forward differences (steps ``FD_STEP * max(1, |x_j|)``).
 
