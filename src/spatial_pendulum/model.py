@@ -17,8 +17,11 @@ from spatial_pendulum import _equations as _eq
 from spatial_pendulum.integrate.kernels import JAC_SIGNATURE, RHS_SIGNATURE, SCALAR_SIGNATURE
 from spatial_pendulum.params import PendulumParams
 
-rhs = nb.njit(RHS_SIGNATURE, cache=True)(_eq.rhs)
-jac = nb.njit(JAC_SIGNATURE, cache=True)(_eq.jac)
+# error_model="numpy": a division by zero gives inf/nan (caught by the kernels'
+# finite checks) instead of a Python exception, which spares a branch per division
+# (det M > 0 is guaranteed by the parameter validation).
+rhs = nb.njit(RHS_SIGNATURE, cache=True, error_model="numpy")(_eq.rhs)
+jac = nb.njit(JAC_SIGNATURE, cache=True, error_model="numpy")(_eq.jac)
 energy = nb.njit(SCALAR_SIGNATURE, cache=True)(_eq.energy)
 potential = nb.njit(SCALAR_SIGNATURE, cache=True)(_eq.potential)
 p_theta = nb.njit(SCALAR_SIGNATURE, cache=True)(_eq.p_theta)

@@ -2,7 +2,8 @@
 
 Every kernel takes the right-hand side as a first-class compiled function of type
 :data:`RHS_TYPE`, ``rhs(t, y, p, out) -> None`` writing dy/dt into ``out``; any
-function compiled with ``numba.njit(RHS_SIGNATURE)`` qualifies. Because the kernels
+function compiled with ``numba.njit(RHS_SIGNATURE)`` on states of size :data:`N`
+qualifies (friction, torques, other members of the family). Because the kernels
 are compiled eagerly against that function *type* (not against one function), they
 are cached on disk once and serve every right-hand side.
 
@@ -34,6 +35,12 @@ RHS_TYPE = types.FunctionType(RHS_SIGNATURE)
 SCALAR_TYPE = types.FunctionType(SCALAR_SIGNATURE)
 
 OK, NONFINITE, STEP_UNDERFLOW, MAX_STEPS = 0, -1, -2, -3
+
+#: State size of the two-joint family, (theta, phi, theta_dot, phi_dot). A
+#: compile-time constant: with the size known, LLVM unrolls the per-component loops
+#: instead of vectorising them with run-time checks, which costs a quarter of an
+#: RK4 step (measured in benchmarks/run.py, docs/benchmarks.md).
+N = 4
 
 _f8_1d = types.float64[::1]
 _f8_2d = types.float64[:, ::1]
@@ -75,7 +82,7 @@ def rk4_chunk(rhs, y, f, p, t0, h, i_start, i_stop, t_out, y_out, k, info):
     interpolation (error O(h^4), the order of the method); a sample on a step end
     gets the step's value exactly. Returns the next output index.
     """
-    n = y.size
+    n = N
     k2 = np.empty(n)
     k3 = np.empty(n)
     k4 = np.empty(n)
@@ -140,7 +147,7 @@ def _rms_scaled(v, y, rtol, atol):
 )
 def dop853_initial_step(rhs, t0, y0, f0, p, t_bound, rtol, atol):
     """Initial step size by Hairer, Norsett & Wanner (1993), Sec. II.4 (as in SciPy)."""
-    n = y0.size
+    n = N
     interval = abs(t_bound - t0)
     if interval == 0.0:
         return 0.0
@@ -182,7 +189,7 @@ def dop853_chunk(rhs, y, f, p, t, h, t_end, rtol, atol, max_steps, t_out, y_out,
     combines the 5th- and 3rd-order estimates, scaled by ``atol + rtol*max(|y|,
     |y_new|)``. Output samples are evaluated with the 7th-order dense output.
     """
-    n = y.size
+    n = N
     K = np.empty((16, n))
     ytmp = np.empty(n)
     y_new = np.empty(n)
