@@ -25,7 +25,7 @@ lint: $(VENV)/.installed
 	$(VENV)/bin/mypy
 
 test: lint
-	$(PY) -m pytest -m "slow or not slow" -q
+	$(PY) -m pytest -q --durations=15
 
 test-fast: $(VENV)/.installed
 	$(PY) -m pytest -m "not slow" -q -x
