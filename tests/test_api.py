@@ -1,0 +1,34 @@
+"""The public API is small, explicit and pinned (a change here is a decision)."""
+
+import dataclasses
+
+import pytest
+
+import spatial_pendulum
+
+
+def test_public_names():
+    assert dir(spatial_pendulum) == [
+        "Body1", "Body2", "ConfigError", "Model", "ParameterError", "PendulumParams",
+        "RunConfig", "SolverError", "Trajectory", "__version__", "load_config", "simulate",
+    ]
+    for name in dir(spatial_pendulum):
+        assert getattr(spatial_pendulum, name) is not None
+
+
+def test_unknown_attribute():
+    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+        spatial_pendulum.nope  # noqa: B018
+
+
+def test_value_objects_are_frozen(seed_params):
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        seed_params.g = 1.0
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        seed_params.body1.mass = 2.0
+    run = spatial_pendulum.simulate(seed_params, [0, 1, 0, 0], 0.1)
+    with pytest.raises(ValueError, match="read-only"):
+        run.y[0, 0] = 1.0
+    model = spatial_pendulum.Model(seed_params)
+    model.p[0] = 99.0  # a copy: the model cannot be changed through it
+    assert model.p[0] == seed_params.body1.mass
