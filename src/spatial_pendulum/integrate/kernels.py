@@ -55,6 +55,11 @@ _E3 = np.ascontiguousarray(_T.E3)
 _E5 = np.ascontiguousarray(_T.E5)
 _D = np.ascontiguousarray(_T.D)
 _SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 10.0
+#: Smallest DOP853 step relative to the end time: below it the run stops (status
+#: STEP_UNDERFLOW, or NONFINITE if non-finite trials drove it there) instead of
+#: creeping on with steps that no double-precision time grid can resolve. 1e-14 of
+#: the interval is ~50 ulp of t_end.
+MIN_STEP_REL = 1e-14
 _ERROR_EXPONENT = -1.0 / 8.0  # error estimator of order 7
 DOP853_ORDER = 8
 RK4_ORDER = 4
@@ -198,7 +203,7 @@ def dop853_chunk(rhs, y, f, p, t, h, t_end, rtol, atol, max_steps, t_out, y_out,
     n_out = t_out.size
     steps = 0
     while steps < max_steps and t < t_end:
-        min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
+        min_step = max(10.0 * abs(np.nextafter(t, np.inf) - t), MIN_STEP_REL * t_end)
         if h < min_step:
             h = min_step
         accepted = False
