@@ -1,7 +1,7 @@
 """``spatial-pendulum``: a thin command line over the library.
 
 Each command lives in its own module of this package and exposes
-``register(subparsers)``; the module's function set as ``func`` receives the parsed
+``register(subparsers)`` (command modules import only argparse at top level); the module's function set as ``func`` receives the parsed
 arguments, calls the library and writes the output. Heavy modules (numba, sympy,
 matplotlib, mujoco) are imported inside the commands, so ``--version`` is fast.
 
@@ -40,13 +40,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
-        try:
-            module = import_module(name)
-        except ModuleNotFoundError as exc:
-            if exc.name == name:  # a command not (yet) shipped
-                continue
-            raise
-        module.register(sub)
+        import_module(name).register(sub)
     return parser
 
 
