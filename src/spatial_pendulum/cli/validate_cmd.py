@@ -54,7 +54,7 @@ def _cases(args: argparse.Namespace):
         "output_dt": float(solver.get("output_dt", t_end / 1000)),
         "method": solver["method"],
     }
-    if solver["method"] != "rk4":
+    if "rtol" in solver:  # an adaptive method (fixed-step ones have none)
         settings.update(rtol=solver["rtol"], atol=solver["atol"])
     name = cfg.params.inertia_model
     return {name: cfg.params}, cfg.y0, settings, {name: cfg.inputs()}
@@ -136,7 +136,7 @@ def run(args: argparse.Namespace) -> None:
     import_mujoco()  # fail before any work if the extra is missing
     files = _outputs(args, cases)
     kw = {k: settings[k] for k in ("t_end", "dt", "output_dt", "method")}
-    if settings["method"] != "rk4":
+    if "rtol" in settings:
         kw.update(rtol=settings["rtol"], atol=settings["atol"])
     comps = {name: compare(p, y0, name=name, **kw) for name, p in cases.items()}
     model_diff = None
