@@ -300,3 +300,38 @@ def test_paper_output_below_a_missing_folder(capsys, tmp_path):
     assert_one_line_error(err, f"spatial-pendulum: error: --out: folder {str(out.parent)!r} "
                                f"does not exist (for {str(out)!r})")
     assert files_in(tmp_path) == []
+
+
+@pytest.mark.skipif(not _has("exact_cmd"), reason="no exact command")
+@pytest.mark.parametrize("command", ["exact", "accuracy"])
+def test_exact_and_accuracy_missing_config(capsys, tmp_path, command):
+    missing = tmp_path / "nope.toml"
+    argv = [command, missing] + (["--out", tmp_path / "out"] if command == "accuracy" else [])
+    code, out, err = run_cli(capsys, *argv)
+    assert code == EXIT_USAGE and out == ""
+    assert_one_line_error(err, f"spatial-pendulum: error: config file {str(missing)!r} "
+                               "does not exist")
+    assert files_in(tmp_path) == []
+
+
+@pytest.mark.skipif(not _has("exact_cmd"), reason="no exact command")
+def test_exact_refuses_existing_json(capsys, tmp_path, cfg):
+    out = tmp_path / "exact.json"
+    out.write_text("keep me")
+    code, _, err = run_cli(capsys, "exact", cfg, "--json", out)
+    assert code == EXIT_USAGE
+    assert_one_line_error(err, f"spatial-pendulum: error: --json: {str(out)!r} exists; pass "
+                               "--force to overwrite it")
+    assert out.read_text() == "keep me"
+
+
+@pytest.mark.skipif(not _has("exact_cmd"), reason="no exact command")
+def test_accuracy_refuses_existing_output(capsys, tmp_path, cfg):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "accuracy.json").write_text("keep me")
+    code, _, err = run_cli(capsys, "accuracy", cfg, "--out", out, "--quiet")
+    assert code == EXIT_USAGE
+    assert_one_line_error(err, f"spatial-pendulum: error: --out: {str(out / 'accuracy.json')!r}"
+                               " exists; pass --force to overwrite it")
+    assert files_in(out) == ["accuracy.json"]
