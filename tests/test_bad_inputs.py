@@ -489,3 +489,17 @@ def test_docs_list_every_message():
     messages += [m.format(path="run.toml") for _, _, m in FILE_CASES]
     missing = [m for m in messages if m not in text]
     assert not missing, missing
+
+
+def test_model_accepts_the_read_only_rows_of_a_trajectory():
+    """Trajectory arrays are read-only; Model's helpers copy instead of handing them
+    to numba, which refused them with a TypeError."""
+    from spatial_pendulum.model import Model
+
+    model = Model(rods())
+    traj = simulate(model, (0.0, 1.0, 0.0, 0.0), 0.1)
+    row = traj.y[-1]
+    assert not row.flags.writeable
+    assert model.energy(row) == traj.energy[-1]
+    assert model.p_theta(row) == traj.p_theta[-1]
+    assert model.acceleration(row).shape == (4,) and model.jacobian(row).shape == (4, 4)

@@ -73,22 +73,22 @@ class Model:
 
     def acceleration(self, y: np.ndarray, t: float = 0.0) -> np.ndarray:
         """dy/dt at one state (convenience; the integrators call ``rhs`` directly)."""
-        y = np.ascontiguousarray(y, dtype=np.float64)
+        y = np.array(y, dtype=np.float64)  # a writable copy: numba refuses read-only arrays
         out = np.empty(4)
         rhs(float(t), y, self.p, out)
         return out
 
     def jacobian(self, y: np.ndarray, t: float = 0.0) -> np.ndarray:
-        y = np.ascontiguousarray(y, dtype=np.float64)
+        y = np.array(y, dtype=np.float64)  # a writable copy: numba refuses read-only arrays
         out = np.empty((4, 4))
         jac(float(t), y, self.p, out)
         return out
 
     def energy(self, y: np.ndarray) -> float:
-        return float(energy(np.ascontiguousarray(y, dtype=np.float64), self.p))
+        return float(energy(np.array(y, dtype=np.float64), self.p))  # a writable copy
 
     def p_theta(self, y: np.ndarray) -> float:
-        return float(p_theta(np.ascontiguousarray(y, dtype=np.float64), self.p))
+        return float(p_theta(np.array(y, dtype=np.float64), self.p))  # a writable copy
 
     def mass_matrix(self, phi: float) -> np.ndarray:
         a, b, c = _eq.mass_matrix(float(phi), self.params.vector)
