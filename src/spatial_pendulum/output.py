@@ -167,9 +167,9 @@ def write_json(path: str | os.PathLike[str], data: Mapping[str, Any]) -> None:
         fh.write("\n")
 
 
-def write_netcdf(path: str | os.PathLike[str], dataset: Any) -> None:
-    """An ``xarray.Dataset`` as NetCDF-4 through h5netcdf, which needs h5py: a
-    missing package is a one-line :class:`ConfigError`, not a traceback."""
+def check_netcdf_backend() -> None:
+    """Raise a one-line :class:`ConfigError` unless NetCDF-4 can be written (h5netcdf
+    and h5py importable); a command can call it before a long run."""
     for module in ("h5netcdf", "h5py"):
         try:
             __import__(module)
@@ -178,6 +178,12 @@ def write_netcdf(path: str | os.PathLike[str], dataset: Any) -> None:
                 f"--format netcdf needs the {module} package, got ImportError: {exc}; "
                 f"install it (pip install {module}) or use --format csv"
             ) from None
+
+
+def write_netcdf(path: str | os.PathLike[str], dataset: Any) -> None:
+    """An ``xarray.Dataset`` as NetCDF-4 through h5netcdf, which needs h5py: a
+    missing package is a one-line :class:`ConfigError`, not a traceback."""
+    check_netcdf_backend()
     dataset.to_netcdf(path, engine="h5netcdf")
 
 
