@@ -1,11 +1,9 @@
-import math
 
 import numpy as np
 import pytest
 
-from spatial_pendulum.params import Body1, Body2, PendulumParams
-
 from helpers import SEED_Y0  # noqa: F401  (re-exported for fixtures)
+from spatial_pendulum.params import Body1, Body2, PendulumParams
 
 
 @pytest.fixture(scope="session")

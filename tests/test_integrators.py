@@ -6,11 +6,10 @@ import math
 import numpy as np
 import pytest
 
+from helpers import SEED_Y0
 from spatial_pendulum import simulate
 from spatial_pendulum.integrate import kernels as K
 from spatial_pendulum.model import Model
-
-from helpers import SEED_Y0
 
 Y_ASYM = (0.3, 1.1, 0.8, -1.5)
 

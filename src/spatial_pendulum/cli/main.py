@@ -1,9 +1,10 @@
 """``spatial-pendulum``: a thin command line over the library.
 
 Each command lives in its own module of this package and exposes
-``register(subparsers)`` (command modules import only argparse at top level); the module's function set as ``func`` receives the parsed
-arguments, calls the library and writes the output. Heavy modules (numba, sympy,
-matplotlib, mujoco) are imported inside the commands, so ``--version`` is fast.
+``register(subparsers)`` (command modules import only argparse at top level); the
+function it sets as ``func`` receives the parsed arguments, calls the library and
+writes the output. Heavy modules (numba, sympy, matplotlib, mujoco) are imported
+inside the commands, so ``--version`` is fast.
 
 Errors of the package (bad parameters, configs, options) are printed as one line
 ``spatial-pendulum: error: ...`` with exit status 2; a run that fails numerically

@@ -7,7 +7,6 @@ References
 .. [1] E. Hairer, S. P. Norsett, G. Wanner, "Solving Ordinary Differential
        Equations I: Nonstiff Problems", 2nd ed., Springer 1993, Sec. II.10.
 """
-# ruff: noqa: E501
 import numpy as np
 
 N_STAGES = 12

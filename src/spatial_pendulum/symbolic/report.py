@@ -40,8 +40,8 @@ def equations_text(subs: dict[sp.Symbol, Any], *, latex: bool = False) -> str:
     f = eq.f.subs(subs).applyfunc(d.pretty)
     det = d.pretty(M.det())
     qdd = [
-        d.pretty((M[1, 1] * f[0] - M[0, 1] * f[1])),
-        d.pretty((M[0, 0] * f[1] - M[1, 0] * f[0])),
+        d.pretty(M[1, 1] * f[0] - M[0, 1] * f[1]),
+        d.pretty(M[0, 0] * f[1] - M[1, 0] * f[0]),
     ]
     if latex:
         out = sp.latex
