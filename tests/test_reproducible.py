@@ -143,7 +143,7 @@ def test_run_json_carries_the_metadata(tmp_path):
 def test_netcdf_attributes_carry_the_metadata(tmp_path):
     xr = pytest.importorskip("xarray")
     pytest.importorskip("h5netcdf")
-    # h5netcdf >= 1.4 no longer pulls in h5py, and pyproject does not list it (yet)
+    # h5netcdf no longer pulls in h5py; pyproject lists it, an old venv may lack it
     pytest.importorskip("h5py", reason="--format netcdf needs h5py, not installed")
     out = simulate_cli(tmp_path, CONFIG, "--format", "netcdf", name="run.nc")
     with xr.open_dataset(out, engine="h5netcdf") as ds:
