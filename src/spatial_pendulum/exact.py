@@ -26,8 +26,10 @@ with h smooth and positive on [a, b]: the endpoint singularities are gone, and
 u runs once around the circle per period (u increases with t; phi_dot = r cos u
 / w). The integrand is smooth and 2 pi-periodic, so the trapezoidal rule -- the
 mean of the discrete Fourier transform -- converges exponentially. A rotation
-uses u = s (phi - phi_0), s = sign(phi_dot), and w = 1 / sqrt(f). In both
-cases the advance of theta per period is the integral of
+uses phi = phi_c + s psi(u), s = sign(phi_dot), with psi a circle map that
+clusters the nodes at the highest maximum phi_c of U (see :func:`_rotation`),
+and w = psi'(u) / sqrt(f). In both cases the advance of theta per period is the
+integral of
 
     dtheta/du = (p_theta / A) w - (B / A) dphi/du
 
@@ -36,9 +38,11 @@ term, give t(u) and theta(u) everywhere; phi(t) and theta(t) on a time grid
 follow by inverting the monotone t(u) (safeguarded Newton).
 
 The effective force is taken from the generated equations: at phi_dot = 0 and
-theta_dot = p_theta / A, dU/dphi = -(B theta_ddot + C phi_ddot). Everything is
-numeric and compiled; no sympy at run time. Both inertia models work (the
-parameter vector carries the effective moments).
+theta_dot = p_theta / A, dU/dphi = -(B theta_ddot + C phi_ddot); E - U(phi) is
+never a difference of energies but an integral of U' (see :func:`orbit`), which
+keeps the relative accuracy at the turning points and at small amplitudes.
+Everything is numeric and compiled; no sympy at run time. Both inertia models
+work (the parameter vector carries the effective moments).
 """
 
 from __future__ import annotations
