@@ -23,13 +23,15 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> None:
     from spatial_pendulum.config import load_config
-    from spatial_pendulum.output import check_output_path
+    from spatial_pendulum.output import check_netcdf_backend, check_output_path
     from spatial_pendulum.runs import run_config, write_run
 
     cfg = load_config(args.config)
     out = check_output_path(args.out, force=args.force)
     meta = check_output_path(Path(out).with_suffix(".json"), force=args.force,
                              name="metadata file")
+    if args.format == "netcdf":
+        check_netcdf_backend()  # before the run, not after it
     traj = run_config(cfg, progress=not args.quiet)
     write_run(traj, cfg, out, meta, fmt=args.format)
     if not args.quiet:
