@@ -461,7 +461,6 @@ def write_study(study: Study, out_dir: str | os.PathLike[str], inputs: dict[str,
     from spatial_pendulum.output import Transaction, metadata, write_csv, write_json
 
     output_paths(out_dir, force=force)
-    Path(out_dir).mkdir(exist_ok=True)
     paths = output_paths(out_dir, force=force)
     meta = metadata(inputs, {"study": study.to_dict()})
     cols = {

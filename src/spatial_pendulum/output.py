@@ -82,11 +82,13 @@ class Transaction:
     ``OSError`` while writing (disk full, folder removed meanwhile) becomes
     :class:`~spatial_pendulum.errors.RunFailed`, whose one-line message the CLI
     prints. Asking twice for the same final path is refused (the second file
-    would silently replace the first).
+    would silently replace the first). A missing folder of an output (whose parent
+    exists, see :func:`check_output_dir`) is created, and removed again on rollback.
     """
 
     def __init__(self) -> None:
         self._pending: list[tuple[Path, Path]] = []
+        self._created: list[Path] = []
 
     def path(self, final: str | os.PathLike[str]) -> Path:
         target = Path(final)
@@ -98,6 +100,9 @@ class Transaction:
                 "output named like its metadata file, with suffix .json?)"
             )
         try:
+            if not target.parent.exists():
+                target.parent.mkdir()
+                self._created.append(target.parent)
             tmp = _temporary(target)
         except OSError as exc:
             self.rollback()
@@ -120,6 +125,10 @@ class Transaction:
             with contextlib.suppress(FileNotFoundError):
                 tmp.unlink()
         self._pending.clear()
+        for folder in reversed(self._created):
+            with contextlib.suppress(OSError):  # only if still empty
+                folder.rmdir()
+        self._created.clear()
 
     def __enter__(self) -> Transaction:
         return self

@@ -70,7 +70,6 @@ def write_paper(result: PaperResult, out_dir: Path, files: dict[str, Path]) -> N
     for m, r in result.runs.items():
         if not r.success:
             raise RunFailed(f"{m} model: {r.message} No output written.")
-    out_dir.mkdir(exist_ok=True)
     trajs = [result.runs[m] for m in MODELS]
     labels = [LABELS[m] for m in MODELS]
     styles = [{"color": "tab:red", "lw": 2.2, "alpha": 0.6}, {"color": "k", "lw": 1.0}]
