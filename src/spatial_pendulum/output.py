@@ -10,7 +10,10 @@ import os
 import tempfile
 from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    import numpy as np
 
 from spatial_pendulum._version import __version__
 from spatial_pendulum.errors import ConfigError, RunFailed
@@ -196,7 +199,8 @@ def write_netcdf(path: str | os.PathLike[str], dataset: Any) -> None:
     dataset.to_netcdf(path, engine="h5netcdf")
 
 
-def write_csv(path: str | os.PathLike[str], columns: Mapping[str, Sequence[float]]) -> None:
+def write_csv(path: str | os.PathLike[str],
+              columns: Mapping[str, Sequence[float] | np.ndarray]) -> None:
     """CSV with a header row and full-precision floats (repr: round-trip exact)."""
     names = list(columns)
     cols = [list(map(float, columns[n])) for n in names]

@@ -34,9 +34,9 @@ def paper_config(inertia_model: InertiaModel) -> RunConfig:
 
 @dataclass(frozen=True)
 class PaperResult:
-    configs: dict[str, RunConfig]
-    runs: dict[str, Trajectory]
-    summaries: dict[str, OscillationSummary]
+    configs: dict[InertiaModel, RunConfig]
+    runs: dict[InertiaModel, Trajectory]
+    summaries: dict[InertiaModel, OscillationSummary]
 
     def table(self) -> str:
         return format_table(SUMMARY_HEADER, [s.row() for s in self.summaries.values()])
