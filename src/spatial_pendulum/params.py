@@ -78,6 +78,21 @@ def _check_real(errors: list[str], name: str, value: object) -> float | None:
     return v
 
 
+def _rod_errors(prefix: str, mass: object, length: object, com: object) -> list[str]:
+    """Problems of a body's mass, length and centre-of-mass distance."""
+    errors: list[str] = []
+    m = _check_real(errors, f"{prefix}.mass", mass)
+    L = _check_real(errors, f"{prefix}.length", length)
+    c = _check_real(errors, f"{prefix}.com", com)
+    if m is not None and m <= 0:
+        errors.append(f"{prefix}.mass must be > 0 kg, got {m!r}")
+    if L is not None and L <= 0:
+        errors.append(f"{prefix}.length must be > 0 m, got {L!r}")
+    if c is not None and L is not None and L > 0 and not 0 <= c <= L:
+        errors.append(f"{prefix}.com must lie in [0, length] = [0, {L!r}] m, got {c!r}")
+    return errors
+
+
 @dataclass(frozen=True, slots=True)
 class Body1:
     """The arm turning about the fixed axis.
@@ -100,17 +115,8 @@ class Body1:
     inertia_z: float
 
     def _errors(self, prefix: str = "body1") -> list[str]:
-        errors: list[str] = []
-        m = _check_real(errors, f"{prefix}.mass", self.mass)
-        L = _check_real(errors, f"{prefix}.length", self.length)
-        c = _check_real(errors, f"{prefix}.com", self.com)
+        errors = _rod_errors(prefix, self.mass, self.length, self.com)
         j = _check_real(errors, f"{prefix}.inertia_z", self.inertia_z)
-        if m is not None and m <= 0:
-            errors.append(f"{prefix}.mass must be > 0 kg, got {m!r}")
-        if L is not None and L <= 0:
-            errors.append(f"{prefix}.length must be > 0 m, got {L!r}")
-        if c is not None and L is not None and L > 0 and not 0 <= c <= L:
-            errors.append(f"{prefix}.com must lie in [0, length] = [0, {L!r}] m, got {c!r}")
         if j is not None and j < 0:
             errors.append(f"{prefix}.inertia_z must be >= 0 kg m^2, got {j!r}")
         return errors
@@ -145,16 +151,7 @@ class Body2:
             object.__setattr__(self, "inertia", tuple(inertia))
 
     def _errors(self, prefix: str = "body2", *, rigid: bool = True) -> list[str]:
-        errors: list[str] = []
-        m = _check_real(errors, f"{prefix}.mass", self.mass)
-        L = _check_real(errors, f"{prefix}.length", self.length)
-        c = _check_real(errors, f"{prefix}.com", self.com)
-        if m is not None and m <= 0:
-            errors.append(f"{prefix}.mass must be > 0 kg, got {m!r}")
-        if L is not None and L <= 0:
-            errors.append(f"{prefix}.length must be > 0 m, got {L!r}")
-        if c is not None and L is not None and L > 0 and not 0 <= c <= L:
-            errors.append(f"{prefix}.com must lie in [0, length] = [0, {L!r}] m, got {c!r}")
+        errors = _rod_errors(prefix, self.mass, self.length, self.com)
         raw: object = self.inertia
         if isinstance(raw, str | bytes) or not isinstance(raw, Iterable):
             errors.append(
