@@ -98,3 +98,17 @@ def test_equations_latex_and_numeric(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "\\ddot\\theta" in text and "\\frac" in text
     assert "J_{x2}" not in text  # all parameters substituted
+
+
+def test_figures_carry_the_metadata(tmp_path):
+    """Every output carries version and inputs: PNG figures as text chunks."""
+    from PIL import Image
+
+    out = tmp_path / "paper"
+    assert main(["paper", "--out", str(out), "--quiet"]) == 0
+    with Image.open(out / "fig4_theta_dot.png") as im:
+        text = dict(im.text)
+    assert text["Software"] == f"spatial-pendulum {__version__}"
+    meta = json.loads(text["Description"])
+    assert meta["inputs"]["paper"]["model"]["inertia"] == "paper"
+    assert len(meta["input_sha256"]) == 64

@@ -63,7 +63,6 @@ def _symbolic_parameters(p: PendulumParams):
             p.body2.com, jx, jy, jz, p.g, p.tilt, p.axis_angle)
 
 
-@pytest.mark.slow
 def test_compiled_rhs_energy_momentum_jacobian_match_lambdified_symbolic(rng):
     """At random states and random parameters of the whole family, the compiled
     functions equal the lambdified symbolic expressions to 1e-12 relative: both

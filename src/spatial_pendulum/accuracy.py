@@ -458,7 +458,13 @@ def write_study(study: Study, out_dir: str | os.PathLike[str], inputs: dict[str,
     (created if needed), all or nothing; existing files need ``force``."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
-    from spatial_pendulum.output import Transaction, metadata, write_csv, write_json
+    from spatial_pendulum.output import (
+        Transaction,
+        metadata,
+        png_metadata,
+        write_csv,
+        write_json,
+    )
 
     output_paths(out_dir, force=force)
     paths = output_paths(out_dir, force=force)
@@ -477,7 +483,9 @@ def write_study(study: Study, out_dir: str | os.PathLike[str], inputs: dict[str,
         for fig, path in ((plot_work_precision(study), paths[2]),
                           (plot_energy(study.energy_runs), paths[3])):
             FigureCanvasAgg(fig)
-            fig.savefig(tx.path(path), format="png", dpi=120)
+            fig.savefig(tx.path(path), format="png", dpi=120,
+                        metadata=png_metadata({k: meta[k] for k in ("version", "inputs",
+                                                                     "input_sha256")}))
     return paths
 
 

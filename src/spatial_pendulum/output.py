@@ -173,6 +173,15 @@ def metadata(inputs: Mapping[str, Any], extra: Mapping[str, Any] | None = None) 
     return meta
 
 
+def png_metadata(meta: Mapping[str, Any]) -> dict[str, str]:
+    """Text chunks for a PNG (matplotlib ``savefig(metadata=...)``): the package and
+    version as ``Software``, the metadata block as JSON in ``Description``."""
+    return {
+        "Software": f"spatial-pendulum {__version__}",
+        "Description": json.dumps(meta, sort_keys=True, default=str),
+    }
+
+
 def write_json(path: str | os.PathLike[str], data: Mapping[str, Any]) -> None:
     with Path(path).open("w") as fh:
         json.dump(data, fh, indent=2, sort_keys=False, allow_nan=False)

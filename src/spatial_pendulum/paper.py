@@ -63,7 +63,7 @@ def output_files(out_dir: Path) -> dict[str, Path]:
 def write_paper(result: PaperResult, out_dir: Path, files: dict[str, Path]) -> None:
     """Write figures, CSVs and metadata together (all or nothing)."""
     from spatial_pendulum.errors import RunFailed
-    from spatial_pendulum.output import Transaction, write_csv, write_json
+    from spatial_pendulum.output import Transaction, metadata, png_metadata, write_csv, write_json
     from spatial_pendulum.runs import run_metadata
     from spatial_pendulum.viz.plots import save_rate_figure
 
@@ -73,11 +73,12 @@ def write_paper(result: PaperResult, out_dir: Path, files: dict[str, Path]) -> N
     trajs = [result.runs[m] for m in MODELS]
     labels = [LABELS[m] for m in MODELS]
     styles = [{"color": "tab:red", "lw": 2.2, "alpha": 0.6}, {"color": "k", "lw": 1.0}]
+    png = png_metadata(metadata({m: c.inputs() for m, c in result.configs.items()}))
     with Transaction() as tx:
         save_rate_figure(tx.path(files["fig4"]), trajs, labels, "theta_dot",
-                         "Fig. 4: angular velocity in the fixed joint", styles)
+                         "Fig. 4: angular velocity in the fixed joint", styles, png)
         save_rate_figure(tx.path(files["fig5"]), trajs, labels, "phi_dot",
-                         "Fig. 5: angular velocity in the mobile joint", styles)
+                         "Fig. 5: angular velocity in the mobile joint", styles, png)
         for m in MODELS:
             write_csv(tx.path(files[f"{m}_csv"]), result.runs[m].columns())
             write_json(tx.path(files[f"{m}_json"]),

@@ -127,7 +127,7 @@ def _worst(comps, key: str) -> dict[str, float]:
 
 
 def run(args: argparse.Namespace) -> None:
-    from spatial_pendulum.output import Transaction, metadata, write_json
+    from spatial_pendulum.output import Transaction, metadata, png_metadata, write_json
     from spatial_pendulum.validate._mujoco import import_mujoco
     from spatial_pendulum.validate.compare import compare, model_difference
     from spatial_pendulum.validate.figures import rate_figure, save_png
@@ -161,7 +161,7 @@ def run(args: argparse.Namespace) -> None:
     with Transaction() as tx:
         for rate, key in (("theta_dot", "theta_dot"), ("phi_dot", "phi_dot")):
             fig = rate_figure(comps, rate, reference="full" if model_diff else None)
-            save_png(fig, tx.path(files[key]))
+            save_png(fig, tx.path(files[key]), png_metadata(report["metadata"]))
         for name, c in comps.items():
             tx.path(files[f"mjcf_{name}"]).write_text(c.mjcf.xml)
         if "json" in files:

@@ -87,6 +87,7 @@ def rate_figure(comparisons: Mapping[str, Comparison], rate: str, *,
     return fig
 
 
-def save_png(fig: Any, path: Any) -> None:
-    """Write ``fig`` as PNG to ``path`` (any suffix, e.g. a temporary file)."""
-    fig.savefig(path, format="png", dpi=120)
+def save_png(fig: Any, path: Any, metadata: dict[str, str] | None = None) -> None:
+    """Write ``fig`` as PNG to ``path`` (any suffix, e.g. a temporary file), with
+    ``metadata`` as PNG text chunks (see ``output.png_metadata``)."""
+    fig.savefig(path, format="png", dpi=120, metadata=metadata)

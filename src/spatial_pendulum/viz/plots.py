@@ -42,8 +42,10 @@ def plot_rate(trajs: Sequence[Trajectory], labels: Sequence[str], variable: str,
     return lines
 
 
-def save_rate_figure(path, trajs, labels, variable: str, title: str, styles=None) -> None:
-    """One figure of ``plot_rate``, written to ``path`` (PNG) with the Agg backend."""
+def save_rate_figure(path, trajs, labels, variable: str, title: str, styles=None,
+                     metadata: dict[str, str] | None = None) -> None:
+    """One figure of ``plot_rate``, written to ``path`` (PNG) with the Agg backend;
+    ``metadata``: PNG text chunks (see ``output.png_metadata``)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -52,5 +54,5 @@ def save_rate_figure(path, trajs, labels, variable: str, title: str, styles=None
     fig, ax = plt.subplots(figsize=(7.0, 3.6), layout="constrained")
     plot_rate(trajs, labels, variable, ax=ax, styles=styles)
     ax.set_title(title, fontsize="medium")
-    fig.savefig(path, dpi=120, format="png")
+    fig.savefig(path, dpi=120, format="png", metadata=metadata)
     plt.close(fig)
