@@ -11,6 +11,13 @@ A kernel advances at most a given number of steps and writes the output samples
 that fall inside them, so a driver can call it in chunks (for a progress bar)
 without changing a single bit of the result.
 
+Each call of a kernel from Python costs about 25 us per function argument, which
+numba types and looks up anew; :func:`addressed` wraps a compiled function so that
+it costs a few microseconds (:class:`Addressed`). The DOP853 stage sums in
+:func:`dop853_chunk` are written out from the tableau by
+:mod:`spatial_pendulum.integrate.dop853_codegen` (the ``GENERATED`` regions; do not
+edit them by hand).
+
 Status codes in ``info[0]``: 0 running/finished, -1 non-finite state, -2 step size
 underflow, -3 too many steps. ``info`` = (status, accepted steps, rhs evaluations,
 rejected steps).
@@ -19,10 +26,14 @@ rejected steps).
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numba as nb
 import numpy as np
 from numba import types
+from numba.core.types import WrapperAddressProtocol
+from numba.experimental.function_type import _get_wrapper_address
+from numba.extending import typeof_impl
 
 from spatial_pendulum.integrate import _dop853_tableau as _T
 
@@ -42,18 +53,72 @@ OK, NONFINITE, STEP_UNDERFLOW, MAX_STEPS = 0, -1, -2, -3
 #: RK4 step (measured in benchmarks/run.py, docs/benchmarks.md).
 N = 4
 
+
+class Addressed(WrapperAddressProtocol):
+    """A compiled function passed to kernels by its machine address, looked up once.
+
+    A kernel called from Python with a first-class function argument makes numba
+    type the argument and look up the function's compiled entry points on every
+    call: about 25 us per function argument (``docs/benchmarks.md``), whereas the
+    kernel itself may run for less than 1 ms. Passed as an :class:`Addressed`, the
+    argument costs a few microseconds: its numba type and its address are computed
+    once, here. Use :func:`addressed`, which makes one per function.
+
+    The kernel then calls the function through numba's C wrapper of it (the C
+    address of the *wrapper address protocol*), which cannot propagate a Python
+    exception: an exception raised inside the function would be printed and its
+    result left undefined. Only wrap functions that cannot raise, like the
+    package's generated equations (``error_model="numpy"`` or no division).
+    """
+
+    def __init__(self, fn: Any, signature: Any):
+        self.fn = fn  # keeps the compiled code (and so the address) alive
+        self.sig = signature
+        self.address = _get_wrapper_address(fn, signature)
+        self.numba_type = types.FunctionType(signature)
+
+    def __wrapper_address__(self) -> int:
+        return self.address
+
+    def signature(self) -> Any:
+        return self.sig
+
+    def __call__(self, *args: Any) -> Any:
+        return self.fn(*args)
+
+    def __repr__(self) -> str:
+        return f"Addressed({getattr(self.fn, '__name__', self.fn)!r}, {self.sig})"
+
+
+@typeof_impl.register(Addressed)
+def _typeof_addressed(val: Addressed, c: Any) -> Any:
+    # numba's generic rule for the protocol builds the type anew on every call
+    return val.numba_type
+
+
+_ADDRESSED: dict[tuple[int, int], Addressed] = {}
+
+
+def addressed(fn: Any, signature: Any) -> Addressed:
+    """The :class:`Addressed` form of the compiled function ``fn`` (one per function
+    and signature; ``fn`` must have been compiled for ``signature``)."""
+    # keyed on identity: hashing a numba signature costs more than the lookup saves;
+    # the entry holds both objects, so their ids stay theirs
+    key = (id(fn), id(signature))
+    a = _ADDRESSED.get(key)
+    if a is None:
+        a = _ADDRESSED[key] = Addressed(fn, signature)
+    return a
+
+
 _f8_1d = types.float64[::1]
 _f8_2d = types.float64[:, ::1]
 _i8_1d = types.int64[::1]
 
-# DOP853 constants (frozen into the compiled code)
+# DOP853: the stage sums inside dop853_chunk are written from the tableau, with its
+# coefficients as literals, by dop853_codegen.py (the BEGIN/END GENERATED regions)
 _NS = _T.N_STAGES
-_A = np.ascontiguousarray(_T.A)
-_B = np.ascontiguousarray(_T.B)
-_C = np.ascontiguousarray(_T.C)
-_E3 = np.ascontiguousarray(_T.E3)
-_E5 = np.ascontiguousarray(_T.E5)
-_D = np.ascontiguousarray(_T.D)
+_NS_EXTENDED = _T.N_STAGES_EXTENDED
 _SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 10.0
 #: Smallest DOP853 step relative to the end time: below it the run stops (status
 #: STEP_UNDERFLOW, or NONFINITE if non-finite trials drove it there) instead of
@@ -190,12 +255,18 @@ def dop853_chunk(rhs, y, f, p, t, h, t_end, rtol, atol, max_steps, t_out, y_out,
 
     ``y`` and ``f`` are updated in place; the step size to try next is returned,
     the time reached is written to ``tstate[0]`` and the next output index to
-    ``tstate[1]``. Error control as in Hairer's DOP853 and SciPy: the error norm
-    combines the 5th- and 3rd-order estimates, scaled by ``atol + rtol*max(|y|,
-    |y_new|)``. Output samples are evaluated with the 7th-order dense output.
+    ``tstate[1]``. ``h <= 0`` asks for the initial step of
+    :func:`dop853_initial_step` (one more rhs evaluation), so that a driver's first
+    call does both in one call from Python. Error control as in Hairer's DOP853 and
+    SciPy: the error norm combines the 5th- and 3rd-order estimates, scaled by
+    ``atol + rtol*max(|y|, |y_new|)``. Output samples are evaluated with the
+    7th-order dense output.
     """
     n = N
-    K = np.empty((16, n))
+    if h <= 0.0 and t < t_end:
+        h = dop853_initial_step(rhs, t, y, f, p, t_end, rtol, atol)
+        info[2] += 1
+    K = np.empty((_NS_EXTENDED, n))
     ytmp = np.empty(n)
     y_new = np.empty(n)
     f_new = np.empty(n)
@@ -220,18 +291,108 @@ def dop853_chunk(rhs, y, f, p, t, h, t_end, rtol, atol, max_steps, t_out, y_out,
             hh = t_new - t
             for j in range(n):
                 K[0, j] = f[j]
-            for s in range(1, _NS):
-                for j in range(n):
-                    acc = 0.0
-                    for r in range(s):
-                        acc += _A[s, r] * K[r, j]
-                    ytmp[j] = y[j] + hh * acc
-                rhs(t + _C[s] * hh, ytmp, p, K[s])
+            # BEGIN GENERATED stages (dop853_codegen.py)
             for j in range(n):
-                acc = 0.0
-                for r in range(_NS):
-                    acc += _B[r] * K[r, j]
-                y_new[j] = y[j] + hh * acc
+                ytmp[j] = y[j] + hh * (0.05260015195876773 * K[0, j])
+            rhs(t + 0.05260015195876773 * hh, ytmp, p, K[1])
+            for j in range(n):
+                ytmp[j] = y[j] + hh * (0.0197250569845379 * K[0, j] + 0.0591751709536137 * K[1, j])
+            rhs(t + 0.0789002279381516 * hh, ytmp, p, K[2])
+            for j in range(n):
+                ytmp[j] = y[j] + hh * (
+                    0.02958758547680685 * K[0, j]
+                    + 0.08876275643042054 * K[2, j]
+                )
+            rhs(t + 0.1183503419072274 * hh, ytmp, p, K[3])
+            for j in range(n):
+                ytmp[j] = y[j] + hh * (
+                    0.2413651341592667 * K[0, j]
+                    - 0.8845494793282861 * K[2, j]
+                    + 0.924834003261792 * K[3, j]
+                )
+            rhs(t + 0.2816496580927726 * hh, ytmp, p, K[4])
+            for j in range(n):
+                ytmp[j] = y[j] + hh * (
+                    0.037037037037037035 * K[0, j]
+                    + 0.17082860872947386 * K[3, j]
+                    + 0.12546768756682242 * K[4, j]
+                )
+            rhs(t + 0.3333333333333333 * hh, ytmp, p, K[5])
+            for j in range(n):
+                ytmp[j] = y[j] + hh * (
+                    0.037109375 * K[0, j]
+                    + 0.17025221101954405 * K[3, j]
+                    + 0.06021653898045596 * K[4, j]
+                    - 0.017578125 * K[5, j]
+                )
+            rhs(t + 0.25 * hh, ytmp, p, K[6])
+            for j in range(n):
+                ytmp[j] = y[j] + hh * (
+                    0.03709200011850479 * K[0, j]
+                    + 0.17038392571223998 * K[3, j]
+                    + 0.10726203044637328 * K[4, j]
+                    - 0.015319437748624402 * K[5, j]
+                    + 0.008273789163814023 * K[6, j]
+                )
+            rhs(t + 0.3076923076923077 * hh, ytmp, p, K[7])
+            for j in range(n):
+                ytmp[j] = y[j] + hh * (
+                    0.6241109587160757 * K[0, j]
+                    - 3.3608926294469414 * K[3, j]
+                    - 0.868219346841726 * K[4, j]
+                    + 27.59209969944671 * K[5, j]
+                    + 20.154067550477894 * K[6, j]
+                    - 43.48988418106996 * K[7, j]
+                )
+            rhs(t + 0.6512820512820513 * hh, ytmp, p, K[8])
+            for j in range(n):
+                ytmp[j] = y[j] + hh * (
+                    0.47766253643826434 * K[0, j]
+                    - 2.4881146199716677 * K[3, j]
+                    - 0.590290826836843 * K[4, j]
+                    + 21.230051448181193 * K[5, j]
+                    + 15.279233632882423 * K[6, j]
+                    - 33.28821096898486 * K[7, j]
+                    - 0.020331201708508627 * K[8, j]
+                )
+            rhs(t + 0.6 * hh, ytmp, p, K[9])
+            for j in range(n):
+                ytmp[j] = y[j] + hh * (
+                    -0.9371424300859873 * K[0, j]
+                    + 5.186372428844064 * K[3, j]
+                    + 1.0914373489967295 * K[4, j]
+                    - 8.149787010746927 * K[5, j]
+                    - 18.52006565999696 * K[6, j]
+                    + 22.739487099350505 * K[7, j]
+                    + 2.4936055526796523 * K[8, j]
+                    - 3.0467644718982196 * K[9, j]
+                )
+            rhs(t + 0.8571428571428571 * hh, ytmp, p, K[10])
+            for j in range(n):
+                ytmp[j] = y[j] + hh * (
+                    2.273310147516538 * K[0, j]
+                    - 10.53449546673725 * K[3, j]
+                    - 2.0008720582248625 * K[4, j]
+                    - 17.9589318631188 * K[5, j]
+                    + 27.94888452941996 * K[6, j]
+                    - 2.8589982771350235 * K[7, j]
+                    - 8.87285693353063 * K[8, j]
+                    + 12.360567175794303 * K[9, j]
+                    + 0.6433927460157636 * K[10, j]
+                )
+            rhs(t + 1.0 * hh, ytmp, p, K[11])
+            for j in range(n):
+                y_new[j] = y[j] + hh * (
+                    0.054293734116568765 * K[0, j]
+                    + 4.450312892752409 * K[5, j]
+                    + 1.8915178993145003 * K[6, j]
+                    - 5.801203960010585 * K[7, j]
+                    + 0.3111643669578199 * K[8, j]
+                    - 0.1521609496625161 * K[9, j]
+                    + 0.20136540080403034 * K[10, j]
+                    + 0.04471061572777259 * K[11, j]
+                )
+            # END GENERATED stages
             rhs(t + hh, y_new, p, f_new)
             info[2] += _NS
             for j in range(n):
@@ -250,11 +411,28 @@ def dop853_chunk(rhs, y, f, p, t, h, t_end, rtol, atol, max_steps, t_out, y_out,
             e5 = 0.0
             e3 = 0.0
             for j in range(n):
-                a5 = 0.0
-                a3 = 0.0
-                for r in range(_NS + 1):
-                    a5 += _E5[r] * K[r, j]
-                    a3 += _E3[r] * K[r, j]
+                # BEGIN GENERATED error_terms (dop853_codegen.py)
+                a5 = (
+                    0.01312004499419488 * K[0, j]
+                    - 1.2251564463762044 * K[5, j]
+                    - 0.4957589496572502 * K[6, j]
+                    + 1.6643771824549864 * K[7, j]
+                    - 0.35032884874997366 * K[8, j]
+                    + 0.3341791187130175 * K[9, j]
+                    + 0.08192320648511571 * K[10, j]
+                    - 0.022355307863886294 * K[11, j]
+                )
+                a3 = (
+                    -0.18980075407240762 * K[0, j]
+                    + 4.450312892752409 * K[5, j]
+                    + 1.8915178993145003 * K[6, j]
+                    - 5.801203960010585 * K[7, j]
+                    - 0.4226823213237919 * K[8, j]
+                    - 0.1521609496625161 * K[9, j]
+                    + 0.20136540080403034 * K[10, j]
+                    + 0.02265179219836082 * K[11, j]
+                )
+                # END GENERATED error_terms
                 sc = atol + max(abs(y[j]), abs(y_new[j])) * rtol
                 e5 += (a5 / sc) ** 2
                 e3 += (a3 / sc) ** 2
@@ -277,24 +455,108 @@ def dop853_chunk(rhs, y, f, p, t, h, t_end, rtol, atol, max_steps, t_out, y_out,
                 info[3] += 1
         # dense output for the samples inside (t, t_new]
         if k < n_out and t_out[k] <= t_new:
-            for s in range(_NS + 1, 16):
-                for j in range(n):
-                    acc = 0.0
-                    for r in range(s):
-                        acc += _A[s, r] * K[r, j]
-                    ytmp[j] = y[j] + hh * acc
-                rhs(t + _C[s] * hh, ytmp, p, K[s])
+            # BEGIN GENERATED dense_stages (dop853_codegen.py)
+            for j in range(n):
+                ytmp[j] = y[j] + hh * (
+                    0.056167502283047954 * K[0, j]
+                    + 0.25350021021662483 * K[6, j]
+                    - 0.2462390374708025 * K[7, j]
+                    - 0.12419142326381637 * K[8, j]
+                    + 0.15329179827876568 * K[9, j]
+                    + 0.00820105229563469 * K[10, j]
+                    + 0.007567897660545699 * K[11, j]
+                    - 0.008298 * K[12, j]
+                )
+            rhs(t + 0.1 * hh, ytmp, p, K[13])
+            for j in range(n):
+                ytmp[j] = y[j] + hh * (
+                    0.03183464816350214 * K[0, j]
+                    + 0.028300909672366776 * K[5, j]
+                    + 0.053541988307438566 * K[6, j]
+                    - 0.05492374857139099 * K[7, j]
+                    - 0.00010834732869724932 * K[10, j]
+                    + 0.0003825710908356584 * K[11, j]
+                    - 0.00034046500868740456 * K[12, j]
+                    + 0.1413124436746325 * K[13, j]
+                )
+            rhs(t + 0.2 * hh, ytmp, p, K[14])
+            for j in range(n):
+                ytmp[j] = y[j] + hh * (
+                    -0.42889630158379194 * K[0, j]
+                    - 4.697621415361164 * K[5, j]
+                    + 7.683421196062599 * K[6, j]
+                    + 4.06898981839711 * K[7, j]
+                    + 0.3567271874552811 * K[8, j]
+                    - 0.0013990241651590145 * K[12, j]
+                    + 2.9475147891527724 * K[13, j]
+                    - 9.15095847217987 * K[14, j]
+                )
+            rhs(t + 0.7777777777777778 * hh, ytmp, p, K[15])
+            # END GENERATED dense_stages
             info[2] += 3
             for j in range(n):
                 dy = y_new[j] - y[j]
                 F[0, j] = dy
                 F[1, j] = hh * f[j] - dy
                 F[2, j] = 2.0 * dy - hh * (f_new[j] + f[j])
-                for m in range(4):
-                    acc = 0.0
-                    for r in range(16):
-                        acc += _D[m, r] * K[r, j]
-                    F[3 + m, j] = hh * acc
+                # BEGIN GENERATED dense_terms (dop853_codegen.py)
+                F[3, j] = hh * (
+                    -8.428938276109013 * K[0, j]
+                    + 0.5667149535193777 * K[5, j]
+                    - 3.0689499459498917 * K[6, j]
+                    + 2.38466765651207 * K[7, j]
+                    + 2.117034582445028 * K[8, j]
+                    - 0.871391583777973 * K[9, j]
+                    + 2.2404374302607883 * K[10, j]
+                    + 0.6315787787694688 * K[11, j]
+                    - 0.08899033645133331 * K[12, j]
+                    + 18.148505520854727 * K[13, j]
+                    - 9.194632392478356 * K[14, j]
+                    - 4.436036387594894 * K[15, j]
+                )
+                F[4, j] = hh * (
+                    10.427508642579134 * K[0, j]
+                    + 242.28349177525817 * K[5, j]
+                    + 165.20045171727028 * K[6, j]
+                    - 374.5467547226902 * K[7, j]
+                    - 22.113666853125306 * K[8, j]
+                    + 7.733432668472264 * K[9, j]
+                    - 30.674084731089398 * K[10, j]
+                    - 9.332130526430229 * K[11, j]
+                    + 15.697238121770845 * K[12, j]
+                    - 31.139403219565178 * K[13, j]
+                    - 9.35292435884448 * K[14, j]
+                    + 35.81684148639408 * K[15, j]
+                )
+                F[5, j] = hh * (
+                    19.985053242002433 * K[0, j]
+                    - 387.0373087493518 * K[5, j]
+                    - 189.17813819516758 * K[6, j]
+                    + 527.8081592054236 * K[7, j]
+                    - 11.57390253995963 * K[8, j]
+                    + 6.8812326946963 * K[9, j]
+                    - 1.0006050966910838 * K[10, j]
+                    + 0.7777137798053443 * K[11, j]
+                    - 2.778205752353508 * K[12, j]
+                    - 60.19669523126412 * K[13, j]
+                    + 84.32040550667716 * K[14, j]
+                    + 11.99229113618279 * K[15, j]
+                )
+                F[6, j] = hh * (
+                    -25.69393346270375 * K[0, j]
+                    - 154.18974869023643 * K[5, j]
+                    - 231.5293791760455 * K[6, j]
+                    + 357.6391179106141 * K[7, j]
+                    + 93.40532418362432 * K[8, j]
+                    - 37.45832313645163 * K[9, j]
+                    + 104.0996495089623 * K[10, j]
+                    + 29.8402934266605 * K[11, j]
+                    - 43.53345659001114 * K[12, j]
+                    + 96.32455395918828 * K[13, j]
+                    - 39.17726167561544 * K[14, j]
+                    - 149.72683625798564 * K[15, j]
+                )
+                # END GENERATED dense_terms
             while k < n_out and t_out[k] <= t_new:
                 if t_out[k] == t_new:
                     for j in range(n):
@@ -334,3 +596,15 @@ def evaluate_scalar(fn, Y, p, out):
         for j in range(Y.shape[1]):
             row[j] = Y[i, j]
         out[i] = fn(row, p)
+
+
+@nb.njit(types.void(SCALAR_TYPE, SCALAR_TYPE, _f8_2d, _f8_1d, _f8_1d, _f8_1d), cache=True)
+def evaluate_pair(fn1, fn2, Y, p, out1, out2):
+    """``out1[i] = fn1(Y[i], p)`` and ``out2[i] = fn2(Y[i], p)`` for every row of
+    ``Y`` (e.g. energy and p_theta of a trajectory) in one call."""
+    row = np.empty(Y.shape[1])
+    for i in range(Y.shape[0]):
+        for j in range(Y.shape[1]):
+            row[j] = Y[i, j]
+        out1[i] = fn1(row, p)
+        out2[i] = fn2(row, p)

@@ -313,18 +313,19 @@ def simulate(
             settings["njev"] = int(stats[0])
             settings["newton_iterations"] = int(stats[1])
         else:
-            h = K.dop853_initial_step(rhs, 0.0, y, f, p, t_end, settings["rtol"],
-                                      settings["atol"])
-            info[2] += 1
+            # rhs by its address: a kernel call costs ~4 us instead of ~25 us
+            # (kernels.Addressed), which matters on runs of a millisecond
+            fast_rhs = K.addressed(rhs, K.RHS_SIGNATURE)
             tstate = np.zeros(2)
             t = 0.0
+            h = 0.0  # the first chunk chooses the initial step
             while t < t_end:
                 budget = min(_CHUNK["dop853"], max_steps - int(info[1]))
                 if budget <= 0:
                     info[0] = K.MAX_STEPS
                     t_fail = t
                     break
-                h = K.dop853_chunk(rhs, y, f, p, t, h, t_end, settings["rtol"],
+                h = K.dop853_chunk(fast_rhs, y, f, p, t, h, t_end, settings["rtol"],
                                    settings["atol"], budget, grid, y_out, k, info, tstate)
                 t, k = float(tstate[0]), int(tstate[1])
                 if info[0] != K.OK:
@@ -341,8 +342,9 @@ def simulate(
     y_out = y_out[:k]
     E = np.empty(k)
     P = np.empty(k)
-    K.evaluate_scalar(model.invariants["energy"], y_out, p, E)
-    K.evaluate_scalar(model.invariants["p_theta"], y_out, p, P)
+    inv = model.invariants  # both in one kernel call, each passed by its address
+    K.evaluate_pair(K.addressed(inv["energy"], K.SCALAR_SIGNATURE),
+                    K.addressed(inv["p_theta"], K.SCALAR_SIGNATURE), y_out, p, E, P)
     return Trajectory(
         t=grid[:k].copy(),
         y=y_out,
