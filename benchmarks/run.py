@@ -15,7 +15,10 @@ inertia, released from rest at phi0 = pi/3 (theta0 = 0). Measured, in this order
    Diagnostic variants explain the ratio (see ``docs/benchmarks.md``).
 2. ``dop853``: ``simulate(method="dop853")`` against ``scipy.integrate.solve_ivp
    (method="DOP853")`` with a Python right-hand side, both at rtol = atol = 1e-12
-   over 10 s; their errors against a tight reference are reported side by side.
+   over 10 s (the target's case) and over 100 s (a longer span, from which the cost
+   of one more step follows); their errors against a tight reference are reported
+   side by side. Diagnostics: the kernel alone, the kernel with the stage sums as
+   loops over the tableau, the fixed cost of a call, the cost of a function argument.
 3. ``cli``: a 5e7-step RK4 run through ``spatial-pendulum simulate`` (process wall
    time, start-up included) against the C program doing the same 5e7 steps.
 4. ``paper``, ``version``: wall time of ``spatial-pendulum paper --out DIR`` (after
@@ -75,10 +78,12 @@ RESULT_KEYS = ("meta", "machine", "rk4", "rk4_diagnosis", "dop853", "cli", "pape
                "summary")
 
 FULL = {"rk4_steps": 1_000_000, "rk4_repeat": 7, "dop_t_end": 10.0, "dop_repeat": 15,
-        "scipy_repeat": 5, "cli_steps": 50_000_000, "cli_repeat": 3, "paper_repeat": 3,
+        "scipy_repeat": 5, "dop_long_t_end": 100.0, "dop_long_repeat": 7,
+        "scipy_long_repeat": 3, "cli_steps": 50_000_000, "cli_repeat": 3, "paper_repeat": 3,
         "version_repeat": 7}
 QUICK = {"rk4_steps": 100_000, "rk4_repeat": 2, "dop_t_end": 1.0, "dop_repeat": 3,
-         "scipy_repeat": 1, "cli_steps": 1_000_000, "cli_repeat": 1, "paper_repeat": 0,
+         "scipy_repeat": 1, "dop_long_t_end": 3.0, "dop_long_repeat": 1,
+         "scipy_long_repeat": 1, "cli_steps": 1_000_000, "cli_repeat": 1, "paper_repeat": 0,
          "version_repeat": 2}
 
 
@@ -197,61 +202,110 @@ def c_args(exe: Path, n_steps: int, h: float, out_every: int, p: tuple[float, ..
 
 
 # ------------------------------------------------------------ 1. RK4 step
-def _dop853_unrolled_source(K: Any) -> str | None:
-    """``dop853_chunk`` with n = 4 and the stage sums written out with the tableau's
-    non-zero coefficients as literals (what a generated step would be); None if the
-    kernel's source no longer has the expected loops. Skipping a zero coefficient
-    changes no finite result, so this variant is bit-identical to the kernel."""
-    src = textwrap.dedent(inspect.getsource(K.dop853_chunk.py_func))
-    src = src[src.index("def "):]
-    A, B, C, E3, E5, NS = K._A, K._B, K._C, K._E3, K._E5, K._NS
-    i12, i16 = " " * 12, " " * 16
-    stages = (f"{i12}for s in range(1, _NS):\n{i16}for j in range(n):\n{i16}    acc = 0.0\n"
-              f"{i16}    for r in range(s):\n{i16}        acc += _A[s, r] * K[r, j]\n"
-              f"{i16}    ytmp[j] = y[j] + hh * acc\n{i16}rhs(t + _C[s] * hh, ytmp, p, K[s])\n")
-    sol = (f"{i12}for j in range(n):\n{i16}acc = 0.0\n{i16}for r in range(_NS):\n"
-           f"{i16}    acc += _B[r] * K[r, j]\n{i16}y_new[j] = y[j] + hh * acc\n")
-    err = (f"{i16}for r in range(_NS + 1):\n{i16}    a5 += _E5[r] * K[r, j]\n"
-           f"{i16}    a3 += _E3[r] * K[r, j]\n")
-    if not all(x in src for x in (stages, sol, err, "n = y.size")):
-        return None
+#: The DOP853 stage sums as loops over the tableau: what ``dop853_chunk`` had in the
+#: place of each generated region before the sums were written out (indentation
+#: relative to the region's).
+_TABLEAU_LOOPS = {
+    "stages": """\
+for s in range(1, _NS):
+    for j in range(n):
+        acc = 0.0
+        for r in range(s):
+            acc += _A[s, r] * K[r, j]
+        ytmp[j] = y[j] + hh * acc
+    rhs(t + _C[s] * hh, ytmp, p, K[s])
+for j in range(n):
+    acc = 0.0
+    for r in range(_NS):
+        acc += _B[r] * K[r, j]
+    y_new[j] = y[j] + hh * acc
+""",
+    "error_terms": """\
+a5 = 0.0
+a3 = 0.0
+for r in range(_NS + 1):
+    a5 += _E5[r] * K[r, j]
+    a3 += _E3[r] * K[r, j]
+""",
+    "dense_stages": """\
+for s in range(_NS + 1, _NS_EXTENDED):
+    for j in range(n):
+        acc = 0.0
+        for r in range(s):
+            acc += _A[s, r] * K[r, j]
+        ytmp[j] = y[j] + hh * acc
+    rhs(t + _C[s] * hh, ytmp, p, K[s])
+""",
+    "dense_terms": """\
+for m in range(4):
+    acc = 0.0
+    for r in range(_NS_EXTENDED):
+        acc += _D[m, r] * K[r, j]
+    F[3 + m, j] = hh * acc
+""",
+}
 
-    def comb(coef: Any, count: int) -> str:
-        return " + ".join(f"{coef[r]!r} * K[{r}, j]" for r in range(count) if coef[r] != 0.0)
 
-    new_stages = "".join(
-        f"{i12}for j in range(4):\n{i16}ytmp[j] = y[j] + hh * ({comb(A[s], s)})\n"
-        f"{i12}rhs(t + {C[s]!r} * hh, ytmp, p, K[{s}])\n" for s in range(1, NS))
-    new_sol = f"{i12}for j in range(4):\n{i16}y_new[j] = y[j] + hh * ({comb(B, NS)})\n"
-    new_err = f"{i16}a5 = {comb(E5, NS + 1)}\n{i16}a3 = {comb(E3, NS + 1)}\n"
-    return (src.replace(stages, new_stages).replace(sol, new_sol).replace(err, new_err)
-            .replace("n = y.size", "n = 4"))
+def _kernel_source(kernel: Any) -> str:
+    src = textwrap.dedent(inspect.getsource(kernel.py_func))
+    return src[src.index("def "):]
+
+
+def _compile_variant(K: Any, kernel: Any, src: str, name: str,
+                     extra: dict[str, Any] | None = None) -> Callable[..., Any]:
+    import numba as nb
+
+    ns = {**vars(K), **(extra or {})}
+    exec(compile(src, f"<{name}>", "exec"), ns)
+    return nb.njit(kernel.nopython_signatures[0])(ns[kernel.__name__])
 
 
 def numba_variants(model: Any) -> dict[str, Callable[..., Any]]:
-    """Diagnostic re-compilations of ``rk4_chunk`` (not cached, not part of the
-    package): each changes one thing so that its cost can be measured."""
+    """Diagnostic re-compilations (not cached, not part of the package), each the
+    package's kernel source with one thing changed back to what it was before, so that
+    what each change gained is measured in the same run:
+
+    * ``runtime_n``: the state size a run-time value (``n = y.size``) instead of the
+      compile-time ``kernels.N`` (commit f1f53a2);
+    * ``rhs_python_errors``: the right-hand side compiled with numba's default
+      ``error_model="python"`` (a ZeroDivisionError check per division) instead of
+      ``"numpy"`` (f1f53a2);
+    * ``dop853_tableau_loops``: the DOP853 stage sums as loops over the tableau
+      instead of the generated literals (``integrate/dop853_codegen.py``);
+    * ``scalar_inline``: the ideal, state in scalars and the right-hand side inlined.
+    """
     import numba as nb
+    import numpy as np
 
     from spatial_pendulum import _equations as eq
+    from spatial_pendulum.integrate import _dop853_tableau as T
+    from spatial_pendulum.integrate import dop853_codegen as G
     from spatial_pendulum.integrate import kernels as K
 
     out: dict[str, Callable[..., Any]] = {}
-    for name, kernel in (("rk4_n4", K.rk4_chunk), ("dop853_n4", K.dop853_chunk)):
-        src = textwrap.dedent(inspect.getsource(kernel.py_func))
-        src = src[src.index("def "):]
-        if "n = y.size" in src:
-            ns = dict(vars(K))
-            exec(compile(src.replace("n = y.size", "n = 4"), f"<{name}>", "exec"), ns)
-            out[name] = nb.njit(kernel.nopython_signatures[0])(ns[kernel.__name__])
-    # the right-hand side without ZeroDivisionError checks (det > 0 is validated)
-    out["rhs_numpy_errors"] = nb.njit(K.RHS_SIGNATURE, error_model="numpy")(eq.rhs)
-    unrolled = _dop853_unrolled_source(K)
-    if unrolled is not None:
-        ns = dict(vars(K))
-        exec(compile(unrolled, "<dop853_unrolled>", "exec"), ns)
-        out["dop853_unrolled"] = nb.njit(K.dop853_chunk.nopython_signatures[0])(
-            ns["dop853_chunk"])
+    src = _kernel_source(K.rk4_chunk)
+    if "n = N\n" in src:
+        out["rk4_runtime_n"] = _compile_variant(K, K.rk4_chunk,
+                                                src.replace("n = N\n", "n = y.size\n"),
+                                                "rk4, n = y.size")
+    out["rhs_python_errors"] = nb.njit(K.RHS_SIGNATURE, error_model="python")(eq.rhs)
+
+    src = _kernel_source(K.dop853_chunk)
+    regions = {m["name"] for m in G._REGION.finditer(src)}
+    if regions == set(_TABLEAU_LOOPS):
+        def loops(m: Any) -> str:
+            return textwrap.indent(_TABLEAU_LOOPS[m["name"]], m["indent"]).rstrip("\n")
+
+        tableau = {"_A": np.ascontiguousarray(T.A), "_B": np.ascontiguousarray(T.B),
+                   "_C": np.ascontiguousarray(T.C), "_E3": np.ascontiguousarray(T.E3),
+                   "_E5": np.ascontiguousarray(T.E5), "_D": np.ascontiguousarray(T.D)}
+        looped = G._REGION.sub(loops, src)
+        out["dop853_tableau_loops"] = _compile_variant(K, K.dop853_chunk, looped,
+                                                       "dop853, tableau loops", tableau)
+        if "n = N\n" in looped:
+            out["dop853_tableau_loops_runtime_n"] = _compile_variant(
+                K, K.dop853_chunk, looped.replace("n = N\n", "n = y.size\n"),
+                "dop853, tableau loops, n = y.size", tableau)
     # the ideal: state in scalars, the right-hand side inlined (no arrays, no call)
     rsrc = textwrap.dedent(inspect.getsource(eq.rhs))
     names = ("theta", "phi", "theta_dot", "phi_dot")
@@ -337,10 +391,11 @@ def bench_rk4(cfg: dict[str, Any], exes: dict[str, Path], model: Any,
         "c_indirect_call": c_run(exes["rk4_indirect"]),
         "c_no_sincos": c_run(exes["rk4_no_sincos"]),
     }
-    if "rk4_n4" in variants:
-        cases["kernel_n4"] = kernel_call(variants["rk4_n4"], model.rhs)
-        cases["kernel_n4_rhs_numpy_errors"] = kernel_call(variants["rk4_n4"],
-                                                          variants["rhs_numpy_errors"])
+    cases["kernel_rhs_python_errors"] = kernel_call(K.rk4_chunk, variants["rhs_python_errors"])
+    if "rk4_runtime_n" in variants:
+        cases["kernel_runtime_n"] = kernel_call(variants["rk4_runtime_n"], model.rhs)
+        cases["kernel_runtime_n_rhs_python_errors"] = kernel_call(
+            variants["rk4_runtime_n"], variants["rhs_python_errors"])
     if "scalar_inline" in variants:
         fn = variants["scalar_inline"]
 
@@ -390,7 +445,7 @@ def bench_rk4(cfg: dict[str, Any], exes: dict[str, Path], model: Any,
         "variants": res,
         "ratios_to_c": {k: v["ns_per_step_cpu"]["min"] / c["ns_per_step_cpu"]["min"]
                         for k, v in res.items()},
-        "missing_variants": sorted({"kernel_n4", "kernel_n4_rhs_numpy_errors",
+        "missing_variants": sorted({"kernel_runtime_n", "kernel_runtime_n_rhs_python_errors",
                                     "numba_scalar_inlined"} - set(cases)),
     }
     return main, diag
@@ -399,6 +454,56 @@ def bench_rk4(cfg: dict[str, Any], exes: dict[str, Path], model: Any,
 # --------------------------------------------------------- 2. DOP853/scipy
 def bench_dop853(cfg: dict[str, Any], model: Any,
                  variants: dict[str, Callable[..., Any]]) -> dict[str, Any]:
+    """The target's case (10 s; 1 s with --quick) with the diagnostics, then the same
+    comparison over a longer span (``dop_long_t_end``), from which the cost per step
+    that does not include the fixed cost of a call follows."""
+    import numpy as np
+
+    from spatial_pendulum.integrate import kernels as K
+
+    out = _dop853_span(cfg["dop_t_end"], cfg["dop_repeat"], cfg["scipy_repeat"], model,
+                       variants, diagnose=True)
+    n_short = out["package"]["nsteps"]
+    pkg_fixed = out["diagnosis"]["simulate_fixed_seconds"]
+    long = _dop853_span(cfg["dop_long_t_end"], cfg["dop_long_repeat"],
+                        cfg["scipy_long_repeat"], model, variants, diagnose=False)
+    n_long = long["package"]["nsteps"]
+    # the cost of one more step: the difference of the two spans over the difference
+    # of their step counts (both take the same step sequence), free of fixed costs
+    marginal = {name: (long[name]["seconds"]["min"] - out[name]["seconds"]["min"])
+                / (n_long - n_short) for name in _DOP_COMPARED}
+    per_step = {
+        "note": "cost of one more accepted step: (time over the long span - time over the "
+                "short span) / (steps of the long span - steps of the short span), CPU-time "
+                "minima; both take the same steps, so fixed costs cancel",
+        "us": {k: v * 1e6 for k, v in marginal.items()},
+        "speedup": {k: marginal[k] / marginal["package"] for k in _DOP_COMPARED[1:]},
+        "package_fixed_seconds_one_step_run": pkg_fixed,
+    }
+    per_step["speedup_min_python_rhs"] = min(per_step["speedup"][k] for k in _DOP_PYTHON_RHS)
+    out["long_span"] = long
+    out["per_step"] = per_step
+    # one kernel call with a first-class function argument, on no data: numba types the
+    # argument and looks up its address on every call; an Addressed argument does not
+    no_rows, no_out = np.empty((0, 4)), np.empty(0)
+    energy = model.invariants["energy"]
+    fast = K.addressed(energy, K.SCALAR_SIGNATURE)
+    calls: dict[str, list[float]] = {"dispatcher": [], "addressed": []}
+    for _ in range(50):
+        for name, fn in (("dispatcher", energy), ("addressed", fast)):
+            t0 = time.process_time()
+            K.evaluate_scalar(fn, no_rows, model.p, no_out)
+            calls[name].append(time.process_time() - t0)
+    out["diagnosis"]["function_argument_seconds"] = {k: min(v) for k, v in calls.items()}
+    return out
+
+
+_DOP_COMPARED = ("package", "scipy_python_rhs", "scipy_model_acceleration", "scipy_compiled_rhs")
+_DOP_PYTHON_RHS = ("scipy_python_rhs", "scipy_model_acceleration")
+
+
+def _dop853_span(t_end: float, repeat: int, scipy_repeat: int, model: Any,
+                 variants: dict[str, Callable[..., Any]], *, diagnose: bool) -> dict[str, Any]:
     import numpy as np
     from scipy.integrate import solve_ivp
 
@@ -406,9 +511,9 @@ def bench_dop853(cfg: dict[str, Any], model: Any,
     from spatial_pendulum.integrate import kernels as K
     from spatial_pendulum.integrate.solve import RTOL_MIN, simulate
 
-    t_end = cfg["dop_t_end"]
     tol = 1e-12
-    grid = np.linspace(0.0, t_end, 101)
+    n_samples = round(10 * t_end) + 1  # 10 samples per second, t_end included
+    grid = np.linspace(0.0, t_end, n_samples)
     log(f"dop853: rtol = atol = {tol} over {t_end} s")
     # Reference: the smallest tolerance simulate accepts; its own error is bounded by
     # its distance to the run at 10x that tolerance (far below the errors at 1e-12).
@@ -439,7 +544,7 @@ def bench_dop853(cfg: dict[str, Any], model: Any,
         return simulate(model, Y0, t_end, method="dop853", rtol=tol, atol=tol, t_eval=grid)
 
     def package_one_step() -> Any:  # simulate's cost that does not scale with the steps
-        return simulate(model, Y0, 1e-9, method="dop853", rtol=tol, atol=tol)
+        return simulate(model, Y0, 1e-9, method="dop853", rtol=tol, atol=tol, t_eval=[1e-9])
 
     def scipy_run(f: Callable[..., Any]) -> Callable[[], Any]:
         def run() -> Any:
@@ -448,16 +553,18 @@ def bench_dop853(cfg: dict[str, Any], model: Any,
         return run
 
     def raw_kernel(kernel: Callable[..., Any], f_rhs: Any) -> Callable[[], Any]:
-        """initial step + one dop853_chunk call, as simulate does, without the rest."""
+        """One dop853_chunk call choosing its initial step (h = 0), as simulate's
+        single chunk does, without the Python around it."""
+        fast = K.addressed(f_rhs, K.RHS_SIGNATURE)
+
         def run() -> Any:
             y = np.array(Y0)
             f = np.empty(4)
             f_rhs(0.0, y, p, f)
-            h = K.dop853_initial_step(f_rhs, 0.0, y, f, p, t_end, tol, tol)
             y_out = np.empty((grid.size, 4))
             y_out[0] = y
             info = np.zeros(4, dtype=np.int64)
-            kernel(f_rhs, y, f, p, 0.0, h, t_end, tol, tol, 10**9, grid, y_out, 1, info,
+            kernel(fast, y, f, p, 0.0, 0.0, t_end, tol, tol, 10**9, grid, y_out, 1, info,
                    np.zeros(2))
             return y_out
         return run
@@ -467,39 +574,37 @@ def bench_dop853(cfg: dict[str, Any], model: Any,
         "scipy_python_rhs": scipy_run(f_python),
         "scipy_model_acceleration": scipy_run(f_acceleration),
         "scipy_compiled_rhs": scipy_run(f_compiled),
-        "package_one_step": package_one_step,
-        "kernel": raw_kernel(K.dop853_chunk, rhs),
     }
-    if "dop853_n4" in variants:
-        cases["kernel_n4_rhs_numpy_errors"] = raw_kernel(variants["dop853_n4"],
-                                                         variants["rhs_numpy_errors"])
-    if "dop853_unrolled" in variants:
-        cases["kernel_unrolled_rhs_numpy_errors"] = raw_kernel(variants["dop853_unrolled"],
-                                                               variants["rhs_numpy_errors"])
-    repeat = {k: cfg["scipy_repeat"] if k.startswith("scipy") else cfg["dop_repeat"]
-              for k in cases}
+    if diagnose:
+        cases["package_one_step"] = package_one_step
+        cases["kernel"] = raw_kernel(K.dop853_chunk, rhs)
+        if "dop853_tableau_loops" in variants:
+            cases["kernel_tableau_loops"] = raw_kernel(variants["dop853_tableau_loops"], rhs)
+        if "dop853_tableau_loops_runtime_n" in variants:
+            cases["kernel_tableau_loops_runtime_n_rhs_python_errors"] = raw_kernel(
+                variants["dop853_tableau_loops_runtime_n"], variants["rhs_python_errors"])
+    reps = {k: scipy_repeat if k.startswith("scipy") else repeat for k in cases}
     for run in cases.values():
         run()
     times: dict[str, list[float]] = {k: [] for k in cases}
     last: dict[str, Any] = {}
     wall: dict[str, list[float]] = {k: [] for k in cases}
-    for r in range(max(repeat.values())):
+    for r in range(max(reps.values())):
         for name, run in cases.items():
-            if r < repeat[name]:
+            if r < reps[name]:
                 w0, c0 = time.perf_counter(), time.process_time()
                 last[name] = run()
                 times[name].append(time.process_time() - c0)
                 wall[name].append(time.perf_counter() - w0)
     out: dict[str, Any] = {
-        "case": f"seed case, rtol = atol = {tol}, t_end = {t_end} s, 101 output samples",
+        "case": f"seed case, rtol = atol = {tol}, t_end = {t_end} s, {n_samples} output samples",
         "t_end": t_end,
         "statistic": "min over rounds of the CPU time of the whole call (wall in wall_seconds)",
         "reference": {"rtol": ref_tol, "steps": ref.nsteps,
                       "self_error_bound": float(np.max(np.abs(ref.y - ref10.y)))},
     }
     nsteps = last["package"].nsteps
-    for name in ("package", "scipy_python_rhs", "scipy_model_acceleration",
-                 "scipy_compiled_rhs"):
+    for name in _DOP_COMPARED:
         res = last[name]
         y = res.y if name == "package" else res.y.T
         out[name] = {"seconds": stats(times[name]), "wall_seconds": stats(wall[name]),
@@ -507,33 +612,24 @@ def bench_dop853(cfg: dict[str, Any], model: Any,
                      "us_per_step": min(times[name]) / nsteps * 1e6,
                      "max_abs_error_vs_reference": float(np.max(np.abs(y - ref.y)))}
     out["package"]["nsteps"] = nsteps
+    out["package"]["nrejected"] = last["package"].nrejected
     pkg = out["package"]["seconds"]["min"]
-    for name in ("scipy_python_rhs", "scipy_model_acceleration", "scipy_compiled_rhs"):
+    for name in _DOP_COMPARED[1:]:
         out[name]["speedup_of_package"] = out[name]["seconds"]["min"] / pkg
-    speedup = min(out[n]["speedup_of_package"]
-                  for n in ("scipy_python_rhs", "scipy_model_acceleration"))
-    fixed = min(times["package_one_step"])
-    # one call of a compiled kernel that takes a first-class function, on no data:
-    # numba resolves the function's address in Python on every such call
-    no_rows, no_out = np.empty((0, 4)), np.empty(0)
-    energy = model.invariants["energy"]
-    dispatch = []
-    for _ in range(50):
-        t0 = time.process_time()
-        K.evaluate_scalar(energy, no_rows, p, no_out)
-        dispatch.append(time.process_time() - t0)
-    out["diagnosis"] = {
-        "simulate_fixed_seconds": fixed,
-        "first_class_call_seconds": min(dispatch),
-        "note": "simulate_fixed_seconds: simulate over 1e-9 s (one step); "
-                "first_class_call_seconds: evaluate_scalar(energy, <0 rows>) from Python, "
-                "the cost of one kernel call with a function argument (simulate makes 4); "
-                "kernel_*: initial step + one dop853_chunk call, us per accepted step",
-        **{f"{k}_us_per_step": min(times[k]) / nsteps * 1e6 for k in cases
-           if k.startswith("kernel")},
-        **{f"{k}_max_abs_diff_vs_kernel": float(np.max(np.abs(last[k] - last["kernel"])))
-           for k in cases if k.startswith("kernel_")},
-    }
+    speedup = min(out[n]["speedup_of_package"] for n in _DOP_PYTHON_RHS)
+    if diagnose:
+        out["diagnosis"] = {
+            "simulate_fixed_seconds": min(times["package_one_step"]),
+            "note": "simulate_fixed_seconds: simulate over 1e-9 s (one step, one sample); "
+                    "kernel_*: one dop853_chunk call with h = 0 (initial step inside) and "
+                    "the rhs passed by address, us per accepted step; function_argument_"
+                    "seconds: one evaluate_scalar(energy, <0 rows>) call from Python with "
+                    "the function as numba dispatcher or as kernels.Addressed",
+            **{f"{k}_us_per_step": min(times[k]) / nsteps * 1e6 for k in cases
+               if k.startswith("kernel")},
+            **{f"{k}_max_abs_diff_vs_kernel": float(np.max(np.abs(last[k] - last["kernel"])))
+               for k in cases if k.startswith("kernel_")},
+        }
     out.update({
         "speedup": speedup,
         "speedup_note": "against the faster of the two Python right-hand sides "
@@ -674,6 +770,7 @@ def bench_version(cfg: dict[str, Any]) -> dict[str, Any]:
 def table(res: dict[str, Any]) -> str:
     rk4, dop, cli = res["rk4"], res["dop853"], res["cli"]
     paper, ver = res["paper"], res["version"]
+    long, per = dop["long_span"], dop["per_step"]
 
     def ok(flag: Any) -> str:
         return {True: "yes", False: "**no**", None: "n/a"}[flag]
@@ -691,6 +788,20 @@ def table(res: dict[str, Any]) -> str:
         ("... scipy with the compiled rhs (its own overhead only)", "",
          f"{dop['scipy_compiled_rhs']['seconds']['min'] * 1e3:.1f} ms",
          f"{dop['speedup_vs_compiled_rhs']:.0f}x faster", "", ""),
+        (f"... the same over {long['t_end']:g} s (a longer span; not the target's case)",
+         f"{long['package']['seconds']['min'] * 1e3:.2f} ms",
+         f"plain-Python rhs: {long['scipy_python_rhs']['seconds']['min'] * 1e3:.0f} ms; "
+         f"`Model.acceleration`: {long['scipy_model_acceleration']['seconds']['min'] * 1e3:.0f}"
+         f" ms; compiled rhs: {long['scipy_compiled_rhs']['seconds']['min'] * 1e3:.0f} ms",
+         f"{long['speedup']:.0f}x faster ({long['speedup_vs_compiled_rhs']:.0f}x)", "", ""),
+        (f"... per accepted step (the cost of one more step, {dop['t_end']:g} s vs "
+         f"{long['t_end']:g} s; not the target's definition)",
+         f"{per['us']['package']:.3f} us",
+         f"plain-Python rhs: {per['us']['scipy_python_rhs']:.1f} us; `Model.acceleration`: "
+         f"{per['us']['scipy_model_acceleration']:.1f} us; compiled rhs: "
+         f"{per['us']['scipy_compiled_rhs']:.1f} us",
+         f"{per['speedup_min_python_rhs']:.0f}x faster "
+         f"({per['speedup']['scipy_compiled_rhs']:.0f}x)", "", ""),
         (f"CLI, {cli['steps']:.0e} RK4 steps (wall, min)",
          f"{cli['cli_seconds']['min']:.2f} s", f"C -O3: {cli['c_seconds']['min']:.2f} s",
          f"{cli['ratio']:.2f}x", "<= 1.5x", ok(cli["meets_target"])),
@@ -709,8 +820,12 @@ def diagnosis_table(diag: dict[str, Any]) -> str:
     labels = {
         "package_simulate": "package: `simulate(method=\"rk4\")`",
         "package_kernel": "package: `rk4_chunk` called directly",
-        "kernel_n4": "`rk4_chunk` with `n = 4` instead of `n = y.size`",
-        "kernel_n4_rhs_numpy_errors": "... and the rhs compiled with `error_model=\"numpy\"`",
+        "kernel_rhs_python_errors": "`rk4_chunk`, rhs with `error_model=\"python\"` "
+                                    "(the default; before f1f53a2)",
+        "kernel_runtime_n": "`rk4_chunk` with `n = y.size` instead of `n = N` "
+                            "(before f1f53a2)",
+        "kernel_runtime_n_rhs_python_errors": "... and rhs with `error_model=\"python\"`: "
+                                              "the kernel before f1f53a2",
         "numba_scalar_inlined": "numba, scalar state, rhs inlined, `error_model=\"numpy\"`",
         "c": "C -O3 (the baseline; rhs inlined by gcc)",
         "c_indirect_call": "C -O3, rhs through an opaque function pointer",
@@ -721,6 +836,33 @@ def diagnosis_table(diag: dict[str, Any]) -> str:
         s = v["ns_per_step_cpu"]
         rows.append(f"| {labels.get(name, name)} | {s['min']:.1f} | {s['median']:.1f} | "
                     f"{diag['ratios_to_c'][name]:.2f} |")
+    return "\n".join(rows)
+
+
+def dop853_diagnosis_table(dop: dict[str, Any]) -> str:
+    d = dop["diagnosis"]
+    steps = dop["package"]["nsteps"]
+    labels = {
+        "kernel": "`dop853_chunk` (stage sums written out), one call",
+        "kernel_tableau_loops": "... stage sums as loops over the tableau (before 1195616)",
+        "kernel_tableau_loops_runtime_n_rhs_python_errors":
+            "... and `n = y.size`, rhs with `error_model=\"python\"` (before f1f53a2)",
+    }
+    rows = [f"| {dop['t_end']:g} s, {steps} steps | us per step (CPU, min) | "
+            f"ms per run |", "|---|---|---|"]
+    pkg = dop["package"]["seconds"]["min"]
+    rows.append(f"| `simulate(method=\"dop853\")` | {pkg / steps * 1e6:.3f} | "
+                f"{pkg * 1e3:.3f} |")
+    for k, label in labels.items():
+        if f"{k}_us_per_step" in d:
+            us = d[f"{k}_us_per_step"]
+            rows.append(f"| {label} | {us:.3f} | {us * steps / 1e3:.3f} |")
+    fa = d["function_argument_seconds"]
+    rows.append(f"| `simulate` over one step, one sample (the fixed cost) | | "
+                f"{d['simulate_fixed_seconds'] * 1e3:.3f} |")
+    rows.append(f"| one kernel call from Python, per function argument: dispatcher / "
+                f"`kernels.Addressed` | | {fa['dispatcher'] * 1e3:.4f} / "
+                f"{fa['addressed'] * 1e3:.4f} |")
     return "\n".join(rows)
 
 
@@ -768,7 +910,8 @@ def main(argv: list[str] | None = None) -> int:
     res["machine"]["loadavg_end"] = list(os.getloadavg())
     flags = {k: res[k]["meets_target"] for k in ("rk4", "dop853", "cli", "paper", "version")}
     res["summary"] = {"meets_target": flags, "total_seconds": time.perf_counter() - t_start,
-                      "table": table(res), "diagnosis_table": diagnosis_table(res["rk4_diagnosis"])}
+                      "table": table(res), "diagnosis_table": diagnosis_table(res["rk4_diagnosis"]),
+                      "dop853_diagnosis_table": dop853_diagnosis_table(res["dop853"])}
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(res, indent=2) + "\n")
     m = res["machine"]
@@ -778,6 +921,8 @@ def main(argv: list[str] | None = None) -> int:
     print(res["summary"]["table"])
     print()
     print(res["summary"]["diagnosis_table"])
+    print()
+    print(res["summary"]["dop853_diagnosis_table"])
     print(f"\nwrote {args.json} ({res['summary']['total_seconds']:.0f} s)")
     return 0
 
