@@ -461,12 +461,35 @@ def bench_dop853(cfg: dict[str, Any], model: Any,
 
     from spatial_pendulum.integrate import kernels as K
 
-    out = _dop853_span(cfg["dop_t_end"], cfg["dop_repeat"], cfg["scipy_repeat"], model,
-                       variants, diagnose=True)
+    spans = {
+        "short": _dop853_span(cfg["dop_t_end"], cfg["dop_repeat"], cfg["scipy_repeat"], model,
+                              variants, diagnose=True),
+        "long": _dop853_span(cfg["dop_long_t_end"], cfg["dop_long_repeat"],
+                             cfg["scipy_long_repeat"], model, variants, diagnose=False),
+    }
+    # both spans in the same rounds, so that a change of the machine's speed during the
+    # run (it is shared) affects both alike and cancels in the cost per step
+    cases = {(span, k): run for span, (c, _, _) in spans.items() for k, run in c.items()}
+    reps = {(span, k): n for span, (_, r, _) in spans.items() for k, n in r.items()}
+    for run in cases.values():  # warm up (not timed)
+        run()
+    times: dict[tuple[str, str], list[float]] = {k: [] for k in cases}
+    wall: dict[tuple[str, str], list[float]] = {k: [] for k in cases}
+    last: dict[tuple[str, str], Any] = {}
+    for r in range(max(reps.values())):
+        for key, run in cases.items():
+            if r < reps[key]:
+                w0, c0 = time.perf_counter(), time.process_time()
+                last[key] = run()
+                times[key].append(time.process_time() - c0)
+                wall[key].append(time.perf_counter() - w0)
+
+    def of(span: str, d: dict[tuple[str, str], Any]) -> dict[str, Any]:
+        return {k: v for (s, k), v in d.items() if s == span}
+
+    out, long = (spans[s][2](of(s, times), of(s, wall), of(s, last)) for s in ("short", "long"))
     n_short = out["package"]["nsteps"]
     pkg_fixed = out["diagnosis"]["simulate_fixed_seconds"]
-    long = _dop853_span(cfg["dop_long_t_end"], cfg["dop_long_repeat"],
-                        cfg["scipy_long_repeat"], model, variants, diagnose=False)
     n_long = long["package"]["nsteps"]
     # the cost of one more step: the difference of the two spans over the difference
     # of their step counts (both take the same step sequence), free of fixed costs
@@ -503,7 +526,11 @@ _DOP_PYTHON_RHS = ("scipy_python_rhs", "scipy_model_acceleration")
 
 
 def _dop853_span(t_end: float, repeat: int, scipy_repeat: int, model: Any,
-                 variants: dict[str, Callable[..., Any]], *, diagnose: bool) -> dict[str, Any]:
+                 variants: dict[str, Callable[..., Any]], *, diagnose: bool
+                 ) -> tuple[dict[str, Callable[[], Any]], dict[str, int],
+                            Callable[..., dict[str, Any]]]:
+    """The cases of one span, their numbers of rounds, and the function that turns
+    their timings into the span's results (the caller runs the rounds)."""
     import numpy as np
     from scipy.integrate import solve_ivp
 
@@ -584,61 +611,57 @@ def _dop853_span(t_end: float, repeat: int, scipy_repeat: int, model: Any,
             cases["kernel_tableau_loops_runtime_n_rhs_python_errors"] = raw_kernel(
                 variants["dop853_tableau_loops_runtime_n"], variants["rhs_python_errors"])
     reps = {k: scipy_repeat if k.startswith("scipy") else repeat for k in cases}
-    for run in cases.values():
-        run()
-    times: dict[str, list[float]] = {k: [] for k in cases}
-    last: dict[str, Any] = {}
-    wall: dict[str, list[float]] = {k: [] for k in cases}
-    for r in range(max(reps.values())):
-        for name, run in cases.items():
-            if r < reps[name]:
-                w0, c0 = time.perf_counter(), time.process_time()
-                last[name] = run()
-                times[name].append(time.process_time() - c0)
-                wall[name].append(time.perf_counter() - w0)
-    out: dict[str, Any] = {
-        "case": f"seed case, rtol = atol = {tol}, t_end = {t_end} s, {n_samples} output samples",
-        "t_end": t_end,
-        "statistic": "min over rounds of the CPU time of the whole call (wall in wall_seconds)",
-        "reference": {"rtol": ref_tol, "steps": ref.nsteps,
-                      "self_error_bound": float(np.max(np.abs(ref.y - ref10.y)))},
-    }
-    nsteps = last["package"].nsteps
-    for name in _DOP_COMPARED:
-        res = last[name]
-        y = res.y if name == "package" else res.y.T
-        out[name] = {"seconds": stats(times[name]), "wall_seconds": stats(wall[name]),
-                     "nfev": int(res.nfev),
-                     "us_per_step": min(times[name]) / nsteps * 1e6,
-                     "max_abs_error_vs_reference": float(np.max(np.abs(y - ref.y)))}
-    out["package"]["nsteps"] = nsteps
-    out["package"]["nrejected"] = last["package"].nrejected
-    pkg = out["package"]["seconds"]["min"]
-    for name in _DOP_COMPARED[1:]:
-        out[name]["speedup_of_package"] = out[name]["seconds"]["min"] / pkg
-    speedup = min(out[n]["speedup_of_package"] for n in _DOP_PYTHON_RHS)
-    if diagnose:
-        out["diagnosis"] = {
-            "simulate_fixed_seconds": min(times["package_one_step"]),
-            "note": "simulate_fixed_seconds: simulate over 1e-9 s (one step, one sample); "
-                    "kernel_*: one dop853_chunk call with h = 0 (initial step inside) and "
-                    "the rhs passed by address, us per accepted step; function_argument_"
-                    "seconds: one evaluate_scalar(energy, <0 rows>) call from Python with "
-                    "the function as numba dispatcher or as kernels.Addressed",
-            **{f"{k}_us_per_step": min(times[k]) / nsteps * 1e6 for k in cases
-               if k.startswith("kernel")},
-            **{f"{k}_max_abs_diff_vs_kernel": float(np.max(np.abs(last[k] - last["kernel"])))
-               for k in cases if k.startswith("kernel_")},
+
+    def finish(times: dict[str, list[float]], wall: dict[str, list[float]],
+               last: dict[str, Any]) -> dict[str, Any]:
+        out: dict[str, Any] = {
+            "case": f"seed case, rtol = atol = {tol}, t_end = {t_end} s, "
+                    f"{n_samples} output samples",
+            "t_end": t_end,
+            "statistic": "min over rounds of the CPU time of the whole call "
+                         "(wall in wall_seconds)",
+            "reference": {"rtol": ref_tol, "steps": ref.nsteps,
+                          "self_error_bound": float(np.max(np.abs(ref.y - ref10.y)))},
         }
-    out.update({
-        "speedup": speedup,
-        "speedup_note": "against the faster of the two Python right-hand sides "
-                        "(plain-Python equations, Model.acceleration)",
-        "speedup_vs_compiled_rhs": out["scipy_compiled_rhs"]["speedup_of_package"],
-        "target_speedup_min": TARGETS["dop853_speedup_min"],
-        "meets_target": speedup >= TARGETS["dop853_speedup_min"],
-    })
-    return out
+        nsteps = last["package"].nsteps
+        for name in _DOP_COMPARED:
+            res = last[name]
+            y = res.y if name == "package" else res.y.T
+            out[name] = {"seconds": stats(times[name]), "wall_seconds": stats(wall[name]),
+                         "nfev": int(res.nfev),
+                         "us_per_step": min(times[name]) / nsteps * 1e6,
+                         "max_abs_error_vs_reference": float(np.max(np.abs(y - ref.y)))}
+        out["package"]["nsteps"] = nsteps
+        out["package"]["nrejected"] = last["package"].nrejected
+        pkg = out["package"]["seconds"]["min"]
+        for name in _DOP_COMPARED[1:]:
+            out[name]["speedup_of_package"] = out[name]["seconds"]["min"] / pkg
+        speedup = min(out[n]["speedup_of_package"] for n in _DOP_PYTHON_RHS)
+        if diagnose:
+            out["diagnosis"] = {
+                "simulate_fixed_seconds": min(times["package_one_step"]),
+                "note": "simulate_fixed_seconds: simulate over 1e-9 s (one step, one sample); "
+                        "kernel_*: one dop853_chunk call with h = 0 (initial step inside) and "
+                        "the rhs passed by address, us per accepted step; function_argument_"
+                        "seconds: one evaluate_scalar(energy, <0 rows>) call from Python with "
+                        "the function as numba dispatcher or as kernels.Addressed",
+                **{f"{k}_us_per_step": min(times[k]) / nsteps * 1e6 for k in cases
+                   if k.startswith("kernel")},
+                **{f"{k}_max_abs_diff_vs_kernel":
+                   float(np.max(np.abs(last[k] - last["kernel"])))
+                   for k in cases if k.startswith("kernel_")},
+            }
+        out.update({
+            "speedup": speedup,
+            "speedup_note": "against the faster of the two Python right-hand sides "
+                            "(plain-Python equations, Model.acceleration)",
+            "speedup_vs_compiled_rhs": out["scipy_compiled_rhs"]["speedup_of_package"],
+            "target_speedup_min": TARGETS["dop853_speedup_min"],
+            "meets_target": speedup >= TARGETS["dop853_speedup_min"],
+        })
+        return out
+
+    return cases, reps, finish
 
 
 # ------------------------------------------------------------------ 3. CLI
