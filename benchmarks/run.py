@@ -539,7 +539,9 @@ def _dop853_span(t_end: float, repeat: int, scipy_repeat: int, model: Any,
     from spatial_pendulum.integrate.solve import RTOL_MIN, simulate
 
     tol = 1e-12
-    n_samples = round(10 * t_end) + 1  # 10 samples per second, t_end included
+    # the target's span: 101 samples (10 per second over 10 s); the long span: the same
+    # density (the per-step cost compares the two)
+    n_samples = 101 if diagnose else round(10 * t_end) + 1
     grid = np.linspace(0.0, t_end, n_samples)
     log(f"dop853: rtol = atol = {tol} over {t_end} s")
     # Reference: the smallest tolerance simulate accepts; its own error is bounded by
