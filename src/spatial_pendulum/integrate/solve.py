@@ -313,8 +313,8 @@ def simulate(
             settings["njev"] = int(stats[0])
             settings["newton_iterations"] = int(stats[1])
         else:
-            # rhs by its address: a kernel call costs ~4 us instead of ~25 us
-            # (kernels.Addressed), which matters on runs of a millisecond
+            # rhs by its address: ~5 us instead of ~27 us per function argument of a
+            # kernel call (kernels.Addressed), which matters on runs of a millisecond
             fast_rhs = K.addressed(rhs, K.RHS_SIGNATURE)
             tstate = np.zeros(2)
             t = 0.0
