@@ -44,7 +44,11 @@ def test_dop853_converges_with_order_at_least_7(asym_params, reference):
     model = Model(asym_params)
     p = model.p
     errs = []
-    ns = np.array([16, 24, 32, 48])
+    # h = 2 s / n from 0.025 to 0.0125 s: errors 6.4e-10, 4.1e-11, 2.7e-12, ratios of
+    # 15.6 and 15.2 per factor 1.4 in h (local orders 8.2, 7.6; fitted 7.9). Coarser
+    # steps are pre-asymptotic (apparent order ~12 at h = 0.05); the smallest error
+    # is still 5x above the reference's own (~5e-13).
+    ns = np.array([80, 112, 160])
     for n in ns:
         y = np.array(Y_ASYM, dtype=float)
         f = np.empty(4)
