@@ -17,12 +17,12 @@ Usage::
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
 import sympy as sp
 
+from spatial_pendulum._generated_files import generator_main
 from spatial_pendulum.symbolic import codegen
 from spatial_pendulum.symbolic import derive as d
 
@@ -89,19 +89,8 @@ def generate() -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--check", action="store_true", help="only compare, exit 1 if stale")
-    args = parser.parse_args(argv)
-    text = generate()
-    current = TARGET.read_text() if TARGET.exists() else ""
-    if args.check:
-        if current != text:
-            print(f"{TARGET} is stale: rerun .venv/bin/python benchmarks/gen_c.py")
-            return 1
-        return 0
-    TARGET.write_text(text)
-    print(f"wrote {TARGET}")
-    return 0
+    return generator_main(TARGET, lambda _current: generate(),
+                          ".venv/bin/python benchmarks/gen_c.py", __doc__.splitlines()[0], argv)
 
 
 if __name__ == "__main__":

@@ -29,13 +29,13 @@ Run ``python -m spatial_pendulum.integrate.dop853_codegen`` to rewrite the regio
 
 from __future__ import annotations
 
-import argparse
 import re
 import sys
 from pathlib import Path
 
 import numpy as np
 
+from spatial_pendulum._generated_files import generator_main
 from spatial_pendulum.integrate import _dop853_tableau as T
 
 TARGET = Path(__file__).resolve().with_name("kernels.py")
@@ -136,22 +136,8 @@ def generate(source: str) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--check", action="store_true", help="only compare, exit 1 if stale")
-    args = parser.parse_args(argv)
-    current = TARGET.read_text()
-    text = generate(current)
-    if args.check:
-        if current != text:
-            print(f"the generated regions of {TARGET} are stale: rerun {COMMAND}")
-            return 1
-        return 0
-    if current != text:
-        TARGET.write_text(text)
-        print(f"rewrote the generated regions of {TARGET}")
-    else:
-        print(f"{TARGET} is up to date")
-    return 0
+    return generator_main(TARGET, generate, COMMAND,
+                          __doc__.splitlines()[0], argv)
 
 
 if __name__ == "__main__":
