@@ -34,8 +34,17 @@ def _body(outputs: list[tuple[str, sp.Expr]]) -> list[str]:
     """C assignments of ``outputs`` after the same CSE as ``codegen._body``."""
     names = [n for n, _ in outputs]
     exprs = [codegen.numeric(e) for _, e in outputs]
+    lines = []
+    substituted = codegen.theta_through_tilt(exprs)
+    if substituted is not None:  # as codegen.THETA_PROLOGUE: sin/cos(theta) only if tilted
+        exprs = substituted
+        lines += [
+            "    const int tilted = sin_tau != 0.0;",
+            "    const double sin_theta = tilted ? sin(theta) : 0.0;",
+            "    const double cos_theta = tilted ? cos(theta) : 1.0;",
+        ]
     temps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("x"), optimizations="basic")
-    lines = [f"    const double {sym} = {sp.ccode(e, standard='c99')};" for sym, e in temps]
+    lines += [f"    const double {sym} = {sp.ccode(e, standard='c99')};" for sym, e in temps]
     lines += [
         f"    const double {n} = {sp.ccode(e, standard='c99')};"
         for n, e in zip(names, reduced, strict=True)

@@ -41,6 +41,36 @@ def numeric(e: sp.Expr | sp.Matrix) -> sp.Expr | sp.Matrix:
     return e.subs(_ANGLES)
 
 
+#: theta enters the dynamics only through gravity on a tilted axis, always with the
+#: factor sin(tilt). Where that holds for every output of a function, the generated
+#: code takes sin(theta), cos(theta) from these symbols, evaluated only when
+#: sin_tau != 0: with a vertical axis (the paper's, theta cyclic) the two
+#: transcendental calls of every right-hand-side evaluation are skipped.
+sin_theta, cos_theta = sp.symbols("sin_theta cos_theta")
+_THETA = {sp.sin(d.theta): sin_theta, sp.cos(d.theta): cos_theta}
+THETA_PROLOGUE = (
+    "if sin_tau != 0.0:",
+    "    sin_theta = math.sin(theta)",
+    "    cos_theta = math.cos(theta)",
+    "else:  # vertical axis: every term in theta carries the factor sin_tau = 0",
+    "    sin_theta = 0.0",
+    "    cos_theta = 1.0",
+)
+
+
+def theta_through_tilt(exprs: list[sp.Expr]) -> list[sp.Expr] | None:
+    """``exprs`` with sin/cos(theta) as :data:`sin_theta`/:data:`cos_theta`, if
+    theta enters only in terms with the factor sin_tau (checked); else None."""
+    out = [sp.expand(e).subs(_THETA) for e in exprs]
+    if any(e.has(d.theta) for e in out):
+        return None
+    if not any(e.has(sin_theta) or e.has(cos_theta) for e in out):
+        return None
+    if any(e.subs(sin_tau, 0).has(sin_theta, cos_theta) for e in out):
+        return None
+    return out
+
+
 def _unpack(names: list[str], source: str, indent: str = "    ") -> list[str]:
     return [f"{indent}{n} = {source}[{i}]" for i, n in enumerate(names)]
 
@@ -48,10 +78,14 @@ def _unpack(names: list[str], source: str, indent: str = "    ") -> list[str]:
 def _body(outputs: list[tuple[str, sp.Expr]], indent: str = "    ") -> list[str]:
     """Common-subexpression-eliminated assignments of ``outputs``."""
     names = [n for n, _ in outputs]
-    exprs = [e for _, e in outputs]
-    exprs = [numeric(e) for e in exprs]
+    exprs = [numeric(e) for _, e in outputs]
+    lines = []
+    substituted = theta_through_tilt(exprs)
+    if substituted is not None:
+        exprs = substituted
+        lines += [f"{indent}{line}" for line in THETA_PROLOGUE]
     temps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("x"), optimizations="basic")
-    lines = [f"{indent}{sym} = {sp.pycode(e, fully_qualified_modules=True)}" for sym, e in temps]
+    lines += [f"{indent}{sym} = {sp.pycode(e, fully_qualified_modules=True)}" for sym, e in temps]
     lines += [
         f"{indent}{n} = {sp.pycode(e, fully_qualified_modules=True)}"
         for n, e in zip(names, reduced, strict=True)
