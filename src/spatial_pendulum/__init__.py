@@ -5,7 +5,7 @@ spatial_pendulum`` (and ``spatial-pendulum --version``) stays fast.
 
 >>> import spatial_pendulum as sp
 >>> params = sp.PendulumParams.uniform_rods(mass1=1, length1=1, mass2=1, length2=1)
->>> run = sp.simulate(params, [0.0, 1.0471975511965976, 0.0, 0.0], 1.0, rtol=1e-12)
+>>> run = sp.simulate(params, [0.0, 1.0471975511965976, 0.0, 0.0], 1.0, rtol=1e-12, atol=1e-12)
 >>> run.success, abs(run.energy_drift) < 1e-10
 (True, True)
 """
