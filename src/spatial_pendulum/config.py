@@ -203,7 +203,7 @@ def _from_dict(data: dict[str, Any], source: str) -> RunConfig:
         jx, jy, jz = (_number("body2", f"inertia[{i}]", v) for i, v in enumerate(raw))
     else:
         jr = _default_moment("body2", m2, l2)
-        jx, jy, jz = (0.0, 0.0, jr) if inertia_model == "paper" else (0.0, jr, jr)
+        jx, jy, jz = (0.0, jr, jr)  # a uniform rod; "paper" zeroes Jx, Jy in the dynamics
     g = _number("model", "g", model["g"]) if "g" in model else 9.81
     tilt = _number("model", "tilt", model["tilt"]) if "tilt" in model else 0.0
     axis = _number("model", "axis_angle", model["axis_angle"]) if "axis_angle" in model else 90.0

@@ -117,7 +117,7 @@ def _reduced_terms(phis, p, p_theta, out):
 def _require_reducible(params: PendulumParams) -> None:
     if not Model(params).p_theta_conserved:
         raise ParameterError(
-            "exact solutions need a vertical fixed axis (model.tilt = 0, got "
+            "exact solutions need the fixed axis vertical and upright (model.tilt = 0, got "
             f"{math.degrees(params.tilt):.6g} degrees): with a tilted axis gravity turns "
             "theta, p_theta is not conserved and the motion does not reduce to quadratures"
         )

@@ -352,7 +352,8 @@ class PendulumParams:
         """Two uniform thin rods, each pivoted at one end.
 
         Body 1: xi1 = L1/2, J_G1 = M1 L1^2/12. Body 2: xi2 = L2/2,
-        (J_x2, J_y2, J_z2) = (0, M2 L2^2/12, M2 L2^2/12) (``"paper"``: (0, 0, M2 L2^2/12)).
+        (J_x2, J_y2, J_z2) = (0, M2 L2^2/12, M2 L2^2/12), under either inertia model
+        (``"paper"`` applies eq. 7 through :attr:`effective_inertia2`).
         """
         j1, j2 = _rod_moment(mass1, length1), _rod_moment(mass2, length2)
         for i, (m, L, j) in enumerate(((mass1, length1, j1), (mass2, length2, j2)), 1):
@@ -361,7 +362,7 @@ class PendulumParams:
                     f"body{i}: the uniform-rod moment mass * length^2 / 12 must be finite, "
                     f"got overflow from mass = {m!r} kg, length = {L!r} m: choose other units"
                 )
-        inertia = (0.0, 0.0, j2) if inertia_model == "paper" else (0.0, j2, j2)
+        inertia = (0.0, j2, j2)  # the rod's moments; "paper" zeroes Jx, Jy in the dynamics
         return cls(
             Body1(mass1, length1, _half(length1), j1),
             Body2(mass2, length2, _half(length2), inertia),  # type: ignore[arg-type]

@@ -13,7 +13,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Integrate CONFIG.toml and write t,theta,phi,theta_dot,phi_dot,energy,"
         "p_theta as CSV (or NetCDF), with run metadata in a JSON file beside it.",
     )
-    p.add_argument("config", help="TOML run configuration (see docs/usage.md)")
+    p.add_argument("config", help="TOML run configuration (keys: README, 'Configuration files')")
     p.add_argument("--out", required=True, help="output file (run.csv, or run.nc)")
     p.add_argument("--format", choices=("csv", "netcdf"), default="csv")
     p.add_argument("--force", action="store_true", help="overwrite existing output files")

@@ -46,6 +46,8 @@ RHS_TYPE = types.FunctionType(RHS_SIGNATURE)
 SCALAR_TYPE = types.FunctionType(SCALAR_SIGNATURE)
 
 OK, NONFINITE, STEP_UNDERFLOW, MAX_STEPS = 0, -1, -2, -3
+#: Status of an implicit method (integrate/midpoint.py): Newton did not converge.
+NOT_CONVERGED = -4
 
 #: State size of the two-joint family, (theta, phi, theta_dot, phi_dot). A
 #: compile-time constant: with the size known, LLVM unrolls the per-component loops
@@ -580,9 +582,7 @@ def dop853_chunk(rhs, y, f, p, t, h, t_end, rtol, atol, max_steps, t_out, y_out,
         h = h_next
         steps += 1
         info[1] += 1
-    if steps >= max_steps and t < t_end:
-        pass  # the driver decides whether the step budget is exhausted
-    tstate[0] = t
+    tstate[0] = t  # a spent step budget (t < t_end) is the driver's to report
     tstate[1] = k
     return h
 

@@ -62,6 +62,7 @@ import numba as nb
 import numpy as np
 from numba import types
 
+from spatial_pendulum.integrate import kernels as _K
 from spatial_pendulum.integrate.kernels import (
     JAC_SIGNATURE,
     NONFINITE,
@@ -73,7 +74,7 @@ from spatial_pendulum.integrate.kernels import (
 JAC_TYPE = types.FunctionType(JAC_SIGNATURE)
 
 #: Status: the Newton iteration of a step did not converge within ``max_iter``.
-NOT_CONVERGED = -4
+NOT_CONVERGED = _K.NOT_CONVERGED
 #: Default iteration tolerances (see the module docstring).
 NEWTON_RTOL = 1e-14
 NEWTON_ATOL = 1e-14

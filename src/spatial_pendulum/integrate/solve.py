@@ -33,7 +33,7 @@ _MESSAGES = {
     K.NONFINITE: "The state became non-finite",
     K.STEP_UNDERFLOW: "The step size fell below the resolution of t",
     K.MAX_STEPS: "The step budget max_steps was exhausted",
-    -4: "The Newton iteration of an implicit midpoint step did not converge",  # midpoint
+    K.NOT_CONVERGED: "The Newton iteration of an implicit midpoint step did not converge",
 }
 
 

@@ -378,12 +378,12 @@ def compare(
     RunFailed
         If either engine fails to reach ``t_end``.
     """
-    from spatial_pendulum.integrate.solve import output_grid, simulate
+    from spatial_pendulum.integrate.solve import FIXED_STEP_METHODS, output_grid, simulate
 
     mjcf = build_mjcf(params, timestep=dt, paper_armature=paper_armature)
     static = static_check(mjcf, random_states(static_states, seed))
     kw: dict[str, Any] = {"method": method, "output_dt": output_dt}
-    if method == "rk4":
+    if method in FIXED_STEP_METHODS:
         kw["dt"] = dt
     else:
         kw.update(rtol=rtol, atol=atol)
@@ -397,7 +397,7 @@ def compare(
     equivalent = None if vec is None else rk4_equations(vec, y0, grid, dt)
     settings = {"t_end": float(t_end), "dt": float(dt), "output_dt": float(output_dt),
                 "method": method, "y0": [float(v) for v in y0]}
-    if method != "rk4":
+    if method not in FIXED_STEP_METHODS:
         settings.update(rtol=rtol, atol=atol)
     return Comparison(name=name or params.inertia_model, mjcf=mjcf, package=package,
                       mujoco=mj, static=static, settings=settings, equivalent=equivalent)
