@@ -27,3 +27,17 @@ def asym_params() -> PendulumParams:
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(20261212)
+
+
+def pytest_collection_modifyitems(config, items):
+    """Tests marked ``mujoco`` are skipped, with the reason, where the optional
+    package is not installed (the test command installs it, so CI runs them)."""
+    import importlib.util
+
+    if importlib.util.find_spec("mujoco") is not None:
+        return
+    skip = pytest.mark.skip(reason="needs the optional 'mujoco' package "
+                                   "(pip install 'spatial-pendulum[mujoco]')")
+    for item in items:
+        if "mujoco" in item.keywords:
+            item.add_marker(skip)

@@ -112,3 +112,13 @@ def test_figures_carry_the_metadata(tmp_path):
     meta = json.loads(text["Description"])
     assert meta["inputs"]["paper"]["model"]["inertia"] == "paper"
     assert len(meta["input_sha256"]) == 64
+
+
+def test_equations_without_sympy_is_one_line(capsys, monkeypatch):
+    for name in list(sys.modules):
+        if name == "sympy" or name.startswith(("sympy.", "spatial_pendulum.symbolic")):
+            monkeypatch.delitem(sys.modules, name)
+    monkeypatch.setitem(sys.modules, "sympy", None)  # import sympy now fails
+    assert main(["equations"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "pip install 'spatial-pendulum[symbolic]'" in err

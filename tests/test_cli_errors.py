@@ -127,12 +127,13 @@ def test_existing_output_refused_without_force(capsys, tmp_path, cfg, existing):
 
 
 def test_output_named_like_its_metadata(capsys, tmp_path, cfg):
-    """``--out run.json`` would be replaced by its own metadata file."""
+    """``--out run.json`` would be replaced by its own metadata file: refused before
+    the run."""
     code, _, err = run_cli(capsys, "simulate", cfg, "--out", tmp_path / "run.json", "--quiet")
     assert code == EXIT_USAGE
-    assert_one_line_error(err, "spatial-pendulum: error: output files must have distinct "
-                               f"names, got {str(tmp_path / 'run.json')!r} twice (is the "
-                               "output named like its metadata file, with suffix .json?)")
+    assert_one_line_error(err, "spatial-pendulum: error: --out must not end in .json (the "
+                               "metadata file takes that name), got "
+                               f"{str(tmp_path / 'run.json')!r}")
     assert files_in(tmp_path) == ["run.toml"]
 
 

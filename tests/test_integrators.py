@@ -94,13 +94,15 @@ def test_dop853_energy_and_p_theta_drift_scale_with_tolerance(seed_params, rtol)
 
 @pytest.mark.parametrize("dt", [1e-2, 1e-3])
 def test_rk4_energy_drift_bound(seed_params, dt):
-    """RK4's energy error grows like C dt^4 t; C is fixed by the run at dt = 1e-2
-    (measured drift 2.4e-6 J over 10 s) and the bound is that drift scaled by dt^4,
-    with a factor 3 for the higher-order terms."""
+    """RK4's invariant errors scale like C dt^4 over a fixed span. C is fixed by the
+    run at dt = 1e-2 over 10 s (measured drifts: energy 6.1e-6 J, p_theta 8.9e-7
+    kg m^2/s); the bounds are those drifts scaled by dt^4, times 2 for the
+    higher-order terms (at dt = 1e-3 the measured 2.0e-10 J and 8.3e-11 kg m^2/s are
+    0.33 and 0.93 of the scaled drifts 6.1e-10 and 8.9e-11), plus rounding."""
     run = simulate(seed_params, SEED_Y0, 10.0, method="rk4", dt=dt)
     assert run.success
-    assert run.energy_drift < 3 * 2.4e-6 * (dt / 1e-2) ** 4 + 1e-13
-    assert run.p_theta_drift < 3 * 2.4e-6 * (dt / 1e-2) ** 4 + 1e-13
+    assert run.energy_drift < 2 * 6.1e-6 * (dt / 1e-2) ** 4 + 1e-13
+    assert run.p_theta_drift < 2 * 8.9e-7 * (dt / 1e-2) ** 4 + 1e-13
 
 
 def test_time_reversal_returns_to_the_initial_state(asym_params):

@@ -308,9 +308,9 @@ def test_cli_config(tmp_path, capsys):
 @pytest.mark.mujoco
 def test_midpoint_against_mujoco(seed_params):
     """The package's midpoint rule (2nd order) at dt = 1e-4 against MuJoCo's RK4 over
-    1 s: the midpoint error C dt^2 dominates; its measured size is ~1e-6 rad/s, and
-    the bound 1e-4 rad/s fails for a wrong dt (which would give O(1) differences)."""
+    1 s: the midpoint error C dt^2 dominates (measured 1.1e-7 rad/s in phi_dot, RK4's
+    own ~1e-13); the bound 1e-6 leaves a factor 10 and fails for a wrong step."""
     c = compare(seed_params, SEED_Y0, t_end=1.0, dt=1e-4, output_dt=0.01, method="midpoint",
                 static_states=5)
     assert c.settings["method"] == "midpoint" and "rtol" not in c.settings
-    assert c.max_abs_diff["phi_dot"] < 1e-4
+    assert c.max_abs_diff["phi_dot"] < 1e-6

@@ -39,6 +39,11 @@ class OscillationSummary:
     energy_drift: float
     p_theta_drift: float
 
+    def as_dict(self) -> dict[str, str | float | None]:
+        """The fields for JSON: a NaN (no period measured) becomes None."""
+        return {k: (None if isinstance(v, float) and not np.isfinite(v) else v)
+                for k, v in self.__dict__.items()}
+
     def row(self) -> list[str]:
         return [
             self.label,

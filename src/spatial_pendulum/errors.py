@@ -24,6 +24,11 @@ class ConfigError(SpatialPendulumError, ValueError):
     """An invalid configuration file or option."""
 
 
+class MissingDependency(SpatialPendulumError, ImportError):
+    """An optional package that a function needs is not installed; the message
+    names the extra to install."""
+
+
 class SolverError(SpatialPendulumError, ValueError):
     """Invalid solver settings (step, tolerances, time span, initial state)."""
 

@@ -84,4 +84,4 @@ def write_paper(result: PaperResult, out_dir: Path, files: dict[str, Path]) -> N
             write_json(tx.path(files[f"{m}_json"]),
                        run_metadata(result.runs[m], result.configs[m]))
         write_json(tx.path(files["summary"]),
-                   {m: s.__dict__ for m, s in result.summaries.items()})
+                   {m: s.as_dict() for m, s in result.summaries.items()})

@@ -40,6 +40,14 @@ def run(args: argparse.Namespace) -> None:
         }
         if args.numeric:
             kw["values"] = dict(zip(PARAMETERS[:10], p.vector[:10], strict=True))
-    from spatial_pendulum.symbolic.report import equations_text, substitutions
+    try:
+        from spatial_pendulum.symbolic.report import equations_text, substitutions
+    except ImportError as exc:
+        from spatial_pendulum.errors import MissingDependency
+
+        raise MissingDependency(
+            f"the equations command derives them with sympy ({exc}); install it with: "
+            "pip install 'spatial-pendulum[symbolic]'"
+        ) from None
 
     print(equations_text(substitutions(**kw), latex=args.latex))

@@ -30,6 +30,11 @@ def run(args: argparse.Namespace) -> None:
     out = check_output_path(args.out, force=args.force)
     meta = check_output_path(Path(out).with_suffix(".json"), force=args.force,
                              name="metadata file")
+    if out.suffix == ".json":
+        from spatial_pendulum.errors import ConfigError
+
+        raise ConfigError(f"--out must not end in .json (the metadata file takes that name), "
+                          f"got {str(out)!r}")
     if args.format == "netcdf":
         check_netcdf_backend()  # before the run, not after it
     traj = run_config(cfg, progress=not args.quiet)

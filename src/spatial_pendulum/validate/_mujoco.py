@@ -4,13 +4,10 @@ from __future__ import annotations
 
 from types import ModuleType
 
-from spatial_pendulum.errors import SpatialPendulumError
+from spatial_pendulum.errors import MissingDependency
 
 INSTALL_HINT = "pip install 'spatial-pendulum[mujoco]'"
-
-
-class MissingDependency(SpatialPendulumError, ImportError):
-    """An optional package that a function needs is not installed."""
+__all__ = ["INSTALL_HINT", "MissingDependency", "import_mujoco"]
 
 
 def import_mujoco() -> ModuleType:
