@@ -246,9 +246,10 @@ def work_precision(system: Model | PendulumParams, y0: Sequence[float] | np.ndar
                 return simulate(model, y0a, t_end, method=method, t_eval=[t_end], **kw)
 
             run, wall = _timed(go, settings.repeats)
-            if not run.success:
-                continue
             name = "dt" if "dt" in kw else "tol"
+            if not run.success:
+                say(f"warning: {method} {name}={v:g} failed and is left out: {run.message}")
+                continue
             extra = ({"njev": run.settings.get("njev"),
                       "newton_iterations": run.settings.get("newton_iterations")}
                      if method == "midpoint" else {})
@@ -296,6 +297,7 @@ def _scipy_points(model: Model, y0: np.ndarray, t_end: float, ref: np.ndarray, o
 
             sol, wall = _timed(go, settings.repeats)
             if not sol.success:
+                say(f"warning: scipy-{method} tol={tol:g} failed and is left out: {sol.message}")
                 continue
             points.append(Point(f"scipy-{method}", f"tol={tol:g}", tol,
                                 _error(sol.y[:, -1], ref, omega), wall, int(sol.nfev),
@@ -330,6 +332,7 @@ def _heyoka_points(params: PendulumParams, y0: np.ndarray, t_end: float, ref: np
 
         (res, yend), wall = _timed(go, settings.repeats)
         if res[0] != hy.taylor_outcome.time_limit:
+            say(f"warning: heyoka tol={tol:g} stopped with {res[0]} and is left out")
             continue
         points.append(Point("heyoka", f"tol={tol:g}", tol, _error(yend, ref, omega), wall,
                             None, int(res[3]), {"order": int(ta.order), "build_time": build}))

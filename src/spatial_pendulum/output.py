@@ -78,7 +78,10 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
 
 
 class Transaction:
-    """Several output files that appear together or not at all.
+    """Several output files written to temporary files and renamed together.
+
+    Nothing appears unless every file was written; the renames themselves are not
+    atomic as a group (if the second fails, the first target is already replaced).
 
     ``path(final)`` hands out a temporary path; ``commit()`` renames them all.
     Used as a context manager, an exception removes every temporary file; an

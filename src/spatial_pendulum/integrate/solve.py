@@ -211,7 +211,7 @@ def simulate(
         Initial (theta, phi, theta_dot, phi_dot) [rad, rad/s].
     t_end : float
         Final time > 0 [s].
-    method : {"dop853", "rk4"}
+    method : {"dop853", "rk4", "midpoint"}
         ``"rk4"``: classical Runge-Kutta with fixed step ``dt`` (the paper's method;
         if t_end/dt is not an integer the step is shortened uniformly to
         t_end / ceil(t_end/dt), recorded in ``settings["dt_used"]``).

@@ -362,8 +362,9 @@ def compare(
     t_end, dt, output_dt : float
         Duration, MuJoCo's RK4 step (the package's too under ``method="rk4"``) and
         the output interval [s]; output times must be multiples of ``dt``.
-    method : {"rk4", "dop853"}
-        The package's integrator; ``rtol``, ``atol`` apply to DOP853.
+    method : {"rk4", "dop853", "midpoint"}
+        The package's integrator; ``rtol``, ``atol`` apply to DOP853, ``dt`` to the
+        fixed-step methods.
     static_states, seed : int
         Random states of the static check.
     paper_armature : {"auto", "joint", "tendon"}
