@@ -4,6 +4,7 @@ against MuJoCo, the open counterpart of the paper's MSC.ADAMS check (Figs. 4, 5)
 from __future__ import annotations
 
 import argparse
+import json
 import math
 from pathlib import Path
 from typing import Any
@@ -162,8 +163,9 @@ def run(args: argparse.Namespace) -> None:
         for rate, key in (("theta_dot", "theta_dot"), ("phi_dot", "phi_dot")):
             fig = rate_figure(comps, rate, reference="full" if model_diff else None)
             save_png(fig, tx.path(files[key]), png_metadata(report["metadata"]))
-        for name, c in comps.items():
-            tx.path(files[f"mjcf_{name}"]).write_text(c.mjcf.xml)
+        stamp = json.dumps(report["metadata"], sort_keys=True).replace("--", "- -")
+        for name, c in comps.items():  # metadata as an XML comment ("--" is not allowed)
+            tx.path(files[f"mjcf_{name}"]).write_text(f"<!-- {stamp} -->\n{c.mjcf.xml}")
         if "json" in files:
             write_json(tx.path(files["json"]), _finite(report))
     if not args.quiet:
