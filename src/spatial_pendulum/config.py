@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from spatial_pendulum.errors import ConfigError, ParameterError
-from spatial_pendulum.params import Body1, Body2, PendulumParams, _half, show
+from spatial_pendulum.params import Body1, Body2, PendulumParams, half_length, show
 
 SCHEMA: dict[str, tuple[str, ...]] = {
     "body1": ("mass", "length", "com", "inertia_z"),
@@ -188,12 +188,12 @@ def _from_dict(data: dict[str, Any], source: str) -> RunConfig:
 
     m1 = _number("body1", "mass", b1["mass"])
     l1 = _number("body1", "length", b1["length"])
-    com1 = _number("body1", "com", b1["com"]) if "com" in b1 else _half(l1)
+    com1 = _number("body1", "com", b1["com"]) if "com" in b1 else half_length(l1)
     j1 = (_number("body1", "inertia_z", b1["inertia_z"]) if "inertia_z" in b1
           else _default_moment("body1", m1, l1))
     m2 = _number("body2", "mass", b2["mass"])
     l2 = _number("body2", "length", b2["length"])
-    com2 = _number("body2", "com", b2["com"]) if "com" in b2 else _half(l2)
+    com2 = _number("body2", "com", b2["com"]) if "com" in b2 else half_length(l2)
     if "inertia" in b2:
         raw = b2["inertia"]
         if not isinstance(raw, list | tuple) or len(raw) != 3:
@@ -227,7 +227,7 @@ def _from_dict(data: dict[str, Any], source: str) -> RunConfig:
 def _solver(data: dict[str, Any]) -> dict[str, Any]:
     """The [solver] table checked by the rules of :func:`spatial_pendulum.simulate`."""
     from spatial_pendulum.errors import SolverError
-    from spatial_pendulum.integrate.solve import _validate
+    from spatial_pendulum.integrate.solve import validate_settings
 
     given = data.get("solver", {})
     method = given.get("method", SOLVER_DEFAULTS["method"])
@@ -238,7 +238,7 @@ def _solver(data: dict[str, Any]) -> dict[str, Any]:
     kw = {key: nums.get(key, SOLVER_DEFAULTS.get(key)) for key in
           ("t_end", "dt", "rtol", "atol", "output_dt")}
     try:
-        settings, _ = _validate(method, kw["t_end"], kw["dt"], kw["rtol"], kw["atol"],
+        settings, _ = validate_settings(method, kw["t_end"], kw["dt"], kw["rtol"], kw["atol"],
                                 kw["output_dt"], None, 10**9, grid=False)
     except SolverError as exc:
         raise ConfigError(f"[solver] {exc}") from exc

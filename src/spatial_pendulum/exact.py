@@ -59,13 +59,13 @@ from scipy.optimize import brentq
 from spatial_pendulum import _equations as _eq
 from spatial_pendulum.errors import ParameterError, SolverError, SpatialPendulumError
 from spatial_pendulum.model import Model
+from spatial_pendulum.model import mass_matrix as _mass
 from spatial_pendulum.model import potential as _potential
 from spatial_pendulum.model import rhs as _rhs
 from spatial_pendulum.params import PendulumParams
 
 Motion = Literal["libration", "rotation", "equilibrium"]
 
-_mass = nb.njit(cache=True, error_model="numpy")(_eq.mass_matrix)  # as in hamiltonian.py
 
 #: Samples of U' on the circle used to bracket the critical points of U. U is a
 #: ratio of trigonometric polynomials of degree <= 2, so 1024 points resolve it.

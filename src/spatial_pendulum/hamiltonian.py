@@ -37,9 +37,8 @@ import numpy as np
 from spatial_pendulum import _equations as _eq
 from spatial_pendulum.integrate.kernels import JAC_SIGNATURE, RHS_SIGNATURE
 from spatial_pendulum.model import jac as _jac_y
+from spatial_pendulum.model import mass_matrix as _mass
 from spatial_pendulum.model import rhs as _rhs_y
-
-_mass = nb.njit(cache=True, error_model="numpy")(_eq.mass_matrix)
 
 #: Relative step of the forward differences in :func:`jac` (sqrt of machine
 #: epsilon: truncation and rounding errors balance at ~1e-8 relative).

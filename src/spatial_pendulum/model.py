@@ -22,6 +22,7 @@ from spatial_pendulum.params import PendulumParams
 # (det M > 0 is guaranteed by the parameter validation).
 rhs = nb.njit(RHS_SIGNATURE, cache=True, error_model="numpy")(_eq.rhs)
 jac = nb.njit(JAC_SIGNATURE, cache=True, error_model="numpy")(_eq.jac)
+mass_matrix = nb.njit(cache=True, error_model="numpy")(_eq.mass_matrix)
 energy = nb.njit(SCALAR_SIGNATURE, cache=True)(_eq.energy)
 potential = nb.njit(SCALAR_SIGNATURE, cache=True)(_eq.potential)
 p_theta = nb.njit(SCALAR_SIGNATURE, cache=True)(_eq.p_theta)

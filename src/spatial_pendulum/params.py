@@ -364,8 +364,8 @@ class PendulumParams:
                 )
         inertia = (0.0, j2, j2)  # the rod's moments; "paper" zeroes Jx, Jy in the dynamics
         return cls(
-            Body1(mass1, length1, _half(length1), j1),
-            Body2(mass2, length2, _half(length2), inertia),  # type: ignore[arg-type]
+            Body1(mass1, length1, half_length(length1), j1),
+            Body2(mass2, length2, half_length(length2), inertia),  # type: ignore[arg-type]
             g=g,
             tilt=tilt,
             axis_angle=axis_angle,
@@ -412,7 +412,7 @@ def _rod_moment(mass: float, length: float) -> float:
     return m * L * L / 12.0  # L * L: inf on overflow, where L ** 2 would raise
 
 
-def _half(length: float) -> float:
+def half_length(length: float) -> float:
     try:
         L = float(length)
     except (TypeError, ValueError, OverflowError):

@@ -9,7 +9,7 @@ from typing import Any
 from spatial_pendulum.config import RunConfig
 from spatial_pendulum.errors import RunFailed
 from spatial_pendulum.output import Transaction, metadata, write_csv, write_json, write_netcdf
-from spatial_pendulum.result import Trajectory
+from spatial_pendulum.result import UNITS, Trajectory
 
 
 def run_config(cfg: RunConfig, *, progress: bool = False) -> Trajectory:
@@ -26,8 +26,7 @@ def run_metadata(traj: Trajectory, cfg: RunConfig) -> dict[str, Any]:
             "settings": traj.settings,
             "summary": traj.summary(),
             "columns": list(traj.columns()),
-            "units": {"t": "s", "theta": "rad", "phi": "rad", "theta_dot": "rad/s",
-                      "phi_dot": "rad/s", "energy": "J", "p_theta": "kg m^2/s"},
+            "units": dict(UNITS),
         },
     )
 

@@ -88,7 +88,8 @@ def output_grid(t_end: float, output_dt: float) -> np.ndarray:
     return grid
 
 
-def _validate(method, t_end, dt, rtol, atol, output_dt, t_eval, max_steps, *, grid=True):
+def validate_settings(method, t_end, dt, rtol, atol, output_dt, t_eval, max_steps, *,
+                      grid=True):
     """Check the solver settings; return them with the output grid (None where
     ``grid`` is false: :mod:`spatial_pendulum.config` checks a file without
     allocating the samples)."""
@@ -244,7 +245,8 @@ def simulate(
     """
     model = system if isinstance(system, Model) else Model(system)
     y = _initial_state(y0)
-    settings, grid = _validate(method, t_end, dt, rtol, atol, output_dt, t_eval, max_steps)
+    settings, grid = validate_settings(method, t_end, dt, rtol, atol, output_dt, t_eval,
+                                       max_steps)
     t_end = settings["t_end"]
     p = model.p
     rhs = model.rhs
