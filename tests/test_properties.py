@@ -191,7 +191,9 @@ def test_time_reversal_returns_to_the_reversed_start(params, y0):
 @given(params=pendulums(), y0=states, method=st.sampled_from(["dop853", "rk4"]))
 def test_mirror_symmetry_phi_to_minus_phi_is_exact(params, y0, method):
     """(theta, phi, theta_dot, phi_dot) -> the negatives: the mirrored start gives
-    the mirrored trajectory, bit for bit (see the module docstring)."""
+    the mirrored trajectory, bit for bit (see the module docstring). This assumes a
+    libm whose sin is exactly odd and cos exactly even (glibc, musl and Apple's
+    are); with another one, compare to a few ulp instead."""
     model = Model(params)
     kw = {"dt": 1e-3} if method == "rk4" else {}
     a = simulate(model, y0, T_END, method=method, output_dt=T_END / 100, **kw)
