@@ -32,3 +32,10 @@ def test_value_objects_are_frozen(seed_params):
     model = spatial_pendulum.Model(seed_params)
     model.p[0] = 99.0  # a copy: the model cannot be changed through it
     assert model.p[0] == seed_params.body1.mass
+
+
+def test_trajectory_settings_are_read_only(seed_params):
+    run = spatial_pendulum.simulate(seed_params, [0, 1, 0, 0], 0.1, method="rk4", dt=0.01)
+    assert run.settings["dt"] == 0.01
+    with pytest.raises(TypeError):
+        run.settings["dt"] = 1.0  # type: ignore[index]

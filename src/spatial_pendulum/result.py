@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -42,8 +44,8 @@ class Trajectory:
     nfev, nsteps, nrejected : int
         Right-hand-side evaluations, accepted and rejected steps.
     params : PendulumParams
-    settings : dict
-        Solver settings as used (method, dt, rtol, atol, t_end, ...).
+    settings : Mapping
+        Solver settings as used (method, dt, rtol, atol, t_end, ...), read-only.
     """
 
     t: np.ndarray
@@ -57,11 +59,12 @@ class Trajectory:
     nsteps: int
     nrejected: int
     params: PendulumParams
-    settings: dict[str, Any] = field(default_factory=dict)
+    settings: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         for name in ("t", "y", "energy", "p_theta"):
             getattr(self, name).flags.writeable = False
+        object.__setattr__(self, "settings", MappingProxyType(dict(self.settings)))
 
     @property
     def success(self) -> bool:

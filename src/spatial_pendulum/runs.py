@@ -23,7 +23,7 @@ def run_metadata(traj: Trajectory, cfg: RunConfig) -> dict[str, Any]:
         cfg.inputs(),
         {
             "method": traj.method,
-            "settings": traj.settings,
+            "settings": dict(traj.settings),
             "summary": traj.summary(),
             "columns": list(traj.columns()),
             "units": dict(UNITS),
