@@ -20,8 +20,10 @@ import os
 import re
 import sys
 import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 from spatial_pendulum.errors import ConfigError, ParameterError
@@ -49,8 +51,11 @@ class RunConfig:
 
     params: PendulumParams
     y0: tuple[float, float, float, float]
-    solver: dict[str, Any] = field(default_factory=dict)
+    solver: Mapping[str, Any] = field(default_factory=dict)
     source: str = "<defaults>"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "solver", MappingProxyType(dict(self.solver)))
 
     def simulate_kwargs(self) -> dict[str, Any]:
         kw = dict(self.solver)
