@@ -12,7 +12,6 @@ from __future__ import annotations
 import errno
 import subprocess
 import sys
-from importlib.util import find_spec
 from pathlib import Path
 
 import pytest
@@ -246,11 +245,6 @@ def test_process_blow_up_one_line_no_traceback(tmp_path):
 
 
 # ------------------------------------------- other commands: generic behaviour
-def _has(module: str) -> bool:
-    return find_spec(f"spatial_pendulum.cli.{module}") is not None
-
-
-@pytest.mark.skipif(not _has("equations_cmd"), reason="no equations command")
 def test_equations_missing_config(capsys, tmp_path):
     missing = tmp_path / "nope.toml"
     code, out, err = run_cli(capsys, "equations", missing)
@@ -259,7 +253,6 @@ def test_equations_missing_config(capsys, tmp_path):
                                "does not exist")
 
 
-@pytest.mark.skipif(not _has("validate_cmd"), reason="no validate command")
 def test_validate_missing_config(capsys, tmp_path):
     missing = tmp_path / "nope.toml"
     code, _, err = run_cli(capsys, "validate", missing, "--out", tmp_path / "out")
@@ -269,8 +262,7 @@ def test_validate_missing_config(capsys, tmp_path):
     assert files_in(tmp_path) == []
 
 
-@pytest.mark.skipif(not _has("validate_cmd") or find_spec("mujoco") is None,
-                    reason="no validate command or no mujoco")
+@pytest.mark.mujoco
 def test_validate_refuses_existing_output(capsys, tmp_path, cfg):
     out = tmp_path / "out"
     out.mkdir()
@@ -284,7 +276,6 @@ def test_validate_refuses_existing_output(capsys, tmp_path, cfg):
     assert (out / "fig4_theta_dot.png").read_text() == "keep me"
 
 
-@pytest.mark.skipif(not _has("paper_cmd"), reason="no paper command")
 def test_paper_refuses_existing_output(capsys, tmp_path):
     out = tmp_path / "out"
     out.mkdir()
@@ -296,7 +287,6 @@ def test_paper_refuses_existing_output(capsys, tmp_path):
     assert files_in(out) == ["summary.json"]
 
 
-@pytest.mark.skipif(not _has("paper_cmd"), reason="no paper command")
 def test_paper_output_below_a_missing_folder(capsys, tmp_path):
     out = tmp_path / "missing" / "out"
     code, _, err = run_cli(capsys, "paper", "--out", out, "--quiet")
@@ -306,7 +296,6 @@ def test_paper_output_below_a_missing_folder(capsys, tmp_path):
     assert files_in(tmp_path) == []
 
 
-@pytest.mark.skipif(not _has("exact_cmd"), reason="no exact command")
 @pytest.mark.parametrize("command", ["exact", "accuracy"])
 def test_exact_and_accuracy_missing_config(capsys, tmp_path, command):
     missing = tmp_path / "nope.toml"
@@ -318,7 +307,6 @@ def test_exact_and_accuracy_missing_config(capsys, tmp_path, command):
     assert files_in(tmp_path) == []
 
 
-@pytest.mark.skipif(not _has("exact_cmd"), reason="no exact command")
 def test_exact_refuses_existing_json(capsys, tmp_path, cfg):
     out = tmp_path / "exact.json"
     out.write_text("keep me")
@@ -329,7 +317,6 @@ def test_exact_refuses_existing_json(capsys, tmp_path, cfg):
     assert out.read_text() == "keep me"
 
 
-@pytest.mark.skipif(not _has("exact_cmd"), reason="no exact command")
 def test_accuracy_refuses_existing_output(capsys, tmp_path, cfg):
     out = tmp_path / "out"
     out.mkdir()
