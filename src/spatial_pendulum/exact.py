@@ -311,17 +311,13 @@ class Orbit:
     def trajectory(self, t: np.ndarray):  # -> Trajectory
         """The exact solution on the increasing times ``t`` as a
         :class:`~spatial_pendulum.result.Trajectory` (method "exact")."""
-        from spatial_pendulum.integrate.kernels import evaluate_scalar
-        from spatial_pendulum.model import energy, p_theta
+        from spatial_pendulum.model import evaluate_invariants
         from spatial_pendulum.result import Trajectory
 
         t = np.ascontiguousarray(np.asarray(t, dtype=np.float64).ravel())
         y = np.ascontiguousarray(self.state(t))
         p = np.array(self.params.vector)
-        E = np.empty(t.size)
-        P = np.empty(t.size)
-        evaluate_scalar(energy, y, p, E)
-        evaluate_scalar(p_theta, y, p, P)
+        E, P = evaluate_invariants(y, p)
         return Trajectory(t=t, y=y, energy=E, p_theta=P, status=0,
                           message="Exact solution (reduction to quadratures).",
                           method="exact", nfev=0, nsteps=0, nrejected=0,

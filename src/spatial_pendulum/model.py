@@ -14,7 +14,13 @@ import numba as nb
 import numpy as np
 
 from spatial_pendulum import _equations as _eq
-from spatial_pendulum.integrate.kernels import JAC_SIGNATURE, RHS_SIGNATURE, SCALAR_SIGNATURE
+from spatial_pendulum.integrate.kernels import (
+    JAC_SIGNATURE,
+    RHS_SIGNATURE,
+    SCALAR_SIGNATURE,
+    addressed,
+    evaluate_pair,
+)
 from spatial_pendulum.params import PendulumParams
 
 # error_model="numpy": a division by zero gives inf/nan (caught by the kernels'
@@ -26,6 +32,18 @@ mass_matrix = nb.njit(cache=True, error_model="numpy")(_eq.mass_matrix)
 energy = nb.njit(SCALAR_SIGNATURE, cache=True)(_eq.energy)
 potential = nb.njit(SCALAR_SIGNATURE, cache=True)(_eq.potential)
 p_theta = nb.njit(SCALAR_SIGNATURE, cache=True)(_eq.p_theta)
+
+
+
+def evaluate_invariants(Y: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Energy and p_theta of every row of the C-contiguous states ``Y`` (n, 4), in
+    one kernel call (both functions passed by address)."""
+    E = np.empty(Y.shape[0])
+    P = np.empty(Y.shape[0])
+    evaluate_pair(addressed(energy, SCALAR_SIGNATURE), addressed(p_theta, SCALAR_SIGNATURE),
+                  Y, p, E, P)
+    return E, P
+
 
 STATE_NAMES = _eq.STATE
 

@@ -12,7 +12,7 @@ import numpy as np
 
 from spatial_pendulum.errors import SolverError
 from spatial_pendulum.integrate import kernels as K
-from spatial_pendulum.model import Model
+from spatial_pendulum.model import Model, evaluate_invariants
 from spatial_pendulum.params import PendulumParams, show
 from spatial_pendulum.result import Trajectory
 
@@ -342,11 +342,7 @@ def simulate(
         last = f"{grid[k - 1]:.6g} s" if k else "none"
         message += f" at t = {t_fail:.6g} s; output stops at the last sample before it ({last})."
     y_out = y_out[:k]
-    E = np.empty(k)
-    P = np.empty(k)
-    inv = model.invariants  # both in one kernel call, each passed by its address
-    K.evaluate_pair(K.addressed(inv["energy"], K.SCALAR_SIGNATURE),
-                    K.addressed(inv["p_theta"], K.SCALAR_SIGNATURE), y_out, p, E, P)
+    E, P = evaluate_invariants(y_out, p)
     return Trajectory(
         t=grid[:k].copy(),
         y=y_out,
