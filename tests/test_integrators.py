@@ -81,10 +81,11 @@ def test_dop853_steps_match_scipy(seed_params):
 
 @pytest.mark.parametrize("rtol", [1e-8, 1e-10, 1e-12])
 def test_dop853_energy_and_p_theta_drift_scale_with_tolerance(seed_params, rtol):
-    """Each step's local error is held below rtol*|y| (+atol); the energy error is
-    a smooth function of it, so the drift over ~100 steps per second of 10 s stays
-    within a few hundred times rtol times |E|-scale (|E0| = 2.45 J). Measured:
-    8.6e-8, 8.1e-9, 4.5e-11 for the three tolerances."""
+    """Each step's local error is held below rtol*(1 + |y|) per component; the
+    worst case over N = 222..634 steps, N rtol |y| |grad E| ~ 1e4 rtol |E0|, is too
+    loose to catch a regression. Measured drift / (rtol |E0|), |E0| = 2.45 J: 3.5,
+    33 and 18 for energy at the three tolerances (p_theta: 3.6, 15, 9.5); the bound
+    100 rtol |E0| is 3x the largest, so losing a digit of error control fails."""
     run = simulate(seed_params, SEED_Y0, 10.0, rtol=rtol, atol=rtol)
     assert run.success
     scale = abs(run.energy[0])
