@@ -447,12 +447,11 @@ OUTPUT_FILES = ("accuracy.json", "work_precision.csv", "work_precision.png",
 def output_paths(out_dir: str | os.PathLike[str], *, force: bool = False) -> list[Path]:
     """The output files in ``out_dir``; ConfigError if the folder cannot be made or a
     file exists without ``force`` (checked before a study, so that it fails fast)."""
-    from spatial_pendulum.output import check_output_dir, check_output_path
+    from spatial_pendulum.output import check_output_dir
 
-    d = check_output_dir(out_dir)
-    if not d.exists():
-        return [d / n for n in OUTPUT_FILES]
-    return [check_output_path(d / n, force=force) for n in OUTPUT_FILES]
+    paths = [Path(out_dir) / n for n in OUTPUT_FILES]
+    check_output_dir(out_dir, files=paths, force=force)
+    return paths
 
 
 def write_study(study: Study, out_dir: str | os.PathLike[str], inputs: dict[str, Any], *,

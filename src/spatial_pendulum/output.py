@@ -8,7 +8,7 @@ import hashlib
 import json
 import os
 import tempfile
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -38,8 +38,12 @@ def check_output_path(path: str | os.PathLike[str], *, force: bool = False,
     return p
 
 
-def check_output_dir(path: str | os.PathLike[str], *, name: str = "--out") -> Path:
-    """A folder for several outputs: created if its parent exists."""
+def check_output_dir(path: str | os.PathLike[str], *, name: str = "--out",
+                     files: Iterable[str | os.PathLike[str]] = (),
+                     force: bool = False) -> Path:
+    """A folder for several outputs (the writing :class:`Transaction` creates it if
+    its parent exists). ``files``, paths inside it, are checked with
+    :func:`check_output_path` when the folder exists already."""
     p = Path(path)
     if p.exists() and not p.is_dir():
         raise ConfigError(f"{name}: {str(p)!r} exists and is not a folder")
@@ -49,6 +53,9 @@ def check_output_dir(path: str | os.PathLike[str], *, name: str = "--out") -> Pa
     target = p if p.exists() else parent
     if not os.access(target, os.W_OK):
         raise ConfigError(f"{name}: folder {str(target)!r} is not writable")
+    if p.exists():
+        for f in files:
+            check_output_path(f, force=force, name=name)
     return p
 
 

@@ -21,14 +21,13 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> None:
-    from spatial_pendulum.output import check_output_dir, check_output_path
+    from pathlib import Path
+
+    from spatial_pendulum.output import check_output_dir
     from spatial_pendulum.paper import output_files, run_paper, write_paper
 
-    out_dir = check_output_dir(args.out)
-    files = output_files(out_dir)
-    if out_dir.exists():
-        for path in files.values():
-            check_output_path(path, force=args.force)
+    files = output_files(Path(args.out))
+    out_dir = check_output_dir(args.out, files=files.values(), force=args.force)
     result = run_paper(progress=not args.quiet)
     write_paper(result, out_dir, files)
     if not args.quiet:

@@ -64,12 +64,10 @@ def _cases(args: argparse.Namespace):
 def _outputs(args: argparse.Namespace, names) -> dict[str, Path]:
     from spatial_pendulum.output import check_output_dir, check_output_path
 
-    out = check_output_dir(args.out)
+    out = Path(args.out)
     files = {key: out / fname for key, fname in FIGURES.items()}
     files.update({f"mjcf_{n}": out / f"mujoco_{n}.xml" for n in names})
-    if out.exists():  # a new folder is created by the writing transaction
-        for path in files.values():
-            check_output_path(path, force=args.force)
+    check_output_dir(out, files=files.values(), force=args.force)
     if args.json:
         files["json"] = check_output_path(args.json, force=args.force, name="--json")
     return files
