@@ -64,8 +64,9 @@ class Model:
     rhs, jac : compiled functions
         ``rhs(t, y, p, out)``: dy/dt of y = (theta, phi, theta_dot, phi_dot);
         ``jac(t, y, p, out)``: its 4x4 Jacobian.
-    invariants : dict of compiled scalar functions ``fn(y, p)``
-        ``energy`` (always conserved) and ``p_theta`` (conserved when tilt = 0).
+
+    The invariants, energy (always conserved) and p_theta (conserved when the
+    fixed axis is vertical), are :func:`evaluate_invariants` of a state array.
     """
 
     params: PendulumParams
@@ -80,10 +81,6 @@ class Model:
 
     rhs = staticmethod(rhs)
     jac = staticmethod(jac)
-
-    @property
-    def invariants(self) -> dict[str, object]:
-        return {"energy": energy, "p_theta": p_theta}
 
     @property
     def p_theta_conserved(self) -> bool:
