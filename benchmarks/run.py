@@ -509,7 +509,8 @@ def bench_dop853(cfg: dict[str, Any], model: Any,
     # one kernel call with a first-class function argument, on no data: numba types the
     # argument and looks up its address on every call; an Addressed argument does not
     no_rows, no_out = np.empty((0, 4)), np.empty(0)
-    energy = model.invariants["energy"]
+    from spatial_pendulum.model import energy
+
     fast = K.addressed(energy, K.SCALAR_SIGNATURE)
     calls: dict[str, list[float]] = {"dispatcher": [], "addressed": []}
     for _ in range(50):
