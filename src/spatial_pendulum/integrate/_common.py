@@ -5,7 +5,9 @@ Interpolants (``kind``):
 * :data:`HERMITE`: the cubic Hermite interpolant of a fixed-step method on
   [t, t + h], ``C`` rows (y0, f0, y1, f1); error O(h^4);
 * :data:`DOP853_DENSE`: DOP853's 7th-order dense output, ``C`` rows F0 .. F6 and y0
-  (Hairer, Norsett & Wanner, Sec. II.6; the form SciPy evaluates).
+  (Hairer, Norsett & Wanner, Sec. II.6; the form SciPy evaluates);
+* :data:`VERN9_DENSE`: Verner's interpolant of order 9 of the Vern9 pair, ``C`` rows
+  Q1 .. Q9 and y0, y(t + x h) = y0 + sum_m Q_m x^m (Horner).
 
 Events. ``evfn(t, y, p, g)`` writes the m event functions at (t, y) (the compiled
 vector of :class:`~spatial_pendulum.integrate.Event` objects). After every accepted
@@ -34,6 +36,7 @@ import numpy as np
 
 HERMITE = 0
 DOP853_DENSE = 1
+VERN9_DENSE = 2
 #: What :func:`record_events` returns when no terminal event fired in the step.
 NO_STOP = 2.0
 _EPS = float(np.finfo(np.float64).eps)
@@ -74,6 +77,12 @@ def interpolate(kind, C, h, x, out):
         h11 = x * x * (x - 1.0)
         for j in range(n):
             out[j] = h00 * C[0, j] + h10 * h * C[1, j] + h01 * C[2, j] + h11 * h * C[3, j]
+    elif kind == VERN9_DENSE:
+        for j in range(n):
+            v = C[8, j]
+            for i in range(7, -1, -1):
+                v = v * x + C[i, j]
+            out[j] = v * x + C[9, j]
     else:
         for j in range(n):
             v = 0.0
