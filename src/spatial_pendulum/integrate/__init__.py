@@ -4,7 +4,7 @@ A :class:`System` holds a numba-compiled right-hand side ``f(t, y, p, out)`` for
 state of any size, an optional Jacobian, a parameter vector and an optional slot for
 inputs (generalised forces evaluated inside the kernel at every stage). Solvers are
 frozen objects that check their options: :class:`RK4`, :class:`DOP853`,
-:class:`ImplicitMidpoint`, registered by name in :data:`SOLVERS`. :func:`solve` runs
+:class:`ImplicitMidpoint`, :class:`Vern9`, registered by name in :data:`SOLVERS`. :func:`solve` runs
 one to the end with output times and :class:`Event` objects located on the dense
 output; :class:`Integrator` is the chunked interface (advance to a time, read or
 replace the state between steps) under it.
@@ -30,6 +30,7 @@ from spatial_pendulum.integrate.solvers import (
     SOLVERS,
     ImplicitMidpoint,
     Solver,
+    Vern9,
     make_solver,
 )
 from spatial_pendulum.integrate.system import System
@@ -51,6 +52,7 @@ __all__ = [
     "Solver",
     "SolverError",
     "System",
+    "Vern9",
     "make_solver",
     "solve",
 ]

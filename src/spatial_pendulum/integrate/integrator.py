@@ -24,6 +24,7 @@ import numpy as np
 from spatial_pendulum.integrate import dop853 as _dop
 from spatial_pendulum.integrate import midpoint as _mp
 from spatial_pendulum.integrate import rk4 as _rk4
+from spatial_pendulum.integrate import verner as _vern
 from spatial_pendulum.integrate._common import all_finite, check_times
 from spatial_pendulum.integrate.errors import SolverError
 from spatial_pendulum.integrate.events import Event, EventRecord
@@ -40,7 +41,15 @@ from spatial_pendulum.integrate.signatures import (
     addressed,
 )
 from spatial_pendulum.integrate.solution import Solution
-from spatial_pendulum.integrate.solvers import DOP853, RK4, ImplicitMidpoint, Solver, integer, real
+from spatial_pendulum.integrate.solvers import (
+    DOP853,
+    RK4,
+    ImplicitMidpoint,
+    Solver,
+    Vern9,
+    integer,
+    real,
+)
 from spatial_pendulum.integrate.system import System, compiled, event_vector
 from spatial_pendulum.integrate.times import UniformTimes
 
@@ -51,7 +60,8 @@ _NO_INDICES = np.empty(0, dtype=np.int64)
 #: Steps per kernel call of :func:`~spatial_pendulum.integrate.solve` between two
 #: progress reports (a call from Python costs a few microseconds; these keep that
 #: below 1 % of a chunk). Chunks do not change a bit of the result.
-CHUNK: dict[type[Solver], int] = {RK4: 1 << 16, DOP853: 1 << 11, ImplicitMidpoint: 1 << 14}
+CHUNK: dict[type[Solver], int] = {RK4: 1 << 16, DOP853: 1 << 11, ImplicitMidpoint: 1 << 14,
+                                  Vern9: 1 << 11}
 
 
 def _state(name: str, y0: Any, n: int) -> np.ndarray:
@@ -213,7 +223,8 @@ class Integrator:
         self._w0 = 0  # index in the grid of the window's first sample
         self._y_out = np.empty((self._wsize, n))
         self._k = 0  # samples in the window
-        self._dense = np.empty((8, n))  # the interpolant of a step whose samples wait
+        # the interpolant of a step whose samples wait
+        self._dense = np.empty((_vern.DENSE_ROWS if isinstance(solver, Vern9) else 8, n))
         self._dstate = np.zeros(5)
         self.t = t0
         self.t_fail = math.nan
@@ -291,7 +302,7 @@ class Integrator:
             self._f = np.full(n, np.nan)  # a component the field does not write stays NaN
             self._field(self.t, self._x, self._p, self._f)
             self.info[2] += 1
-            if isinstance(s, DOP853) and not restart:
+            if isinstance(s, DOP853 | Vern9) and not restart:
                 self._h_next = 0.0  # the first call chooses the initial step
 
     def advance(self, t_stop: float | None = None, max_steps: int | None = None) -> int:
@@ -378,9 +389,10 @@ class Integrator:
                                          self._flags, self._ev_t, self._ev_y, self._ev_i,
                                          self._tstate.copy(), self._dense, self._dstate)
         else:
-            assert isinstance(s, DOP853)
+            assert isinstance(s, DOP853 | Vern9)
             tstate = self._tstate.copy()
-            _dop.dop853_chunk(self._field, self._evfn, self._x, self._f, self._p, self.t,
+            chunk = _dop.dop853_chunk if isinstance(s, DOP853) else _vern.vern9_chunk
+            chunk(self._field, self._evfn, self._x, self._f, self._p, self.t,
                               self._h_next, self.t, s.rtol, s.atol, 0, self._window(),
                               self._y_out, self._k, info, tstate, self._g, self._flags,
                               self._ev_t, self._ev_y, self._ev_i, self._dense, self._dstate)
@@ -429,13 +441,14 @@ class Integrator:
                 self.t = self.t0 + int(info[1]) * self._h
                 self.t_fail = self.t0 + (int(info[1]) + 1) * self._h
             return
-        assert isinstance(s, DOP853)
+        assert isinstance(s, DOP853 | Vern9)
+        chunk = _dop.dop853_chunk if isinstance(s, DOP853) else _vern.vern9_chunk
         remaining = s.max_steps - int(info[1])
         if remaining <= 0:
             info[0] = MAX_STEPS
             self.t_fail = self.t
             return
-        self._h_next = _dop.dop853_chunk(self._field, self._evfn, self._x, self._f, self._p,
+        self._h_next = chunk(self._field, self._evfn, self._x, self._f, self._p,
                                          self.t, self._h_next, bound, s.rtol, s.atol,
                                          min(budget, remaining), self._window(), self._y_out,
                                          self._k, info, self._tstate, self._g, self._flags,

@@ -62,6 +62,9 @@ class Solver:
     order: ClassVar[int] = 0
     fixed_step: ClassVar[bool] = False
     needs_jac: ClassVar[bool] = False
+    #: Symplectic on a canonical Hamiltonian field: the pendulum is integrated in
+    #: canonical coordinates (q, p) (``model/canonical.py``) with this method.
+    symplectic: ClassVar[bool] = False
     #: How the method chooses its steps, for messages about options it does not use.
     stepping: ClassVar[str] = ""
 
@@ -137,6 +140,7 @@ class ImplicitMidpoint(_FixedStep):
     name: ClassVar[str] = "midpoint"
     order: ClassVar[int] = 2
     needs_jac: ClassVar[bool] = True
+    symplectic: ClassVar[bool] = True
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -148,6 +152,77 @@ class ImplicitMidpoint(_FixedStep):
         if self.newton_rtol == 0 and self.newton_atol == 0:
             raise SolverError("newton_rtol and newton_atol must not both be 0")
         object.__setattr__(self, "max_iter", integer("max_iter", self.max_iter, 1))
+
+
+@dataclass(frozen=True)
+class GaussLegendre(_FixedStep):
+    """The s-stage Gauss-Legendre collocation method with fixed step ``dt``.
+
+    Order 2s, symmetric, and symplectic when applied to a canonical Hamiltonian
+    field (s = 1 is the midpoint rule). The base of :class:`Gauss4`, :class:`Gauss6`
+    and :class:`Gauss8` (s = 2, 3, 4; ``GaussLegendre.of(stages, dt)`` picks one).
+    Simplified Newton iteration with the system's Jacobian to ``newton_rtol``,
+    ``newton_atol``, at most ``max_iter`` iterations per step
+    (:mod:`spatial_pendulum.integrate.gauss`).
+    """
+
+    newton_rtol: float = 1e-14
+    newton_atol: float = 1e-14
+    max_iter: int = 50
+    name: ClassVar[str] = "gauss"
+    stages: ClassVar[int] = 0
+    needs_jac: ClassVar[bool] = True
+    symplectic: ClassVar[bool] = True
+
+    def __post_init__(self) -> None:
+        if not self.stages:
+            raise SolverError("GaussLegendre is the base class: use Gauss4, Gauss6, Gauss8 "
+                              "or GaussLegendre.of(stages, dt)")
+        super().__post_init__()
+        for key in ("newton_rtol", "newton_atol"):
+            v = real(key, getattr(self, key))
+            if v < 0:
+                raise SolverError(f"{key} must be >= 0, got {v!r}")
+            object.__setattr__(self, key, v)
+        if self.newton_rtol == 0 and self.newton_atol == 0:
+            raise SolverError("newton_rtol and newton_atol must not both be 0")
+        object.__setattr__(self, "max_iter", integer("max_iter", self.max_iter, 1))
+
+    @staticmethod
+    def of(stages: Any, dt: float, **options: Any) -> GaussLegendre:
+        """Return the Gauss-Legendre solver of ``stages`` = 2, 3 or 4 (orders 4, 6, 8)."""
+        by_stages: dict[int, type[GaussLegendre]] = {2: Gauss4, 3: Gauss6, 4: Gauss8}
+        if isinstance(stages, bool) or not isinstance(stages, numbers.Integral) \
+                or int(stages) not in by_stages:
+            raise SolverError(f"stages must be 2, 3 or 4 (orders 4, 6, 8), got {_show(stages)}")
+        return by_stages[int(stages)](dt, **options)
+
+
+@dataclass(frozen=True)
+class Gauss4(GaussLegendre):
+    """Gauss-Legendre collocation with 2 stages and fixed step ``dt``: order 4."""
+
+    name: ClassVar[str] = "gauss4"
+    order: ClassVar[int] = 4
+    stages: ClassVar[int] = 2
+
+
+@dataclass(frozen=True)
+class Gauss6(GaussLegendre):
+    """Gauss-Legendre collocation with 3 stages and fixed step ``dt``: order 6."""
+
+    name: ClassVar[str] = "gauss6"
+    order: ClassVar[int] = 6
+    stages: ClassVar[int] = 3
+
+
+@dataclass(frozen=True)
+class Gauss8(GaussLegendre):
+    """Gauss-Legendre collocation with 4 stages and fixed step ``dt``: order 8."""
+
+    name: ClassVar[str] = "gauss8"
+    order: ClassVar[int] = 8
+    stages: ClassVar[int] = 4
 
 
 @dataclass(frozen=True)
@@ -176,7 +251,43 @@ class DOP853(Solver):
         object.__setattr__(self, "max_steps", integer("max_steps", self.max_steps, 1))
 
 
-SOLVERS: dict[str, type[Solver]] = {"rk4": RK4, "dop853": DOP853, "midpoint": ImplicitMidpoint}
+#: The smallest relative tolerance Vern9 accepts. Its error estimate is one stage
+#: sum (y9 - y8, not the difference of two rounded solutions), so it stays meaningful
+#: below RTOL_MIN; measured in ``benchmarks/precision.py``.
+RTOL_MIN_VERN9 = 1e-15
+
+
+@dataclass(frozen=True)
+class Vern9(Solver):
+    """Verner's "most efficient" 9(8) pair with error control (``rtol``, ``atol``).
+
+    16 field evaluations per step, 9th-order interpolant (9 more, in steps with
+    output samples or events); ``rtol`` down to 1e-15; at most ``max_steps``
+    accepted steps (:mod:`spatial_pendulum.integrate.verner`).
+    """
+
+    rtol: float = 1e-10
+    atol: float = 1e-10
+    max_steps: int = 10**9
+    name: ClassVar[str] = "vern9"
+    order: ClassVar[int] = 9
+    stepping: ClassVar[str] = "it chooses its steps"
+
+    def __post_init__(self) -> None:
+        rtol = real("rtol", self.rtol)
+        atol = real("atol", self.atol)
+        if not RTOL_MIN_VERN9 <= rtol < 1:
+            raise SolverError(f"rtol must lie in [{RTOL_MIN_VERN9:.3g}, 1), got {rtol!r}")
+        if atol <= 0:  # atol = 0 divides by zero where a component of y crosses 0
+            raise SolverError(f"atol must be > 0, got {atol!r}")
+        object.__setattr__(self, "rtol", rtol)
+        object.__setattr__(self, "atol", atol)
+        object.__setattr__(self, "max_steps", integer("max_steps", self.max_steps, 1))
+
+
+SOLVERS: dict[str, type[Solver]] = {"rk4": RK4, "dop853": DOP853, "midpoint": ImplicitMidpoint,
+                                    "gauss4": Gauss4, "gauss6": Gauss6, "gauss8": Gauss8,
+                                    "vern9": Vern9}
 
 
 def make_solver(method: Any, **options: Any) -> Solver:
