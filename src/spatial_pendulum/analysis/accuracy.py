@@ -65,6 +65,8 @@ class StudySettings:
     midpoint_dts: tuple[float, ...] = (2e-2, 1e-2, 5e-3, 2e-3, 1e-3, 5e-4, 2e-4, 1e-4)
     dop853_tols: tuple[float, ...] = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11,
                                       1e-12, 1e-13)
+    vern9_tols: tuple[float, ...] = (1e-6, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12, 1e-13, 1e-14,
+                                     1e-15)
     scipy_tols: tuple[float, ...] = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11,
                                      1e-12, 1e-13)
     radau_tols: tuple[float, ...] = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10)
@@ -260,6 +262,7 @@ def work_precision(system: Model | PendulumParams, y0: Sequence[float] | np.ndar
 
     ours("rk4", settings.rk4_dts)
     ours("dop853", settings.dop853_tols)
+    ours("vern9", settings.vern9_tols)
     ours("midpoint", settings.midpoint_dts)
     points += _scipy_points(model, y0a, t_end, ref, omega, settings, say)
     points += _heyoka_points(model.params, y0a, t_end, ref, omega, settings, say)

@@ -164,7 +164,7 @@ def simulate(
         Initial (theta, phi, theta_dot, phi_dot) [rad, rad/s].
     t_end : float
         Final time > 0 [s].
-    method : {"dop853", "rk4", "midpoint"}
+    method : {"dop853", "rk4", "midpoint", "vern9"}
         A name of :data:`spatial_pendulum.integrate.SOLVERS`.
         ``"rk4"``: classical Runge-Kutta with fixed step ``dt`` (the paper's method;
         if t_end/dt is not an integer the step is shortened uniformly to
@@ -177,6 +177,9 @@ def simulate(
         equations, plus the forward differences of its Jacobian).
         ``"dop853"``: Dormand-Prince 8(5,3) with error control (``rtol``, ``atol``,
         default 1e-10 each) and 7th-order dense output [1]_.
+        ``"vern9"``: Verner's 9(8) pair with error control (``rtol`` down to 1e-15,
+        ``atol``, default 1e-10 each) and its 9th-order interpolant, for tight
+        tolerances (:mod:`spatial_pendulum.integrate.verner`).
     dt, rtol, atol, max_steps, **options : optional
         The method's options (the fields of its solver class, for example
         ``newton_rtol`` of :class:`~spatial_pendulum.integrate.ImplicitMidpoint`);
