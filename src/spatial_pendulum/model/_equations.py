@@ -285,6 +285,231 @@ def jac(t, y, p, out):
     out[3, 3] = (a * df13 - b * df03) / det
 
 
+def rhs_vertical(t, y, p, out):
+    """:func:`rhs` with the geometry 'vertical' substituted exactly (SPECIALISED)."""
+    M1 = p[0]
+    L1 = p[1]
+    xi1 = p[2]
+    J_G1 = p[3]
+    M2 = p[4]
+    xi2 = p[5]
+    J_x2 = p[6]
+    J_y2 = p[7]
+    J_z2 = p[8]
+    g = p[9]
+    theta = y[0]
+    phi = y[1]
+    theta_dot = y[2]
+    phi_dot = y[3]
+    x0 = math.cos(phi)
+    x1 = M2*xi2**2
+    x2 = J_y2 + x1
+    x3 = -J_x2 + x2
+    x4 = M2*xi2
+    x5 = L1*x4
+    x6 = math.sin(phi)
+    a = J_G1 + L1**2*M2 + M1*xi1**2 - x0**2*x3 + x2
+    b = x0*x5
+    c = J_z2 + x1
+    f0 = phi_dot*x6*(phi_dot*x5 - 2*theta_dot*x0*x3)
+    f1 = x6*(-g*x4 + theta_dot**2*x0*x3)
+    det = a * c - b * b
+    out[0] = theta_dot
+    out[1] = phi_dot
+    out[2] = (c * f0 - b * f1) / det
+    out[3] = (a * f1 - b * f0) / det
+
+
+def jac_vertical(t, y, p, out):
+    """:func:`jac` with the geometry 'vertical' substituted exactly (SPECIALISED)."""
+    M1 = p[0]
+    L1 = p[1]
+    xi1 = p[2]
+    J_G1 = p[3]
+    M2 = p[4]
+    xi2 = p[5]
+    J_x2 = p[6]
+    J_y2 = p[7]
+    J_z2 = p[8]
+    g = p[9]
+    theta = y[0]
+    phi = y[1]
+    theta_dot = y[2]
+    phi_dot = y[3]
+    x0 = math.cos(phi)
+    x1 = x0**2
+    x2 = M2*xi2**2
+    x3 = J_y2 + x2
+    x4 = -J_x2 + x3
+    x5 = x1*x4
+    x6 = M2*xi2
+    x7 = L1*x6
+    x8 = x0*x7
+    x9 = phi_dot*x7
+    x10 = x0*x4
+    x11 = theta_dot*x10
+    x12 = math.sin(phi)
+    x13 = phi_dot*x12
+    x14 = g*x6
+    x15 = theta_dot**2
+    x16 = 2*x12
+    x17 = x12**2*x4
+    x18 = 2*theta_dot
+    a = J_G1 + L1**2*M2 + M1*xi1**2 + x3 - x5
+    b = x8
+    c = J_z2 + x2
+    f0 = x13*(-2*x11 + x9)
+    f1 = x12*(x0*x15*x4 - x14)
+    da = x10*x16
+    db = -x12*x7
+    dc = 0
+    df00 = 0
+    df01 = phi_dot*(phi_dot*x8 + x17*x18 - x18*x5)
+    df02 = -2*x10*x13
+    df03 = x16*(-x11 + x9)
+    df10 = 0
+    df11 = -x0*x14 + x1*x15*x4 - x15*x17
+    df12 = x11*x16
+    df13 = 0
+    det = a * c - b * b
+    u0 = (c * f0 - b * f1) / det
+    u1 = (a * f1 - b * f0) / det
+    for k in range(4):
+        for j in range(4):
+            out[k, j] = 0.0
+    out[0, 2] = 1.0
+    out[1, 3] = 1.0
+    g01 = df01 - (da * u0 + db * u1)
+    g11 = df11 - (db * u0 + dc * u1)
+    out[2, 0] = (c * df00 - b * df10) / det
+    out[3, 0] = (a * df10 - b * df00) / det
+    out[2, 1] = (c * g01 - b * g11) / det
+    out[3, 1] = (a * g11 - b * g01) / det
+    out[2, 2] = (c * df02 - b * df12) / det
+    out[3, 2] = (a * df12 - b * df02) / det
+    out[2, 3] = (c * df03 - b * df13) / det
+    out[3, 3] = (a * df13 - b * df03) / det
+
+
+def rhs_planar(t, y, p, out):
+    """:func:`rhs` with the geometry 'planar' substituted exactly (SPECIALISED)."""
+    M1 = p[0]
+    L1 = p[1]
+    xi1 = p[2]
+    J_G1 = p[3]
+    M2 = p[4]
+    xi2 = p[5]
+    J_x2 = p[6]
+    J_y2 = p[7]
+    J_z2 = p[8]
+    g = p[9]
+    theta = y[0]
+    phi = y[1]
+    theta_dot = y[2]
+    phi_dot = y[3]
+    x0 = math.cos(phi)
+    x1 = L1*M2
+    x2 = x0*x1*xi2
+    x3 = J_z2 + M2*xi2**2
+    x4 = g*math.sin(theta)
+    x5 = x0*x4
+    x6 = M2*xi2
+    x7 = math.sin(phi)
+    x8 = g*math.cos(theta)
+    a = J_G1 + L1**2*M2 + M1*xi1**2 + 2*x2 + x3
+    b = x2 + x3
+    c = x3
+    f0 = M2*x7*xi2*(L1*phi_dot**2 + 2*L1*phi_dot*theta_dot - x8) - x4*(M1*xi1 + x1) - x5*x6
+    f1 = -x6*(x5 + x7*(L1*theta_dot**2 + x8))
+    det = a * c - b * b
+    out[0] = theta_dot
+    out[1] = phi_dot
+    out[2] = (c * f0 - b * f1) / det
+    out[3] = (a * f1 - b * f0) / det
+
+
+def jac_planar(t, y, p, out):
+    """:func:`jac` with the geometry 'planar' substituted exactly (SPECIALISED)."""
+    M1 = p[0]
+    L1 = p[1]
+    xi1 = p[2]
+    J_G1 = p[3]
+    M2 = p[4]
+    xi2 = p[5]
+    J_x2 = p[6]
+    J_y2 = p[7]
+    J_z2 = p[8]
+    g = p[9]
+    theta = y[0]
+    phi = y[1]
+    theta_dot = y[2]
+    phi_dot = y[3]
+    x0 = math.cos(phi)
+    x1 = L1*M2
+    x2 = x1*xi2
+    x3 = x0*x2
+    x4 = J_z2 + M2*xi2**2
+    x5 = math.sin(theta)
+    x6 = g*x5
+    x7 = x0*x6
+    x8 = M2*xi2
+    x9 = M1*xi1 + x1
+    x10 = math.sin(phi)
+    x11 = math.cos(theta)
+    x12 = g*x11
+    x13 = 2*phi_dot
+    x14 = L1*phi_dot**2 + L1*theta_dot*x13 - x12
+    x15 = L1*theta_dot**2 + x12
+    x16 = x10*x2
+    x17 = 2*x16
+    x18 = x0*x11
+    x19 = x10*x5
+    x20 = g*x19
+    a = J_G1 + L1**2*M2 + M1*xi1**2 + 2*x3 + x4
+    b = x3 + x4
+    c = x4
+    f0 = M2*x10*x14*xi2 - x6*x9 - x7*x8
+    f1 = -x8*(x10*x15 + x7)
+    da = -x17
+    db = -x16
+    dc = 0
+    df00 = g*(M2*x10*x5*xi2 - x11*x9 - x18*x8)
+    df01 = x8*(x0*x14 + x20)
+    df02 = x13*x16
+    df03 = x17*(phi_dot + theta_dot)
+    df10 = g*x8*(-x18 + x19)
+    df11 = x8*(-x0*x15 + x20)
+    df12 = -theta_dot*x17
+    df13 = 0
+    det = a * c - b * b
+    u0 = (c * f0 - b * f1) / det
+    u1 = (a * f1 - b * f0) / det
+    for k in range(4):
+        for j in range(4):
+            out[k, j] = 0.0
+    out[0, 2] = 1.0
+    out[1, 3] = 1.0
+    g01 = df01 - (da * u0 + db * u1)
+    g11 = df11 - (db * u0 + dc * u1)
+    out[2, 0] = (c * df00 - b * df10) / det
+    out[3, 0] = (a * df10 - b * df00) / det
+    out[2, 1] = (c * g01 - b * g11) / det
+    out[3, 1] = (a * g11 - b * g01) / det
+    out[2, 2] = (c * df02 - b * df12) / det
+    out[3, 2] = (a * df12 - b * df02) / det
+    out[2, 3] = (c * df03 - b * df13) / det
+    out[3, 3] = (a * df13 - b * df03) / det
+
+
+#: The specialised equations rhs_<name>, jac_<name>: for each name, the entries
+#: of p as (index, accepted values) for which they equal rhs, jac to rounding
+#: (model.compiled chooses them when every entry is one of its values exactly).
+SPECIALISED = MappingProxyType({
+    'vertical': ((IDX_cos_tau, (1.0,)), (IDX_sin_tau, (0.0,)), (IDX_cos_alpha, (0.0, 6.123233995736766e-17)), (IDX_sin_alpha, (1.0,))),
+    'planar': ((IDX_cos_tau, (0.0, 6.123233995736766e-17)), (IDX_sin_tau, (1.0,)), (IDX_cos_alpha, (1.0,)), (IDX_sin_alpha, (0.0,))),
+})
+
+
 def energy(y, p):
     """Total energy T + V [J]; V = 0 with both centres of mass at the height of O1."""
     M1 = p[0]

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numba as nb
 import numpy as np
@@ -35,6 +36,37 @@ mass_matrix = nb.njit(cache=True, error_model="numpy")(_eq.mass_matrix)
 energy = nb.njit(SCALAR_SIGNATURE, cache=True)(_eq.energy)
 potential = nb.njit(SCALAR_SIGNATURE, cache=True)(_eq.potential)
 p_theta = nb.njit(SCALAR_SIGNATURE, cache=True)(_eq.p_theta)
+
+#: The specialised equations of ``_equations.SPECIALISED`` (the geometry substituted
+#: exactly: straight-line code with fewer operations), compiled like ``rhs`` and
+#: ``jac``. numba compiles a function on its first call only (explicit
+#: signatures compile on import: these stay lazy), so a run loads only its own.
+SPECIALISED: dict[str, tuple[Any, Any]] = {
+    name: (nb.njit(RHS_SIGNATURE, cache=True, error_model="numpy")(getattr(_eq, f"rhs_{name}")),
+           nb.njit(JAC_SIGNATURE, cache=True, error_model="numpy")(getattr(_eq, f"jac_{name}")))
+    for name in _eq.SPECIALISED
+}
+#: The name of the general equations (every geometry) in :func:`equations_for`.
+GENERAL = "general"
+
+
+def equations_for(p: Any) -> str:
+    """Name the equations that serve the parameter vector ``p``.
+
+    A key of ``_equations.SPECIALISED`` when every entry it names holds one of its
+    accepted values exactly (the cosines and sines of the geometry: an angle one ulp
+    away is another geometry), else :data:`GENERAL`.
+    """
+    for name, entries in _eq.SPECIALISED.items():
+        if all(float(p[i]) in values for i, values in entries):
+            return name
+    return GENERAL
+
+
+def functions_for(p: Any) -> tuple[Any, Any]:
+    """Return the compiled (rhs, jac) of :func:`equations_for` ``(p)``."""
+    name = equations_for(p)
+    return (rhs, jac) if name == GENERAL else SPECIALISED[name]
 
 
 
@@ -74,7 +106,9 @@ class Model:
         vector extends it (:meth:`forced_system`).
     rhs, jac : compiled functions
         ``rhs(t, y, p, out)``: dy/dt of y = (theta, phi, theta_dot, phi_dot);
-        ``jac(t, y, p, out)``: its 4x4 Jacobian.
+        ``jac(t, y, p, out)``: its 4x4 Jacobian. The general family; :meth:`system`
+        takes the specialised form of the geometry where there is one
+        (:attr:`equations`, :attr:`functions`).
 
     The invariants, energy (always conserved) and p_theta (conserved when the
     fixed axis is vertical), are :func:`evaluate_invariants` of a state array.
@@ -102,6 +136,21 @@ class Model:
     rhs = staticmethod(rhs)
     jac = staticmethod(jac)
 
+    @property
+    def equations(self) -> str:
+        """The equations that :meth:`system` integrates.
+
+        ``"general"`` (the two-axis family), or the specialised form of its geometry
+        (``"vertical"``: the paper's pendulum; ``"planar"``: the plane double
+        pendulum), equal to the general one to rounding (:func:`equations_for`).
+        """
+        return equations_for(self.params.vector)
+
+    @property
+    def functions(self) -> tuple[Any, Any]:
+        """The compiled (rhs, jac) of :attr:`equations`."""
+        return functions_for(self.params.vector)
+
     def system(self) -> System:
         """Return the pendulum as an :class:`~spatial_pendulum.integrate.System`.
 
@@ -114,7 +163,8 @@ class Model:
             return self.forced_system()
         cached = self.__dict__.get("_system")
         if cached is None:
-            cached = System(rhs, len(STATE_NAMES), self.p, jac=jac, name="pendulum")
+            f, J = self.functions
+            cached = System(f, len(STATE_NAMES), self.p, jac=J, name="pendulum")
             self.__dict__["_system"] = cached  # frozen: no __setattr__, a cache only
         return cached
 
@@ -135,7 +185,8 @@ class Model:
             forces = self.forces if self.forces is not None else Forces()
             inputs, _ = _forces.compiled_inputs(forces)
             n = len(STATE_NAMES) + (len(_forces.BALANCE) if balance else 0)
-            cached = System(rhs, n, forces.vector(self.params), jac=None if balance else jac,
+            f, J = self.functions
+            cached = System(f, n, forces.vector(self.params), jac=None if balance else J,
                             inputs=inputs, name="pendulum with forces on its joints")
             self.__dict__[key] = cached
         return cached

@@ -157,16 +157,92 @@ def _unpack(names: list[str], source: str, indent: str = "    ") -> list[str]:
     return [f"{indent}{n} = {source}[{i}]" for i, n in enumerate(names)]
 
 
-def _body(outputs: list[tuple[str, sp.Expr]], indent: str = "    ") -> list[str]:
-    """Common-subexpression-eliminated assignments of ``outputs``."""
+#: The specialised equations: the geometry substituted exactly into the family. Each
+#: holds for every inertia model (the paper's eq. 7 is the parameter substitution
+#: J_x2 = J_y2 = 0 in p, which a specialised form keeps as parameters).
+#: "vertical": the paper's pendulum, fixed axis vertical (tilt 0: cos_tau = 1,
+#: sin_tau = 0) and joint axes perpendicular (axis_angle 90 degrees: cos_alpha = 0,
+#: sin_alpha = 1). "planar": the plane double pendulum, fixed axis horizontal (tilt
+#: 90 degrees: cos_tau = 0, sin_tau = 1) and joint axes parallel (axis_angle 0:
+#: cos_alpha = 1, sin_alpha = 0).
+GEOMETRIES: dict[str, dict[sp.Symbol, int]] = {
+    "vertical": {cos_tau: 1, sin_tau: 0, cos_alpha: 0, sin_alpha: 1},
+    "planar": {cos_tau: 0, sin_tau: 1, cos_alpha: 1, sin_alpha: 0},
+}
+
+
+def accepted_values(symbol: sp.Symbol, exact: int) -> tuple[float, ...]:
+    """The entries of p for which the cosine or sine ``symbol`` of a specialised
+    geometry is ``exact``.
+
+    1 and 0 exactly, and for a cosine 0 also ``math.cos(math.pi / 2)`` = 6.1e-17, the
+    cosine of the double nearest pi/2 that PendulumParams computes from 90 degrees
+    (the rounding of the angle, not another geometry; sin(pi/2) rounds to 1, and the
+    angles 0 give sines of 0 exactly).
+    """
+    import math
+
+    if exact or symbol not in (cos_tau, cos_alpha):
+        return (float(exact),)
+    return (0.0, math.cos(math.pi / 2))
+
+
+#: Generators of the state dependence: a specialised expression is regrouped as a
+#: polynomial in these, with coefficients in the parameters only (factored).
+_STATE_ATOMS = (sp.sin(d.phi), sp.cos(d.phi), sp.sin(d.theta), sp.cos(d.theta),
+                d.theta_d, d.phi_d)
+
+
+def _by_state_monomials(e: sp.Expr) -> sp.Expr:
+    poly = sp.Poly(sp.expand(e), *_STATE_ATOMS)
+    return sp.Add(*[sp.factor(coef) * sp.Mul(*[g**k for g, k in zip(_STATE_ATOMS, mon,
+                                                                   strict=True)])
+                    for mon, coef in poly.terms()])
+
+
+def _collected(e: sp.Expr) -> sp.Expr:
+    return sp.collect(sp.expand(e), [*_STATE_ATOMS[:2], *_STATE_ATOMS[4:], *_STATE_ATOMS[2:4]])
+
+
+def _cse(exprs: list[sp.Expr]) -> tuple[list[tuple[sp.Symbol, sp.Expr]], list[sp.Expr]]:
+    temps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("x"), optimizations="basic")
+    return temps, list(reduced)
+
+
+def _operations(temps: list[tuple[sp.Symbol, sp.Expr]], reduced: list[sp.Expr]) -> int:
+    return sum(sp.count_ops(e) for _, e in temps) + sum(sp.count_ops(e) for e in reduced)
+
+
+def _specialised_cse(exprs: list[sp.Expr]) -> tuple[list[tuple[sp.Symbol, sp.Expr]],
+                                                      list[sp.Expr]]:
+    """The fewest operations of three groupings (as derived, collected in the state,
+    by state monomials with factored coefficients), each then CSE'd. Deterministic."""
+    forms = [_cse([sp.expand(e) for e in exprs]),
+             _cse([_collected(e) for e in exprs]),
+             _cse([_by_state_monomials(e) for e in exprs])]
+    return min(forms, key=lambda f: _operations(*f))
+
+
+def _body(outputs: list[tuple[str, sp.Expr]], indent: str = "    ",
+          geometry: str | None = None) -> list[str]:
+    """Common-subexpression-eliminated assignments of ``outputs``.
+
+    With ``geometry`` (a key of :data:`GEOMETRIES`), its cosines and sines are
+    substituted exactly: straight-line code, no branch."""
     names = [n for n, _ in outputs]
     exprs = [numeric(e) for _, e in outputs]
     lines = []
-    substituted = theta_through_tilt(exprs)
-    if substituted is not None:
-        exprs = substituted
-        lines += [f"{indent}{line}" for line in THETA_PROLOGUE]
-    temps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("x"), optimizations="basic")
+    if geometry is not None:
+        exprs = [e.subs(GEOMETRIES[geometry]) for e in exprs]
+        if any(e.has(cos_tau, sin_tau, cos_alpha, sin_alpha) for e in exprs):
+            raise AssertionError(f"geometry {geometry!r} left an angle in the equations")
+        temps, reduced = _specialised_cse(exprs)
+    else:
+        substituted = theta_through_tilt(exprs)
+        if substituted is not None:
+            exprs = substituted
+            lines += [f"{indent}{line}" for line in THETA_PROLOGUE]
+        temps, reduced = _cse(exprs)
     lines += [f"{indent}{sym} = {sp.pycode(e, fully_qualified_modules=True)}" for sym, e in temps]
     lines += [
         f"{indent}{n} = {sp.pycode(e, fully_qualified_modules=True)}"
@@ -175,8 +251,12 @@ def _body(outputs: list[tuple[str, sp.Expr]], indent: str = "    ") -> list[str]
     return lines
 
 
-def _params() -> list[str]:
-    return _unpack(list(PARAMETER_NAMES), "p")
+def _params(geometry: str | None = None) -> list[str]:
+    """Unpack p; a specialised form reads no cosine or sine of the geometry."""
+    if geometry is None:
+        return _unpack(list(PARAMETER_NAMES), "p")
+    angles = {str(s) for s in GEOMETRIES[geometry]}
+    return [f"    {n} = p[{i}]" for i, n in enumerate(PARAMETER_NAMES) if n not in angles]
 
 
 def _state(names: tuple[sp.Symbol, ...] = _STATE) -> list[str]:
@@ -227,6 +307,86 @@ def _forces(eq: d.Equations) -> list[str]:
     ]
 
 
+def _rhs_lines(M: sp.Matrix, f: sp.Matrix, geometry: str | None = None) -> list[str]:
+    suffix = f"_{geometry}" if geometry else ""
+    doc = ('    """dy/dt into ``out``: (theta_dot, phi_dot, theta_ddot, phi_ddot)."""'
+           if geometry is None else
+           f'    """:func:`rhs` with the geometry {geometry!r} substituted exactly '
+           '(SPECIALISED)."""')
+    return [
+        f"def rhs{suffix}(t, y, p, out):",
+        doc,
+        *_params(geometry),
+        *_state(),
+        *_body([("a", M[0, 0]), ("b", M[0, 1]), ("c", M[1, 1]), ("f0", f[0]), ("f1", f[1])],
+               geometry=geometry),
+        "    det = a * c - b * b",
+        "    out[0] = theta_dot",
+        "    out[1] = phi_dot",
+        "    out[2] = (c * f0 - b * f1) / det",
+        "    out[3] = (a * f1 - b * f0) / det",
+    ]
+
+
+def _jac_lines(M: sp.Matrix, f: sp.Matrix, dM: sp.Matrix, df: sp.Matrix,
+               geometry: str | None = None) -> list[str]:
+    suffix = f"_{geometry}" if geometry else ""
+    doc = (['    """d(rhs)/dy into the 4x4 array ``out``:',
+            "    d qdd / dy = M^-1 (df/dy - dM/dy qdd).\"\"\""]
+           if geometry is None else
+           [f'    """:func:`jac` with the geometry {geometry!r} substituted exactly '
+            '(SPECIALISED)."""'])
+    return [
+        f"def jac{suffix}(t, y, p, out):",
+        *doc,
+        *_params(geometry),
+        *_state(),
+        *_body(
+            [("a", M[0, 0]), ("b", M[0, 1]), ("c", M[1, 1]), ("f0", f[0]), ("f1", f[1]),
+             ("da", dM[0, 0]), ("db", dM[0, 1]), ("dc", dM[1, 1])]
+            + [(f"df{i}{k}", df[i, k]) for i in range(2) for k in range(4)],
+            geometry=geometry,
+        ),
+        "    det = a * c - b * b",
+        "    u0 = (c * f0 - b * f1) / det",
+        "    u1 = (a * f1 - b * f0) / det",
+        "    for k in range(4):",
+        "        for j in range(4):",
+        "            out[k, j] = 0.0",
+        "    out[0, 2] = 1.0",
+        "    out[1, 3] = 1.0",
+        "    g01 = df01 - (da * u0 + db * u1)",
+        "    g11 = df11 - (db * u0 + dc * u1)",
+        *[
+            line
+            for j, (g0, g1) in enumerate(
+                [("df00", "df10"), ("g01", "g11"), ("df02", "df12"), ("df03", "df13")]
+            )
+            for line in (
+                f"    out[2, {j}] = (c * {g0} - b * {g1}) / det",
+                f"    out[3, {j}] = (a * {g1} - b * {g0}) / det",
+            )
+        ],
+    ]
+
+
+def _specialised_table() -> list[str]:
+    """SPECIALISED: for each geometry, the entries of p (index, accepted values)."""
+    lines = [
+        "",
+        "",
+        "#: The specialised equations rhs_<name>, jac_<name>: for each name, the entries",
+        "#: of p as (index, accepted values) for which they equal rhs, jac to rounding",
+        "#: (model.compiled chooses them when every entry is one of its values exactly).",
+        "SPECIALISED = MappingProxyType({",
+    ]
+    for geometry, subs in GEOMETRIES.items():
+        entries = ", ".join(f"({index_name(str(sym))}, {accepted_values(sym, v)!r})"
+                            for sym, v in subs.items())
+        lines.append(f"    {geometry!r}: ({entries}),")
+    return [*lines, "})"]
+
+
 def generate() -> str:
     eq = d.derive()
     M, f = eq.M, eq.f
@@ -262,48 +422,14 @@ def generate() -> str:
         "    return a, b, c",
         "",
         "",
-        "def rhs(t, y, p, out):",
-        '    """dy/dt into ``out``: (theta_dot, phi_dot, theta_ddot, phi_ddot)."""',
-        *_params(),
-        *_state(),
-        *_body([("a", M[0, 0]), ("b", M[0, 1]), ("c", M[1, 1]), ("f0", f[0]), ("f1", f[1])]),
-        "    det = a * c - b * b",
-        "    out[0] = theta_dot",
-        "    out[1] = phi_dot",
-        "    out[2] = (c * f0 - b * f1) / det",
-        "    out[3] = (a * f1 - b * f0) / det",
+        *_rhs_lines(M, f),
         "",
         "",
-        "def jac(t, y, p, out):",
-        '    """d(rhs)/dy into the 4x4 array ``out``:',
-        "    d qdd / dy = M^-1 (df/dy - dM/dy qdd).\"\"\"",
-        *_params(),
-        *_state(),
-        *_body(
-            [("a", M[0, 0]), ("b", M[0, 1]), ("c", M[1, 1]), ("f0", f[0]), ("f1", f[1]),
-             ("da", dM[0, 0]), ("db", dM[0, 1]), ("dc", dM[1, 1])]
-            + [(f"df{i}{k}", df[i, k]) for i in range(2) for k in range(4)]
-        ),
-        "    det = a * c - b * b",
-        "    u0 = (c * f0 - b * f1) / det",
-        "    u1 = (a * f1 - b * f0) / det",
-        "    for k in range(4):",
-        "        for j in range(4):",
-        "            out[k, j] = 0.0",
-        "    out[0, 2] = 1.0",
-        "    out[1, 3] = 1.0",
-        "    g01 = df01 - (da * u0 + db * u1)",
-        "    g11 = df11 - (db * u0 + dc * u1)",
-        *[
-            line
-            for j, (g0, g1) in enumerate(
-                [("df00", "df10"), ("g01", "g11"), ("df02", "df12"), ("df03", "df13")]
-            )
-            for line in (
-                f"    out[2, {j}] = (c * {g0} - b * {g1}) / det",
-                f"    out[3, {j}] = (a * {g1} - b * {g0}) / det",
-            )
-        ],
+        *_jac_lines(M, f, dM, df),
+        *[line for geometry in GEOMETRIES
+          for line in ("", "", *_rhs_lines(M, f, geometry), "", "",
+                       *_jac_lines(M, f, dM, df, geometry))],
+        *_specialised_table(),
         "",
         "",
         "def energy(y, p):",
