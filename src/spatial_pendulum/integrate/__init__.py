@@ -4,7 +4,8 @@ A :class:`System` holds a numba-compiled right-hand side ``f(t, y, p, out)`` for
 state of any size, an optional Jacobian, a parameter vector and an optional slot for
 inputs (generalised forces evaluated inside the kernel at every stage). Solvers are
 frozen objects that check their options: :class:`RK4`, :class:`DOP853`,
-:class:`ImplicitMidpoint`, :class:`Vern9`, registered by name in :data:`SOLVERS`. :func:`solve` runs
+:class:`ImplicitMidpoint`, :class:`Vern9`, the Gauss-Legendre methods :class:`Gauss4`,
+:class:`Gauss6`, :class:`Gauss8`, registered by name in :data:`SOLVERS`. :func:`solve` runs
 one to the end with output times and :class:`Event` objects located on the dense
 output; :class:`Integrator` is the chunked interface (advance to a time, read or
 replace the state between steps) under it.
@@ -28,6 +29,10 @@ from spatial_pendulum.integrate.solvers import (
     DOP853,
     RK4,
     SOLVERS,
+    Gauss4,
+    Gauss6,
+    Gauss8,
+    GaussLegendre,
     ImplicitMidpoint,
     Solver,
     Vern9,
@@ -46,6 +51,10 @@ __all__ = [
     "SOLVERS",
     "Event",
     "EventRecord",
+    "Gauss4",
+    "Gauss6",
+    "Gauss8",
+    "GaussLegendre",
     "ImplicitMidpoint",
     "Integrator",
     "Solution",

@@ -21,7 +21,9 @@ from typing import Any
 
 import numpy as np
 
+from spatial_pendulum.integrate import _gauss_tableau as _gt
 from spatial_pendulum.integrate import dop853 as _dop
+from spatial_pendulum.integrate import gauss as _gl
 from spatial_pendulum.integrate import midpoint as _mp
 from spatial_pendulum.integrate import rk4 as _rk4
 from spatial_pendulum.integrate import verner as _vern
@@ -44,6 +46,10 @@ from spatial_pendulum.integrate.solution import Solution
 from spatial_pendulum.integrate.solvers import (
     DOP853,
     RK4,
+    Gauss4,
+    Gauss6,
+    Gauss8,
+    GaussLegendre,
     ImplicitMidpoint,
     Solver,
     Vern9,
@@ -61,7 +67,8 @@ _NO_INDICES = np.empty(0, dtype=np.int64)
 #: progress reports (a call from Python costs a few microseconds; these keep that
 #: below 1 % of a chunk). Chunks do not change a bit of the result.
 CHUNK: dict[type[Solver], int] = {RK4: 1 << 16, DOP853: 1 << 11, ImplicitMidpoint: 1 << 14,
-                                  Vern9: 1 << 11}
+                                  Vern9: 1 << 11, Gauss4: 1 << 13, Gauss6: 1 << 12,
+                                  Gauss8: 1 << 12}
 
 
 def _state(name: str, y0: Any, n: int) -> np.ndarray:
@@ -184,9 +191,9 @@ class Integrator:
             if not isinstance(e, Event):
                 raise SolverError(f"events must be Event objects, got {type(e).__name__}")
         if output_map is not None:
-            if not isinstance(solver, ImplicitMidpoint):
-                raise SolverError(f"output_map is supported by method 'midpoint' only, "
-                                  f"not {solver.name!r}")
+            if not isinstance(solver, ImplicitMidpoint | GaussLegendre):
+                raise SolverError(f"output_map is supported by method 'midpoint' and the "
+                                  f"Gauss methods only, not {solver.name!r}")
             output_map = compiled("output_map", output_map, RHS_SIGNATURE)
         self.system = system
         self.solver = solver
@@ -229,7 +236,7 @@ class Integrator:
         self.t = t0
         self.t_fail = math.nan
         self._start()
-        f = self._f if not isinstance(solver, ImplicitMidpoint) else self._s
+        f = self._f if not isinstance(solver, ImplicitMidpoint | GaussLegendre) else self._s
         if not all_finite(f):
             missing = [j for j in range(n) if math.isnan(f[j])]
             hint = (f"; if rhs writes only some of the {n} components of out, the others are "
@@ -283,7 +290,7 @@ class Integrator:
     def _start(self, restart: bool = False) -> None:
         s = self.solver
         n = self.system.n
-        if isinstance(s, ImplicitMidpoint | RK4):
+        if isinstance(s, ImplicitMidpoint | RK4 | GaussLegendre):
             if not restart:
                 self._steps = s.steps(self.t_end - self.t0)
                 self._h = (self.t_end - self.t0) / self._steps
@@ -296,6 +303,22 @@ class Integrator:
                 self._W = np.empty((n, n))
                 self._piv = np.empty(n, dtype=np.int64)
                 self._stats = np.zeros(3, dtype=np.int64)
+            self._stats[2] = 0
+            self._jac = addressed(self.system.jac, JAC_SIGNATURE)
+        elif isinstance(s, GaussLegendre):
+            self._s = np.full(n, np.nan)  # a component the field does not write stays NaN
+            self._field(self.t, self._x, self._p, self._s)
+            self.info[2] += 1
+            self._comp = np.zeros(n)
+            st = s.stages
+            if not restart:
+                self._tab = (np.array(_gt.A[st]), np.array(_gt.B[st]), np.array(_gt.C[st]),
+                             np.array(_gt.PREDICT[st]))
+                self._Z = np.empty((st, n))
+                self._W = np.empty((st * n, st * n))
+                self._piv = np.empty(st * n, dtype=np.int64)
+                self._stats = np.zeros(3, dtype=np.int64)
+            _gl.start_stages(self._h, self._tab[2], self._s, self._Z)
             self._stats[2] = 0
             self._jac = addressed(self.system.jac, JAC_SIGNATURE)
         else:
@@ -388,6 +411,15 @@ class Integrator:
                                          s.max_iter, info, self._stats.copy(), self._g,
                                          self._flags, self._ev_t, self._ev_y, self._ev_i,
                                          self._tstate.copy(), self._dense, self._dstate)
+        elif isinstance(s, GaussLegendre):
+            i = int(info[1])
+            self._k = _gl.gauss_chunk(self._field, self._jac, self._map, self._evfn, self._x,
+                                      self._Z.copy(), self._comp.copy(), self._W, self._piv,
+                                      self._p, *self._tab, self.t0, self._h, i, i,
+                                      self._window(), self._y_out, self._k, s.newton_rtol,
+                                      s.newton_atol, s.max_iter, info, self._stats.copy(),
+                                      self._g, self._flags, self._ev_t, self._ev_y, self._ev_i,
+                                      self._tstate.copy(), self._dense, self._dstate)
         else:
             assert isinstance(s, DOP853 | Vern9)
             tstate = self._tstate.copy()
@@ -409,14 +441,22 @@ class Integrator:
     def _call(self, bound: float, budget: int) -> None:
         s = self.solver
         info = self.info
-        if isinstance(s, RK4 | ImplicitMidpoint):
+        if isinstance(s, RK4 | ImplicitMidpoint | GaussLegendre):
             i0 = int(info[1])
             i_end = self._steps if bound >= self.t_end else min(
                 self._steps, math.floor((bound - self.t0) / self._h * (1 + 1e-12)))
             i1 = min(i_end, i0 + budget)
             if i1 <= i0:
                 return
-            if isinstance(s, RK4):
+            if isinstance(s, GaussLegendre):
+                self._k = _gl.gauss_chunk(self._field, self._jac, self._map, self._evfn,
+                                          self._x, self._Z, self._comp, self._W, self._piv,
+                                          self._p, *self._tab, self.t0, self._h, i0, i1,
+                                          self._window(), self._y_out, self._k, s.newton_rtol,
+                                          s.newton_atol, s.max_iter, info, self._stats,
+                                          self._g, self._flags, self._ev_t, self._ev_y,
+                                          self._ev_i, self._tstate, self._dense, self._dstate)
+            elif isinstance(s, RK4):
                 self._k = _rk4.rk4_chunk(self._field, self._evfn, self._x, self._f, self._p,
                                          self.t0, self._h, i0, i1, self._window(), self._y_out,
                                          self._k, info, self._g, self._flags, self._ev_t,
@@ -468,7 +508,7 @@ class Integrator:
         """
         out = {"nfev": int(self.info[2]), "nsteps": int(self.info[1]),
                "nrejected": int(self.info[3])}
-        if isinstance(self.solver, ImplicitMidpoint):
+        if isinstance(self.solver, ImplicitMidpoint | GaussLegendre):
             out["njev"] = int(self._stats[0])
             out["newton_iterations"] = int(self._stats[1])
         return out

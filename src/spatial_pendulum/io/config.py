@@ -406,10 +406,10 @@ def _from_dict(data: dict[str, Any], source: str, base: Path) -> RunConfig:
     values["solver"] = solver
     defaulted += [f"solver.{key}" for key in solver if key not in data.get("solver", {})]
     forces, control = _forces_and_control(data, values, defaulted, base)
-    if forces is not None and forces.acts and solver["method"] == "midpoint":
-        from spatial_pendulum.simulation.simulate import FORCED_MIDPOINT
+    if forces is not None and forces.acts and SOLVERS[solver["method"]].symplectic:
+        from spatial_pendulum.simulation.simulate import FORCED_SYMPLECTIC
 
-        raise ConfigError(f"[solver] {FORCED_MIDPOINT}")
+        raise ConfigError(f"[solver] {FORCED_SYMPLECTIC.format(method=solver['method'])}")
     return RunConfig(params=params, y0=(th, ph, thd, phd), solver=solver, source=source,
                      values=values, defaulted=tuple(defaulted), forces=forces,
                      control=control)

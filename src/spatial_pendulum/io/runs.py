@@ -57,7 +57,8 @@ MAX_OUTPUT_BYTES = 10 * 10**9
 #: Cost of one step [s] (docs/benchmarks.md: RK4 126 ns; the midpoint rule, with
 #: about four Newton iterations per step, ~0.75 us) and bytes per sample written:
 #: 7 columns of ~20 characters (CSV), 7 float64 (NetCDF).
-SECONDS_PER_STEP = {"rk4": 1.3e-7, "midpoint": 7.5e-7}
+SECONDS_PER_STEP = {"rk4": 1.3e-7, "midpoint": 7.5e-7, "gauss4": 2e-6, "gauss6": 3e-6,
+                    "gauss8": 4e-6}
 BYTES_PER_SAMPLE = {"csv": 150, "netcdf": 56}
 
 

@@ -36,10 +36,12 @@ DEFAULT_SAMPLES = 1000
 MAX_SAMPLES = 10**8
 _PROGRESS_AFTER_S = 1.0  # show a bar once a run has taken this long and is not done
 _STATE_SHAPE = f"{len(STATE_NAMES)} numbers ({', '.join(STATE_NAMES)})"
-#: The one-line refusal of the midpoint rule for a forced pendulum.
-FORCED_MIDPOINT = ("method 'midpoint' integrates the pendulum in canonical coordinates "
-                   "(q, p), which hold only without forces, but friction or a torque acts "
-                   "on a joint: use method 'dop853' or 'rk4'")
+#: The one-line refusal of a symplectic method (midpoint, gauss4/6/8) for a forced
+#: pendulum: ``FORCED_SYMPLECTIC.format(method=name)``.
+FORCED_SYMPLECTIC = ("method {method!r} integrates the pendulum in canonical coordinates "
+                     "(q, p), which hold only without forces, but friction or a torque acts "
+                     "on a joint: use method 'dop853' or 'rk4'")
+FORCED_MIDPOINT = FORCED_SYMPLECTIC.format(method="midpoint")
 
 
 def output_grid(t_end: float, output_dt: float) -> np.ndarray:
@@ -256,11 +258,12 @@ class Plan:
 
     @property
     def canonical(self) -> bool:
-        """Whether the run is in canonical coordinates (q, p): the midpoint rule's.
+        """Whether the run is in canonical coordinates (q, p): a symplectic method's.
 
-        It is symplectic there; samples and events see (q, q_dot).
+        The midpoint rule and the Gauss methods are symplectic there; samples and
+        events see (q, q_dot).
         """
-        return self.solver.name == "midpoint"
+        return self.solver.symplectic
 
     @property
     def forced(self) -> bool:
@@ -387,8 +390,8 @@ def prepare(
     assert grid is not None
     solver = solver_for(method, t_end, dt=dt, rtol=rtol, atol=atol, max_steps=max_steps,
                         **options)
-    if model.forced and solver.name == "midpoint":
-        raise SolverError(FORCED_MIDPOINT)
+    if model.forced and solver.symplectic:
+        raise SolverError(FORCED_SYMPLECTIC.format(method=solver.name))
     settings: dict[str, Any] = {"method": solver.name, "t_end": t_end, **solver.options()}
     if dt_out is not None:
         settings["output_dt"] = dt_out

@@ -1,0 +1,349 @@
+"""Gauss-Legendre collocation: compiled, fixed-step, symplectic kernels of order 2s.
+
+One step of size h from x_n solves the s stage equations for the increments Z_i
+
+    Z_i = h sum_j a_ij F(t_n + c_j h, x_n + Z_j),     i = 1 .. s,
+    x_{n+1} = x_n + h sum_j b_j F(t_n + c_j h, x_n + Z_j),
+
+with the tableau of :mod:`spatial_pendulum.integrate._gauss_tableau` (c_i the roots
+of the shifted Legendre polynomial P_s(2x - 1)). The s-stage method is of order 2s,
+symmetric, conserves every quadratic first integral exactly and is symplectic
+when ``F`` is a canonical Hamiltonian field, non-separable ones included (Hairer,
+Lubich & Wanner 2006 [1]_, Sec. II.1.3, IV.2, VI.4). Its energy error then stays
+bounded, O(h^2s), over exponentially long times (backward error analysis, [1]_
+IX.8). s = 1 is the implicit midpoint rule (:mod:`~spatial_pendulum.integrate.
+midpoint`), whose structure this kernel follows: for the pendulum, ``F`` must be
+the field in canonical coordinates, :func:`spatial_pendulum.model.canonical.rhs`.
+
+Iteration. The s n equations are solved by a simplified Newton iteration with the
+matrix W = I - h A (x) J (the Kronecker product, J = ``jac`` at the step's start),
+factorised once and kept from step to step while the iteration contracts by
+:data:`~spatial_pendulum.integrate.midpoint.REFRESH_RATIO` or better per iteration
+(otherwise refreshed, at most once per step), as in the midpoint kernel. The
+starting guess extrapolates the previous step's collocation polynomial,
+Z_i = sum_j PREDICT[i, j] Z_j^prev ([1]_ Sec. VIII.6.1; error O(h^{s+1})). The
+iteration stops when the residual r_i = Z_i - h sum_j a_ij F_j satisfies
+
+    |r_ij| <= atol + rtol * (|x_{n,j}| + |Z_ij|)    for every stage i and component j,
+
+``rtol`` = ``atol`` = 1e-14 by default (the midpoint rule's bounds, about 45
+machine epsilons: the iteration error left in x_{n+1} is then below its rounding,
+so the step is symplectic to rounding and the energy shows no drift); a residual
+that stalls within 100 times that bound with a fresh W is the rounding floor and
+is accepted. A step that has not converged after ``max_iter`` iterations stops the
+run with status NOT_CONVERGED. The update x_{n+1} uses the F_j of the accepted
+iterate and compensated (Kahan) summation.
+
+Output. Samples inside a step are filled by the cubic Hermite interpolant of
+x_n, x_{n+1} and the slopes F(x_n), F(x_{n+1}) (error O(h^4): below the order of
+the step ends for s >= 3; two extra evaluations, only in steps holding a sample or
+an event), passed through ``out_map``; a sample on a step end is the step's value.
+
+``info`` follows :mod:`spatial_pendulum.integrate.signatures`; ``stats`` = (jac
+evaluations, Newton iterations, 1 once ``W`` holds factors).
+
+References
+----------
+.. [1] E. Hairer, C. Lubich, G. Wanner, "Geometric Numerical Integration", 2nd ed.,
+       Springer 2006.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+from numba import types
+
+from spatial_pendulum.integrate._common import (
+    HERMITE,
+    NO_STOP,
+    all_finite,
+    any_fires,
+    eval_events,
+    flush_pending,
+    interpolate,
+    record_events,
+    write_sample,
+)
+from spatial_pendulum.integrate.midpoint import (
+    _STALL_RATIO,
+    REFRESH_RATIO,
+    STALL_FACTOR,
+    _hermite,
+    _lu_factor,
+    _lu_solve,
+)
+from spatial_pendulum.integrate.signatures import (
+    BAD_SIZE,
+    BUFFER_FULL,
+    JAC_TYPE,
+    NONFINITE,
+    NOT_CONVERGED,
+    RHS_TYPE,
+    SINGULAR,
+    TERMINATED,
+)
+
+#: Default iteration tolerances and cap (those of the midpoint rule).
+NEWTON_RTOL = 1e-14
+NEWTON_ATOL = 1e-14
+MAX_ITER = 50
+
+_f8_1d = types.float64[::1]
+_f8_2d = types.float64[:, ::1]
+_i8_1d = types.int64[::1]
+_i8_2d = types.int64[:, ::1]
+
+
+@nb.njit(cache=True)
+def _newton_matrix(jac, t, x, p, h, A, J, W, piv, stats):
+    """W = LU(I - h A (x) J), J = jac(t, x); False if singular or non-finite."""
+    n = x.size
+    s = A.shape[0]
+    jac(t, x, p, J)
+    stats[0] += 1
+    for i in range(s):
+        for j in range(s):
+            f = -h * A[i, j]
+            for a in range(n):
+                for b in range(n):
+                    W[i * n + a, j * n + b] = f * J[a, b]
+    for r in range(s * n):
+        W[r, r] += 1.0
+    ok = _lu_factor(W, piv)
+    stats[2] = 1 if ok else 0
+    return ok
+
+
+@nb.njit(cache=True)
+def start_stages(h, c, f0, Z):
+    """The starting guess of a first step from x with F(x) = ``f0``: Z_i = c_i h f0."""
+    for i in range(Z.shape[0]):
+        for j in range(Z.shape[1]):
+            Z[i, j] = c[i] * h * f0[j]
+
+
+@nb.njit(
+    types.int64(RHS_TYPE, JAC_TYPE, RHS_TYPE, RHS_TYPE, _f8_1d, _f8_2d, _f8_1d, _f8_2d, _i8_1d,
+                _f8_1d, _f8_2d, _f8_1d, _f8_1d, _f8_2d, types.float64, types.float64,
+                types.int64, types.int64, _f8_1d, _f8_2d, types.int64, types.float64,
+                types.float64, types.int64, _i8_1d, _i8_1d, _f8_1d, _i8_2d, _f8_1d, _f8_2d,
+                _i8_1d, _f8_1d, _f8_2d, _f8_1d),
+    cache=True,
+)
+def gauss_chunk(rhs, jac, out_map, evfn, x, Z, comp, W, piv, p, A, b, c, P, t0, h, i_start,
+                i_stop, t_out, y_out, k, rtol, atol, max_iter, info, stats, g_prev, flags, ev_t,
+                ev_y, ev_i, tstate, C, dstate):
+    """Gauss-Legendre steps ``i_start .. i_stop-1`` of size ``h`` from ``t0``.
+
+    Parameters
+    ----------
+    rhs, jac, out_map, evfn : compiled functions
+        As for :func:`spatial_pendulum.integrate.midpoint.midpoint_chunk` (``jac``
+        may be approximate: it only enters the Newton matrix).
+    x, Z, comp : ndarray, shapes (n,), (s, n), (n,)
+        The state at step ``i_start``, the starting guess of its stage increments
+        (initially :func:`start_stages`; then the kernel's extrapolation) and the
+        Kahan compensation (initially zeros); updated in place, so that chunked
+        calls give bit-identical results.
+    W, piv : ndarray, shapes (s n, s n) and (s n,)
+        The factorised Newton matrix, kept between steps and calls (valid once
+        ``stats[2]`` = 1; pass ``stats[2]`` = 0 initially).
+    A, b, c, P : ndarray
+        The tableau and the predictor (:mod:`~spatial_pendulum.integrate.
+        _gauss_tableau`), shapes (s, s), (s,), (s,), (s, s).
+    t_out, y_out, k, rtol, atol, max_iter, info, stats, g_prev, flags, ev_t, ev_y, ev_i,
+    tstate, C, dstate
+        As for the midpoint kernel.
+
+    Returns
+    -------
+    int
+        The next output index.
+    """
+    n = x.size
+    s = A.shape[0]
+    sn = s * n
+    n_map = y_out.shape[1]
+    if (Z.shape[0] != s or Z.shape[1] != n or comp.size != n or W.shape[0] != sn
+            or W.shape[1] != sn or piv.size != sn or A.shape[1] != s or b.size != s
+            or c.size != s or P.shape[0] != s or P.shape[1] != s
+            or n_map != n or tstate.size < 2 or ev_y.shape[1] != n_map
+            or C.shape[0] < 4 or C.shape[1] != n or dstate.size < 5
+            or flags.shape[0] != g_prev.size
+            or ev_i.size != ev_t.size or ev_y.shape[0] != ev_t.size):
+        info[0] = BAD_SIZE
+        return k
+    n_ev = g_prev.size
+    g_new = np.empty(n_ev)
+    g = np.empty(n_ev)
+    xs = np.empty(n_ev)
+    xb = np.empty(n)
+    Y = np.empty(n)
+    F = np.empty((s, n))
+    r = np.empty(sn)
+    Zn = np.empty((s, n))
+    J = np.empty((n, n))
+    x1 = np.empty(n)
+    fa = np.empty(n)
+    fb = np.empty(n)
+    tmp = np.empty(n)
+    row = np.empty(n_map)
+    n_out = t_out.size
+    room = y_out.shape[0]
+    if dstate[2] != 0.0:  # samples of the last step that did not fit the window
+        k = flush_pending(HERMITE, C, dstate, out_map, True, p, x, t_out, y_out, k, xb, row)
+        if dstate[2] != 0.0:
+            tstate[0] = t0 + i_start * h
+            return k
+    for i in range(i_start, i_stop):
+        t = t0 + i * h
+        if n_ev > 0 and info[4] + n_ev > ev_t.size:
+            info[0] = BUFFER_FULL
+            tstate[0] = t
+            return k
+        if k >= room and k < n_out:  # the output window is full: the driver takes it
+            tstate[0] = t
+            return k
+        fresh = False
+        if stats[2] == 0:
+            if not _newton_matrix(jac, t, x, p, h, A, J, W, piv, stats):
+                info[0] = SINGULAR if all_finite(W.ravel()) else NONFINITE
+                tstate[0] = t
+                return k
+            fresh = True
+        converged = False
+        last = math.inf
+        it = 0
+        while it < max_iter:
+            finite = True
+            for q in range(s):
+                for j in range(n):
+                    Y[j] = x[j] + Z[q, j]
+                if not all_finite(Y):
+                    finite = False
+                    break
+                rhs(t + c[q] * h, Y, p, F[q])
+                info[2] += 1
+                if not all_finite(F[q]):
+                    finite = False
+                    break
+            it += 1
+            if not finite:
+                info[0] = NONFINITE
+                stats[1] += it
+                tstate[0] = t
+                return k
+            worst = 0.0  # max |r| / scale over stages and components
+            for q in range(s):
+                for j in range(n):
+                    acc = 0.0
+                    for m in range(s):
+                        acc += A[q, m] * F[m, j]
+                    rr = Z[q, j] - h * acc
+                    r[q * n + j] = rr
+                    sc = atol + rtol * (abs(x[j]) + abs(Z[q, j]))
+                    if sc > 0.0:
+                        ratio = abs(rr) / sc
+                    elif rr != 0.0:
+                        ratio = math.inf
+                    else:
+                        ratio = 0.0
+                    worst = max(worst, ratio)
+            if worst <= 1.0:
+                converged = True
+                break
+            if worst > REFRESH_RATIO * last and not fresh:
+                # slow contraction with a kept matrix: refresh it at the step's start
+                if not _newton_matrix(jac, t, x, p, h, A, J, W, piv, stats):
+                    info[0] = SINGULAR if all_finite(W.ravel()) else NONFINITE
+                    stats[1] += it
+                    tstate[0] = t
+                    return k
+                fresh = True
+            elif worst <= STALL_FACTOR and worst > _STALL_RATIO * last:
+                converged = True  # the rounding floor
+                break
+            last = worst
+            _lu_solve(W, piv, r)
+            for q in range(s):
+                for j in range(n):
+                    Z[q, j] -= r[q * n + j]
+        stats[1] += it
+        if not converged:
+            info[0] = NOT_CONVERGED
+            tstate[0] = t
+            return k
+        # x_{n+1} = x_n + h sum_j b_j F_j, compensated
+        for j in range(n):
+            acc = 0.0
+            for q in range(s):
+                acc += b[q] * F[q, j]
+            inc = h * acc - comp[j]
+            tj = x[j] + inc
+            comp[j] = (tj - x[j]) - inc
+            x1[j] = tj
+        # the next step's starting guess: the collocation polynomial extrapolated
+        for q in range(s):
+            for j in range(n):
+                acc = 0.0
+                for m in range(s):
+                    acc += P[q, m] * Z[m, j]
+                Zn[q, j] = acc
+        t1 = t0 + (i + 1) * h
+        have_slopes = False
+        stop = NO_STOP
+        if n_ev > 0:
+            eval_events(evfn, out_map, True, t1, x1, p, row, g_new)
+            if any_fires(g_prev, g_new, flags):
+                _hermite(rhs, t, x, t1, x1, p, fa, fb, C, info)
+                have_slopes = True
+                stop = record_events(evfn, out_map, True, HERMITE, C, h, t, h, p, g_prev, g_new,
+                                     flags, xs, xb, row, g, ev_t, ev_y, ev_i, info)
+            for j in range(n_ev):
+                g_prev[j] = g_new[j]
+        t_stop = t1 if stop >= 1.0 else t + stop * h
+        t_limit = t1 + 1e-9 * h if stop >= 1.0 else t_stop
+        while k < n_out and k < room and t_out[k] <= t_limit:
+            u = (t_out[k] - t) / h
+            exact_end = u >= 1.0 - 1e-9
+            if not (exact_end or have_slopes):
+                _hermite(rhs, t, x, t1, x1, p, fa, fb, C, info)
+                have_slopes = True
+            write_sample(HERMITE, C, h, t, u, exact_end, x1, t1, out_map, True, p, tmp, row,
+                         y_out, k)
+            k += 1
+        if k >= room and k < n_out and t_out[k] <= t_limit:  # the rest: next call
+            if not have_slopes:
+                _hermite(rhs, t, x, t1, x1, p, fa, fb, C, info)
+            dstate[0] = t
+            dstate[1] = h
+            dstate[2] = 1.0
+            dstate[3] = t_limit
+            dstate[4] = t1
+        if stop <= 1.0:  # a terminal event: end on its root (the predictor restarts)
+            if stop < 1.0:
+                interpolate(HERMITE, C, h, stop, xb)
+            else:
+                for j in range(n):
+                    xb[j] = x1[j]
+            for j in range(n):
+                x[j] = xb[j]
+                comp[j] = 0.0
+            rhs(t_stop, x, p, tmp)
+            info[2] += 1
+            start_stages(h, c, tmp, Z)
+            info[1] += 1
+            info[0] = TERMINATED
+            tstate[0] = t_stop
+            return k
+        for j in range(n):
+            x[j] = x1[j]
+        for q in range(s):
+            for j in range(n):
+                Z[q, j] = Zn[q, j]
+        info[1] += 1
+    tstate[0] = t0 + i_stop * h
+    return k
