@@ -312,8 +312,9 @@ def _vern9_steps(n, rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_ou
             eval_events(evfn, evfn, False, t_new, y_new, p, ytmp, g_new)
             fired = any_fires(g_prev, g_new, flags)
         stop = NO_STOP
-        # dense output for the samples inside (t, t_new] and for the events
-        if fired or (k < n_out and t_out[k] <= t_new):
+        # dense output for the samples inside (t, t_new) and for the events (a sample on
+        # the step's end is y_new itself: no interpolant)
+        if fired or (k < n_out and t_out[k] < t_new):
             # BEGIN GENERATED dense_stages (verner_codegen.py)
             for j in range(n):
                 ytmp[j] = y[j] + hh * (
@@ -645,6 +646,7 @@ def _vern9_steps(n, rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_ou
             if fired:
                 stop = record_events(evfn, evfn, False, VERN9_DENSE, F, hh, t, hh, p, g_prev,
                                      g_new, flags, xs, ytmp, ytmp, g, ev_t, ev_y, ev_i, info)
+        if fired or (k < n_out and t_out[k] <= t_new):
             t_stop = t_new if stop >= 1.0 else t + stop * hh
             while k < n_out and k < room and t_out[k] <= t_stop:
                 write_sample(VERN9_DENSE, F, hh, t, (t_out[k] - t) / hh, t_out[k] == t_new,
