@@ -7,7 +7,8 @@ Interpolants (``kind``):
 * :data:`DOP853_DENSE`: DOP853's 7th-order dense output, ``C`` rows F0 .. F6 and y0
   (Hairer, Norsett & Wanner, Sec. II.6; the form SciPy evaluates);
 * :data:`VERN9_DENSE`: Verner's interpolant of order 9 of the Vern9 pair, ``C`` rows
-  Q1 .. Q9 and y0, y(t + x h) = y0 + sum_m Q_m x^m (Horner).
+  Q0 .. Q9 and y0, y(t + x h) = y0 + sum_k Q_k T_k(2x - 1) (Chebyshev polynomials,
+  Clenshaw's recurrence: well conditioned where the monomial form is not).
 
 Events. ``evfn(t, y, p, g)`` writes the m event functions at (t, y) (the compiled
 vector of :class:`~spatial_pendulum.integrate.Event` objects). After every accepted
@@ -78,11 +79,13 @@ def interpolate(kind, C, h, x, out):
         for j in range(n):
             out[j] = h00 * C[0, j] + h10 * h * C[1, j] + h01 * C[2, j] + h11 * h * C[3, j]
     elif kind == VERN9_DENSE:
+        s2 = 2.0 * (2.0 * x - 1.0)
         for j in range(n):
-            v = C[8, j]
-            for i in range(7, -1, -1):
-                v = v * x + C[i, j]
-            out[j] = v * x + C[9, j]
+            b1 = 0.0
+            b2 = 0.0
+            for i in range(9, 0, -1):
+                b1, b2 = s2 * b1 - b2 + C[i, j], b1
+            out[j] = (0.5 * s2 * b1 - b2 + C[0, j]) + C[10, j]
     else:
         for j in range(n):
             v = 0.0

@@ -67,9 +67,9 @@ def region(name: str, indent: str) -> list[str]:
         return [f"{indent}a9 = {sum_expression(T.E, indent, f'{indent}a9 = ')}"]
     if name == "dense_stages":  # stages 17..25 of the interpolant (16 is f_new)
         return [line for s in range(T.FSAL_STAGE + 1, ne) for line in _stage(s, indent)]
-    if name == "dense_terms":  # F[m - 1, j] = hh * sum_r R[r, m] K[r, j]
-        return [f"{indent}F[{m}, j] = hh * {sum_expression(T.R[:, m], indent, indent)}"
-                for m in range(T.INTERPOLANT_DEGREE)]
+    if name == "dense_terms":  # F[k, j] = hh * sum_r CHEB[r, k] K[r, j]
+        return [f"{indent}F[{k}, j] = hh * {sum_expression(T.CHEB[:, k], indent, indent)}"
+                for k in range(T.INTERPOLANT_DEGREE + 1)]
     raise ValueError(f"unknown generated region {name!r}")
 
 
