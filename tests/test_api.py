@@ -11,8 +11,8 @@ from spatial_pendulum.model._equations import IDX_M1
 def test_public_names():
     assert dir(spatial_pendulum) == [
         "Body1", "Body2", "ConfigError", "Forces", "Friction", "Model", "ParameterError",
-        "PendulumParams", "RunConfig", "SolverError", "Torque", "Trajectory", "__version__",
-        "load_config", "simulate",
+        "ParamsBatch", "PendulumParams", "RunConfig", "SolverError", "Torque", "Trajectory",
+        "__version__", "load_config", "simulate", "simulate_batch",
     ]
     for name in dir(spatial_pendulum):
         assert getattr(spatial_pendulum, name) is not None

@@ -22,9 +22,12 @@ import math
 import numbers
 import reprlib
 import sys
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field, fields, replace
-from typing import Literal, NoReturn
+from types import MappingProxyType
+from typing import Any, Literal, NoReturn
+
+import numpy as np
 
 from spatial_pendulum.errors import ParameterError
 from spatial_pendulum.model._equations import PARAMETERS, mass_matrix
@@ -235,18 +238,8 @@ class PendulumParams:
             )
         if errors:
             raise ParameterError(errors)
-        errors += self.body1._errors()
-        errors += self.body2._errors(rigid=self.inertia_model == "full")
-        g = _check_real(errors, "model.g", self.g)
-        if g is not None and g < 0:
-            errors.append(f"model.g must be >= 0 m/s^2, got {g!r}")
-        for name in ("tilt", "axis_angle"):
-            v = _check_real(errors, f"model.{name}", getattr(self, name))
-            if v is not None and not 0 <= v <= math.pi:
-                errors.append(
-                    f"model.{name} must lie in [0, 180] degrees, got {math.degrees(v):.10g} "
-                    f"degrees ({v:.10g} rad)"
-                )
+        errors = _value_errors(self.body1, self.body2, self.g, self.tilt, self.axis_angle,
+                               self.inertia_model)
         if errors:
             raise ParameterError(errors)
         # normalise numbers to float (ints are accepted on input)
@@ -315,29 +308,13 @@ class PendulumParams:
                 smallest = (det, phi)
         rel, phi, det = worst
         if not rel > SINGULAR_RTOL:
-            raise ParameterError(
-                [
-                    "det M(phi) of the mass matrix must be > 0 at every phi, got det M = "
-                    f"{det:.3g} at phi = {math.degrees(phi):.1f} degrees: the accelerations "
-                    "are undefined there. Give body 1 a moment about its axis (body1.mass "
-                    "with com > 0, or body1.inertia_z > 0) and body 2 a moment about its "
-                    "joint (body2.com > 0 or inertia[2] > 0)"
-                ]
-            )
+            raise ParameterError([singular_message(det, phi)])
         if smallest[0] < sys.float_info.min:  # underflow: tiny masses or lengths
             self._out_of_range(*smallest)
 
     @staticmethod
     def _out_of_range(det: float, phi: float) -> NoReturn:
-        raise ParameterError(
-            [
-                f"det M(phi) of the mass matrix must lie between {sys.float_info.min:.3g} "
-                f"and {sys.float_info.max:.3g} (floating-point range), got "
-                f"{'overflow' if not math.isfinite(det) else format(det, '.3g')} at "
-                f"phi = {math.degrees(phi):.1f} degrees: choose units that keep masses "
-                "and lengths nearer 1 (det M scales as mass^2 length^4)"
-            ]
-        )
+        raise ParameterError([out_of_range_message(det, phi)])
 
     # ------------------------------------------------------------- constructors
     @classmethod
@@ -399,9 +376,54 @@ class PendulumParams:
             inertia_model=inertia_model,
         )
 
+    @staticmethod
+    def batch(**fields: Any) -> ParamsBatch:
+        """Return many parameter sets checked together: :class:`ParamsBatch` (``fields``)."""
+        return ParamsBatch(**fields)
+
     def with_inertia_model(self, inertia_model: InertiaModel) -> PendulumParams:
         """Return the same bodies under another inertia model."""
         return replace(self, inertia_model=inertia_model)
+
+
+def _value_errors(body1: Body1, body2: Body2, g: object, tilt: object, axis_angle: object,
+                  inertia_model: str) -> list[str]:
+    """Problems of the values of one parameter set (all but det M), in the order found.
+
+    The one source of these checks and their messages, for :class:`PendulumParams`
+    and :class:`ParamsBatch` (which reports those of its first bad entry).
+    """
+    errors = body1._errors()
+    errors += body2._errors(rigid=inertia_model == "full")
+    gv = _check_real(errors, "model.g", g)
+    if gv is not None and gv < 0:
+        errors.append(f"model.g must be >= 0 m/s^2, got {gv!r}")
+    for name, value in (("tilt", tilt), ("axis_angle", axis_angle)):
+        v = _check_real(errors, f"model.{name}", value)
+        if v is not None and not 0 <= v <= math.pi:
+            errors.append(
+                f"model.{name} must lie in [0, 180] degrees, got {math.degrees(v):.10g} "
+                f"degrees ({v:.10g} rad)"
+            )
+    return errors
+
+
+def singular_message(det: float, phi: float) -> str:
+    """Return the refusal of a mass matrix singular at ``phi`` (det M = ``det`` there)."""
+    return ("det M(phi) of the mass matrix must be > 0 at every phi, got det M = "
+            f"{det:.3g} at phi = {math.degrees(phi):.1f} degrees: the accelerations "
+            "are undefined there. Give body 1 a moment about its axis (body1.mass "
+            "with com > 0, or body1.inertia_z > 0) and body 2 a moment about its "
+            "joint (body2.com > 0 or inertia[2] > 0)")
+
+
+def out_of_range_message(det: float, phi: float) -> str:
+    """Return the refusal of a det M outside the floating-point range at ``phi``."""
+    return (f"det M(phi) of the mass matrix must lie between {sys.float_info.min:.3g} "
+            f"and {sys.float_info.max:.3g} (floating-point range), got "
+            f"{'overflow' if not math.isfinite(det) else format(det, '.3g')} at "
+            f"phi = {math.degrees(phi):.1f} degrees: choose units that keep masses "
+            "and lengths nearer 1 (det M scales as mass^2 length^4)")
 
 
 def parameter_vector(by_name: Mapping[str, float]) -> tuple[float, ...]:
@@ -439,3 +461,406 @@ def half_length(length: float) -> float:
     except (TypeError, ValueError, OverflowError):
         return 0.0
     return L / 2.0 if L > 0 and math.isfinite(L) else 0.0
+
+
+# ---------------------------------------------------------------- parameter sets
+#: The columns of a :class:`ParamsBatch`, one number per parameter set each, with the
+#: name of the scalar parameter that its messages use (``PendulumParams``'s).
+BATCH_FIELDS: Mapping[str, str] = MappingProxyType({
+    "body1_mass": "body1.mass",
+    "body1_length": "body1.length",
+    "body1_com": "body1.com",
+    "body1_inertia_z": "body1.inertia_z",
+    "body2_mass": "body2.mass",
+    "body2_length": "body2.length",
+    "body2_com": "body2.com",
+    "body2_inertia_x": "body2.inertia[0]",
+    "body2_inertia_y": "body2.inertia[1]",
+    "body2_inertia_z": "body2.inertia[2]",
+    "g": "model.g",
+    "tilt": "model.tilt",
+    "axis_angle": "model.axis_angle",
+})
+_INERTIA = ("body2_inertia_x", "body2_inertia_y", "body2_inertia_z")
+
+
+class _Column:
+    """One field of a batch as given: its float64 values and its raw entries."""
+
+    def __init__(self, label: str, value: object):
+        self.label = label
+        self.raw = value
+        self.bad = -1  # the first entry that is no real number, or whose float overflows
+        self.scalar = False
+        if isinstance(value, np.ndarray):
+            arr = value.reshape(-1) if value.ndim == 0 else value
+            if arr.ndim != 1:
+                raise ParameterError(f"{label} must be a number or a 1-D array of numbers, "
+                                     f"got an array of shape {value.shape}")
+            self.scalar = value.ndim == 0
+            if arr.dtype.kind in "fiu":
+                self.values = arr.astype(np.float64)
+                self.items: Any = arr
+                return
+            self.items = list(arr.tolist()) if arr.dtype.kind != "O" else list(arr)
+            if arr.dtype.kind in "bUSV":  # bool, strings: the first entry is refused
+                self.bad = 0 if arr.size else -1
+                self.values = np.zeros(arr.size)
+                return
+        elif isinstance(value, str | bytes) or not isinstance(value, Iterable):
+            self.scalar = True
+            self.items = [value]
+        else:
+            self.items = list(value)
+        vals = np.empty(len(self.items))
+        for i, v in enumerate(self.items):
+            ok = not isinstance(v, bool | np.bool_) and isinstance(v, numbers.Real)
+            if ok:
+                try:
+                    vals[i] = float(v)
+                except (OverflowError, ValueError, TypeError):
+                    ok = False
+            if not ok:
+                if self.bad < 0:
+                    self.bad = i
+                vals[i] = 0.0
+        self.values = vals
+
+    def __len__(self) -> int:
+        return int(self.values.size)
+
+    def item(self, i: int) -> object:
+        """Return the entry of parameter set i as given (a broadcast scalar for every i)."""
+        j = 0 if len(self) == 1 else i
+        v = self.items[j]
+        return v.item() if isinstance(v, np.generic) else v
+
+
+def _inertia_columns(value: object) -> list[_Column]:
+    """Return the three moment columns of ``body2_inertia``: shape (3,) or (n, 3)."""
+    labels = [BATCH_FIELDS[n] for n in _INERTIA]
+    if isinstance(value, str | bytes) or not isinstance(value, Iterable):
+        raise ParameterError(f"body2.inertia must be a list of 3 numbers [Jx, Jy, Jz] or an "
+                             f"(n, 3) array, got {show(value)}")
+    arr = value if isinstance(value, np.ndarray) else None
+    if arr is None:
+        rows = list(value)
+        if rows and all(isinstance(r, Iterable) and not isinstance(r, str | bytes)
+                        for r in rows):
+            rows = [list(r) for r in rows]
+            if any(len(r) != 3 for r in rows):
+                k = next(i for i, r in enumerate(rows) if len(r) != 3)
+                raise ParameterError(f"body2.inertia must have 3 entries [Jx, Jy, Jz] in "
+                                     f"every row, got {len(rows[k])} in row {k}: "
+                                     f"{show(rows[k])}")
+            return [_Column(labels[j], [r[j] for r in rows]) for j in range(3)]
+        if len(rows) != 3:
+            raise ParameterError(f"body2.inertia must have 3 entries [Jx, Jy, Jz], got "
+                                 f"{len(rows)}: {show(rows)}")
+        return [_Column(labels[j], rows[j]) for j in range(3)]
+    if arr.shape == (3,):
+        return [_Column(labels[j], arr[j]) for j in range(3)]
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise ParameterError(f"body2.inertia must have shape (3,) or (n, 3), got an array of "
+                             f"shape {arr.shape}")
+    return [_Column(labels[j], np.ascontiguousarray(arr[:, j])) for j in range(3)]
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    a.flags.writeable = False
+    return a
+
+
+class ParamsBatch:
+    """Many parameter sets of the pendulum, validated together: arrays, immutable.
+
+    The vectorised form of :class:`PendulumParams`: every field is a number (the
+    same for every set) or an array with one entry per set; ``body2_inertia`` is
+    three moments [Jx, Jy, Jz] or an (n, 3) array. The checks are those of
+    :class:`PendulumParams` (det M(phi) > 0 on the same 720 points, in compiled
+    code), done on the arrays; the first parameter set that fails is refused with
+    its index and the messages :class:`PendulumParams` gives for it. Building one
+    costs a few microseconds per set instead of about a millisecond.
+
+    Parameters
+    ----------
+    body1_mass, body1_length, body1_com, body1_inertia_z : float or array_like
+        The fields of :class:`Body1` [kg, m, m, kg m^2].
+    body2_mass, body2_length, body2_com : float or array_like
+        The fields of :class:`Body2` [kg, m, m].
+    body2_inertia : array_like, shape (3,) or (n, 3)
+        (J_x2, J_y2, J_z2) [kg m^2].
+    g, tilt, axis_angle : float or array_like
+        As in :class:`PendulumParams` [m/s^2, rad, rad].
+    inertia_model : {"full", "paper"} or array_like of them
+
+    Attributes
+    ----------
+    matrix : ndarray, shape (n, 14)
+        The parameter vectors (:attr:`PendulumParams.vector`), one row per set,
+        read-only.
+    columns : Mapping[str, ndarray]
+        The fields by their :data:`BATCH_FIELDS` names (the moments of body 2 as
+        ``body2_inertia_x``, ``_y``, ``_z``), read-only float arrays, and
+        ``inertia_model`` (strings).
+
+    Examples
+    --------
+    >>> b = ParamsBatch(body1_mass=1.0, body1_length=1.0, body1_com=0.5,
+    ...                 body1_inertia_z=0.1, body2_mass=[1.0, 2.0], body2_length=1.0,
+    ...                 body2_com=0.5, body2_inertia=[0.0, 0.1, 0.1])
+    >>> len(b), b.matrix.shape, b[1].body2.mass
+    (2, (2, 14), 2.0)
+    """
+
+    __slots__ = ("_columns", "_matrix", "_n")
+
+    def __init__(self, *, body1_mass: Any, body1_length: Any, body1_com: Any,
+                 body1_inertia_z: Any, body2_mass: Any, body2_length: Any, body2_com: Any,
+                 body2_inertia: Any, g: Any = 9.81, tilt: Any = 0.0,
+                 axis_angle: Any = math.pi / 2, inertia_model: Any = "full"):
+        given = {"body1_mass": body1_mass, "body1_length": body1_length,
+                 "body1_com": body1_com, "body1_inertia_z": body1_inertia_z,
+                 "body2_mass": body2_mass, "body2_length": body2_length,
+                 "body2_com": body2_com, "g": g, "tilt": tilt, "axis_angle": axis_angle}
+        cols = {name: _Column(BATCH_FIELDS[name], v) for name, v in given.items()}
+        for name, col in zip(_INERTIA, _inertia_columns(body2_inertia), strict=True):
+            cols[name] = col
+        models = self._models(inertia_model)
+        n = self._length(cols, models)
+        self._n = n
+        full = {name: (np.broadcast_to(c.values, (n,)) if len(c) == 1 else c.values)
+                for name, c in cols.items()}
+        bad_model = np.flatnonzero((models != "full") & (models != "paper"))
+        first_model = int(bad_model[0]) if bad_model.size else n
+        first = min([first_model] + [c.bad if len(c) > 1 or c.bad < 0 else 0
+                                     for c in cols.values() if c.bad >= 0])
+        rigid = models == "full"
+        bad = self._value_mask(full, rigid)
+        first_value = int(np.argmax(bad)) if bad.any() else n
+        first = min(first, first_value)
+        if first < n:
+            self._refuse(first, cols, models)
+        matrix = self._vector_matrix(full, models)
+        from spatial_pendulum.model import _params_check
+
+        i, code, det, phi = _params_check.first_bad(matrix, np.arange(n))
+        if i >= 0:
+            message = (singular_message(det, phi) if code == _params_check.SINGULAR
+                       else out_of_range_message(det, phi))
+            raise ParameterError(self._where(i, n) + message)
+        self._matrix = _read_only(matrix)
+        columns: dict[str, np.ndarray] = {
+            name: _read_only(np.array(full[name], dtype=np.float64)) for name in BATCH_FIELDS}
+        columns["inertia_model"] = _read_only(np.array(np.broadcast_to(models, (n,)),
+                                                        dtype=object))
+        self._columns = MappingProxyType(columns)
+
+    # ----------------------------------------------------------------- checks
+    @staticmethod
+    def _models(inertia_model: Any) -> np.ndarray:
+        if isinstance(inertia_model, str) or not isinstance(inertia_model, Iterable):
+            return np.array([inertia_model], dtype=object)
+        return np.array(list(inertia_model), dtype=object)
+
+    @staticmethod
+    def _length(cols: Mapping[str, _Column], models: np.ndarray) -> int:
+        n = 1
+        first = ""
+        sizes = [(c.label, len(c)) for c in cols.values()] + [("model.inertia", models.size)]
+        for label, size in sizes:
+            if size == 0:
+                raise ParameterError(f"{label} must have at least one entry, got none")
+            if size != 1:
+                if n == 1:
+                    n, first = size, label
+                elif size != n:
+                    raise ParameterError(
+                        f"{label} must have one entry per parameter set ({n}, as {first}) "
+                        f"or one, got {size}")
+        return n
+
+    @staticmethod
+    def _value_mask(v: Mapping[str, np.ndarray], rigid: np.ndarray) -> np.ndarray:
+        """Return True for every parameter set with a problem of :func:`_value_errors`."""
+        fin = {name: np.isfinite(a) for name, a in v.items()}
+        bad = ~np.logical_and.reduce(list(fin.values()))
+        with np.errstate(invalid="ignore"):
+            for body in ("body1", "body2"):
+                m, L, c = v[f"{body}_mass"], v[f"{body}_length"], v[f"{body}_com"]
+                bad |= (m <= 0) | (L <= 0) | ((L > 0) & ~((0 <= c) & (c <= L)))
+            bad |= v["body1_inertia_z"] < 0
+            jx, jy, jz = (v[n] for n in _INERTIA)
+            bad |= (jx < 0) | (jy < 0) | (jz < 0)
+            scale = 1 - TRIANGLE_RTOL
+            broken = ((jx + jy < jz * scale) | (jy + jz < jx * scale)
+                      | (jz + jx < jy * scale))
+            bad |= rigid & broken
+            bad |= v["g"] < 0
+            for name in ("tilt", "axis_angle"):
+                bad |= ~((0 <= v[name]) & (v[name] <= math.pi))
+        return np.asarray(bad)
+
+    @staticmethod
+    def _where(i: int, n: int) -> str:
+        return f"parameter set {i} (of {n}): "
+
+    def _refuse(self, i: int, cols: Mapping[str, _Column], models: np.ndarray) -> NoReturn:
+        """Raise the messages of :class:`PendulumParams` for parameter set ``i``."""
+        model = models[0 if models.size == 1 else i]
+        model = model.item() if isinstance(model, np.generic) else model
+        where = self._where(i, self._n)
+        if model not in INERTIA_MODELS:
+            raise ParameterError(where + f'model.inertia must be "full" or "paper", got '
+                                 f"{model!r}")
+        item = {name: c.item(i) for name, c in cols.items()}
+        errors = _value_errors(
+            Body1(item["body1_mass"], item["body1_length"], item["body1_com"],  # type: ignore[arg-type]
+                  item["body1_inertia_z"]),  # type: ignore[arg-type]
+            Body2(item["body2_mass"], item["body2_length"], item["body2_com"],  # type: ignore[arg-type]
+                  tuple(item[n] for n in _INERTIA)),  # type: ignore[arg-type]
+            item["g"], item["tilt"], item["axis_angle"], model)
+        raise ParameterError(where + "; ".join(errors or ["refused"]))
+
+    @staticmethod
+    def _vector_matrix(v: Mapping[str, np.ndarray], models: np.ndarray) -> np.ndarray:
+        n = v["g"].shape[0]
+        paper = np.broadcast_to(models == "paper", (n,))
+        trig = {}
+        for name, (cos_name, sin_name) in (("tilt", ("cos_tau", "sin_tau")),
+                                          ("axis_angle", ("cos_alpha", "sin_alpha"))):
+            values = v[name].tolist()  # math.cos/sin of each, as PendulumParams does
+            trig[cos_name] = np.array([math.cos(x) for x in values])
+            trig[sin_name] = np.array([math.sin(x) for x in values])
+        by_name = {
+            "M1": v["body1_mass"], "L1": v["body1_length"], "xi1": v["body1_com"],
+            "J_G1": v["body1_inertia_z"], "M2": v["body2_mass"], "xi2": v["body2_com"],
+            "J_x2": np.where(paper, 0.0, v["body2_inertia_x"]),
+            "J_y2": np.where(paper, 0.0, v["body2_inertia_y"]),
+            "J_z2": v["body2_inertia_z"], "g": v["g"], **trig,
+        }
+        columns = parameter_vector(by_name)  # type: ignore[arg-type]
+        out = np.empty((n, len(columns)))
+        for j, col in enumerate(columns):
+            out[:, j] = col
+        return out
+
+    # ------------------------------------------------------------ constructors
+    @classmethod
+    def from_params(cls, params: Iterable[PendulumParams]) -> ParamsBatch:
+        """Return the batch of the given parameter sets (already checked: not again)."""
+        items = list(params)
+        if not items:
+            raise ParameterError("params must hold at least one PendulumParams, got none")
+        for i, p in enumerate(items):
+            if not isinstance(p, PendulumParams):
+                raise ParameterError(f"params[{i}] must be a PendulumParams, got "
+                                     f"{type(p).__name__}")
+        columns = {
+            "body1_mass": [p.body1.mass for p in items],
+            "body1_length": [p.body1.length for p in items],
+            "body1_com": [p.body1.com for p in items],
+            "body1_inertia_z": [p.body1.inertia_z for p in items],
+            "body2_mass": [p.body2.mass for p in items],
+            "body2_length": [p.body2.length for p in items],
+            "body2_com": [p.body2.com for p in items],
+            "body2_inertia_x": [p.body2.inertia[0] for p in items],
+            "body2_inertia_y": [p.body2.inertia[1] for p in items],
+            "body2_inertia_z": [p.body2.inertia[2] for p in items],
+            "g": [p.g for p in items],
+            "tilt": [p.tilt for p in items],
+            "axis_angle": [p.axis_angle for p in items],
+        }
+        cols: dict[str, np.ndarray] = {k: _read_only(np.array(v, dtype=np.float64))
+                                       for k, v in columns.items()}
+        cols["inertia_model"] = _read_only(np.array([p.inertia_model for p in items],
+                                                    dtype=object))
+        return cls._trusted(cols, np.array([p.vector for p in items], dtype=np.float64))
+
+    @classmethod
+    def _trusted(cls, columns: Mapping[str, np.ndarray], matrix: np.ndarray) -> ParamsBatch:
+        self = object.__new__(cls)
+        self._n = int(matrix.shape[0])
+        self._matrix = _read_only(np.ascontiguousarray(matrix))
+        self._columns = MappingProxyType(dict(columns))
+        return self
+
+    @classmethod
+    def uniform_rods(cls, *, mass1: Any, length1: Any, mass2: Any, length2: Any,
+                     g: Any = 9.81, tilt: Any = 0.0, axis_angle: Any = math.pi / 2,
+                     inertia_model: Any = "full") -> ParamsBatch:
+        """Two uniform thin rods, as :meth:`PendulumParams.uniform_rods`, on arrays."""
+        m1, L1, m2, L2 = (np.asarray(x, dtype=np.float64) for x in (mass1, length1, mass2,
+                                                                     length2))
+        for name, a in (("mass1", m1), ("length1", L1), ("mass2", m2), ("length2", L2)):
+            if a.ndim > 1:
+                raise ParameterError(f"{name} must be a number or a 1-D array, got shape "
+                                     f"{a.shape}")
+        with np.errstate(all="ignore"):
+            j1 = np.where((m1 > 0) & (L1 > 0) & np.isfinite(m1) & np.isfinite(L1),
+                          m1 * L1 * L1 / 12.0, 0.0)
+            j2 = np.where((m2 > 0) & (L2 > 0) & np.isfinite(m2) & np.isfinite(L2),
+                          m2 * L2 * L2 / 12.0, 0.0)
+            c1 = np.where((L1 > 0) & np.isfinite(L1), L1 / 2.0, 0.0)
+            c2 = np.where((L2 > 0) & np.isfinite(L2), L2 / 2.0, 0.0)
+        for i, j in ((1, j1), (2, j2)):
+            if np.isinf(j).any():
+                k = int(np.flatnonzero(np.isinf(np.atleast_1d(j)))[0])
+                raise ParameterError(f"parameter set {k}: body{i}: the uniform-rod moment "
+                                     "mass * length^2 / 12 must be finite, got overflow: "
+                                     "choose other units")
+        j2b = np.atleast_1d(j2)
+        inertia = np.column_stack([np.zeros_like(j2b), j2b, j2b])
+        return cls(body1_mass=m1, body1_length=L1, body1_com=c1, body1_inertia_z=j1,
+                   body2_mass=m2, body2_length=L2, body2_com=c2,
+                   body2_inertia=inertia if inertia.shape[0] > 1 else inertia[0], g=g,
+                   tilt=tilt, axis_angle=axis_angle, inertia_model=inertia_model)
+
+    # ------------------------------------------------------------------ access
+    def __len__(self) -> int:
+        return self._n
+
+    @property
+    def matrix(self) -> np.ndarray:
+        """The (n, 14) parameter vectors, read-only."""
+        return self._matrix
+
+    @property
+    def columns(self) -> Mapping[str, np.ndarray]:
+        """The fields by name (:data:`BATCH_FIELDS` and ``inertia_model``), read-only."""
+        return self._columns
+
+    def __getitem__(self, index: Any) -> Any:
+        """Return set ``index`` as a :class:`PendulumParams`; a slice or indices: a batch."""
+        if isinstance(index, numbers.Integral) and not isinstance(index, bool):
+            i = int(index)
+            if not -self._n <= i < self._n:
+                raise IndexError(f"parameter set {index} out of range for {self._n}")
+            return self._params(i % self._n)
+        rows = np.arange(self._n)[index]
+        cols = {k: _read_only(np.array(v[rows])) for k, v in self._columns.items()}
+        return ParamsBatch._trusted(cols, np.array(self._matrix[rows]))
+
+    def __iter__(self) -> Iterator[PendulumParams]:
+        for i in range(self._n):
+            yield self._params(i)
+
+    def _params(self, i: int) -> PendulumParams:
+        """Set i as a PendulumParams, built from checked values without checking again."""
+        c = self._columns
+        f = {k: float(c[k][i]) for k in BATCH_FIELDS}
+        p = object.__new__(PendulumParams)
+        for name, value in (
+            ("body1", Body1(f["body1_mass"], f["body1_length"], f["body1_com"],
+                            f["body1_inertia_z"])),
+            ("body2", Body2(f["body2_mass"], f["body2_length"], f["body2_com"],
+                            (f["body2_inertia_x"], f["body2_inertia_y"], f["body2_inertia_z"]))),
+            ("g", f["g"]), ("tilt", f["tilt"]), ("axis_angle", f["axis_angle"]),
+            ("inertia_model", str(c["inertia_model"][i])),
+            ("_vector", tuple(self._matrix[i].tolist())),
+        ):
+            object.__setattr__(p, name, value)
+        return p
+
+    def __repr__(self) -> str:
+        return f"ParamsBatch(<{self._n} parameter sets>)"

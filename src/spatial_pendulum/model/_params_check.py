@@ -1,0 +1,89 @@
+"""The mass-matrix check of :class:`~spatial_pendulum.model.params.ParamsBatch`, compiled.
+
+The loop of ``PendulumParams._check_mass_matrix`` (det M(phi) on 720 points of phi,
+the generated :func:`~spatial_pendulum.model._equations.mass_matrix`) over the rows
+of a parameter matrix. Imported only when a batch is built, so that importing
+:mod:`spatial_pendulum.model.params` does not import numba.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import numba as nb
+import numpy as np
+
+from spatial_pendulum.model import _equations as _eq
+
+#: Codes of :func:`check_rows`.
+OK, SINGULAR, NONFINITE, UNDERFLOW = 0, 1, 2, 3
+_POINTS = 720
+_TINY = sys.float_info.min
+
+_mass_matrix = nb.njit(cache=True, error_model="numpy")(_eq.mass_matrix)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def check_rows(P, rows, rtol, code, det_out, phi_out):
+    """For every row i of ``rows``: ``code[i]`` and the det M and phi that it names.
+
+    OK (0), SINGULAR (1: the smallest relative determinant 1 - (b/a)(b/c) is not
+    above ``rtol``; ``det_out`` the determinant there), NONFINITE (2: an entry or
+    det M is not finite at ``phi_out``, the first such point) or UNDERFLOW (3: the
+    smallest det M, at ``phi_out``, is below the smallest normal float). The order of
+    the tests is that of ``PendulumParams._check_mass_matrix``.
+    """
+    for r in range(rows.size):
+        i = rows[r]
+        p = P[i]
+        worst_rel = math.inf
+        worst_phi = 0.0
+        worst_det = 0.0
+        small_det = math.inf
+        small_phi = 0.0
+        c_i = OK
+        for k in range(_POINTS):
+            phi = 2 * math.pi * k / _POINTS
+            a, b, c = _mass_matrix(phi, p)
+            det = a * c - b * b
+            if not (math.isfinite(a) and math.isfinite(c) and math.isfinite(det)):
+                c_i = NONFINITE
+                det_out[i] = math.inf
+                phi_out[i] = phi
+                break
+            rel = 1.0 - (b / a) * (b / c) if a > 0 and c > 0 else -math.inf
+            if rel < worst_rel:
+                worst_rel = rel
+                worst_phi = phi
+                worst_det = det
+            if det < small_det:
+                small_det = det
+                small_phi = phi
+        if c_i == OK:
+            if not worst_rel > rtol:
+                c_i = SINGULAR
+                det_out[i] = worst_det
+                phi_out[i] = worst_phi
+            elif small_det < _TINY:
+                c_i = UNDERFLOW
+                det_out[i] = small_det
+                phi_out[i] = small_phi
+        code[i] = c_i
+
+
+def first_bad(P: np.ndarray, rows: np.ndarray) -> tuple[int, int, float, float]:
+    """Return (index, code, det, phi) of the first refused row of ``rows``, or (-1, 0, ...)."""
+    n = P.shape[0]
+    code = np.zeros(n, dtype=np.int64)
+    det = np.zeros(n)
+    phi = np.zeros(n)
+    from spatial_pendulum.model.params import SINGULAR_RTOL
+
+    check_rows(np.ascontiguousarray(P), np.ascontiguousarray(rows, dtype=np.int64),
+               SINGULAR_RTOL, code, det, phi)
+    bad = np.flatnonzero(code[rows] != OK)
+    if not bad.size:
+        return -1, OK, 0.0, 0.0
+    i = int(rows[bad[0]])
+    return i, int(code[i]), float(det[i]), float(phi[i])

@@ -1,0 +1,381 @@
+"""``simulate_batch``: many runs of the pendulum at once, compiled and parallel.
+
+Ensembles over initial states and parameter sets, run by the kernels of
+:mod:`spatial_pendulum.integrate.batch` on all cores, each run identical to the bit
+to :func:`~spatial_pendulum.simulation.simulate.simulate` on it alone, returned as
+one labelled :class:`xarray.Dataset` with dimensions (trajectory, time).
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from spatial_pendulum.errors import ParameterError, SolverError
+from spatial_pendulum.integrate import batch as _kernels
+from spatial_pendulum.integrate.signatures import (
+    INFO_SIZE,
+    JAC_SIGNATURE,
+    MESSAGES,
+    NONFINITE,
+    OK,
+    RHS_SIGNATURE,
+    SCALAR_SIGNATURE,
+    addressed,
+)
+from spatial_pendulum.integrate.system import event_vector
+from spatial_pendulum.model import _equations
+from spatial_pendulum.model.compiled import STATE_NAMES, Model, energy, p_theta
+from spatial_pendulum.model.params import (
+    BATCH_FIELDS,
+    INERTIA_MODELS,
+    ParamsBatch,
+    PendulumParams,
+)
+from spatial_pendulum.simulation import cf
+from spatial_pendulum.simulation.simulate import sampling, solver_for
+
+__all__ = ["simulate_batch"]
+
+_N = len(STATE_NAMES)
+#: ``long_name`` of the per-trajectory variables.
+_LONG_NAMES = {
+    "status": "status of the run (0 success, < 0 failure: see message)",
+    "message": "outcome of the run",
+    "nfev": "evaluations of the right-hand side",
+    "nsteps": "accepted steps",
+    "nrejected": "rejected steps",
+    "t_final": "time reached",
+}
+
+
+def _param_sets(params: Any, inertia_model: Any) -> ParamsBatch:
+    if isinstance(params, PendulumParams):
+        params = [params]
+    if isinstance(params, ParamsBatch):
+        batch = params
+    elif isinstance(params, Sequence) and not isinstance(params, str | bytes):
+        if not params:
+            raise ParameterError("params must hold at least one parameter set, got an empty "
+                                 "sequence")
+        for i, p in enumerate(params):
+            if not isinstance(p, PendulumParams):
+                raise ParameterError(f"params[{i}] must be a PendulumParams, got "
+                                     f"{type(p).__name__}")
+        batch = ParamsBatch.from_params(params)
+    else:
+        raise ParameterError("params must be a PendulumParams, a sequence of them or a "
+                             f"ParamsBatch, got {type(params).__name__}")
+    if inertia_model is None:
+        return batch
+    if inertia_model not in INERTIA_MODELS:
+        raise ParameterError(f'inertia_model must be "full" or "paper", got {inertia_model!r}')
+    if all(m == inertia_model for m in batch.columns["inertia_model"]):
+        return batch
+    cols = batch.columns
+    return ParamsBatch(
+        body1_mass=cols["body1_mass"], body1_length=cols["body1_length"],
+        body1_com=cols["body1_com"], body1_inertia_z=cols["body1_inertia_z"],
+        body2_mass=cols["body2_mass"], body2_length=cols["body2_length"],
+        body2_com=cols["body2_com"],
+        body2_inertia=np.column_stack([cols["body2_inertia_x"], cols["body2_inertia_y"],
+                                       cols["body2_inertia_z"]]),
+        g=cols["g"], tilt=cols["tilt"], axis_angle=cols["axis_angle"],
+        inertia_model=inertia_model)
+
+
+def _states(initial_states: Any) -> np.ndarray:
+    """The initial states as a C-contiguous (n, 4) float array, checked."""
+    shape = f"{_N} numbers ({', '.join(STATE_NAMES)})"
+    if isinstance(initial_states, str | bytes):
+        raise SolverError(f"initial_states must be an array of shape ({_N},) or (n, {_N}) of "
+                          f"{shape}, got {initial_states!r}")
+    arr = initial_states
+    if not isinstance(arr, np.ndarray):
+        try:
+            arr = np.array(initial_states, dtype=object)
+        except (TypeError, ValueError):
+            arr = None
+        ok = arr is not None and arr.size > 0 and all(
+            not isinstance(v, bool | np.bool_) and isinstance(v, numbers.Real)
+            for v in arr.reshape(-1).tolist())
+        if not ok:
+            raise SolverError(f"initial_states must be an array of shape ({_N},) or "
+                              f"(n, {_N}) of numbers, got {_show(initial_states)}")
+        try:
+            arr = arr.astype(np.float64)
+        except (OverflowError, ValueError, TypeError):
+            raise SolverError("all components of initial_states must be finite, got "
+                              f"{_show(initial_states)}") from None
+    if arr.dtype.kind not in "fiu":
+        raise SolverError(f"initial_states must be an array of numbers, got an array of "
+                          f"dtype {arr.dtype}")
+    if arr.ndim == 1:
+        arr = arr.reshape(1, -1)
+    if arr.ndim != 2 or arr.shape[1] != _N or arr.shape[0] == 0:
+        raise SolverError(f"initial_states must have shape ({_N},) or (n, {_N}) with n >= 1: "
+                          f"{shape} per trajectory, got shape {np.shape(initial_states)}")
+    y = np.ascontiguousarray(arr, dtype=np.float64)
+    bad = ~np.isfinite(y).all(axis=1)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise SolverError(f"all components of the initial state must be finite, got "
+                          f"initial_states[{i}] = {y[i].tolist()!r}")
+    return y
+
+
+def _show(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _workers(workers: Any) -> int | None:
+    if workers is None:
+        return None
+    import numba
+
+    limit = int(numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
+    if isinstance(workers, bool) or not isinstance(workers, numbers.Integral) \
+            or not 1 <= int(workers) <= limit:
+        raise SolverError(f"workers must be an integer in [1, {limit}] (threads), got "
+                          f"{_show(workers)}")
+    return int(workers)
+
+
+def _groups(batch: ParamsBatch) -> list[tuple[Any, np.ndarray]]:
+    """The trajectories by the field that ``Model(params).system()`` gives them."""
+    fields: dict[int, Any] = {}
+    members: dict[int, list[int]] = {}
+    seen: dict[bytes, Any] = {}
+    matrix = batch.matrix
+    for i in range(len(batch)):
+        key = matrix[i].tobytes()  # identical parameter sets share their system
+        field = seen.get(key)
+        if field is None:
+            field = seen[key] = Model(batch[i]).system().field
+        fields.setdefault(id(field), field)
+        members.setdefault(id(field), []).append(i)
+    return [(field, np.array(members[key], dtype=np.int64)) for key, field in fields.items()]
+
+
+def simulate_batch(
+    params: PendulumParams | Sequence[PendulumParams] | ParamsBatch,
+    initial_states: Sequence[float] | Sequence[Sequence[float]] | np.ndarray,
+    t_end: float,
+    *,
+    method: str = "dop853",
+    dt: float | None = None,
+    rtol: float | None = None,
+    atol: float | None = None,
+    max_steps: int | None = None,
+    output_dt: float | None = None,
+    t_eval: Sequence[float] | np.ndarray | None = None,
+    inertia_model: str | None = None,
+    workers: int | None = None,
+    **options: Any,
+) -> Any:
+    """Integrate many runs of the pendulum from t = 0 to ``t_end``, in parallel.
+
+    Every trajectory is identical to the bit to
+    :func:`~spatial_pendulum.simulation.simulate.simulate` on its parameters and
+    initial state alone, with the same method and options (adaptive methods choose
+    each trajectory's own steps).
+
+    Parameters
+    ----------
+    params : PendulumParams, sequence of PendulumParams or ParamsBatch
+        One parameter set for every trajectory, or one per trajectory
+        (:class:`~spatial_pendulum.model.params.ParamsBatch` checks many at once).
+    initial_states : array_like, shape (4,) or (n, 4)
+        (theta, phi, theta_dot, phi_dot) [rad, rad/s] of every trajectory. One state
+        serves every parameter set and one parameter set every state; otherwise
+        their numbers must match.
+    t_end : float
+        Final time > 0 [s].
+    method, dt, rtol, atol, max_steps, output_dt, t_eval, **options
+        As :func:`~spatial_pendulum.simulation.simulate.simulate` (same defaults,
+        same checks): ``"dop853"`` (rtol, atol 1e-10), ``"rk4"`` and ``"midpoint"``
+        with a fixed step ``dt``; output every ``output_dt`` (default t_end / 1000)
+        or at ``t_eval``, the same times for every trajectory.
+    inertia_model : {"full", "paper"}, optional
+        Run every parameter set under this inertia model (default: each its own).
+    workers : int, optional
+        Threads (default: numba's, all cores).
+
+    Returns
+    -------
+    xarray.Dataset
+        Dimensions (trajectory, time). Data variables: the state components
+        (``theta``, ``phi``, ``theta_dot``, ``phi_dot``), ``energy`` and ``p_theta``
+        on (trajectory, time); ``status``, ``message``, ``nfev``, ``nsteps``,
+        ``nrejected`` and ``t_final`` per trajectory. A failed trajectory keeps its
+        samples up to the failure, NaN after, and says why in ``message``.
+        Coordinates: ``time`` [s], ``trajectory`` (0 .. n-1), every parameter on
+        ``trajectory`` (the :data:`~spatial_pendulum.model.params.BATCH_FIELDS`
+        and ``inertia_model``) and the initial state (``initial_theta``...), with
+        units. Attributes: the CF conventions and the solver settings
+        (``solver_method``...). Memory: n * samples * 6 * 8 bytes.
+
+    Raises
+    ------
+    ParameterError, SolverError
+        Bad input, in one line naming it; a trajectory whose equations are not
+        finite at its initial state (which :func:`simulate` refuses) is refused
+        with its index.
+    """
+    batch = _param_sets(params, inertia_model)
+    y0 = _states(initial_states)
+    n_p, n_y = len(batch), y0.shape[0]
+    if n_p != n_y and n_p != 1 and n_y != 1:
+        raise SolverError(f"initial_states must have one state per parameter set ({n_p}) or "
+                          f"one, got {n_y} (or give one parameter set for all states)")
+    n = max(n_p, n_y)
+    t_end, dt_out, grid = sampling(t_end, output_dt, t_eval)
+    solver = solver_for(method, t_end, dt=dt, rtol=rtol, atol=atol, max_steps=max_steps,
+                        **options)
+    threads = _workers(workers)
+    t_out = np.ascontiguousarray(np.asarray(grid), dtype=np.float64)
+    P = batch.matrix
+    P_full = np.array(np.broadcast_to(P, (n, P.shape[1])), order="C")  # writable: numba
+    Y0 = np.array(np.broadcast_to(y0, (n, _N)), order="C")
+    S = t_out.size
+    Y = np.empty((n, S, _N))
+    info = np.zeros((n, INFO_SIZE), dtype=np.int64)
+    k_out = np.zeros(n, dtype=np.int64)
+    t_run = np.zeros((n, 2))
+    njev: Any = np.zeros(n, dtype=np.int64)
+    evfn = addressed(event_vector(()), RHS_SIGNATURE)
+    rows_all = np.arange(n, dtype=np.int64)
+    import numba
+
+    previous = numba.get_num_threads()
+    if threads is not None:
+        numba.set_num_threads(threads)
+    try:
+        if solver.name == "midpoint":
+            from spatial_pendulum.model import canonical
+
+            stats = np.zeros((n, 3), dtype=np.int64)
+            h = t_end / solver.steps(t_end)
+            _kernels.midpoint_batch(
+                addressed(canonical.rhs, RHS_SIGNATURE), addressed(canonical.jac, JAC_SIGNATURE),
+                addressed(canonical.to_canonical, RHS_SIGNATURE),
+                addressed(canonical.to_state, RHS_SIGNATURE), evfn, rows_all, Y0, P_full, h,
+                solver.steps(t_end), solver.newton_rtol, solver.newton_atol,  # type: ignore[attr-defined]
+                solver.max_iter, t_out, Y, info, stats, k_out, t_run)  # type: ignore[attr-defined]
+            njev = stats[:, 0] * canonical.JAC_RHS_CALLS
+        else:
+            src = batch if n_p == n else _broadcast_batch(batch, n)
+            for field, rows in _groups(src):
+                fa = addressed(field, RHS_SIGNATURE)
+                if solver.name == "rk4":
+                    steps = solver.steps(t_end)
+                    _kernels.rk4_batch(fa, evfn, rows, Y0, P_full, t_end / steps, steps, t_out,
+                                       Y, info, k_out, t_run)
+                else:
+                    _kernels.dop853_batch(fa, evfn, rows, Y0, P_full, t_end, solver.rtol,  # type: ignore[attr-defined]
+                                          solver.atol, solver.max_steps, t_out, Y, info,  # type: ignore[attr-defined]
+                                          k_out, t_run)
+        status = info[:, 0]
+        bad_start = np.flatnonzero(status == _kernels.BAD_START)
+        if bad_start.size:
+            i = int(bad_start[0])
+            model = Model(batch[i if n_p == n else 0])
+            raise SolverError(
+                f"trajectory {i}: the equations of motion are not finite at the initial "
+                f"state y0 = {Y0[i].tolist()!r} (dy/dt = "
+                f"{model.acceleration(Y0[i]).tolist()!r}): rates too large for double "
+                "precision")
+        E = np.empty((n, S))
+        Pt = np.empty((n, S))
+        _kernels.invariants_batch(addressed(energy, SCALAR_SIGNATURE),
+                                  addressed(p_theta, SCALAR_SIGNATURE), rows_all, P_full, Y,
+                                  k_out, E, Pt)
+    finally:
+        if threads is not None:
+            numba.set_num_threads(previous)
+    for r in np.flatnonzero(k_out < S).tolist():
+        Y[r, k_out[r]:] = np.nan
+    return _dataset(batch, n, Y0, t_out, Y, E, Pt, info, njev, k_out, t_run, solver, t_end,
+                    dt_out)
+
+
+def _broadcast_batch(batch: ParamsBatch, n: int) -> ParamsBatch:
+    """One parameter set repeated n times (shares its system)."""
+    return batch[np.zeros(n, dtype=np.int64)]
+
+
+def _message(status: int, t_reached: float, t_fail: float, k: int, t_out: np.ndarray) -> str:
+    """The message :func:`simulate` gives a run that ended so (Plan.message)."""
+    text = MESSAGES[status]
+    if status == 1:  # TERMINATED (no events here; kept for completeness)
+        text += f" at t = {t_reached:.6g} s."
+    elif status < 0:
+        text += f" at t = {t_fail:.6g} s."
+        kind = "last finite sample" if status == NONFINITE else "last sample"
+        last = f"{kind} {t_out[k - 1]:.6g} s" if k else f"no {kind}"
+        text = text.rstrip(".") + f" ({last})."
+    return text
+
+
+def _dataset(batch: ParamsBatch, n: int, Y0: np.ndarray, t_out: np.ndarray, Y: np.ndarray,
+             E: np.ndarray, Pt: np.ndarray, info: np.ndarray, njev: np.ndarray,
+             k_out: np.ndarray, t_run: np.ndarray, solver: Any, t_end: float,
+             dt_out: float | None) -> Any:
+    import xarray as xr
+
+    from spatial_pendulum.simulation.trajectory import UNITS
+
+    dims = ("trajectory", "time")
+    data: dict[str, Any] = {}
+    for j, name in enumerate(STATE_NAMES):
+        data[name] = (dims, Y[:, :, j], cf.variable_attrs(name, UNITS[name]))
+    data["energy"] = (dims, E, cf.variable_attrs("energy", UNITS["energy"]))
+    data["p_theta"] = (dims, Pt, cf.variable_attrs("p_theta", UNITS["p_theta"]))
+    status = info[:, 0].copy()
+    messages = np.array([_message(int(status[i]), float(t_run[i, 0]), float(t_run[i, 1]),
+                                  int(k_out[i]), t_out) if status[i] != OK else MESSAGES[OK]
+                         for i in range(n)], dtype=object)
+    per = {"status": status, "message": messages, "nfev": info[:, 2] + njev,
+           "nsteps": info[:, 1].copy(), "nrejected": info[:, 3].copy(),
+           "t_final": t_run[:, 0].copy()}
+    for name, values in per.items():
+        var_attrs = {"long_name": _LONG_NAMES[name]}
+        if name == "t_final":
+            var_attrs["units"] = "s"
+        data[name] = ("trajectory", values, var_attrs)
+    coords: dict[str, Any] = {
+        "trajectory": ("trajectory", np.arange(n), {"long_name": "index of the run"}),
+        "time": ("time", t_out, cf.variable_attrs("t", UNITS["t"])),
+    }
+    cols = batch.columns
+    pick = (slice(None) if len(batch) == n else np.zeros(n, dtype=np.int64))
+    for name, label in BATCH_FIELDS.items():
+        unit = cf.PARAMETER_UNITS.get(name, cf.PARAMETER_UNITS.get(name[:-2], "1"))
+        coords[name] = ("trajectory", np.array(cols[name][pick]),
+                        {"long_name": label, "units": unit})
+    coords["inertia_model"] = ("trajectory",
+                               np.array(cols["inertia_model"][pick]).astype(str),
+                               {"long_name": "model.inertia"})
+    for j, name in enumerate(STATE_NAMES):
+        coords[f"initial_{name}"] = ("trajectory", Y0[:, j].copy(),
+                                     {"long_name": f"initial {name}",
+                                      "units": _equations.STATE_UNITS[name]})
+    settings: dict[str, Any] = {"method": solver.name, "t_end": t_end, **solver.options()}
+    if dt_out is not None:
+        settings["output_dt"] = dt_out
+    if solver.fixed_step:
+        settings["dt_used"] = t_end / solver.steps(t_end)
+    attrs: dict[str, Any] = {
+        "Conventions": cf.CONVENTIONS, "title": cf.TITLE + " (an ensemble of runs)",
+        "source": f"spatial-pendulum {cf.__version__}", "references": cf.REFERENCES,
+    }
+    for key, value in settings.items():
+        if isinstance(value, int | float | str) and not isinstance(value, bool) \
+                and not (isinstance(value, float) and not math.isfinite(value)):
+            attrs[f"solver_{key}"] = value
+    return xr.Dataset(data, coords=coords, attrs=attrs)
