@@ -15,7 +15,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import xarray as xr
 
+from spatial_pendulum import simulate
 from spatial_pendulum._version import __version__
 from spatial_pendulum.cli.main import main
 from spatial_pendulum.io.config import load_config
@@ -108,15 +110,25 @@ def test_the_same_inputs_written_differently_give_the_same_bytes(tmp_path):
     assert meta_a["input_sha256"] == meta_b["input_sha256"]
 
 
+def _by_name(traj) -> dict[str, np.ndarray]:
+    """The output columns from the Trajectory's attributes, by name: not
+    ``traj.columns()``, which the writers themselves use."""
+    return {"t": traj.t, "theta": traj.theta, "phi": traj.phi, "theta_dot": traj.theta_dot,
+            "phi_dot": traj.phi_dot, "energy": traj.energy, "p_theta": traj.p_theta}
+
+
 def test_csv_round_trips_the_floats_exactly(tmp_path):
     out = simulate_cli(tmp_path, CONFIG)
-    from spatial_pendulum.io.runs import run_config
-
-    traj = run_config(load_config(tmp_path / "run.toml"))
+    cfg = load_config(tmp_path / "run.toml")
+    traj = simulate(cfg.params, cfg.y0, **cfg.simulate_kwargs())
+    header = out.read_text().splitlines()[0].split(",")
     data = np.loadtxt(out, delimiter=",", skiprows=1)
-    columns = traj.columns()
-    for i, name in enumerate(columns):
-        np.testing.assert_array_equal(data[:, i], columns[name])
+    ref = _by_name(traj)
+    assert header == list(ref)
+    for i, name in enumerate(header):
+        np.testing.assert_array_equal(data[:, i], ref[name], err_msg=name)
+    # energy and p_theta differ (tilted axis): a swapped column cannot pass
+    assert np.max(np.abs(ref["energy"] - ref["p_theta"])) > 1.0
 
 
 def _check_metadata(meta: dict, cfg_path: Path) -> None:
@@ -143,10 +155,6 @@ def test_run_json_carries_the_metadata(tmp_path):
 
 
 def test_netcdf_attributes_carry_the_metadata(tmp_path):
-    xr = pytest.importorskip("xarray")
-    pytest.importorskip("h5netcdf")
-    # h5netcdf no longer pulls in h5py; pyproject lists it, an old venv may lack it
-    pytest.importorskip("h5py", reason="--format netcdf needs h5py, not installed")
     out = simulate_cli(tmp_path, CONFIG, "--format", "netcdf", name="run.nc")
     with xr.open_dataset(out, engine="h5netcdf") as ds:
         meta = json.loads(ds.attrs["metadata_json"])
@@ -156,8 +164,10 @@ def test_netcdf_attributes_carry_the_metadata(tmp_path):
         # the same numbers as the CSV of the same inputs, exactly
         csv = simulate_cli(tmp_path / "csv", CONFIG)
         data = np.loadtxt(csv, delimiter=",", skiprows=1)
-        np.testing.assert_array_equal(ds["t"].values, data[:, 0])
-        np.testing.assert_array_equal(ds["phi_dot"].values, data[:, 4])
+        header = csv.read_text().splitlines()[0].split(",")
+        assert header == ["t", *ds.data_vars]
+        for i, name in enumerate(header):
+            np.testing.assert_array_equal(ds[name].values, data[:, i], err_msg=name)
     # the metadata file beside it says the same
     assert json.loads(out.with_name(out.name + ".json").read_text()) == meta
 
