@@ -19,6 +19,7 @@ from spatial_pendulum.viz.accuracy import plot_energy, plot_work_precision
 
 TINY = accuracy.StudySettings(
     rk4_dts=(2e-2, 1e-2), midpoint_dts=(2e-2, 1e-2), dop853_tols=(1e-6, 1e-10),
+    gauss4_dts=(5e-2,), gauss6_dts=(1e-1,), gauss8_dts=(1e-1,),
     scipy_tols=(1e-6, 1e-10), radau_tols=(1e-5,), heyoka_tols=(1e-6, 1e-12), repeats=1,
     long_periods=100, long_steps_per_period=25, long_samples_per_period=64)
 Y0 = (0.2, 0.5, 2.0, 0.3)  # a libration with p_theta != 0
@@ -73,7 +74,7 @@ def test_costs_are_recorded(study):
 
 def test_long_run_energy_midpoint_bounded_rk4_drifts(study):
     runs = {r.integrator: r for r in study.energy_runs}
-    assert set(runs) == {"rk4", "dop853", "midpoint"}
+    assert set(runs) == {"rk4", "dop853", "midpoint", "gauss6"}
     # bounded: the sampled maxima (64 samples a period) of an oscillating error
     # agree to a few per cent between the first and the last tenth
     first, last = runs["midpoint"].growth()

@@ -4,8 +4,9 @@ For one configuration every integrator runs from y0 to t_end at several steps or
 tolerances; its error is measured against the exact state at t_end from
 :mod:`spatial_pendulum.analysis.exact` (reduction to quadratures), and its cost as wall
 time and right-hand-side evaluations. The project's compiled integrators (RK4,
-DOP853, implicit midpoint) run beside SciPy's ``solve_ivp`` (DOP853, Radau,
-LSODA, with the compiled rhs and Jacobian wrapped for Python) and heyoka's Taylor
+DOP853, Vern9, implicit midpoint, Gauss-Legendre of orders 4, 6, 8) run beside
+SciPy's ``solve_ivp`` (DOP853, Radau, LSODA, with the compiled rhs and Jacobian
+wrapped for Python) and heyoka's Taylor
 integrator (built from the same generated equations), in the same process, so
 that their timings compare on the same machine.
 
@@ -19,15 +20,16 @@ Wall time: the least of repeated runs (repeated until 0.1 s is spent, at most
 ``repeats`` times), after a warm-up run, so that compilation (numba, heyoka's
 LLVM) is excluded; heyoka's construction time is recorded separately.
 
-Right-hand-side evaluations: for the midpoint rule, evaluations of the canonical
-field (each one rhs and one jac call of the generated equations, those in its
+Right-hand-side evaluations: for the midpoint rule and the Gauss methods,
+evaluations of the canonical field (each one rhs and one jac call of the
+generated equations, those in its
 finite-difference Newton matrices included); heyoka's Taylor method evaluates
 no right-hand side (it computes Taylor coefficients): it appears in the wall-time
 panel only.
 
-A second study integrates 10^3 periods with RK4, DOP853 and the midpoint rule
-and records |E(t) - E(0)|: the symplectic method's error stays bounded, the
-others drift.
+A second study integrates 10^3 periods with RK4, DOP853, the midpoint rule and
+Gauss6 and records |E(t) - E(0)|: the symplectic methods' errors stay bounded,
+the others drift.
 
 This module computes only: the figures are in :mod:`spatial_pendulum.viz.accuracy`,
 the files (``accuracy.json``, ``work_precision.csv``, the PNGs) are written by
@@ -63,6 +65,9 @@ class StudySettings:
 
     rk4_dts: tuple[float, ...] = (2e-2, 1e-2, 5e-3, 2e-3, 1e-3, 5e-4, 2e-4)
     midpoint_dts: tuple[float, ...] = (2e-2, 1e-2, 5e-3, 2e-3, 1e-3, 5e-4, 2e-4, 1e-4)
+    gauss4_dts: tuple[float, ...] = (1e-1, 5e-2, 2e-2, 1e-2, 5e-3, 2e-3, 1e-3)
+    gauss6_dts: tuple[float, ...] = (2e-1, 1e-1, 5e-2, 2e-2, 1e-2, 5e-3, 2e-3)
+    gauss8_dts: tuple[float, ...] = (2e-1, 1e-1, 5e-2, 2e-2, 1e-2, 5e-3)
     dop853_tols: tuple[float, ...] = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11,
                                       1e-12, 1e-13)
     vern9_tols: tuple[float, ...] = (1e-6, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12, 1e-13, 1e-14,
@@ -264,6 +269,9 @@ def work_precision(system: Model | PendulumParams, y0: Sequence[float] | np.ndar
     ours("dop853", settings.dop853_tols)
     ours("vern9", settings.vern9_tols)
     ours("midpoint", settings.midpoint_dts)
+    ours("gauss4", settings.gauss4_dts)
+    ours("gauss6", settings.gauss6_dts)
+    ours("gauss8", settings.gauss8_dts)
     points += _scipy_points(model, y0a, t_end, ref, omega, settings, say)
     points += _heyoka_points(model.params, y0a, t_end, ref, omega, settings, say)
     energy_runs = long_run_energy(model, y0a, o, settings=settings, progress=say)
@@ -349,8 +357,9 @@ def long_run_energy(system: Model | PendulumParams, y0: Sequence[float] | np.nda
                     *, settings: StudySettings = DEFAULT_SETTINGS,
                     progress: Callable[[str], None] | None = None) -> tuple[EnergyRun, ...]:
     """|E(t) - E(0)| over ``settings.long_periods`` periods for RK4 and the midpoint
-    rule (step T / long_steps_per_period) and DOP853 (rtol = atol =
-    long_dop853_rtol)."""
+    rule (step T / long_steps_per_period), DOP853 (rtol = atol =
+    long_dop853_rtol) and Gauss6 (step T / long_samples_per_period: every sample
+    on a step end, where its value is the step's, not the cubic interpolant's)."""
     from spatial_pendulum.simulation.simulate import simulate
 
     model = system if isinstance(system, Model) else Model(system)
@@ -368,6 +377,7 @@ def long_run_energy(system: Model | PendulumParams, y0: Sequence[float] | np.nda
         ("dop853", {"rtol": settings.long_dop853_rtol, "atol": settings.long_dop853_rtol},
          f"tol={settings.long_dop853_rtol:g}"),
         ("midpoint", {"dt": dt}, f"dt=T/{settings.long_steps_per_period}"),
+        ("gauss6", {"dt": out_dt}, f"dt=T/{settings.long_samples_per_period}"),
     )
     for method, kw, setting in cases:
         say(f"long run: {method}, {settings.long_periods} periods")

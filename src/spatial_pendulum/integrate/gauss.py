@@ -16,9 +16,10 @@ midpoint`), whose structure this kernel follows: for the pendulum, ``F`` must be
 the field in canonical coordinates, :func:`spatial_pendulum.model.canonical.rhs`.
 
 Iteration. The s n equations are solved by a simplified Newton iteration with the
-matrix W = I - h A (x) J (the Kronecker product, J = ``jac`` at the step's start),
-factorised once and kept from step to step while the iteration contracts by
-:data:`~spatial_pendulum.integrate.midpoint.REFRESH_RATIO` or better per iteration
+matrix W = I - h A (x) J (the Kronecker product; J = ``jac`` at the middle of the
+step, x_n + sum_i b_i Z_i, which halves the variation of the Jacobian across the
+stages that limits the contraction to O(h^2)), factorised once and kept from step
+to step while the iteration contracts by :data:`REFRESH_RATIO` or better per iteration
 (otherwise refreshed, at most once per step), as in the midpoint kernel. The
 starting guess extrapolates the previous step's collocation polynomial,
 Z_i = sum_j PREDICT[i, j] Z_j^prev ([1]_ Sec. VIII.6.1; error O(h^{s+1})). The
@@ -69,7 +70,6 @@ from spatial_pendulum.integrate._common import (
 )
 from spatial_pendulum.integrate.midpoint import (
     _STALL_RATIO,
-    REFRESH_RATIO,
     STALL_FACTOR,
     _hermite,
     _lu_factor,
@@ -90,6 +90,9 @@ from spatial_pendulum.integrate.signatures import (
 NEWTON_RTOL = 1e-14
 NEWTON_ATOL = 1e-14
 MAX_ITER = 50
+#: The Newton matrix is kept while the residual falls by this factor or more per
+#: iteration, and refreshed otherwise (measured in benchmarks/symplectic.py).
+REFRESH_RATIO = 0.01
 
 _f8_1d = types.float64[::1]
 _f8_2d = types.float64[:, ::1]
@@ -98,11 +101,17 @@ _i8_2d = types.int64[:, ::1]
 
 
 @nb.njit(cache=True)
-def _newton_matrix(jac, t, x, p, h, A, J, W, piv, stats):
-    """W = LU(I - h A (x) J), J = jac(t, x); False if singular or non-finite."""
+def _newton_matrix(jac, t, x, Z, p, h, A, b, J, Y, W, piv, stats):
+    """W = LU(I - h A (x) J), J = jac at the middle of the step, (t + h/2,
+    x + sum_i b_i Z_i); False if singular or non-finite."""
     n = x.size
     s = A.shape[0]
-    jac(t, x, p, J)
+    for a in range(n):
+        acc = 0.0
+        for i in range(s):
+            acc += b[i] * Z[i, a]
+        Y[a] = x[a] + acc
+    jac(t + 0.5 * h, Y, p, J)
     stats[0] += 1
     for i in range(s):
         for j in range(s):
@@ -209,7 +218,7 @@ def gauss_chunk(rhs, jac, out_map, evfn, x, Z, comp, W, piv, p, A, b, c, P, t0, 
             return k
         fresh = False
         if stats[2] == 0:
-            if not _newton_matrix(jac, t, x, p, h, A, J, W, piv, stats):
+            if not _newton_matrix(jac, t, x, Z, p, h, A, b, J, Y, W, piv, stats):
                 info[0] = SINGULAR if all_finite(W.ravel()) else NONFINITE
                 tstate[0] = t
                 return k
@@ -256,8 +265,8 @@ def gauss_chunk(rhs, jac, out_map, evfn, x, Z, comp, W, piv, p, A, b, c, P, t0, 
                 converged = True
                 break
             if worst > REFRESH_RATIO * last and not fresh:
-                # slow contraction with a kept matrix: refresh it at the step's start
-                if not _newton_matrix(jac, t, x, p, h, A, J, W, piv, stats):
+                # slow contraction with a kept matrix: refresh it
+                if not _newton_matrix(jac, t, x, Z, p, h, A, b, J, Y, W, piv, stats):
                     info[0] = SINGULAR if all_finite(W.ravel()) else NONFINITE
                     stats[1] += it
                     tstate[0] = t
