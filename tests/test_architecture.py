@@ -91,7 +91,7 @@ def test_integrate_imports_nothing_of_the_pendulum():
                 # the generator of its committed stage sums shares the generators'
                 # command line (a development tool that knows no pendulum)
                 ok = target.startswith("spatial_pendulum.integrate") or (
-                    name.endswith("dop853_codegen")
+                    name.endswith(("dop853_codegen", "verner_codegen"))
                     and target == "spatial_pendulum._generated_files")
                 assert ok, f"{name} imports {target}"
             else:

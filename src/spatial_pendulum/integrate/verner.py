@@ -40,7 +40,7 @@ from spatial_pendulum.integrate._common import (
     record_events,
     write_sample,
 )
-from spatial_pendulum.integrate.dop853 import MIN_STEP_REL, dop853_initial_step
+from spatial_pendulum.integrate.dop853 import MIN_STEP_REL
 from spatial_pendulum.integrate.signatures import (
     BAD_SIZE,
     BUFFER_FULL,
@@ -66,6 +66,46 @@ VERN9_ORDER = 9
 DENSE_ROWS = _T.INTERPOLANT_DEGREE + 2
 
 
+@nb.njit(cache=True)
+def _rms_scaled(v, y, rtol, atol):
+    s = 0.0
+    for j in range(v.size):
+        sc = atol + abs(y[j]) * rtol
+        s += (v[j] / sc) ** 2
+    return math.sqrt(s / v.size)
+
+
+@nb.njit(inline="always")
+def _initial_step(rhs, t0, y0, f0, p, t_bound, rtol, atol):
+    """Initial step size by Hairer, Norsett & Wanner (1993), Sec. II.4, as DOP853's
+    (``dop853.dop853_initial_step``) with the exponent of an error of order 9; here as
+    an inlined body, so that kernels compiled with ``rhs`` inlined can use it."""
+    n = y0.size
+    interval = abs(t_bound - t0)
+    if interval == 0.0:
+        return 0.0
+    d0 = _rms_scaled(y0, y0, rtol, atol)
+    d1 = _rms_scaled(f0, y0, rtol, atol)
+    h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
+    h0 = min(h0, interval)
+    if not h0 > 0.0:  # |f0| overflowed the scaled norm: start tiny, let control grow h
+        return 1e-12 * interval
+    y1 = np.empty(n)
+    for j in range(n):
+        y1[j] = y0[j] + h0 * f0[j]
+    f1 = np.empty(n)
+    rhs(t0 + h0, y1, p, f1)
+    diff = np.empty(n)
+    for j in range(n):
+        diff[j] = f1[j] - f0[j]
+    d2 = _rms_scaled(diff, y0, rtol, atol) / h0
+    if d1 <= 1e-15 and d2 <= 1e-15:
+        h1 = max(1e-6, h0 * 1e-3)
+    else:
+        h1 = (0.01 / max(d1, d2)) ** (1.0 / VERN9_ORDER)
+    return min(100.0 * h0, h1, interval)
+
+
 @nb.njit(inline="always")
 def _vern9_steps(n, rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_out, y_out, k,
                  info, tstate, g_prev, flags, ev_t, ev_y, ev_i, F, dstate):
@@ -80,7 +120,7 @@ def _vern9_steps(n, rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_ou
             tstate[1] = k
             return h
     if h <= 0.0 and t < t_end:
-        h = dop853_initial_step(rhs, t, y, f, p, t_end, rtol, atol)
+        h = _initial_step(rhs, t, y, f, p, t_end, rtol, atol)
         info[2] += 1
     K = np.empty((_NS_EXTENDED, n))
     y_new = np.empty(n)
@@ -731,13 +771,6 @@ def _vern9_steps(n, rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_ou
     return h
 
 
-@nb.njit(
-    types.float64(RHS_TYPE, RHS_TYPE, _f8_1d, _f8_1d, _f8_1d, types.float64, types.float64,
-                  types.float64, types.float64, types.float64, types.int64, _f8_1d, _f8_2d,
-                  types.int64, _i8_1d, _f8_1d, _f8_1d, _i8_2d, _f8_1d, _f8_2d, _i8_1d, _f8_2d,
-                  _f8_1d),
-    cache=True,
-)
 def vern9_chunk(rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_out, y_out, k, info,
                 tstate, g_prev, flags, ev_t, ev_y, ev_i, dense, dstate):
     """At most ``max_steps`` accepted Vern9 steps from ``t`` towards ``t_end``.
@@ -759,3 +792,18 @@ def vern9_chunk(rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_out, y
                             ev_y, ev_i, dense, dstate)
     return _vern9_steps(n, rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_out,
                         y_out, k, info, tstate, g_prev, flags, ev_t, ev_y, ev_i, dense, dstate)
+
+
+#: The same kernel as an ``inline="always"`` body, for entry points compiled per
+#: right-hand side (``rhs`` a numba dispatcher, inlined: ``integrate.inlined``): the
+#: same bits as :func:`vern9_chunk`.
+vern9_chunk_inline = nb.njit(inline="always")(vern9_chunk)
+#: The kernel of every system: ``rhs`` and ``evfn`` passed by address
+#: (``numba.types.FunctionType``), compiled once and cached.
+vern9_chunk = nb.njit(
+    types.float64(RHS_TYPE, RHS_TYPE, _f8_1d, _f8_1d, _f8_1d, types.float64, types.float64,
+                  types.float64, types.float64, types.float64, types.int64, _f8_1d, _f8_2d,
+                  types.int64, _i8_1d, _f8_1d, _f8_1d, _i8_2d, _f8_1d, _f8_2d, _i8_1d, _f8_2d,
+                  _f8_1d),
+    cache=True,
+)(vern9_chunk)
