@@ -24,7 +24,10 @@ _TINY = sys.float_info.min
 _mass_matrix = nb.njit(cache=True, error_model="numpy")(_eq.mass_matrix)
 
 
-@nb.njit(cache=True, error_model="numpy")
+_BLOCK = 64
+
+
+@nb.njit(cache=True, error_model="numpy", parallel=True)
 def check_rows(P, rows, rtol, code, det_out, phi_out):
     """For every row i of ``rows``: ``code[i]`` and the det M and phi that it names.
 
@@ -32,44 +35,52 @@ def check_rows(P, rows, rtol, code, det_out, phi_out):
     above ``rtol``; ``det_out`` the determinant there), NONFINITE (2: an entry or
     det M is not finite at ``phi_out``, the first such point) or UNDERFLOW (3: the
     smallest det M, at ``phi_out``, is below the smallest normal float). The order of
-    the tests is that of ``PendulumParams._check_mass_matrix``.
+    the tests is that of ``PendulumParams._check_mass_matrix``. Rows in blocks, the
+    points of phi outermost in a block (cos(phi) computed once per block and point).
     """
-    for r in range(rows.size):
-        i = rows[r]
-        p = P[i]
-        worst_rel = math.inf
-        worst_phi = 0.0
-        worst_det = 0.0
-        small_det = math.inf
-        small_phi = 0.0
-        c_i = OK
+    n_blocks = (rows.size + _BLOCK - 1) // _BLOCK
+    for blk in nb.prange(n_blocks):
+        r0 = blk * _BLOCK
+        m = min(_BLOCK, rows.size - r0)
+        worst_rel = np.full(m, math.inf)
+        worst_phi = np.zeros(m)
+        worst_det = np.zeros(m)
+        small_det = np.full(m, math.inf)
+        small_phi = np.zeros(m)
+        c_b = np.zeros(m, dtype=np.int64)
         for k in range(_POINTS):
             phi = 2 * math.pi * k / _POINTS
-            a, b, c = _mass_matrix(phi, p)
-            det = a * c - b * b
-            if not (math.isfinite(a) and math.isfinite(c) and math.isfinite(det)):
-                c_i = NONFINITE
-                det_out[i] = math.inf
-                phi_out[i] = phi
-                break
-            rel = 1.0 - (b / a) * (b / c) if a > 0 and c > 0 else -math.inf
-            if rel < worst_rel:
-                worst_rel = rel
-                worst_phi = phi
-                worst_det = det
-            if det < small_det:
-                small_det = det
-                small_phi = phi
-        if c_i == OK:
-            if not worst_rel > rtol:
-                c_i = SINGULAR
-                det_out[i] = worst_det
-                phi_out[i] = worst_phi
-            elif small_det < _TINY:
-                c_i = UNDERFLOW
-                det_out[i] = small_det
-                phi_out[i] = small_phi
-        code[i] = c_i
+            for b in range(m):
+                if c_b[b] != OK:
+                    continue
+                a, bb, c = _mass_matrix(phi, P[rows[r0 + b]])
+                det = a * c - bb * bb
+                if not (math.isfinite(a) and math.isfinite(c) and math.isfinite(det)):
+                    c_b[b] = NONFINITE
+                    worst_det[b] = math.inf
+                    worst_phi[b] = phi
+                    continue
+                rel = 1.0 - (bb / a) * (bb / c) if a > 0 and c > 0 else -math.inf
+                if rel < worst_rel[b]:
+                    worst_rel[b] = rel
+                    worst_phi[b] = phi
+                    worst_det[b] = det
+                if det < small_det[b]:
+                    small_det[b] = det
+                    small_phi[b] = phi
+        for b in range(m):
+            i = rows[r0 + b]
+            c_i = c_b[b]
+            det_out[i] = worst_det[b]
+            phi_out[i] = worst_phi[b]
+            if c_i == OK:
+                if not worst_rel[b] > rtol:
+                    c_i = SINGULAR
+                elif small_det[b] < _TINY:
+                    c_i = UNDERFLOW
+                    det_out[i] = small_det[b]
+                    phi_out[i] = small_phi[b]
+            code[i] = c_i
 
 
 def first_bad(P: np.ndarray, rows: np.ndarray) -> tuple[int, int, float, float]:

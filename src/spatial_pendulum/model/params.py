@@ -628,7 +628,7 @@ class ParamsBatch:
             cols[name] = col
         models = self._models(inertia_model)
         n = self._length(cols, models)
-        self._n = n
+        object.__setattr__(self, "_n", n)
         full = {name: (np.broadcast_to(c.values, (n,)) if len(c) == 1 else c.values)
                 for name, c in cols.items()}
         bad_model = np.flatnonzero((models != "full") & (models != "paper"))
@@ -639,22 +639,28 @@ class ParamsBatch:
         bad = self._value_mask(full, rigid)
         first_value = int(np.argmax(bad)) if bad.any() else n
         first = min(first, first_value)
-        if first < n:
-            self._refuse(first, cols, models)
-        matrix = self._vector_matrix(full, models)
+        # det M on the sets before the first with a bad value (the first bad set is
+        # the first that PendulumParams, set by set, would refuse)
+        head = {name: a[:first] for name, a in full.items()}
+        matrix = self._vector_matrix(head, models if models.size == 1 else models[:first])
         from spatial_pendulum.model import _params_check
 
-        i, code, det, phi = _params_check.first_bad(matrix, np.arange(n))
+        i, code, det, phi = _params_check.first_bad(matrix, np.arange(first))
         if i >= 0:
             message = (singular_message(det, phi) if code == _params_check.SINGULAR
                        else out_of_range_message(det, phi))
             raise ParameterError(self._where(i, n) + message)
-        self._matrix = _read_only(matrix)
+        if first < n:
+            self._refuse(first, cols, models)
+        object.__setattr__(self, "_matrix", _read_only(matrix))
         columns: dict[str, np.ndarray] = {
             name: _read_only(np.array(full[name], dtype=np.float64)) for name in BATCH_FIELDS}
         columns["inertia_model"] = _read_only(np.array(np.broadcast_to(models, (n,)),
                                                         dtype=object))
-        self._columns = MappingProxyType(columns)
+        object.__setattr__(self, "_columns", MappingProxyType(columns))
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        raise AttributeError(f"a ParamsBatch is immutable: cannot set {name!r}")
 
     # ----------------------------------------------------------------- checks
     @staticmethod
@@ -780,9 +786,9 @@ class ParamsBatch:
     @classmethod
     def _trusted(cls, columns: Mapping[str, np.ndarray], matrix: np.ndarray) -> ParamsBatch:
         self = object.__new__(cls)
-        self._n = int(matrix.shape[0])
-        self._matrix = _read_only(np.ascontiguousarray(matrix))
-        self._columns = MappingProxyType(dict(columns))
+        object.__setattr__(self, "_n", int(matrix.shape[0]))
+        object.__setattr__(self, "_matrix", _read_only(np.ascontiguousarray(matrix)))
+        object.__setattr__(self, "_columns", MappingProxyType(dict(columns)))
         return self
 
     @classmethod
