@@ -614,6 +614,9 @@ class ParamsBatch:
     """
 
     __slots__ = ("_columns", "_matrix", "_n")
+    _columns: Mapping[str, np.ndarray]
+    _matrix: np.ndarray
+    _n: int
 
     def __init__(self, *, body1_mass: Any, body1_length: Any, body1_com: Any,
                  body1_inertia_z: Any, body2_mass: Any, body2_length: Any, body2_com: Any,
