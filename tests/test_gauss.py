@@ -254,7 +254,7 @@ def test_quadratic_invariants_of_the_rigid_body_to_rounding():
     """Euler's free rigid body has two quadratic invariants, |m|^2 and
     sum m_i^2 / I_i; Gauss methods conserve both exactly (Hairer, Lubich & Wanner
     IV.2), so only rounding is left: 1e4 steps of compensated updates, ~sqrt(n) *
-    a few eps relative ~ 1e-14 (bound 2e-13 relative, measured 1e-15 .. 4e-14)."""
+    a few eps relative ~ 1e-14 (bound 2e-13 relative, measured 4e-16 .. 1.9e-14)."""
     inertia = np.array([2.0, 1.0, 2.0 / 3.0])
     m0 = np.array([math.cos(1.1), 0.0, math.sin(1.1)])
     system = I.System(rigid_body, 3, inertia, jac=rigid_body_jac)
@@ -276,7 +276,7 @@ def test_energy_error_bounded_over_a_million_steps():
     1.6e4 periods of a libration at amplitude ~1.5 rad): the energy error is
     O(h^4) and bounded (backward error analysis), no drift: the largest error over
     the last tenth of the run is within 10 % of that over the first tenth (measured
-    equal to 3 digits), and both stay below 1e-5 (measured 3.3e-6)."""
+    equal to 5 digits), and both stay below 1e-6 (measured 1.28e-7)."""
     h, n = 0.1, 10**6
     x0 = [1.5, 0.0]
     grid = h * np.arange(0, n + 1, 100)  # samples on step ends
@@ -288,7 +288,7 @@ def test_energy_error_bounded_over_a_million_steps():
     err = np.abs(H - H[0])
     tenth = err.size // 10
     first, last = err[:tenth].max(), err[-tenth:].max()
-    assert last <= 1.1 * first and first <= 1e-5
+    assert last <= 1.1 * first and first <= 1e-6
     assert first > 1e-9  # the O(h^4) oscillation is there, far above rounding
 
 
@@ -296,9 +296,9 @@ def test_energy_error_bounded_over_a_million_steps():
 def test_pendulum_energy_bounded_over_a_long_run():
     """The spatial pendulum (two rods, p_theta != 0) with gauss6 at dt = 0.05 for
     5e4 s (1e6 steps, some 2e4 periods), samples on step ends: the energy error
-    stays bounded (last tenth within 20 % of the first: measured 1.00) and small
-    (below 1e-6 J: measured 1.3e-7 J); p_theta is a quadratic invariant in (q, p)
-    and conserved to rounding over the run (measured 3e-13, bound 2e-12)."""
+    stays bounded (last tenth within 20 % of the first: measured 4.1495e-8 and
+    4.1486e-8 J) and small (below 1e-6 J); p_theta is a quadratic invariant in
+    (q, p) and conserved to rounding over the run (measured 4.7e-14, bound 1e-12)."""
     t_end = 5e4
     run = simulate(_rods(), PEND_Y0, t_end, method="gauss6", dt=0.05, output_dt=5.0)
     assert run.success and run.nsteps == 10**6
@@ -306,7 +306,7 @@ def test_pendulum_energy_bounded_over_a_long_run():
     tenth = err.size // 10
     first, last = err[1:tenth].max(), err[-tenth:].max()
     assert last <= 1.2 * first and first <= 1e-6
-    assert np.abs(run.p_theta - run.p_theta[0]).max() <= 2e-12
+    assert np.abs(run.p_theta - run.p_theta[0]).max() <= 1e-12
 
 
 def test_step_map_is_symplectic_on_the_pendulum(asym_params):
