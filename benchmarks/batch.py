@@ -858,28 +858,30 @@ def table(res: dict[str, Any]) -> str:
         "simulate_batch_per_params@2": "`simulate_batch`, parameters per trajectory, "
                                        "2 threads",
     }
-    rows = ["| case | M traj-steps/s (wall, best) | / C baseline | CPU ns per traj-step |",
-            "|---|---|---|---|"]
+    cpu_ns = rk4["cpu_ns_per_traj_step"]
+    rows = ["| case | M traj-steps/s (wall, best) | / C (wall) | CPU ns per traj-step (best) "
+            "| / C (CPU) |", "|---|---|---|---|---|"]
     for key, label in labels.items():
         if key in rate:
             rows.append(f"| {label} | {rate[key] / 1e6:.1f} | {ratio[key]:.3f} | "
-                        f"{rk4['cpu_ns_per_traj_step'][key]:.1f} |")
+                        f"{cpu_ns[key]:.1f} | {cpu_ns['c@2'] / cpu_ns[key]:.3f} |")
     for name, label in (("numpy", "numpy vectorised across the ensemble (1 thread)"),
                         ("jax", "JAX vmap + jit, CPU")):
         u = users.get(name, {})
         if "rate" in u:
+            ns = min(u["cpu_s"]["all"]) / (rk4["n_traj"] * u["steps"]) * 1e9
             rows.append(f"| {label}, {u['steps']} steps | {u['rate'] / 1e6:.2f} | "
-                        f"{u['ratio_to_c']:.3f} | "
-                        f"{min(u['cpu_s']['all']) / (rk4['n_traj'] * u['steps']) * 1e9:.1f} |")
+                        f"{u['ratio_to_c']:.3f} | {ns:.1f} | {cpu_ns['c@2'] / ns:.3f} |")
         else:
-            rows.append(f"| {label} | {u.get('status', 'n/a')} | | |")
+            rows.append(f"| {label} | {u.get('status', 'n/a')} | | | |")
     lines = ["\n".join(rows), ""]
     lines.append(f"scaling 1 -> 2 threads: C {rk4['scaling_c']:.2f}x"
                  + (f", simulate_batch {rk4['scaling']:.2f}x (target >= 1.8x)"
                     if rk4.get("scaling") else ""))
     if rk4.get("ratio") is not None:
-        lines.append(f"simulate_batch / C: {rk4['ratio']:.3f} (target >= 0.5); "
-                     f"per-trajectory parameters {rk4['ratio_per_params']:.3f}")
+        lines.append(f"simulate_batch / C: {rk4['ratio']:.3f} wall, {rk4['ratio_cpu']:.3f} "
+                     f"CPU (target >= 0.5); per-trajectory parameters "
+                     f"{rk4['ratio_per_params']:.3f} wall")
     ch = rk4["checks"]
     lines.append(f"C vs simulate (final states, max rel. diff): "
                  f"{ch['c_vs_simulate_max_rel_diff']:.2e} shared, "
