@@ -70,11 +70,6 @@ def _rms_scaled(v, y, rtol, atol):
     return math.sqrt(s / v.size)
 
 
-@nb.njit(
-    types.float64(RHS_TYPE, types.float64, _f8_1d, _f8_1d, _f8_1d, types.float64,
-                  types.float64, types.float64),
-    cache=True,
-)
 def dop853_initial_step(rhs, t0, y0, f0, p, t_bound, rtol, atol):
     """Initial step size by Hairer, Norsett & Wanner (1993), Sec. II.4 (as in SciPy)."""
     n = y0.size
@@ -103,6 +98,14 @@ def dop853_initial_step(rhs, t0, y0, f0, p, t_bound, rtol, atol):
     return min(100.0 * h0, h1, interval)
 
 
+_initial_step_inline = nb.njit(inline="always")(dop853_initial_step)
+dop853_initial_step = nb.njit(
+    types.float64(RHS_TYPE, types.float64, _f8_1d, _f8_1d, _f8_1d, types.float64,
+                  types.float64, types.float64),
+    cache=True,
+)(dop853_initial_step)
+
+
 @nb.njit(inline="always")
 def _dop853_steps(n, rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_out, y_out, k,
                   info, tstate, g_prev, flags, ev_t, ev_y, ev_i, F, dstate):
@@ -117,7 +120,7 @@ def _dop853_steps(n, rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_o
             tstate[1] = k
             return h
     if h <= 0.0 and t < t_end:
-        h = dop853_initial_step(rhs, t, y, f, p, t_end, rtol, atol)
+        h = _initial_step_inline(rhs, t, y, f, p, t_end, rtol, atol)
         info[2] += 1
     K = np.empty((_NS_EXTENDED, n))
     y_new = np.empty(n)
@@ -471,13 +474,6 @@ def _dop853_steps(n, rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_o
     return h
 
 
-@nb.njit(
-    types.float64(RHS_TYPE, RHS_TYPE, _f8_1d, _f8_1d, _f8_1d, types.float64, types.float64,
-                  types.float64, types.float64, types.float64, types.int64, _f8_1d, _f8_2d,
-                  types.int64, _i8_1d, _f8_1d, _f8_1d, _i8_2d, _f8_1d, _f8_2d, _i8_1d, _f8_2d,
-                  _f8_1d),
-    cache=True,
-)
 def dop853_chunk(rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_out, y_out, k, info,
                  tstate, g_prev, flags, ev_t, ev_y, ev_i, dense, dstate):
     """At most ``max_steps`` accepted DOP853 steps from ``t`` towards ``t_end``.
@@ -506,3 +502,19 @@ def dop853_chunk(rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_out, 
                              ev_y, ev_i, dense, dstate)
     return _dop853_steps(n, rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_out,
                          y_out, k, info, tstate, g_prev, flags, ev_t, ev_y, ev_i, dense, dstate)
+
+
+#: The same kernel as an ``inline="always"`` body, for entry points compiled per
+#: right-hand side (``rhs`` a numba dispatcher, inlined): the same bits as
+#: :func:`dop853_chunk`. See ``spatial_pendulum.model.kernels``.
+dop853_chunk_inline = nb.njit(inline="always")(dop853_chunk)
+#: The kernel of every system: ``rhs`` and ``evfn`` passed by address
+#: (``numba.types.FunctionType``), compiled once and cached (under the name
+#: ``dop853_chunk`` that ``_cache.KERNELS`` looks for).
+dop853_chunk = nb.njit(
+    types.float64(RHS_TYPE, RHS_TYPE, _f8_1d, _f8_1d, _f8_1d, types.float64, types.float64,
+                  types.float64, types.float64, types.float64, types.int64, _f8_1d, _f8_2d,
+                  types.int64, _i8_1d, _f8_1d, _f8_1d, _i8_2d, _f8_1d, _f8_2d, _i8_1d, _f8_2d,
+                  _f8_1d),
+    cache=True,
+)(dop853_chunk)

@@ -30,6 +30,7 @@ from spatial_pendulum.integrate import verner as _vern
 from spatial_pendulum.integrate._common import all_finite, check_times
 from spatial_pendulum.integrate.errors import SolverError
 from spatial_pendulum.integrate.events import Event, EventRecord
+from spatial_pendulum.integrate.inlined import inlined_for
 from spatial_pendulum.integrate.signatures import (
     BAD_SIZE,
     BUFFER_FULL,
@@ -97,6 +98,16 @@ def _state(name: str, y0: Any, n: int) -> np.ndarray:
         shown = y.tolist() if isinstance(y0, np.ndarray) else y0
         raise SolverError(f"all components of {name} must be finite, got {shown!r}")
     return np.ascontiguousarray(y)
+
+
+def _without_field(kernel: Any) -> Any:
+    """Return ``kernel`` (its field inlined) called as the general kernels are.
+
+    The field comes first, and is ignored.
+    """
+    def call(_field: Any, *args: Any) -> Any:
+        return kernel(*args)
+    return call
 
 
 def check_saveat(saveat: Any, t0: float, t_end: float, name: str = "saveat") -> Any:
@@ -207,6 +218,13 @@ class Integrator:
         self._x = _state("y0", y0, n)
         self._p = np.array(system.p)  # writable: numba refuses read-only arrays
         self._field = system.field_address()
+        # the kernels compiled with this field inlined, where its library registered
+        # them (integrate.inlined: the same arguments less the field, the same bits)
+        self._rk4_kernel, self._dop853_kernel = _rk4.rk4_chunk, _dop.dop853_chunk
+        inlined = inlined_for(system.field)
+        if inlined is not None:
+            self._rk4_kernel = _without_field(inlined.rk4)
+            self._dop853_kernel = _without_field(inlined.dop853)
         self._map = (addressed(output_map, RHS_SIGNATURE) if output_map is not None
                      else addressed(_mp.identity_map, RHS_SIGNATURE))
         self._mapped = output_map is not None
@@ -397,7 +415,7 @@ class Integrator:
         s = self.solver
         if isinstance(s, RK4):
             i = int(info[1])
-            self._k = _rk4.rk4_chunk(self._field, self._evfn, self._x, self._f, self._p,
+            self._k = self._rk4_kernel(self._field, self._evfn, self._x, self._f, self._p,
                                      self.t0, self._h, i, i, self._window(), self._y_out,
                                      self._k, info, self._g, self._flags, self._ev_t,
                                      self._ev_y, self._ev_i, self._tstate.copy(), self._dense,
@@ -423,7 +441,7 @@ class Integrator:
         else:
             assert isinstance(s, DOP853 | Vern9)
             tstate = self._tstate.copy()
-            chunk = _dop.dop853_chunk if isinstance(s, DOP853) else _vern.vern9_chunk
+            chunk = self._dop853_kernel if isinstance(s, DOP853) else _vern.vern9_chunk
             chunk(self._field, self._evfn, self._x, self._f, self._p, self.t,
                               self._h_next, self.t, s.rtol, s.atol, 0, self._window(),
                               self._y_out, self._k, info, tstate, self._g, self._flags,
@@ -457,7 +475,7 @@ class Integrator:
                                           self._g, self._flags, self._ev_t, self._ev_y,
                                           self._ev_i, self._tstate, self._dense, self._dstate)
             elif isinstance(s, RK4):
-                self._k = _rk4.rk4_chunk(self._field, self._evfn, self._x, self._f, self._p,
+                self._k = self._rk4_kernel(self._field, self._evfn, self._x, self._f, self._p,
                                          self.t0, self._h, i0, i1, self._window(), self._y_out,
                                          self._k, info, self._g, self._flags, self._ev_t,
                                          self._ev_y, self._ev_i, self._tstate, self._dense,
@@ -482,7 +500,7 @@ class Integrator:
                 self.t_fail = self.t0 + (int(info[1]) + 1) * self._h
             return
         assert isinstance(s, DOP853 | Vern9)
-        chunk = _dop.dop853_chunk if isinstance(s, DOP853) else _vern.vern9_chunk
+        chunk = self._dop853_kernel if isinstance(s, DOP853) else _vern.vern9_chunk
         remaining = s.max_steps - int(info[1])
         if remaining <= 0:
             info[0] = MAX_STEPS

@@ -140,12 +140,6 @@ def _rk4_steps(n, rhs, evfn, y, f, p, t0, h, i_start, i_stop, t_out, y_out, k, i
     return k
 
 
-@nb.njit(
-    types.int64(RHS_TYPE, RHS_TYPE, _f8_1d, _f8_1d, _f8_1d, types.float64, types.float64,
-                types.int64, types.int64, _f8_1d, _f8_2d, types.int64, _i8_1d, _f8_1d, _i8_2d,
-                _f8_1d, _f8_2d, _i8_1d, _f8_1d, _f8_2d, _f8_1d),
-    cache=True,
-)
 def rk4_chunk(rhs, evfn, y, f, p, t0, h, i_start, i_stop, t_out, y_out, k, info, g_prev, flags,
               ev_t, ev_y, ev_i, tstate, dense, dstate):
     """Classical RK4 steps ``i_start .. i_stop-1`` of size ``h`` from ``t0``.
@@ -172,3 +166,21 @@ def rk4_chunk(rhs, evfn, y, f, p, t0, h, i_start, i_stop, t_out, y_out, k, info,
                           y_out, k, info, g_prev, flags, ev_t, ev_y, ev_i, tstate, dense, dstate)
     return _rk4_steps(n, rhs, evfn, y, f, p, t0, h, i_start, i_stop, t_out, y_out, k, info,
                       g_prev, flags, ev_t, ev_y, ev_i, tstate, dense, dstate)
+
+
+
+#: The same kernel as an ``inline="always"`` body, for entry points compiled per
+#: right-hand side: called with ``rhs`` a numba dispatcher (``njit(inline="always")``),
+#: numba compiles the kernel for that function and inlines it (no call through an
+#: address). The same operations in the same order: the same bits as
+#: :func:`rk4_chunk`. See ``spatial_pendulum.model.kernels``.
+rk4_chunk_inline = nb.njit(inline="always")(rk4_chunk)
+#: The kernel of every system: ``rhs`` and ``evfn`` passed by address
+#: (``numba.types.FunctionType``), compiled once and cached (under the name
+#: ``rk4_chunk`` that ``_cache.KERNELS`` looks for).
+rk4_chunk = nb.njit(
+    types.int64(RHS_TYPE, RHS_TYPE, _f8_1d, _f8_1d, _f8_1d, types.float64, types.float64,
+                types.int64, types.int64, _f8_1d, _f8_2d, types.int64, _i8_1d, _f8_1d, _i8_2d,
+                _f8_1d, _f8_2d, _i8_1d, _f8_1d, _f8_2d, _f8_1d),
+    cache=True,
+)(rk4_chunk)

@@ -24,6 +24,7 @@ from spatial_pendulum.integrate.signatures import (
     addressed,
 )
 from spatial_pendulum.model import _equations as _eq
+from spatial_pendulum.model import kernels as _kernels
 from spatial_pendulum.model.forces import Forces
 from spatial_pendulum.model.params import PendulumParams
 
@@ -48,6 +49,11 @@ SPECIALISED: dict[str, tuple[Any, Any]] = {
 }
 #: The name of the general equations (every geometry) in :func:`equations_for`.
 GENERAL = "general"
+
+
+# The RK4 and DOP853 kernels with each of these rhs inlined (the drivers use them for
+# a system whose field is one of them); the address path serves every other system.
+_kernels.register({GENERAL: rhs, **{name: f for name, (f, _) in SPECIALISED.items()}})
 
 
 def equations_for(p: Any) -> str:

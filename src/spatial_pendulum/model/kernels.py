@@ -1,0 +1,134 @@
+"""RK4 and DOP853 compiled per generated right-hand side, with it inlined.
+
+The general kernels call a system's field through its address. For the package's
+own equations (``_equations.rhs`` and the specialised ``rhs_<geometry>``) this
+module compiles the kernels' ``inline="always"`` bodies
+(:data:`~spatial_pendulum.integrate.rk4.rk4_chunk_inline`,
+:data:`~spatial_pendulum.integrate.dop853.dop853_chunk_inline`) with the equations as
+numba dispatchers, so that numba inlines them: no call through an address, and LLVM
+optimises the stages and the equations together. The operations are the same, in
+the same order: the bits are those of the address path (tests/test_inlined.py).
+
+Each entry point is a module-level ``njit(cache=True)`` function, compiled on its
+first call (only the equations a run uses) and cached on disk. numba checks only the
+source file of a cached function, not the modules it calls: an entry point stays
+cached when ``_equations.py`` is regenerated or a kernel changes. Each therefore
+closes over :data:`STAMP`, the SHA-256 of those sources, which numba hashes into the
+key of its cache index (the contents of a closure's cells): a change in any of them
+compiles the entry points afresh, and the stale entries are never loaded.
+:func:`register` hands them to ``integrate.inlined`` for the compiled ``rhs`` that
+``Model.system()`` carries.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+from typing import Any
+
+import numba as nb
+
+from spatial_pendulum.integrate import _common, dop853, rk4, signatures
+from spatial_pendulum.integrate.inlined import Inlined
+from spatial_pendulum.integrate.inlined import register as _register
+from spatial_pendulum.model import _equations as _eq
+
+#: The sources that the entry points compile in, besides this file.
+SOURCES = tuple(Path(m.__file__).resolve()  # type: ignore[arg-type]
+                for m in (_eq, rk4, dop853, _common, signatures))
+
+
+def _stamp() -> str:
+    h = hashlib.sha256()
+    for path in SOURCES:
+        h.update(path.read_bytes())
+    return h.hexdigest()
+
+
+#: SHA-256 of :data:`SOURCES`, in the cache key of every entry point.
+STAMP = _stamp()
+
+# The equations as dispatchers to inline; error_model="numpy" is the entry points'
+# (inlined code takes its caller's), as the compiled rhs of model.compiled has it.
+_rhs_general = nb.njit(inline="always")(_eq.rhs)
+_rhs_vertical = nb.njit(inline="always")(_eq.rhs_vertical)
+_rhs_planar = nb.njit(inline="always")(_eq.rhs_planar)
+
+
+def _entry_points(stamp: str) -> dict[str, Inlined]:
+    """The entry points, closing over ``stamp`` (numba's cache key; unused otherwise).
+
+    One per equations and kernel, each naming its rhs as a global: a dispatcher in a
+    closure cell would put numba's per-process id of it into the key.
+    """
+    options: dict[str, Any] = {"cache": True, "error_model": "numpy"}
+
+    @nb.njit(**options)
+    def rk4_general(evfn, y, f, p, t0, h, i_start, i_stop, t_out, y_out, k, info, g_prev,
+                    flags, ev_t, ev_y, ev_i, tstate, dense, dstate):  # pragma: no cover
+        stamp  # noqa: B018 - in the cache key
+        return rk4.rk4_chunk_inline(_rhs_general, evfn, y, f, p, t0, h, i_start, i_stop,
+                                    t_out, y_out, k, info, g_prev, flags, ev_t, ev_y, ev_i,
+                                    tstate, dense, dstate)
+
+    @nb.njit(**options)
+    def rk4_vertical(evfn, y, f, p, t0, h, i_start, i_stop, t_out, y_out, k, info, g_prev,
+                     flags, ev_t, ev_y, ev_i, tstate, dense, dstate):  # pragma: no cover
+        stamp  # noqa: B018 - in the cache key
+        return rk4.rk4_chunk_inline(_rhs_vertical, evfn, y, f, p, t0, h, i_start, i_stop,
+                                    t_out, y_out, k, info, g_prev, flags, ev_t, ev_y, ev_i,
+                                    tstate, dense, dstate)
+
+    @nb.njit(**options)
+    def rk4_planar(evfn, y, f, p, t0, h, i_start, i_stop, t_out, y_out, k, info, g_prev,
+                   flags, ev_t, ev_y, ev_i, tstate, dense, dstate):  # pragma: no cover
+        stamp  # noqa: B018 - in the cache key
+        return rk4.rk4_chunk_inline(_rhs_planar, evfn, y, f, p, t0, h, i_start, i_stop,
+                                    t_out, y_out, k, info, g_prev, flags, ev_t, ev_y, ev_i,
+                                    tstate, dense, dstate)
+
+    @nb.njit(**options)
+    def dop853_general(evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_out, y_out, k,
+                       info, tstate, g_prev, flags, ev_t, ev_y, ev_i, dense,
+                       dstate):  # pragma: no cover
+        stamp  # noqa: B018 - in the cache key
+        return dop853.dop853_chunk_inline(_rhs_general, evfn, y, f, p, t, h, t_end, rtol,
+                                          atol, max_steps, t_out, y_out, k, info, tstate,
+                                          g_prev, flags, ev_t, ev_y, ev_i, dense, dstate)
+
+    @nb.njit(**options)
+    def dop853_vertical(evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_out, y_out, k,
+                        info, tstate, g_prev, flags, ev_t, ev_y, ev_i, dense,
+                        dstate):  # pragma: no cover
+        stamp  # noqa: B018 - in the cache key
+        return dop853.dop853_chunk_inline(_rhs_vertical, evfn, y, f, p, t, h, t_end, rtol,
+                                          atol, max_steps, t_out, y_out, k, info, tstate,
+                                          g_prev, flags, ev_t, ev_y, ev_i, dense, dstate)
+
+    @nb.njit(**options)
+    def dop853_planar(evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_out, y_out, k,
+                      info, tstate, g_prev, flags, ev_t, ev_y, ev_i, dense,
+                      dstate):  # pragma: no cover
+        stamp  # noqa: B018 - in the cache key
+        return dop853.dop853_chunk_inline(_rhs_planar, evfn, y, f, p, t, h, t_end, rtol,
+                                          atol, max_steps, t_out, y_out, k, info, tstate,
+                                          g_prev, flags, ev_t, ev_y, ev_i, dense, dstate)
+
+    return {
+        "general": Inlined(rk4_general, dop853_general, "general"),
+        "vertical": Inlined(rk4_vertical, dop853_vertical, "vertical"),
+        "planar": Inlined(rk4_planar, dop853_planar, "planar"),
+    }
+
+
+#: The entry points of each equations (keys of compiled.GENERAL and SPECIALISED).
+KERNELS = _entry_points(STAMP)
+
+
+def register(rhs_by_name: dict[str, Any]) -> None:
+    """Register the entry points of each name for the compiled rhs of that name."""
+    if set(rhs_by_name) != set(KERNELS):
+        raise AssertionError(f"inlined kernels for {sorted(KERNELS)}, "
+                             f"got rhs for {sorted(rhs_by_name)}")
+    for name, fn in rhs_by_name.items():
+        _register(fn, KERNELS[name])
