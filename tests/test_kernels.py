@@ -1,10 +1,13 @@
-"""The kernels themselves: DOP853's written-out stage sums against the tableau loops
-they replace (bit for bit), the initial step inside the first chunk, the paired
-invariant evaluation, and compiled functions passed by address."""
+"""The kernels themselves: DOP853's written-out stage sums against loops over SciPy's
+independent copy of the tableau (``scipy.integrate._ivp.dop853_coefficients``, bit
+for bit; tests/test_tableau.py pins the package's tableau to it and checks its order
+conditions), the initial step inside the first chunk, the paired invariant
+evaluation, and compiled functions passed by address."""
 
 import numba
 import numpy as np
 import pytest
+from scipy.integrate._ivp import dop853_coefficients as SC
 
 import kernel_calls as KC
 from helpers import SEED_Y0
@@ -42,9 +45,9 @@ def test_generator_refuses_a_stage_that_feeds_no_later_sum(monkeypatch):
 
 
 def _rows():
-    return ([(f"A[{s}]", T.A[s, :s]) for s in range(1, T.N_STAGES_EXTENDED)]
-            + [("B", T.B), ("E5", T.E5), ("E3", T.E3)]
-            + [(f"D[{m}]", row) for m, row in enumerate(T.D)])
+    return ([(f"A[{s}]", SC.A[s, :s]) for s in range(1, T.N_STAGES_EXTENDED)]
+            + [("B", SC.B), ("E5", SC.E5), ("E3", SC.E3)]
+            + [(f"D[{m}]", row) for m, row in enumerate(SC.D)])
 
 
 @pytest.mark.parametrize(("name", "coef"), _rows(), ids=[n for n, _ in _rows()])
@@ -76,9 +79,9 @@ def _loop_step(rhs, p, t, y, f, hh, t_sample):
         for j in range(4):
             acc = 0.0
             for r in range(s):
-                acc += T.A[s, r] * Ks[r, j]
+                acc += SC.A[s, r] * Ks[r, j]
             ytmp[j] = y[j] + hh * acc
-        rhs(t + T.C[s] * hh, ytmp, p, Ks[s])
+        rhs(t + SC.C[s] * hh, ytmp, p, Ks[s])
 
     for s in range(1, ns):
         stage(s)
@@ -86,7 +89,7 @@ def _loop_step(rhs, p, t, y, f, hh, t_sample):
     for j in range(4):
         acc = 0.0
         for r in range(ns):
-            acc += T.B[r] * Ks[r, j]
+            acc += SC.B[r] * Ks[r, j]
         y_new[j] = y[j] + hh * acc
     f_new = np.empty(4)
     rhs(t + hh, y_new, p, f_new)
@@ -102,7 +105,7 @@ def _loop_step(rhs, p, t, y, f, hh, t_sample):
         for m in range(4):
             acc = 0.0
             for r in range(ne):
-                acc += T.D[m, r] * Ks[r, j]
+                acc += SC.D[m, r] * Ks[r, j]
             F[3 + m, j] = hh * acc
     x = (t_sample - t) / hh
     y_sample = np.empty(4)
