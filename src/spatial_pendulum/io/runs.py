@@ -55,10 +55,11 @@ STREAM_WINDOW = 1 << 16
 MAX_STEPS = 10**10
 MAX_OUTPUT_BYTES = 10 * 10**9
 #: Cost of one step [s] (docs/benchmarks.md: RK4 126 ns; the midpoint rule, with
-#: about four Newton iterations per step, ~0.75 us) and bytes per sample written:
-#: 7 columns of ~20 characters (CSV), 7 float64 (NetCDF).
-SECONDS_PER_STEP = {"rk4": 1.3e-7, "midpoint": 7.5e-7, "gauss4": 2e-6, "gauss6": 3e-6,
-                    "gauss8": 4e-6}
+#: about four Newton iterations per step, ~0.75 us; the Gauss methods 4, 5.6 and 9.5
+#: times the midpoint rule's step in one run of benchmarks/symplectic.py) and bytes
+#: per sample written: 7 columns of ~20 characters (CSV), 7 float64 (NetCDF).
+SECONDS_PER_STEP = {"rk4": 1.3e-7, "midpoint": 7.5e-7, "gauss4": 3e-6, "gauss6": 4.2e-6,
+                    "gauss8": 7e-6}
 BYTES_PER_SAMPLE = {"csv": 150, "netcdf": 56}
 
 
