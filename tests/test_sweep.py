@@ -335,6 +335,9 @@ BAD = [
      "the point body1.mass = -1: body1.mass must be > 0 kg, got -1.0"),
     (BASE + '[sweep]\n', "[sweep] needs a table vary: the keys to vary, e.g. [sweep.vary] "
      "initial.phi = {start = 0.1, stop = 1.5, num = 50}"),
+    ('preset = "seed"\n[solver]\nmethod = "vern9"\n[sweep]\n' + VARY,
+     "[solver] method must be one of rk4, dop853, midpoint in a sweep (the batch "
+     "integrator's methods), got 'vern9'"),
     ('preset = "sed"\n[sweep]\n' + VARY,
      "unknown preset 'sed'; did you mean 'seed'? presets: seed, double-mathematical, "
      "double-physical, tilted"),
@@ -387,4 +390,22 @@ def test_bad_options_one_line(tmp_path, capsys):
         code, _, err = run(capsys, "sweep", sweep, "--out", tmp_path / "out", *argv)
         assert (code, err) == (2, f"spatial-pendulum: error: {message}\n")
         assert f"`{message}`" in (ROOT / "docs" / "errors.md").read_text(encoding="utf-8")
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_random_point_the_checks_refuse_is_named_by_its_index(tmp_path, capsys):
+    """Every point's parameters are checked together before anything runs; the
+    first one refused is named by its index in the sweep, with the value drawn."""
+    sweep = write(tmp_path / "s.toml", BASE + """\
+[sweep]
+random = {samples = 50, seed = 3}
+[sweep.vary]
+body1.mass = {mean = 0.5, std = 0.5}
+""")
+    mass = np.random.default_rng(3).normal(0.5, 0.5, size=50)
+    first = int(np.flatnonzero(mass <= 0)[0])  # this seed draws some masses <= 0
+    code, stdout, err = run(capsys, "sweep", sweep, "--out", tmp_path / "out")
+    assert (code, stdout) == (2, "")
+    assert err == (f"spatial-pendulum: error: point {first}: body1.mass must be > 0 kg, "
+                   f"got {float(mass[first])!r}\n")
     assert not (tmp_path / "out").exists()

@@ -82,6 +82,8 @@ VARIABLES: Mapping[str, Mapping[str, str]] = {
     "initial": {"theta": "rad", "phi": "rad", "theta_dot": "rad/s", "phi_dot": "rad/s"},
 }
 GRID_KEYS = ("start", "stop", "num")
+#: The methods of :func:`~spatial_pendulum.simulation.batch.simulate_batch`'s kernels.
+SWEEP_METHODS = ("rk4", "dop853", "midpoint")
 UNIFORM_KEYS = ("low", "high")
 NORMAL_KEYS = ("mean", "std")
 
@@ -417,6 +419,9 @@ def _sweep(data: dict[str, Any], text: str, source: str, base_dir: Path,
         raise ConfigError(f"the sweep has {n} points, more than [sweep] max_points = "
                           f"{max_points}; raise max_points or pass --allow-large")
     method = config.solver["method"]
+    if method not in SWEEP_METHODS:
+        raise ConfigError(f"[solver] method must be one of {', '.join(SWEEP_METHODS)} in a "
+                          f"sweep (the batch integrator's methods), got {method!r}")
     if method == "midpoint" and "lyapunov" in record:
         raise ConfigError("record 'lyapunov' needs method rk4 or dop853 (the two "
                           "trajectories of the exponent), got method 'midpoint'")
