@@ -496,16 +496,18 @@ def import_jax() -> Any:
     try:
         import jax
     except ImportError:
-        if JAX_SITE.is_dir():
-            sys.path.append(str(JAX_SITE))
-            try:
-                import jax
-            except ImportError as exc:
-                return f"does not import ({exc})"
-        else:
+        if not JAX_SITE.is_dir():
             return "not installed (.venv/bin/pip install jax)"
-    jax.config.update("jax_enable_x64", True)
-    jax.config.update("jax_platforms", "cpu")
+        sys.path.append(str(JAX_SITE))
+        try:
+            import jax
+        except Exception as exc:
+            return f"does not import ({exc!r})"
+    try:
+        jax.config.update("jax_enable_x64", True)
+        jax.config.update("jax_platforms", "cpu")
+    except Exception as exc:
+        return f"does not import ({exc!r})"
     return jax
 
 
@@ -712,11 +714,16 @@ def bench_users(cfg: dict[str, Any], model: Any, c_rate: float) -> dict[str, Any
         steps = cfg["jax_steps"]
         log(f"users: jax {jax.__version__} vmap + jit on the CPU, {steps} steps "
             "(one untimed call compiles)")
-        run_jax = jax_rk4(jax, fn, p, n, steps)
-        w, _, _ = timed(lambda: run_jax(y0))
-        measure("jax", lambda: run_jax(y0), steps)
-        out["jax"].update({"version": jax.__version__, "first_call_s": w,
-                           "devices": [str(d) for d in jax.devices()]})
+        try:  # an optional dependency: its failure is reported, not fatal
+            run_jax = jax_rk4(jax, fn, p, n, steps)
+            w, _, _ = timed(lambda: run_jax(y0))
+        except Exception as exc:
+            log(f"users: jax failed: {exc!r}")
+            out["jax"] = {"status": f"failed: {exc!r}"[:300]}
+        else:
+            measure("jax", lambda: run_jax(y0), steps)
+            out["jax"].update({"version": jax.__version__, "first_call_s": w,
+                               "devices": [str(d) for d in jax.devices()]})
     return out
 
 

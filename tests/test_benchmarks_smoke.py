@@ -100,7 +100,7 @@ def test_quick_batch_benchmark_run_writes_all_results(tmp_path: Path) -> None:
     users = res["users"]
     assert users["numpy"]["vs_simulate_max_rel_diff"] < 1e-12
     jax = users["jax"]
-    assert "rate" in jax or jax["status"].startswith(("not installed", "does not import"))
+    assert "rate" in jax or jax["status"].startswith(("not installed", "does not import")), jax
     if "rate" in jax:
         assert jax["vs_simulate_max_rel_diff"] < 1e-12
 
