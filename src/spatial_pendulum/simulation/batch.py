@@ -276,6 +276,8 @@ def simulate_batch(
     previous = numba.get_num_threads()
     if threads is not None:
         numba.set_num_threads(threads)
+    # dynamic scheduling in small chunks of trajectories: adaptive runs differ in cost
+    previous_chunk = numba.set_parallel_chunksize(max(1, n // (16 * numba.get_num_threads())))
     try:
         if solver.name == "midpoint":
             from spatial_pendulum.model import canonical
@@ -317,6 +319,7 @@ def simulate_batch(
                                   addressed(p_theta, SCALAR_SIGNATURE), rows_all, P_full, Y,
                                   k_out, E, Pt)
     finally:
+        numba.set_parallel_chunksize(previous_chunk)
         if threads is not None:
             numba.set_num_threads(previous)
     for r in np.flatnonzero(k_out < S).tolist():
