@@ -7,7 +7,8 @@
 
   var SECTIONS = {body1: "rod 1 (the arm)", body2: "rod 2 (the pendulum)", model: "model",
                   initial: "initial state", solver: "solver"};
-  var METHOD_OPTIONS = {rk4: ["dt"], midpoint: ["dt"], dop853: ["rtol", "atol"]};
+  var METHOD_OPTIONS = {rk4: ["dt"], midpoint: ["dt"], dop853: ["rtol", "atol"],
+                        gauss4: ["dt"], gauss6: ["dt"], gauss8: ["dt"]};
   var rows = [], defaults = null, player = null;
 
   function $(id) { return document.getElementById(id); }

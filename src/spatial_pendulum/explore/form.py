@@ -65,15 +65,17 @@ FIELDS: tuple[Field, ...] = (
     Field("initial", "phi", "φ₀", "rad", (-3.2, 3.2, 0.01)),
     Field("initial", "theta_dot", "dθ/dt₀", "rad/s", (-10.0, 10.0, 0.05)),
     Field("initial", "phi_dot", "dφ/dt₀", "rad/s", (-10.0, 10.0, 0.05)),
-    Field("solver", "method", "method", choices=("rk4", "dop853", "midpoint")),
+    Field("solver", "method", "method",
+          choices=("rk4", "dop853", "midpoint", "gauss4", "gauss6", "gauss8")),
     Field("solver", "t_end", "duration t_end", "s", (0.5, 60.0, 0.5)),
-    Field("solver", "dt", "step dt (rk4, midpoint)", "s"),
+    Field("solver", "dt", "step dt (rk4, midpoint, gauss)", "s"),
     Field("solver", "rtol", "rtol (dop853)", hint="1e-10"),
     Field("solver", "atol", "atol (dop853)", hint="1e-12"),
     Field("solver", "output_dt", "output every", "s", hint="t_end / 1000"),
 )
 #: The solver options that only some methods take (the form sends only those).
-METHOD_OPTIONS = {"rk4": ("dt",), "midpoint": ("dt",), "dop853": ("rtol", "atol")}
+METHOD_OPTIONS = {"rk4": ("dt",), "midpoint": ("dt",), "dop853": ("rtol", "atol"),
+                  "gauss4": ("dt",), "gauss6": ("dt",), "gauss8": ("dt",)}
 
 
 def defaults() -> dict[str, dict[str, str]]:
