@@ -30,6 +30,9 @@ lengths in [0.5, 1.5]). Measured, rounds interleaved:
    install jax``, or a copy under ``benchmarks/build/jax-site``), and a plain numba
    ``prange`` over trajectories each calling a serial RK4 (the package's compiled
    right-hand side). numpy and JAX run fewer steps (their cost per step is constant).
+   A diagnostic: the C program's structure written in numba (``numba_soa_blocks``:
+   blocks of trajectories, a loop of libm sin/cos and a loop of the inlined generated
+   right-hand side per stage), what a compiled batch kernel can reach.
 4. ``dop853``: ``simulate_batch(method="dop853")`` against serial ``simulate`` calls,
    cost per trajectory.
 5. ``memory``: peak RSS of a subprocess running a batch of 10^4 trajectories with
@@ -47,6 +50,7 @@ import ast
 import datetime as _dt
 import inspect
 import json
+import math
 import os
 import platform
 import re
@@ -456,6 +460,136 @@ def make_prange(rhs: Any) -> Callable[..., Any]:
     return run  # type: ignore[no-any-return]
 
 
+class _LaneSource(ast.NodeTransformer):
+    """The generated rhs as a scalar function of the state and the sines and cosines of
+    the angles, returning the four derivatives (the numba SoA variant's lane)."""
+
+    def __init__(self, y: str, out: str):
+        self.y, self.out = y, out
+        self.outs: dict[int, ast.expr] = {}
+
+    def visit_Call(self, node: ast.Call) -> Any:
+        if (isinstance(node.func, ast.Attribute) and node.func.attr in ("sin", "cos")
+                and isinstance(node.args[0], ast.Name)):
+            return ast.Name(f"{node.func.attr}_{node.args[0].id}", ast.Load())
+        return self.generic_visit(node)
+
+    def visit_Subscript(self, node: ast.Subscript) -> Any:
+        if (isinstance(node.value, ast.Name) and node.value.id == self.y
+                and isinstance(node.slice, ast.Constant)):
+            return ast.Name(f"y{node.slice.value}", ast.Load())
+        return self.generic_visit(node)
+
+
+def lane_function(fn: Any, theta: str) -> Callable[..., Any]:
+    """``lane(p, y0, y1, y2, y3, sin_theta, cos_theta, sin_phi, cos_phi)`` -> the four
+    derivatives: ``fn``'s generated body with the trig as inputs, compiled inline."""
+    import numba as nb
+
+    src = textwrap.dedent(inspect.getsource(getattr(fn, "py_func", fn)))
+    func = ast.parse(src).body[0]
+    assert isinstance(func, ast.FunctionDef)
+    names = [a.arg for a in func.args.args]  # t, y, p, out
+    tr = _LaneSource(names[1], names[3])
+    body: list[ast.stmt] = []
+    for st in func.body:
+        if isinstance(st, ast.Expr) or isinstance(st, ast.If):
+            continue  # docstring; the theta prologue (its values are inputs)
+        if (isinstance(st, ast.Assign) and isinstance(st.targets[0], ast.Subscript)
+                and isinstance(st.targets[0].value, ast.Name)
+                and st.targets[0].value.id == names[3]):
+            k = st.targets[0].slice.value  # type: ignore[attr-defined]
+            st = ast.Assign([ast.Name(f"out{k}", ast.Store())], st.value)
+        body.append(tr.visit(st))
+    body.append(ast.Return(ast.Tuple([ast.Name(f"out{k}", ast.Load()) for k in range(4)],
+                                     ast.Load())))
+    args = ["p", "y0", "y1", "y2", "y3", "sin_theta", "cos_theta", "sin_phi", "cos_phi"]
+    lane = ast.FunctionDef(name="lane", args=ast.arguments(
+        posonlyargs=[], args=[ast.arg(a) for a in args], kwonlyargs=[], kw_defaults=[],
+        defaults=[]), body=body, decorator_list=[], returns=None, type_params=[])
+    code = ast.unparse(ast.fix_missing_locations(ast.Module([lane], type_ignores=[])))
+    ns: dict[str, Any] = {"math": math}
+    exec(compile(code, "<lane>", "exec"), ns)
+    return nb.njit(inline="always", error_model="numpy")(ns["lane"])  # type: ignore[no-any-return]
+
+
+def make_numba_soa(fn: Any, theta: str, tilt_index: int) -> Callable[..., Any]:
+    """The C program's structure written in numba: states (4, N), blocks of BLOCK
+    trajectories over ``prange``, per stage a loop of libm sin/cos and a loop of the
+    inlined right-hand side (one parameter vector)."""
+    import numba as nb
+
+    lane = lane_function(fn, theta)
+    mode = {"none": 0, "always": 1, "tilted": 2}[theta]
+    blk = BLOCK
+    ti = max(tilt_index, 0)
+
+    @nb.njit(inline="always")
+    def trig(s, nb_, st, ct, sp, cp, tilted):  # pragma: no cover - compiled
+        for l in range(nb_):
+            sp[l] = math.sin(s[1, l])
+            cp[l] = math.cos(s[1, l])
+        if mode == 1 or (mode == 2 and tilted):
+            for l in range(nb_):
+                st[l] = math.sin(s[0, l])
+                ct[l] = math.cos(s[0, l])
+
+    @nb.njit(parallel=True, error_model="numpy")
+    def run(Y0, p, h, steps, Y):  # pragma: no cover - compiled
+        n = Y0.shape[1]
+        tilted = p[ti] != 0.0
+        for b in nb.prange((n + blk - 1) // blk):
+            i0 = b * blk
+            nb_ = min(blk, n - i0)
+            y = np.empty((4, blk))
+            tmp = np.empty((4, blk))
+            k1 = np.empty((4, blk))
+            k2 = np.empty((4, blk))
+            k3 = np.empty((4, blk))
+            st = np.zeros(blk)
+            ct = np.ones(blk)
+            sp = np.empty(blk)
+            cp = np.empty(blk)
+            for j in range(4):
+                for l in range(nb_):
+                    y[j, l] = Y0[j, i0 + l]
+            h2 = 0.5 * h
+            h6 = h / 6.0
+            for _ in range(steps):
+                trig(y, nb_, st, ct, sp, cp, tilted)
+                for l in range(nb_):
+                    o = lane(p, y[0, l], y[1, l], y[2, l], y[3, l], st[l], ct[l], sp[l], cp[l])
+                    for j in range(4):
+                        k1[j, l] = o[j]
+                        tmp[j, l] = y[j, l] + h2 * o[j]
+                trig(tmp, nb_, st, ct, sp, cp, tilted)
+                for l in range(nb_):
+                    o = lane(p, tmp[0, l], tmp[1, l], tmp[2, l], tmp[3, l], st[l], ct[l],
+                             sp[l], cp[l])
+                    for j in range(4):
+                        k2[j, l] = o[j]
+                        tmp[j, l] = y[j, l] + h2 * o[j]
+                trig(tmp, nb_, st, ct, sp, cp, tilted)
+                for l in range(nb_):
+                    o = lane(p, tmp[0, l], tmp[1, l], tmp[2, l], tmp[3, l], st[l], ct[l],
+                             sp[l], cp[l])
+                    for j in range(4):
+                        k3[j, l] = o[j]
+                        tmp[j, l] = y[j, l] + h * o[j]
+                trig(tmp, nb_, st, ct, sp, cp, tilted)
+                for l in range(nb_):
+                    o = lane(p, tmp[0, l], tmp[1, l], tmp[2, l], tmp[3, l], st[l], ct[l],
+                             sp[l], cp[l])
+                    for j in range(4):
+                        y[j, l] = y[j, l] + h6 * (k1[j, l] + 2.0 * (k2[j, l] + k3[j, l])
+                                                  + o[j])
+            for j in range(4):
+                for l in range(nb_):
+                    Y[j, i0 + l] = y[j, l]
+
+    return run  # type: ignore[no-any-return]
+
+
 class _Namespace:
     def __init__(self, **kw: Any):
         self.__dict__.update(kw)
@@ -558,6 +692,14 @@ def bench_rk4(cfg: dict[str, Any], model: Any, exes: dict[str, Path], tmp: Path,
     c_per = CRun(exes["c"], y0, P, steps, tmp, "c_per")
     prange = make_prange(rhs_function(model))
     prange_out = np.empty((n, 4))
+    _, lane_info = lane_header(rhs_function(model), len(p))
+    soa = make_numba_soa(rhs_function(model), lane_info["theta_trig"], lane_info["tilt_index"])
+    y0_soa = np.ascontiguousarray(y0.T)
+    soa_out = np.empty_like(y0_soa)
+
+    def soa_run() -> np.ndarray:
+        soa(y0_soa, p, H, steps, soa_out)
+        return np.ascontiguousarray(soa_out.T)
 
     def prange_run(PP: np.ndarray) -> Callable[[], np.ndarray]:
         def run() -> np.ndarray:
@@ -581,6 +723,7 @@ def bench_rk4(cfg: dict[str, Any], model: Any, exes: dict[str, Path], tmp: Path,
         ("c_fast_math", 2, lambda: c_shared["c_fast_math"](2)),
         ("c_libmvec", 2, lambda: c_shared["c_libmvec"](2)),
         ("numba_prange", 2, prange_run(p[None, :])),
+        ("numba_soa_blocks", 2, soa_run),
     ]
     if sim_batch is not None:
         cases += [("simulate_batch", 2, batch_run(model.params)),
@@ -589,6 +732,7 @@ def bench_rk4(cfg: dict[str, Any], model: Any, exes: dict[str, Path], tmp: Path,
     log("rk4: warm-up (compiles numba; not timed) on 1/20 of the steps")
     set_threads(2)
     prange(y0, p[None, :], H, 1, prange_out)
+    soa(y0_soa, p, H, 1, soa_out)
     if sim_batch is not None:
         sim_batch(model.params, y0[:4], 4 * H, method="rk4", dt=H, output_dt=4 * H)
         sim_batch(pbatch, y0, 4 * H, method="rk4", dt=H, output_dt=4 * H)
@@ -860,6 +1004,8 @@ def table(res: dict[str, Any]) -> str:
         "c_fast_math@2": "C, -ffast-math (libmvec sin/cos; for information), 2 threads",
         "c_libmvec@2": "C, IEEE algebra + libmvec sin/cos (diagnostic), 2 threads",
         "numba_prange@2": "plain numba prange over trajectories, serial RK4 each, 2 threads",
+        "numba_soa_blocks@2": "numba written like the C (blocks, trig loop + inlined rhs "
+                              "loop; diagnostic), 2 threads",
         "simulate_batch@2": "`simulate_batch(method=\"rk4\")`, 2 threads",
         "simulate_batch@1": "`simulate_batch(method=\"rk4\")`, 1 thread",
         "simulate_batch_per_params@2": "`simulate_batch`, parameters per trajectory, "

@@ -93,7 +93,7 @@ def test_quick_batch_benchmark_run_writes_all_results(tmp_path: Path) -> None:
     # simulate_batch; 3e-16 for the fast-math and libmvec builds, whose sin/cos
     # differ from libm's by a few ulp)
     for key in ("simulate_batch@2", "simulate_batch@1", "simulate_batch_per_params@2",
-                "numba_prange@2", "c_fast_math@2", "c_libmvec@2"):
+                "numba_prange@2", "numba_soa_blocks@2", "c_fast_math@2", "c_libmvec@2"):
         assert ch[f"{key}_vs_c_max_rel_diff"] < 1e-12, key
     # the numpy and JAX versions (numpy's and XLA's own sin/cos; measured 0.0 and
     # 2e-19 over 20 steps)
