@@ -132,6 +132,7 @@ def test_a_worker_killed_mid_sweep_is_survived(cluster, tmp_path):
             proc.kill()
     assert killed is not None, "no chunk was seen running"
     assert proc.returncode == 0, err
+    assert killed not in client.run(os.getpid).values()  # the nanny started a new one
     assert "16 points on" in out
     dask = load(tmp_path / "dask" / "sweep.nc")
     # every point exactly once, in order, each with the local run's bits
