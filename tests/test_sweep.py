@@ -409,3 +409,34 @@ body1.mass = {mean = 0.5, std = 0.5}
     assert err == (f"spatial-pendulum: error: point {first}: body1.mass must be > 0 kg, "
                    f"got {float(mass[first])!r}\n")
     assert not (tmp_path / "out").exists()
+
+
+def test_a_failed_trajectory_is_nan_with_its_status(tmp_path, capsys):
+    """A trajectory that runs out of its step budget (simulate says so too) has NaN
+    quantities and the solver's negative status; the others are untouched."""
+    sweep = write(tmp_path / "f.toml", """\
+preset = "seed"
+[solver]
+method = "dop853"
+rtol = 1e-12
+atol = 1e-12
+max_steps = 60
+t_end = 1.0
+[sweep]
+record = ["final_state", "energy_drift", "max_abs_phi"]
+[sweep.vary]
+initial.phi_dot = [0.0, 40.0]
+""")
+    code, out, err = run(capsys, "sweep", sweep, "--out", tmp_path / "o")
+    assert code == 0, err
+    defn = load_sweep(sweep)
+    want = [simulate(c.params, c.y0, **c.simulate_kwargs())
+            for c in (defn.point_config(0), defn.point_config(1))]
+    assert want[0].status == 0 and want[1].status < 0  # the fast one needs more steps
+    with xr.open_dataset(tmp_path / "o" / "sweep.nc", engine="h5netcdf") as ds:
+        assert ds["status"].values.tolist() == [0, want[1].status]
+        assert ds["phi_final"].values[0] == want[0].y[-1, 1]
+        for name in ("theta_final", "phi_final", "energy_drift", "max_abs_phi"):
+            assert np.isnan(ds[name].values[1]), name
+    assert "1 failed" in out
+    assert json.loads((tmp_path / "o" / "sweep.json").read_text())["summary"]["failed"] == 1
