@@ -1,31 +1,43 @@
 """Property-based tests over random pendulums and initial states (hypothesis).
 
-Every bound below is derived from the method, not fitted to the results:
+Bounds proportional to the tolerance (issue 17):
 
 * Energy (always) and p_theta (with a vertical axis) are invariants of the exact
-  flow, so the error an integrator makes in them is the *sum* of what each step
-  adds: E(y_N) - E(y_0) = sum_k [E(y_k+1) - E(phi_h(y_k))], with phi_h the exact
-  flow, because E(phi_h(y_k)) = E(y_k). Each term is at most |grad E| . |delta_k|
-  with delta_k the local error, and DOP853 accepts a step only if the RMS of
-  delta / (atol + rtol |y|) is <= 1, i.e. every component |delta_i| <= 2 (atol +
-  rtol |y_i|) (4 components). Hence |dE| <= 2 N max_t sum_i |dE/dy_i| (atol + rtol
-  |y_i|), times a safety factor for the estimator being an estimate.
+  flow, so what a run changes in them is integration error. DOP853 keeps every
+  component's local error at about ``tol (1 + |y_i|)`` (rtol = atol = tol) and
+  its global error proportional to ``tol`` (tolerance proportionality), so the
+  drift of an invariant ``I`` is bounded by ``K tol S sqrt(N + 1)``: ``S = max_t
+  sum_i |dI/dy_i| (1 + |y_i|)`` what such an error changes in ``I`` per unit tol
+  (``I`` computed independently, by ``tests/rigid_body.py``), ``N`` the accepted
+  steps (local errors of varying sign add up like a random walk, not linearly),
+  ``K`` measured; plus the rounding, ``100 eps S sqrt(N + 1)``. Measured by
+  ``tools/measure_drift.py 5 200`` (200 random pendulums per invariant, both
+  inertia models, rates to 10 rad/s, spans 1 to 20 s, tol 1e-13 to 1e-10): the
+  largest drift / (tol S sqrt(N + 1)) was 0.33 for the energy and 0.42 for p_theta,
+  so ``K = 5`` leaves a margin of 12.
+* The bound is tight: a model whose rhs has gravity, or rod 2's moments, wrong by
+  1 part in 1e9 (its energy computed with the true values) exceeds it 8 to 31 times
+  at tol = 1e-13 (``test_energy_bound_is_tight``), where the true model stays at
+  3 to 16 % of it. At tol = 1e-12 the bound is 10x larger and a 1e-9 error of
+  the moments no longer exceeds it: the tightness is shown where the bound is
+  below 1e-9 of the invariant's scale.
 * RK4 has global error C h^4: halving h divides the error by 16, so the
   difference of the runs at 2h and h estimates the error at h (Richardson:
   err(h) ~ |y_2h - y_h| / 15).
 * Time reversal: the round trip y0 -> y(T) -> reversed velocities -> T returns to
   the reversed initial state up to the integration error, which is proportional
-  to the tolerance (DOP853's tolerance proportionality): the round trip at tol and
-  at tol/1000 differ by about the error at tol.
+  to the tolerance: the round trip at tol and at tol/1000 differ by about the
+  error at tol.
 * The mirror (theta, phi) -> (-theta, -phi) in the vertical plane through the fixed
   axis and rod 1 at theta = 0 maps solutions onto solutions. Negation is exact in
   IEEE arithmetic and commutes with rounding, cos is even and sin odd in libm,
   and the error norm sees only |y|: the mirrored run takes the same steps and is
   the exact negative, bit for bit.
 
-Examples are derandomised (a fixed, reproducible set; no flaky CI) and few, so
-the file runs in well under a minute; ``deadline=None`` because numba may load or
-compile on the first call.
+Tiers: the fast tests draw a derandomised (fixed, reproducible) set of examples;
+the ``slow`` tests draw fresh random examples on every run (``derandomize=False``,
+no database), more of them, over longer spans. ``deadline=None`` because numba may
+load or compile on the first call.
 """
 
 from __future__ import annotations
@@ -37,6 +49,7 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
+import rigid_body
 from spatial_pendulum.errors import ParameterError
 from spatial_pendulum.model import compiled as M
 from spatial_pendulum.model.compiled import Model
@@ -45,19 +58,25 @@ from spatial_pendulum.simulation.simulate import simulate
 
 EPS = np.finfo(float).eps
 T_END = 1.0
-#: Factor on the DOP853 error estimate: the estimate is asymptotically correct
-#: but may under-estimate the true local error by a small factor at loose steps.
-ESTIMATOR_SAFETY = 10.0
+#: drift <= K tol S sqrt(N + 1) (module docstring): measured maxima 0.33 (energy)
+#: and 0.42 (p_theta) over 200 random runs each, so a margin of 12.
+K_DRIFT = 5.0
 
-PROPS = settings(max_examples=40, deadline=None, derandomize=True, database=None,
-                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
+_HEALTH = [HealthCheck.too_slow, HealthCheck.filter_too_much]
+PROPS = settings(max_examples=30, deadline=None, derandomize=True, database=None,
+                 suppress_health_check=_HEALTH)
+#: the slow tier: new random examples on every run (not one fixed seed)
+RANDOM = settings(max_examples=300, deadline=None, derandomize=False, database=None,
+                  suppress_health_check=_HEALTH)
 
 unit = st.floats(0.0, 1.0)
+models = st.sampled_from(["full", "paper"])
+tolerances = st.sampled_from([1e-13, 1e-12, 1e-11, 1e-10])
 
 
 @st.composite
-def pendulums(draw, vertical: bool = False) -> PendulumParams:
-    """Random rigid bodies (full inertia model) of laboratory size."""
+def pendulums(draw, vertical: bool = False, inertia_model=models) -> PendulumParams:
+    """Random rigid bodies of laboratory size, under either inertia model."""
     m1, m2 = draw(st.floats(0.1, 10.0)), draw(st.floats(0.1, 10.0))
     l1, l2 = draw(st.floats(0.1, 2.0)), draw(st.floats(0.1, 2.0))
     com1 = draw(unit) * l1
@@ -75,41 +94,146 @@ def pendulums(draw, vertical: bool = False) -> PendulumParams:
             g=draw(st.floats(0.0, 20.0)),
             tilt=tilt,
             axis_angle=draw(st.floats(0.0, math.pi)),
+            inertia_model=draw(inertia_model),
         )
     except ParameterError:  # a (near-)singular mass matrix: not this test's subject
         assume(False)
         raise
 
 
-states = st.tuples(st.floats(-math.pi, math.pi), st.floats(-math.pi, math.pi),
-                   st.floats(-3.0, 3.0), st.floats(-3.0, 3.0))
+def states(rate: float = 10.0):
+    return st.tuples(st.floats(-math.pi, math.pi), st.floats(-math.pi, math.pi),
+                     st.floats(-rate, rate), st.floats(-rate, rate))
 
 
-def _gradient(fn, y: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """Central differences of a scalar fn(y, p) (used only inside a bound)."""
-    g = np.empty(4)
-    for i in range(4):
-        h = 1e-6 * (1.0 + abs(y[i]))
-        yp, ym = y.copy(), y.copy()
-        yp[i] += h
-        ym[i] -= h
-        g[i] = (fn(yp, p) - fn(ym, p)) / (2 * h)
-    return g
+def _mass_matrices(params: PendulumParams, y: np.ndarray) -> np.ndarray:
+    b1, b2 = params.body1, params.body2
+    return np.array([rigid_body.mass_matrix(row[1], b1.mass, b1.length, b1.com,
+                                            b1.inertia_z, b2.mass, b2.com,
+                                            params.effective_inertia2, params.axis_angle)
+                     for row in y])
 
 
-def _invariant_bound(traj, fn, rtol: float, atol: float) -> float:
-    """2 N max_t sum_i |d fn/dy_i| (atol + rtol |y_i|) (see the module docstring),
-    with the estimator safety, plus rounding: N steps of a few eps on every term."""
-    p = np.array(traj.params.vector)
-    worst = 0.0
-    scale = 0.0
-    for y in traj.y:
-        yc = np.array(y)  # a writable copy: the trajectory is read-only
-        grad = np.abs(_gradient(fn, yc, p))
-        worst = max(worst, float(grad @ (atol + rtol * np.abs(yc))))
-        scale = max(scale, float(grad @ np.abs(yc)), abs(fn(yc, p)))
-    n = traj.nsteps
-    return ESTIMATOR_SAFETY * 2 * n * worst + 100 * EPS * (n + 1) * scale
+def energy_scale(params: PendulumParams, y: np.ndarray) -> float:
+    """S_E = max_t sum_i |dE/dy_i| (1 + |y_i|) [J]: what an error of tol (1 + |y_i|)
+    in every component (DOP853's error control) changes in E, per unit tol; E from
+    the independent tests/rigid_body.py."""
+    return max(rigid_body.sensitivity(rigid_body.energy, row, params) for row in y)
+
+
+def p_theta_scale(params: PendulumParams, y: np.ndarray) -> float:
+    """S_P, the same for p_theta [kg m^2/s]."""
+    return max(rigid_body.sensitivity(rigid_body.p_theta, row, params) for row in y)
+
+
+def drift_bound(scale: float, tol: float, nsteps: int) -> float:
+    """K tol S sqrt(N) (module docstring), plus the rounding: of the order of eps S
+    per step, a random walk too (100 eps S sqrt(N + 1))."""
+    root = math.sqrt(max(nsteps, 0) + 1)
+    return K_DRIFT * tol * scale * root + 100 * EPS * scale * root
+
+
+def _invariant_drift(fn, y: np.ndarray, params: PendulumParams) -> float:
+    p = np.array(params.vector)
+    values = np.array([fn(np.array(row), p) for row in y])
+    return float(np.max(np.abs(values - values[0])))
+
+
+def _check_energy(params, y0, t_end, tol):
+    traj = simulate(params, y0, t_end, rtol=tol, atol=tol, output_dt=t_end / 200)
+    assert traj.success, traj.message
+    bound = drift_bound(energy_scale(params, traj.y), tol, traj.nsteps)
+    assert traj.energy_drift <= bound, (traj.energy_drift, bound)
+    # energy_drift is the trajectory's energy column's drift: recompute it
+    assert traj.energy_drift == _invariant_drift(M.energy, traj.y, params)
+
+
+def _check_p_theta(params, y0, t_end, tol):
+    traj = simulate(params, y0, t_end, rtol=tol, atol=tol, output_dt=t_end / 200)
+    assert traj.success, traj.message
+    bound = drift_bound(p_theta_scale(params, traj.y), tol, traj.nsteps)
+    assert traj.p_theta_drift <= bound, (traj.p_theta_drift, bound)
+
+
+@PROPS
+@given(params=pendulums(), y0=states(), tol=tolerances, t_end=st.floats(0.5, 3.0))
+def test_dop853_energy_drift_is_proportional_to_the_tolerance(params, y0, tol, t_end):
+    _check_energy(params, y0, t_end, tol)
+
+
+@PROPS
+@given(params=pendulums(vertical=True), y0=states(), tol=tolerances,
+       t_end=st.floats(0.5, 3.0))
+def test_dop853_p_theta_drift_with_vertical_axis_is_proportional_to_the_tolerance(
+        params, y0, tol, t_end):
+    _check_p_theta(params, y0, t_end, tol)
+
+
+@pytest.mark.slow
+@RANDOM
+@given(params=pendulums(), y0=states(), tol=tolerances, t_end=st.floats(1.0, 20.0))
+def test_dop853_energy_drift_random_examples_long_spans(params, y0, tol, t_end):
+    _check_energy(params, y0, t_end, tol)
+
+
+@pytest.mark.slow
+@RANDOM
+@given(params=pendulums(vertical=True), y0=states(), tol=tolerances,
+       t_end=st.floats(1.0, 20.0))
+def test_dop853_p_theta_drift_random_examples_long_spans(params, y0, tol, t_end):
+    _check_p_theta(params, y0, t_end, tol)
+
+
+def _perturbed(params: PendulumParams, **factors: float) -> PendulumParams:
+    """The same pendulum with g, or body 2's moments, scaled by the given factors."""
+    b2 = params.body2
+    inertia = tuple(j * factors.get("inertia2", 1.0) for j in b2.inertia)
+    return PendulumParams(params.body1, Body2(b2.mass, b2.length, b2.com, inertia),
+                          g=params.g * factors.get("g", 1.0), tilt=params.tilt,
+                          axis_angle=params.axis_angle, inertia_model=params.inertia_model)
+
+
+TIGHT_CASES = [
+    # (inertia model, tilt, axis_angle, y0): swings that use gravity and rod 2's moments
+    ("full", 0.0, math.pi / 2, (0.0, 2.0, 3.0, 0.0)),
+    ("paper", 0.0, math.pi / 2, (0.0, 2.0, 3.0, 0.0)),
+    ("full", 0.7, 1.2, (0.5, 1.5, 2.0, -3.0)),
+    ("paper", 0.7, 1.2, (0.5, 1.5, 2.0, -3.0)),
+]
+
+
+@pytest.mark.parametrize("term", ["g", "inertia2"])
+@pytest.mark.parametrize(("model", "tilt", "axis_angle", "y0"), TIGHT_CASES)
+def test_energy_bound_is_tight(model, tilt, axis_angle, y0, term):
+    """A term of the rhs off by 1 part in 1e9 (gravity, or rod 2's moments), with
+    the energy computed from the true parameters, exceeds the bound; the true model
+    stays well within it. Under "paper" the moments that enter are J_z2 only."""
+    params = PendulumParams(Body1(1.0, 0.6, 0.3, 0.02), Body2(0.8, 0.9, 0.45,
+                                                                (0.004, 0.054, 0.056)),
+                            g=9.81, tilt=tilt, axis_angle=axis_angle, inertia_model=model)
+    tol, t_end = 1e-13, 1.0  # measured: the wrong models' drifts are 8.5 to 31 bounds
+    good = simulate(params, y0, t_end, rtol=tol, atol=tol, output_dt=t_end / 200)
+    bound = drift_bound(energy_scale(params, good.y), tol, good.nsteps)
+    assert good.energy_drift <= bound / 3, (good.energy_drift, bound)
+    wrong = simulate(_perturbed(params, **{term: 1 + 1e-9}), y0, t_end, rtol=tol, atol=tol,
+                     output_dt=t_end / 200)
+    drift = _invariant_drift(M.energy, wrong.y, params)
+    assert drift > 2 * bound, (drift, bound)
+
+
+def test_p_theta_bound_is_tight():
+    """With a vertical axis, a tilt of 1e-9 rad (gravity then has a component
+    that turns rod 1) breaks the conservation of p_theta beyond the bound."""
+    params = PendulumParams(Body1(1.0, 0.6, 0.3, 0.02), Body2(0.8, 0.9, 0.45,
+                                                                (0.004, 0.054, 0.056)))
+    y0, tol, t_end = (0.0, 2.0, 3.0, 0.0), 1e-13, 2.0
+    good = simulate(params, y0, t_end, rtol=tol, atol=tol, output_dt=t_end / 200)
+    bound = drift_bound(p_theta_scale(params, good.y), tol, good.nsteps)
+    assert good.p_theta_drift <= bound / 3, (good.p_theta_drift, bound)
+    tilted = PendulumParams(params.body1, params.body2, tilt=1e-9)
+    wrong = simulate(tilted, y0, t_end, rtol=tol, atol=tol, output_dt=t_end / 200)
+    drift = _invariant_drift(M.p_theta, wrong.y, params)
+    assert drift > 2 * bound, (drift, bound)
 
 
 def _max_frequency(model: Model, traj) -> float:
@@ -119,27 +243,7 @@ def _max_frequency(model: Model, traj) -> float:
 
 
 @PROPS
-@given(params=pendulums(), y0=states)
-def test_dop853_conserves_energy_within_its_error_bound(params, y0):
-    rtol = atol = 1e-10
-    traj = simulate(params, y0, T_END, rtol=rtol, atol=atol, output_dt=T_END / 200)
-    assert traj.success
-    bound = _invariant_bound(traj, M.energy, rtol, atol)
-    assert traj.energy_drift <= bound, (traj.energy_drift, bound)
-
-
-@PROPS
-@given(params=pendulums(vertical=True), y0=states)
-def test_dop853_conserves_p_theta_with_vertical_axis(params, y0):
-    rtol = atol = 1e-10
-    traj = simulate(params, y0, T_END, rtol=rtol, atol=atol, output_dt=T_END / 200)
-    assert traj.success
-    bound = _invariant_bound(traj, M.p_theta, rtol, atol)
-    assert traj.p_theta_drift <= bound, (traj.p_theta_drift, bound)
-
-
-@PROPS
-@given(params=pendulums(), y0=states)
+@given(params=pendulums(), y0=states(5.0))
 def test_rk4_at_small_dt_agrees_with_dop853_and_conserves_energy(params, y0):
     model = Model(params)
     n_out = 50
@@ -167,7 +271,7 @@ def test_rk4_at_small_dt_agrees_with_dop853_and_conserves_energy(params, y0):
 
 
 @PROPS
-@given(params=pendulums(), y0=states)
+@given(params=pendulums(), y0=states())
 def test_time_reversal_returns_to_the_reversed_start(params, y0):
     model = Model(params)
     flip = np.array([1.0, 1.0, -1.0, -1.0])
@@ -188,7 +292,7 @@ def test_time_reversal_returns_to_the_reversed_start(params, y0):
 
 
 @PROPS
-@given(params=pendulums(), y0=states, method=st.sampled_from(["dop853", "rk4"]))
+@given(params=pendulums(), y0=states(), method=st.sampled_from(["dop853", "rk4"]))
 def test_mirror_symmetry_phi_to_minus_phi_is_exact(params, y0, method):
     """(theta, phi, theta_dot, phi_dot) -> the negatives: the mirrored start gives
     the mirrored trajectory, bit for bit (see the module docstring). This assumes a
@@ -216,17 +320,15 @@ def test_mirror_symmetry_of_the_paper_case_is_phi_to_minus_phi(seed_params):
     assert np.max(np.abs(a.theta)) > 0.01  # theta really moves: the test is not vacuous
 
 
-@pytest.mark.parametrize("tilt", [0.0, 0.7])
-def test_bound_is_not_vacuous(tilt):
-    """The energy bound is orders of magnitude below the energy itself, so a wrong
-    energy function (or rhs) would exceed it: a changed g in the energy does."""
-    params = PendulumParams.uniform_rods(mass1=1.0, length1=1.0, mass2=1.0, length2=1.0,
-                                         tilt=tilt)
-    traj = simulate(params, (0.1, 1.0, 0.5, -0.5), T_END, rtol=1e-10, atol=1e-10,
-                    output_dt=T_END / 200)
-    bound = _invariant_bound(traj, M.energy, 1e-10, 1e-10)
-    p_wrong = np.array(params.vector)
-    p_wrong[9] *= 1.01  # 1 % error in g
-    wrong = [M.energy(np.array(y), p_wrong) for y in traj.y]
-    drift_wrong = max(abs(e - wrong[0]) for e in wrong)
-    assert bound < 1e-3 * drift_wrong
+@pytest.mark.parametrize("model", ["full", "paper"])
+def test_the_independent_mass_matrix_is_the_generated_one(model):
+    """The scales above come from tests/rigid_body.py; it agrees with the generated
+    M(phi) to rounding (a few eps of its entries), so both derivations are right."""
+    params = PendulumParams(Body1(1.3, 0.7, 0.3, 0.05), Body2(2.1, 0.9, 0.4,
+                                                                (0.02, 0.05, 0.06)),
+                            g=9.81, tilt=0.4, axis_angle=1.1, inertia_model=model)
+    p = np.array(params.vector)
+    for phi in np.linspace(-math.pi, math.pi, 13):
+        a, b, c = M.mass_matrix(float(phi), p)
+        ref = _mass_matrices(params, np.array([[0.0, phi, 0.0, 0.0]]))[0]
+        np.testing.assert_allclose(np.array([[a, b], [b, c]]), ref, rtol=0, atol=1e-14)
