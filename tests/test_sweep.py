@@ -383,6 +383,9 @@ def test_bad_options_one_line(tmp_path, capsys):
         (["--workers", "0"], "--workers must be >= 1, got 0"),
         (["--connect-timeout", "nan"], "--connect-timeout must be a finite number > 0 s, got "
                                        "nan"),
+        (["--scheduler", "nonsense"],
+         "--scheduler must be the address of a Dask scheduler, [tcp://]HOST:PORT (e.g. "
+         "tcp://10.0.0.5:8786), got 'nonsense'"),
         (["--workers", "2", "--scheduler", "tcp://127.0.0.1:1"],
          "--workers sets the threads of a local run; with --scheduler the cluster's workers "
          "run the chunks: leave --workers out"),

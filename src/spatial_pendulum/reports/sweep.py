@@ -355,9 +355,13 @@ def connect(address: str, timeout: float = CONNECT_TIMEOUT_S) -> Any:
     except ImportError as exc:  # a dependency of the package: a broken installation
         raise ConfigError(f"--scheduler needs the distributed package, got ImportError: "
                           f"{exc}; install it (pip install 'dask[distributed]')") from None
-    if not isinstance(address, str) or not address.strip():
-        raise ConfigError(f"--scheduler must be the address of a Dask scheduler (e.g. "
-                          f"tcp://10.0.0.5:8786), got {address!r}")
+    import re
+
+    m = re.fullmatch(r"(?:(tcp|tls|ws|wss)://)?(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):(\d{1,5})",
+                     address if isinstance(address, str) else "")
+    if m is None or not 1 <= int(m.group(3)) <= 65535:
+        raise ConfigError(f"--scheduler must be the address of a Dask scheduler, "
+                          f"[tcp://]HOST:PORT (e.g. tcp://10.0.0.5:8786), got {address!r}")
     quiet = [logging.getLogger(n) for n in ("distributed", "distributed.client",
                                             "distributed.comm", "tornado")]
     levels = [lg.level for lg in quiet]
