@@ -141,3 +141,18 @@ def test_a_worker_killed_mid_sweep_is_survived(cluster, tmp_path):
     assert_same_bits(load(tmp_path / "local" / "sweep.nc"), dask)
     assert (dask["status"].values == 0).all()
     assert np.isfinite(dask["lambda_max"].values).all()
+
+
+def test_a_scheduler_without_workers_one_line(tmp_path, capsys):
+    sweep = tmp_path / "s.toml"
+    sweep.write_text(SWEEP)
+    with LocalCluster(n_workers=0, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as c:
+        address = c.scheduler_address
+        code = main(["sweep", str(sweep), "--out", str(tmp_path / "out"), "--scheduler",
+                     address, "--connect-timeout", "1"])
+    out, err = capsys.readouterr()
+    message = (f"--scheduler {address!r}: the scheduler has no workers (none joined within "
+               f"1 s); start some with dask worker {address}")
+    assert (code, out, err) == (2, "", f"spatial-pendulum: error: {message}\n")
+    assert not (tmp_path / "out").exists()

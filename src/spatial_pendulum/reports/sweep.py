@@ -368,7 +368,7 @@ def connect(address: str, timeout: float = CONNECT_TIMEOUT_S) -> Any:
     for lg in quiet:
         lg.setLevel(logging.CRITICAL)
     try:
-        return Client(address, timeout=f"{timeout}s", set_as_default=False)
+        client = Client(address, timeout=f"{timeout}s", set_as_default=False)
     except (OSError, TimeoutError, ValueError, TypeError) as exc:
         reason = " ".join(str(exc).split()) or type(exc).__name__
         if len(reason) > 160:
@@ -378,6 +378,15 @@ def connect(address: str, timeout: float = CONNECT_TIMEOUT_S) -> Any:
     finally:
         for lg, level in zip(quiet, levels, strict=True):
             lg.setLevel(level)
+    if not client.nthreads():
+        try:
+            client.wait_for_workers(1, timeout=timeout)
+        except (TimeoutError, OSError):
+            client.close()
+            raise ConfigError(f"--scheduler {address!r}: the scheduler has no workers (none "
+                              f"joined within {timeout:g} s); start some with dask worker "
+                              f"{address}") from None
+    return client
 
 
 def run_dask(defn: SweepDefinition, client: Any, *, values: np.ndarray | None = None,
