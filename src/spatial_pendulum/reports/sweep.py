@@ -404,9 +404,14 @@ def run_dask(defn: SweepDefinition, client: Any, *, values: np.ndarray | None = 
     threads = sum(client.nthreads().values()) or 1
     pay = payload(defn)
     size = chunk or defn.chunk or min(dask_chunk_size(n, threads), memory_chunk(pay))
+    from spatial_pendulum.io.output import input_hash
+
+    # the key names what the task computes (the definition with its base case's
+    # values, not only the sweep file's bytes): equal keys are equal results
+    plan = input_hash({"definition": defn.plain(), "solver": pay["solver"]})[:16]
     futures = []
     for a, b in chunk_bounds(n, size):
-        key = f"sweep-{defn.sha256[:12]}-{a}-{b}"
+        key = f"sweep-{plan}-{a}-{b}"
         futures.append(client.submit(run_chunk, pay, a, vals[a:b], 1, key=key,
                                      pure=False, retries=2))
     try:
