@@ -9,10 +9,13 @@ Usage (from the repository root; ``make bench`` runs the first line)::
 Every case is the seed's pendulum: two uniform rods of 1 kg and 1 m, ``full``
 inertia, released from rest at phi0 = pi/3 (theta0 = 0). Measured, in this order:
 
-1. ``rk4``: ns per RK4 step of ``simulate(method="rk4")`` (the compiled kernel
-   ``integrate.rk4.rk4_chunk``, sparse output) against ``rk4.c``, a plain C RK4
-   of the same generated equations (``pendulum_rhs.h``) built with ``gcc -O3``.
-   Diagnostic variants explain the ratio (see ``docs/benchmarks.md``).
+1. ``rk4``: ns per RK4 step of ``simulate(method="rk4")`` (the kernel compiled with
+   the seed's specialised equations inlined, ``model.kernels``, sparse output)
+   against ``rk4_compact.c``, a hand-written C RK4 of the compact equations of the
+   seed's geometry (A(phi), B(phi), C and their derivatives, one sin and one cos per
+   evaluation) built with ``gcc -O3``. Diagnostic variants explain the ratio (see
+   ``docs/benchmarks.md``), among them ``rk4.c``, the C RK4 of the generated general
+   equations (``pendulum_rhs.h``).
 2. ``dop853``: ``simulate(method="dop853")`` against ``scipy.integrate.solve_ivp
    (method="DOP853")`` with a Python right-hand side, both at rtol = atol = 1e-12
    over 10 s (the target's case) and over 100 s (a longer span, from which the cost
@@ -20,7 +23,7 @@ inertia, released from rest at phi0 = pi/3 (theta0 = 0). Measured, in this order
    side by side. Diagnostics: the kernel alone, the kernel with the stage sums as
    loops over the tableau, the fixed cost of a call, the cost of a function argument.
 3. ``cli``: a 5e7-step RK4 run through ``spatial-pendulum simulate`` (process wall
-   time, start-up included) against the C program doing the same 5e7 steps.
+   time, start-up included) against the compact C program doing the same 5e7 steps.
 4. ``paper``, ``version``: wall time of ``spatial-pendulum paper --out DIR`` (after
    one untimed run that fills numba's cache) and of ``spatial-pendulum --version``.
 
@@ -69,9 +72,9 @@ Y0 = CASE.y0
 
 #: Targets of the issue (ratios are package / baseline, except dop853: scipy / package).
 TARGETS = {
-    "rk4_ratio_max": 1.2,
-    "dop853_speedup_min": 100.0,
-    "cli_ratio_max": 1.5,
+    "rk4_ratio_max": 1.1,  # issue 15, against the hand-written compact C
+    "dop853_speedup_min": 150.0,  # issue 15
+    "cli_ratio_max": 1.2,  # issue 15, against the hand-written compact C
     "paper_s_max": 3.0,
     "version_s_max": 0.5,
 }
@@ -182,10 +185,11 @@ def c_header_status() -> str:
 
 
 def build_c() -> dict[str, Path]:
-    """``rk4`` (the baseline) and two diagnostic builds: ``rk4_indirect`` (the
-    right-hand side called through an opaque function pointer, as a numba kernel calls
-    it) and ``rk4_no_sincos`` (sin and cos of one angle not merged into one ``sincos``
-    call, which gcc does and numba does not)."""
+    """``rk4_compact`` (the baseline, hand-written), ``rk4`` (the generated general
+    equations) and two diagnostic builds of it: ``rk4_indirect`` (the right-hand side
+    called through an opaque function pointer, as a numba kernel calls it) and
+    ``rk4_no_sincos`` (sin and cos of one angle not merged into one ``sincos`` call,
+    which gcc does and numba does not)."""
     if shutil.which("gcc") is None:
         raise SystemExit("benchmarks: gcc not found; the C baseline needs it")
     BUILD.mkdir(parents=True, exist_ok=True)
@@ -197,6 +201,11 @@ def build_c() -> dict[str, Path]:
                                "-lm"], capture_output=True, text=True)
         check(proc, f"gcc ({name})")
         exes[name] = exe
+    exe = BUILD / "rk4_compact"
+    proc = subprocess.run(["gcc", *CFLAGS, "-o", str(exe), str(HERE / "rk4_compact.c"), "-lm"],
+                          capture_output=True, text=True)
+    check(proc, "gcc (rk4_compact)")
+    exes["rk4_compact"] = exe
     return exes
 
 
@@ -371,6 +380,7 @@ def bench_rk4(cfg: dict[str, Any], exes: dict[str, Path], model: Any,
     from spatial_pendulum.integrate import RK4, Integrator
     from spatial_pendulum.integrate import rk4 as R
     from spatial_pendulum.integrate.system import _no_events
+    from spatial_pendulum.model import kernels as MK
     from spatial_pendulum.simulation.simulate import simulate
 
     n = cfg["rk4_steps"]
@@ -380,8 +390,10 @@ def bench_rk4(cfg: dict[str, Any], exes: dict[str, Path], model: Any,
     pv = tuple(float(v) for v in p)
     log(f"rk4: {n} steps of {h} s, {cfg['rk4_repeat']} rounds")
 
-    def kernel_call(kernel: Callable[..., Any], rhs: Any) -> Callable[[], np.ndarray]:
-        """One call of the kernel over all the steps, without Python around it."""
+    def kernel_call(kernel: Callable[..., Any], rhs: Any,
+                    inlined: bool = False) -> Callable[[], np.ndarray]:
+        """One call of the kernel over all the steps, without Python around it (an
+        inlined kernel: its rhs compiled in, no function argument)."""
         def run() -> np.ndarray:
             y = np.array(Y0)
             f = np.empty(4)
@@ -389,7 +401,8 @@ def bench_rk4(cfg: dict[str, Any], exes: dict[str, Path], model: Any,
             t_out = np.array([t_end])
             y_out = np.empty((1, 4))
             info = np.zeros(5, dtype=np.int64)
-            kernel(rhs, _no_events, y, f, p, 0.0, h, 0, n, t_out, y_out, 0, info, *no_events(4),
+            fns = (_no_events,) if inlined else (rhs, _no_events)
+            kernel(*fns, y, f, p, 0.0, h, 0, n, t_out, y_out, 0, info, *no_events(4),
                    np.zeros(2), np.empty((8, 4)), np.zeros(5))
             assert info[0] == 0 and info[1] == n, info  # a kernel that ran to the end
             return y
@@ -416,10 +429,15 @@ def bench_rk4(cfg: dict[str, Any], exes: dict[str, Path], model: Any,
             return d["loop_s"], d["loop_cpu_s"], np.array(d["y"])
         return run
 
+    rhs = model.system().rhs  # the specialised equations of the seed's geometry
     cases: dict[str, Callable[[], Any]] = {
         "package_simulate": via_simulate,
         "package_integrator": via_integrator,
-        "package_kernel": kernel_call(R.rk4_chunk, model.rhs),
+        "package_kernel_inlined": kernel_call(MK.KERNELS[model.equations].rk4, rhs,
+                                              inlined=True),
+        "package_kernel": kernel_call(R.rk4_chunk, rhs),
+        "kernel_general_rhs": kernel_call(R.rk4_chunk, model.rhs),
+        "c_compact": c_run(exes["rk4_compact"]),
         "c": c_run(exes["rk4"]),
         "c_indirect_call": c_run(exes["rk4_indirect"]),
         "c_no_sincos": c_run(exes["rk4_no_sincos"]),
@@ -452,14 +470,16 @@ def bench_rk4(cfg: dict[str, Any], exes: dict[str, Path], model: Any,
             wall[name].append(w / n * 1e9)
             cpu[name].append(c / n * 1e9)
             final[name] = r
-    ref = final["c"]
+    ref = final["c_compact"]
     res = {name: {"ns_per_step_cpu": stats(cpu[name]), "ns_per_step_wall": stats(wall[name]),
                   "final_state_max_abs_diff_vs_c": float(np.max(np.abs(final[name] - ref)))}
            for name in cases}
-    pkg, c = res["package_simulate"], res["c"]
+    pkg, c = res["package_simulate"], res["c_compact"]
     ratio = pkg["ns_per_step_cpu"]["min"] / c["ns_per_step_cpu"]["min"]
     main = {
         "case": f"seed case, h = {h} s, {n} steps, 11 output samples",
+        "equations": model.equations,
+        "baseline": "benchmarks/rk4_compact.c (hand-written compact equations)",
         "steps": n,
         "h": h,
         "statistic": "min over rounds of CPU ns per step",
@@ -473,7 +493,7 @@ def bench_rk4(cfg: dict[str, Any], exes: dict[str, Path], model: Any,
         "c_flags": " ".join(CFLAGS),
     }
     diag = {
-        "note": "diagnostic variants, not part of the package; ratios are to 'c' "
+        "note": "diagnostic variants, not part of the package; ratios are to 'c_compact' "
                 "(CPU-time minima)",
         "variants": res,
         "ratios_to_c": {k: v["ns_per_step_cpu"]["min"] / c["ns_per_step_cpu"]["min"]
@@ -589,12 +609,14 @@ def _dop853_span(t_end: float, repeat: int, scipy_repeat: int, model: Any,
                      t_eval=grid)
     p = model.p
     pv = tuple(float(v) for v in p)
-    rhs = model.rhs
+    rhs = model.system().rhs  # the specialised equations of the seed's geometry
+    # the same equations as plain Python: scipy gets the fewer operations too
+    py_rhs = eq.rhs if model.equations == "general" else getattr(eq, f"rhs_{model.equations}")
 
     def f_python(t: float, y: np.ndarray) -> np.ndarray:
-        """The generated equations (_equations.rhs) run as plain Python."""
+        """The generated equations (_equations.rhs_<geometry>) run as plain Python."""
         out = np.empty(4)
-        eq.rhs(t, y.tolist(), pv, out)
+        py_rhs(t, y.tolist(), pv, out)
         return out
 
     def f_acceleration(t: float, y: np.ndarray) -> np.ndarray:
@@ -618,11 +640,13 @@ def _dop853_span(t_end: float, repeat: int, scipy_repeat: int, model: Any,
                              t_eval=grid)
         return run
 
-    def raw_kernel(kernel: Callable[..., Any], f_rhs: Any) -> Callable[[], Any]:
+    def raw_kernel(kernel: Callable[..., Any], f_rhs: Any,
+                   inlined: bool = False) -> Callable[[], Any]:
         """One dop853_chunk call choosing its initial step (h = 0), as simulate's
-        single chunk does, without the Python around it."""
-        fast = addressed(f_rhs, RHS_SIGNATURE)
+        single chunk does, without the Python around it (an inlined kernel takes no
+        rhs argument)."""
         no_ev = addressed(_no_events, RHS_SIGNATURE)
+        fns = (no_ev,) if inlined else (addressed(f_rhs, RHS_SIGNATURE), no_ev)
 
         def run() -> Any:
             y = np.array(Y0)
@@ -631,7 +655,7 @@ def _dop853_span(t_end: float, repeat: int, scipy_repeat: int, model: Any,
             y_out = np.empty((grid.size, 4))
             y_out[0] = y
             info = np.zeros(5, dtype=np.int64)
-            kernel(fast, no_ev, y, f, p, 0.0, 0.0, t_end, tol, tol, 10**9, grid, y_out, 1, info,
+            kernel(*fns, y, f, p, 0.0, 0.0, t_end, tol, tol, 10**9, grid, y_out, 1, info,
                    np.zeros(2), *no_events(4), np.empty((8, 4)), np.zeros(5))
             assert info[0] == 0, info  # a kernel that ran to the end
             return y_out
@@ -645,7 +669,12 @@ def _dop853_span(t_end: float, repeat: int, scipy_repeat: int, model: Any,
     }
     if diagnose:
         cases["package_one_step"] = package_one_step
+        from spatial_pendulum.model import kernels as MK
+
         cases["kernel"] = raw_kernel(D.dop853_chunk, rhs)
+        cases["kernel_inlined"] = raw_kernel(MK.KERNELS[model.equations].dop853, rhs,
+                                             inlined=True)
+        cases["kernel_general_rhs"] = raw_kernel(D.dop853_chunk, model.rhs)
         if "dop853_tableau_loops" in variants:
             cases["kernel_tableau_loops"] = raw_kernel(variants["dop853_tableau_loops"], rhs)
         if "dop853_tableau_loops_runtime_n" in variants:
@@ -746,7 +775,7 @@ def bench_cli(cfg: dict[str, Any], exes: dict[str, Path], model: Any, tmp: Path)
     tiny.write_text(CONFIG.format(n=10, phi0=f17(PHI0), dt=f17(1e-3), t_end=f17(1e-2),
                                   output_dt=f17(1e-2)))
     pv = tuple(float(v) for v in model.p)
-    c_cmd = c_args(exes["rk4"], n, dt, round(output_dt / dt), pv)
+    c_cmd = c_args(exes["rk4_compact"], n, dt, round(output_dt / dt), pv)
     wall: dict[str, list[float]] = {"cli": [], "c": [], "startup": []}
     cpu: dict[str, list[float]] = {"cli": [], "c": [], "startup": []}
     final: dict[str, Any] = {}
@@ -765,13 +794,14 @@ def bench_cli(cfg: dict[str, Any], exes: dict[str, Path], model: Any, tmp: Path)
         last = out.read_text().strip().splitlines()[-1].split(",")
         final["cli"] = np.array([float(v) for v in last[1:5]])
         proc, w, c = run_process(c_cmd)
-        check(proc, "rk4 (C)")
+        check(proc, "rk4_compact (C)")
         wall["c"].append(w)
         cpu["c"].append(c)
         final["c"] = np.array(json.loads(proc.stdout)["y"])
     ratio = min(wall["cli"]) / min(wall["c"])
     return {
         "case": f"seed case, {n} steps of {dt:g} s over {t_end} s, output every {output_dt} s",
+        "baseline": "benchmarks/rk4_compact.c (hand-written compact equations)",
         "command": f"spatial-pendulum simulate CONFIG --out FILE --quiet ({conf.name} below)",
         "config": conf.read_text(),
         "statistic": "min over rounds of process wall time (start-up included)",
@@ -841,14 +871,16 @@ def table(res: dict[str, Any]) -> str:
 
     rows = [
         ("RK4, ns per step (CPU, min)",
-         f"{rk4['package_ns_per_step']:.1f} ns", f"C -O3: {rk4['c_ns_per_step']:.1f} ns",
-         f"{rk4['ratio']:.2f}x", "<= 1.2x", ok(rk4["meets_target"])),
+         f"{rk4['package_ns_per_step']:.1f} ns",
+         f"compact C -O3: {rk4['c_ns_per_step']:.1f} ns",
+         f"{rk4['ratio']:.2f}x", f"<= {TARGETS['rk4_ratio_max']:g}x", ok(rk4["meets_target"])),
         (f"DOP853 rtol = atol = 1e-12, {dop['t_end']:g} s (CPU, min)",
          f"{dop['package']['seconds']['min'] * 1e3:.2f} ms",
          f"scipy DOP853, plain-Python rhs: {dop['scipy_python_rhs']['seconds']['min'] * 1e3:.1f}"
          f" ms; `Model.acceleration`: "
          f"{dop['scipy_model_acceleration']['seconds']['min'] * 1e3:.1f} ms",
-         f"{dop['speedup']:.0f}x faster", ">= 100x", ok(dop["meets_target"])),
+         f"{dop['speedup']:.0f}x faster", f">= {TARGETS['dop853_speedup_min']:g}x",
+         ok(dop["meets_target"])),
         ("... scipy with the compiled rhs (its own overhead only)", "",
          f"{dop['scipy_compiled_rhs']['seconds']['min'] * 1e3:.1f} ms",
          f"{dop['speedup_vs_compiled_rhs']:.0f}x faster", "", ""),
@@ -867,8 +899,9 @@ def table(res: dict[str, Any]) -> str:
          f"{per['speedup_min_python_rhs']:.0f}x faster "
          f"({per['speedup']['scipy_compiled_rhs']:.0f}x)", "", ""),
         (f"CLI, {cli['steps']:.0e} RK4 steps (wall, min)",
-         f"{cli['cli_seconds']['min']:.2f} s", f"C -O3: {cli['c_seconds']['min']:.2f} s",
-         f"{cli['ratio']:.2f}x", "<= 1.5x", ok(cli["meets_target"])),
+         f"{cli['cli_seconds']['min']:.2f} s",
+         f"compact C -O3: {cli['c_seconds']['min']:.2f} s",
+         f"{cli['ratio']:.2f}x", f"<= {TARGETS['cli_ratio_max']:g}x", ok(cli["meets_target"])),
         ("`paper --out DIR` (wall, min)",
          f"{paper['seconds']['min']:.2f} s" if paper["status"] == "measured"
          else paper["status"], "", "", "< 3 s", ok(paper["meets_target"])),
@@ -884,7 +917,10 @@ def diagnosis_table(diag: dict[str, Any]) -> str:
     labels = {
         "package_simulate": "package: `simulate(method=\"rk4\")`",
         "package_integrator": "package: `Integrator(...).advance()`, one call",
-        "package_kernel": "package: `rk4_chunk` called directly",
+        "package_kernel_inlined": "package: the kernel with the rhs inlined "
+                                  "(`model.kernels`), called directly",
+        "package_kernel": "package: `rk4_chunk`, specialised rhs by address",
+        "kernel_general_rhs": "`rk4_chunk`, the general rhs by address (before issue 15)",
         "kernel_rhs_python_errors": "`rk4_chunk`, rhs with `error_model=\"python\"` "
                                     "(the default; before f1f53a2)",
         "kernel_runtime_n": "`rk4_chunk` with the state size read at run time only "
@@ -892,11 +928,13 @@ def diagnosis_table(diag: dict[str, Any]) -> str:
         "kernel_runtime_n_rhs_python_errors": "... and rhs with `error_model=\"python\"`: "
                                               "the kernel before f1f53a2",
         "numba_scalar_inlined": "numba, scalar state, rhs inlined, `error_model=\"numpy\"`",
-        "c": "C -O3 (the baseline; rhs inlined by gcc)",
+        "c_compact": "C -O3, hand-written compact equations (the baseline)",
+        "c": "C -O3, the generated general equations (`pendulum_rhs.h`)",
         "c_indirect_call": "C -O3, rhs through an opaque function pointer",
         "c_no_sincos": "C -O3, `-fno-builtin-sin -fno-builtin-cos` (no `sincos` merging)",
     }
-    rows = ["| variant | ns/step (CPU, min) | ns/step (CPU, median) | / C |", "|---|---|---|---|"]
+    rows = ["| variant | ns/step (CPU, min) | ns/step (CPU, median) | / compact C |",
+            "|---|---|---|---|"]
     for name, v in diag["variants"].items():
         s = v["ns_per_step_cpu"]
         rows.append(f"| {labels.get(name, name)} | {s['min']:.1f} | {s['median']:.1f} | "
@@ -908,7 +946,9 @@ def dop853_diagnosis_table(dop: dict[str, Any]) -> str:
     d = dop["diagnosis"]
     steps = dop["package"]["nsteps"]
     labels = {
-        "kernel": "`dop853_chunk` (stage sums written out), one call",
+        "kernel_inlined": "the kernel with the rhs inlined (`model.kernels`), one call",
+        "kernel": "`dop853_chunk` (stage sums written out), specialised rhs by address",
+        "kernel_general_rhs": "... the general rhs by address (before issue 15)",
         "kernel_tableau_loops": "... stage sums as loops over the tableau (before 1195616)",
         "kernel_tableau_loops_runtime_n_rhs_python_errors":
             "... and `n = y.size`, rhs with `error_model=\"python\"` (before f1f53a2)",
