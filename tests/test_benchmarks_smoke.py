@@ -36,10 +36,11 @@ def test_quick_benchmark_run_writes_all_results(tmp_path: Path) -> None:
         assert res["rk4"][key] > 0, key
     assert res["machine"]["nproc"] >= 1 and res["machine"]["cpu_model"]
 
-    # The C baseline integrates the same generated equations with the same RK4
-    # arithmetic, so both end in the same state up to rounding: 1e5 steps (--quick) of
-    # a few 1e-16 each, amplified by at most a modest Lyapunov growth over 1 s, stay far
-    # below 1e-9 (measured: bit-identical, 0.0).
+    # The C baseline (rk4_compact.c, hand-written) integrates the same equations in
+    # their compact form with the same RK4 arithmetic, so both end in the same state up
+    # to rounding: 1e5 steps (--quick) of a few 1e-16 each, amplified by at most a
+    # modest Lyapunov growth over 1 s, stay far below 1e-9 (measured: 1.8e-15, and
+    # 1.3e-14 after the CLI's 1e6 steps).
     assert res["rk4"]["final_state_max_abs_diff_vs_c"] < 1e-9
     assert res["cli"]["final_state_max_abs_diff_vs_c"] < 1e-9
 
