@@ -193,3 +193,21 @@ def test_rates_too_large_refused_with_the_index():
         simulate_batch(_seed(), states, 1.0, method="rk4", dt=0.1)
     with pytest.raises(SolverError, match="the equations of motion are not finite"):
         sp.simulate(_seed(), states[1], 1.0, method="rk4", dt=0.1)
+
+
+def test_methods_without_a_batch_kernel_run_one_by_one():
+    """Every other method of SOLVERS (Gauss-Legendre, Vern9...) runs through simulate's
+    own plan trajectory by trajectory: the same bits, the same layout."""
+    from spatial_pendulum.integrate import SOLVERS
+    from spatial_pendulum.simulation.batch import _BATCH_METHODS
+
+    others = [m for m in SOLVERS if m not in _BATCH_METHODS]
+    assert others, "no method without a batch kernel to test"
+    for method in others:
+        opts = {"dt": 0.01} if SOLVERS[method].fixed_step else {}
+        ds = simulate_batch([_seed(), _tilted()], STATES[:2], 0.5, method=method,
+                            output_dt=0.05, **opts)
+        for i, p in enumerate([_seed(), _tilted()]):
+            run = sp.simulate(p, STATES[i], 0.5, method=method, output_dt=0.05, **opts)
+            assert_same_run(ds, i, run)
+        assert ds.attrs["solver_method"] == method

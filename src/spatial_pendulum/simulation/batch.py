@@ -269,6 +269,19 @@ def simulate_batch(
     k_out = np.zeros(n, dtype=np.int64)
     t_run = np.zeros((n, 2))
     njev: Any = np.zeros(n, dtype=np.int64)
+    if solver.name not in _BATCH_METHODS:  # a method without a batch kernel: one by one
+        texts = _one_by_one(batch, n_p == n, Y0, t_end, Y, info, k_out, t_run,
+                            method=method, dt=dt, rtol=rtol, atol=atol, max_steps=max_steps,
+                            output_dt=output_dt, t_eval=t_eval, **options)
+        E = np.empty((n, S))
+        Pt = np.empty((n, S))
+        _kernels.invariants_batch(addressed(energy, SCALAR_SIGNATURE),
+                                  addressed(p_theta, SCALAR_SIGNATURE),
+                                  np.arange(n, dtype=np.int64), P_full, Y, k_out, E, Pt)
+        for r in np.flatnonzero(k_out < S).tolist():
+            Y[r, k_out[r]:] = np.nan
+        return _dataset(batch, n, Y0, t_out, Y, E, Pt, info, njev, k_out, t_run, solver,
+                        t_end, dt_out, messages=texts)
     evfn = addressed(event_vector(()), RHS_SIGNATURE)
     rows_all = np.arange(n, dtype=np.int64)
     import numba
@@ -328,6 +341,42 @@ def simulate_batch(
                     dt_out)
 
 
+#: The methods with a batch kernel (:mod:`spatial_pendulum.integrate.batch`); every
+#: other method of :data:`~spatial_pendulum.integrate.SOLVERS` runs trajectory by
+#: trajectory through :func:`~spatial_pendulum.simulation.simulate.prepare`.
+_BATCH_METHODS = ("rk4", "dop853", "midpoint")
+
+
+def _one_by_one(batch: ParamsBatch, per_set: bool, Y0: np.ndarray, t_end: float,
+                Y: np.ndarray, info: np.ndarray, k_out: np.ndarray, t_run: np.ndarray,
+                **kwargs: Any) -> list[str]:
+    """Run every trajectory as :func:`simulate` does (its plan, its driver loop).
+
+    Fills the arrays as the batch kernels do; returns the messages.
+    """
+    from spatial_pendulum.integrate.integrator import CHUNK
+    from spatial_pendulum.simulation.simulate import prepare
+
+    messages = []
+    for i in range(Y0.shape[0]):
+        plan = prepare(batch[i if per_set else 0], Y0[i], t_end, **kwargs)
+        try:
+            run = plan.start()
+        except SolverError as exc:
+            raise SolverError(f"trajectory {i}: {exc}") from None
+        while not run.done:
+            run.advance(max_steps=CHUNK.get(type(plan.solver), 1 << 12))
+        sol = run.solution()
+        k = sol.t.size
+        Y[i, :k] = plan.states(sol.t, sol.y)
+        k_out[i] = k
+        stats = plan.stats(sol)
+        info[i, :4] = (sol.status, stats["nsteps"], stats["nfev"], stats["nrejected"])
+        t_run[i] = (sol.t_final, sol.t_fail)
+        messages.append(plan.message(sol))
+    return messages
+
+
 def _broadcast_batch(batch: ParamsBatch, n: int) -> ParamsBatch:
     """One parameter set repeated n times (shares its system)."""
     return batch[np.zeros(n, dtype=np.int64)]
@@ -349,7 +398,7 @@ def _message(status: int, t_reached: float, t_fail: float, k: int, t_out: np.nda
 def _dataset(batch: ParamsBatch, n: int, Y0: np.ndarray, t_out: np.ndarray, Y: np.ndarray,
              E: np.ndarray, Pt: np.ndarray, info: np.ndarray, njev: np.ndarray,
              k_out: np.ndarray, t_run: np.ndarray, solver: Any, t_end: float,
-             dt_out: float | None) -> Any:
+             dt_out: float | None, messages: list[str] | None = None) -> Any:
     import xarray as xr
 
     from spatial_pendulum.simulation.trajectory import UNITS
@@ -361,10 +410,11 @@ def _dataset(batch: ParamsBatch, n: int, Y0: np.ndarray, t_out: np.ndarray, Y: n
     data["energy"] = (dims, E, cf.variable_attrs("energy", UNITS["energy"]))
     data["p_theta"] = (dims, Pt, cf.variable_attrs("p_theta", UNITS["p_theta"]))
     status = info[:, 0].copy()
-    messages = np.array([_message(int(status[i]), float(t_run[i, 0]), float(t_run[i, 1]),
-                                  int(k_out[i]), t_out) if status[i] != OK else MESSAGES[OK]
-                         for i in range(n)], dtype=object)
-    per = {"status": status, "message": messages, "nfev": info[:, 2] + njev,
+    texts = messages if messages is not None else [
+        _message(int(status[i]), float(t_run[i, 0]), float(t_run[i, 1]), int(k_out[i]), t_out)
+        if status[i] != OK else MESSAGES[OK] for i in range(n)]
+    message_array = np.array(texts, dtype=object)
+    per = {"status": status, "message": message_array, "nfev": info[:, 2] + njev,
            "nsteps": info[:, 1].copy(), "nrejected": info[:, 3].copy(),
            "t_final": t_run[:, 0].copy()}
     for name, values in per.items():
