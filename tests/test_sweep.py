@@ -443,3 +443,38 @@ initial.phi_dot = [0.0, 40.0]
             assert np.isnan(ds[name].values[1]), name
     assert "1 failed" in out
     assert json.loads((tmp_path / "o" / "sweep.json").read_text())["summary"]["failed"] == 1
+
+
+def test_the_base_case_from_a_file_or_tables_with_overrides(tmp_path):
+    cfg = write(tmp_path / "base.toml", (ROOT / "examples" / "tilted.toml").read_text())
+    sub = tmp_path / "sweeps"
+    sub.mkdir()
+    defn = load_sweep(write(sub / "a.toml", """\
+config = "../base.toml"
+[model]
+g = 3.7
+[sweep]
+[sweep.vary]
+body2.inertia_x = [0.0, 0.01]
+"""))
+    from spatial_pendulum.io.config import load_config
+
+    base = load_config(cfg)
+    point = defn.point_config(1)
+    assert point.params.g == 3.7  # the sweep file's table over the file's
+    assert point.params.tilt == base.params.tilt
+    assert point.params.body2.inertia[0] == 0.01
+    assert point.params.body2.inertia[1:] == base.params.body2.inertia[1:]
+    inline = load_sweep(write(tmp_path / "b.toml", """\
+[body1]
+mass = 2.0
+length = 0.5
+[body2]
+mass = 1.0
+length = 1.0
+[sweep]
+[sweep.vary]
+model.axis_angle = {start = 30.0, stop = 90.0, num = 3}
+"""))
+    assert inline.point_config(0).params.axis_angle == math.radians(30.0)
+    assert inline.point_config(2).params.body1.com == 0.25  # the default, half the length
