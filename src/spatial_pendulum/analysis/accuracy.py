@@ -358,8 +358,13 @@ def long_run_energy(system: Model | PendulumParams, y0: Sequence[float] | np.nda
                     progress: Callable[[str], None] | None = None) -> tuple[EnergyRun, ...]:
     """|E(t) - E(0)| over ``settings.long_periods`` periods for RK4 and the midpoint
     rule (step T / long_steps_per_period), DOP853 (rtol = atol =
-    long_dop853_rtol) and Gauss6 (step T / long_samples_per_period: every sample
-    on a step end, where its value is the step's, not the cubic interpolant's)."""
+    long_dop853_rtol) and Gauss6 (step T / (long_samples_per_period + 1/2), a sample
+    on every step end, where its value is the step's, not the cubic interpolant's;
+    not T / N: Gauss6's numerical period differs from T by only O(h^6), so a step
+    that divides the period keeps the run in a step-size resonance, where the
+    energy error wanders far above its O(h^6) level: measured on the paper's case
+    over 1000 periods, 5.1e-6 J growing to 3.6e-4 J at T/32, 5.1e-6 J throughout at
+    T/31 and 7.5e-6 J at T/29)."""
     from spatial_pendulum.simulation.simulate import simulate
 
     model = system if isinstance(system, Model) else Model(system)
@@ -370,6 +375,7 @@ def long_run_energy(system: Model | PendulumParams, y0: Sequence[float] | np.nda
     t_end = settings.long_periods * T
     dt = T / settings.long_steps_per_period
     out_dt = T / settings.long_samples_per_period
+    dt_gauss = T / (settings.long_samples_per_period + 0.5)
     say = progress or (lambda _msg: None)
     runs = []
     cases: tuple[tuple[str, dict[str, Any], str], ...] = (
@@ -377,12 +383,13 @@ def long_run_energy(system: Model | PendulumParams, y0: Sequence[float] | np.nda
         ("dop853", {"rtol": settings.long_dop853_rtol, "atol": settings.long_dop853_rtol},
          f"tol={settings.long_dop853_rtol:g}"),
         ("midpoint", {"dt": dt}, f"dt=T/{settings.long_steps_per_period}"),
-        ("gauss6", {"dt": out_dt}, f"dt=T/{settings.long_samples_per_period}"),
+        ("gauss6", {"dt": dt_gauss, "output_dt": dt_gauss},
+         f"dt=T/{settings.long_samples_per_period + 0.5:g}"),
     )
     for method, kw, setting in cases:
         say(f"long run: {method}, {settings.long_periods} periods")
         t0 = time.perf_counter()
-        run = simulate(model, y0, t_end, method=method, output_dt=out_dt, **kw)
+        run = simulate(model, y0, t_end, method=method, **{"output_dt": out_dt, **kw})
         wall = time.perf_counter() - t0
         if not run.success:
             raise SolverError(f"long run with {method} failed: {run.message}")
