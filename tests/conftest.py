@@ -1,4 +1,7 @@
 
+import os
+import re
+
 import numpy as np
 import pytest
 
@@ -41,3 +44,59 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         if "mujoco" in item.keywords:
             item.add_marker(skip)
+
+
+# ------------------------------------------------------------ skips under CI
+#: The skips CI accepts, each (pattern on the reason, whether it applies here, why).
+#: Anything else that skips while the environment variable CI is set fails the run:
+#: CI installs every dependency the suite exercises (`make test`: the extras `all`,
+#: the group `dev`, Debian's chromium and pdflatex), so a skip there is a broken
+#: install or a test that silently stopped running.
+EXPECTED_SKIPS: list[tuple[str, bool, str]] = [
+    (r"heyoka", int(np.__version__.split(".")[0]) < 2,
+     "heyoka needs numpy >= 2; the oldest-versions run (.ci/test-oldest, make "
+     "test-oldest) pins numpy 1.26 and leaves the heyoka extra out"),
+]
+_UNEXPECTED_SKIPS: list[tuple[str, str]] = []
+
+
+def _skip_reason(report) -> str:
+    longrepr = report.longrepr
+    reason = longrepr[2] if isinstance(longrepr, tuple) and len(longrepr) == 3 else longrepr
+    return str(reason).removeprefix("Skipped: ")
+
+
+def _expected(reason: str) -> bool:
+    return any(applies and re.search(pattern, reason)
+               for pattern, applies, _ in EXPECTED_SKIPS)
+
+
+def _account(report) -> None:
+    if (os.environ.get("CI") and report.skipped and not hasattr(report, "wasxfail")
+            and not _expected(reason := _skip_reason(report))):
+        _UNEXPECTED_SKIPS.append((report.nodeid, reason))
+
+
+def pytest_runtest_logreport(report):
+    _account(report)
+
+
+def pytest_collectreport(report):
+    _account(report)  # a module skipped whole (importorskip at import time)
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """Under CI, a skip that EXPECTED_SKIPS does not allow fails the run."""
+    if _UNEXPECTED_SKIPS and exitstatus == pytest.ExitCode.OK:
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus, config):
+    if _UNEXPECTED_SKIPS:
+        terminalreporter.section("skips that CI does not expect (tests/conftest.py)",
+                                 red=True)
+        for nodeid, reason in _UNEXPECTED_SKIPS:
+            terminalreporter.line(f"{nodeid}: {reason}")
+        terminalreporter.line(f"{len(_UNEXPECTED_SKIPS)} unexpected skip(s): the run fails "
+                              "(CI is set); install what they need or add the reason to "
+                              "EXPECTED_SKIPS with why")

@@ -82,3 +82,18 @@ def independent_energy_p_theta(params, y):
         energy[k] = 0.5 * qd @ m @ qd + v
         p_theta[k] = (m @ qd)[0]
     return energy, p_theta
+
+
+def optional_import(name: str, extra: str):
+    """Import the optional package ``name`` (of the extra ``extra``) or skip the test
+    with a reason that names it: a counted skip, which CI refuses unless
+    conftest.EXPECTED_SKIPS allows it there (tests/conftest.py)."""
+    import importlib
+
+    import pytest
+
+    try:
+        return importlib.import_module(name)
+    except ImportError as exc:
+        pytest.skip(f"needs the optional '{name}' package (pip install "
+                    f"'spatial-pendulum[{extra}]'): {exc}")

@@ -8,6 +8,7 @@ import sys
 import numpy as np
 import pytest
 
+from helpers import optional_import
 from spatial_pendulum.analysis import accuracy, exact
 from spatial_pendulum.cli.main import main
 from spatial_pendulum.errors import ConfigError
@@ -52,16 +53,22 @@ def test_errors_fall_with_step_and_tolerance(study):
     # order 4: 16 per halving; at dt omega ~ 0.1 the next term still shows (10..25)
     assert 1 / 25 <= rk4[1e-2] / rk4[2e-2] <= 1 / 10
     mid = _errors(study, "midpoint")
-    assert mid[1e-2] / mid[2e-2] == pytest.approx(0.25, rel=0.05)  # order 2
+    assert mid[1e-2] / mid[2e-2] == pytest.approx(0.25, rel=0.05, abs=0)  # order 2
     # error-controlled methods: 1e4 tighter tolerance, at least 1e2 smaller error
     for name in ("dop853", "scipy-DOP853", "scipy-LSODA"):
         e = _errors(study, name)
         assert e[1e-10] <= 1e-2 * e[1e-6], name
-    hy = _errors(study, "heyoka")
-    if hy:
-        assert hy[1e-12] <= 1e-4 * hy[1e-6]
-        assert hy[1e-12] <= 1e-11  # Taylor at 1e-12 against the exact reference
     assert set(_errors(study, "scipy-Radau")) == {1e-5}
+
+
+def test_heyoka_errors_fall_with_tolerance(study):
+    """heyoka is in the extra `all`, which CI installs: absent, this is a counted skip
+    that CI refuses (tests/conftest.py), never assertions silently dropped."""
+    optional_import("heyoka", "heyoka")
+    hy = _errors(study, "heyoka")
+    assert set(hy) == set(TINY.heyoka_tols)
+    assert hy[1e-12] <= 1e-4 * hy[1e-6]
+    assert hy[1e-12] <= 1e-11  # Taylor at 1e-12 against the exact reference
 
 
 def test_costs_are_recorded(study):
@@ -85,16 +92,16 @@ def test_long_run_energy_midpoint_bounded_rk4_drifts(study):
     assert last >= 5 * first
     k, env = accuracy.energy_envelope(runs["midpoint"])
     assert k[0] == 1 and k[-1] == TINY.long_periods and env.size == TINY.long_periods
-    # gauss6 (order 6, 64.5 steps a period, samples on step ends) stays far below the
+    # gauss6 (order 6, 64 steps a period, samples on step ends) stays far below the
     # midpoint rule at 25 steps a period (measured 2.7e-10 J against 3.6e-3 J; bound
-    # 1e-2 of it) and bounded too (first and last tenth 2.6608e-10 and 2.6628e-10 J)
+    # 1e-2 of it) and bounded too (first and last tenth 2.6852e-10 and 2.6856e-10 J)
     g_first, g_last = runs["gauss6"].growth()
     assert g_last <= 1e-2 * runs["midpoint"].growth()[1]
     assert g_last <= 1.1 * g_first
 
 
 def test_heyoka_system_is_the_generated_rhs():
-    hy = pytest.importorskip("heyoka")
+    hy = optional_import("heyoka", "heyoka")
     params = PendulumParams.uniform_rods(mass1=0.7, length1=0.5, mass2=1.2, length2=0.8,
                                          tilt=0.3, axis_angle=1.1)
     state, rhs = accuracy.heyoka_system(params)

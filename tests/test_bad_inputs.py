@@ -275,13 +275,53 @@ def test_unreadable_file(tmp_path, monkeypatch):
     assert str(info.value) == f"config file {str(path)!r} cannot be read: permission denied"
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root reads files whatever their mode")
+#: Runs a command as the unprivileged user nobody (util-linux, in every Debian base).
+SETPRIV = ["setpriv", "--reuid=nobody", "--regid=nogroup", "--clear-groups"]
+
+
 def test_unreadable_file_by_mode(tmp_path):
-    path = tmp_path / "run.toml"
-    path.write_text(toml(), encoding="utf-8")
-    path.chmod(0)
-    with pytest.raises(ConfigError, match="cannot be read: permission denied"):
-        load_config(path)
+    """A real chmod 000, not an injected error. Root reads files whatever their mode,
+    so as root (CI) the loader runs in a subprocess as the user nobody (setpriv), on a
+    file in a folder that nobody can enter (mode 755); as any other user, in this
+    process."""
+    expect = "config file {!r} cannot be read: permission denied"
+    if os.geteuid() != 0:
+        path = tmp_path / "run.toml"
+        path.write_text(toml(), encoding="utf-8")
+        path.chmod(0)
+        with pytest.raises(ConfigError) as info:
+            load_config(path)
+        assert str(info.value) == expect.format(str(path))
+        return
+    import shutil
+    import subprocess
+    import sys
+    import tempfile
+
+    assert shutil.which("setpriv"), "setpriv (util-linux) is needed to drop root here"
+    folder = Path(tempfile.mkdtemp(prefix="spatial-pendulum-mode-"))
+    try:
+        folder.chmod(0o755)
+        path = folder / "run.toml"
+        path.write_text(toml(), encoding="utf-8")
+        path.chmod(0)
+        code = ("import sys\n"
+                "from spatial_pendulum.errors import ConfigError\n"
+                "from spatial_pendulum.io.config import load_config\n"
+                "try:\n"
+                "    load_config(sys.argv[1])\n"
+                "except ConfigError as exc:\n"
+                "    print(exc)\n"
+                "else:\n"
+                "    print('read')\n")
+        res = subprocess.run([*SETPRIV, sys.executable, "-c", code, str(path)],
+                             capture_output=True, text=True, cwd=folder, check=False)
+        assert res.returncode == 0, res.stderr
+        assert res.stdout.strip() == expect.format(str(path))
+        # the same file is readable to root: the refusal is the mode's, nothing else
+        assert load_config(path).params is not None
+    finally:
+        shutil.rmtree(folder)
 
 
 def test_path_through_a_file_cannot_be_read(tmp_path):
@@ -428,7 +468,7 @@ def test_blow_up_stops_with_status_and_time():
     assert traj.t.size > 0 and np.all(np.isfinite(traj.y))
     assert traj.t[-1] == t_last < t_fail <= t_last + BLOW_UP["dt"]
     np.testing.assert_allclose(traj.t, np.arange(traj.t.size) * BLOW_UP["t_end"] / 1000,
-                               rtol=1e-12)
+                               rtol=1e-12, atol=0)
     assert np.all(np.isfinite(traj.energy))
 
 

@@ -195,7 +195,7 @@ def test_netcdf_without_h5py_is_one_line(capsys, tmp_path, cfg, monkeypatch):
     """h5netcdf needs h5py to write; without it: a message, not an ImportError."""
     # import the real h5netcdf first: imported while h5py is blocked, it would
     # remember h5py as missing for the rest of the session
-    pytest.importorskip("h5netcdf.core")
+    import h5netcdf.core  # noqa: F401  (a runtime dependency: never skipped)
     monkeypatch.setitem(sys.modules, "h5py", None)  # import h5py now raises ImportError
     code, _, err = run_cli(capsys, "simulate", cfg, "--out", tmp_path / "run.nc", "--quiet",
                            "--format", "netcdf")

@@ -1,8 +1,6 @@
 """RK4 and DOP853: convergence order, conservation, time reversal, symmetry,
 output grids, and agreement with SciPy's DOP853."""
 
-import math
-
 import numpy as np
 import pytest
 
@@ -36,7 +34,7 @@ def test_rk4_converges_with_order_4(asym_params, reference):
     # error ratios per halving are 13.4, 14.8, 15.5 on this grid: the O(dt^5) terms
     # still show (fitted slope 3.86); +-0.2 admits them and rejects orders 3 and 5.
     # The smallest error (2.7e-11) is 40x the reference's own error.
-    assert _fit_order(1 / dts, errs) == pytest.approx(4.0, abs=0.2)
+    assert _fit_order(1 / dts, errs) == pytest.approx(4.0, rel=0, abs=0.2)
 
 
 def test_dop853_converges_with_order_at_least_7(asym_params, reference):
@@ -61,7 +59,7 @@ def test_dop853_converges_with_order_at_least_7(asym_params, reference):
             KC.dop853_chunk(model.rhs, y, f, p, t, h, 2.0, 0.5, 1e6, 1, np.empty(0),
                            np.empty((0, 4)), 0, info, tstate)
             t = float(tstate[0])
-            assert t == pytest.approx((i + 1) * h, rel=1e-12)
+            assert t == pytest.approx((i + 1) * h, rel=1e-12, abs=0)  # ~160 additions
         assert info[3] == 0  # no rejected step: the steps were the given ones
         errs.append(np.max(np.abs(y - reference)))
     assert _fit_order(ns, errs) >= 7.0
@@ -71,7 +69,7 @@ def test_dop853_steps_match_scipy(seed_params):
     """Same tableau, error norm, step controller and initial step as SciPy's DOP853:
     the same accepted steps, and the same end state to rounding (~1e-13 after
     hundreds of steps)."""
-    scipy_integrate = pytest.importorskip("scipy.integrate")
+    import scipy.integrate as scipy_integrate  # a runtime dependency: never skipped
     model = Model(seed_params)
     ref = scipy_integrate.solve_ivp(lambda t, y: model.acceleration(y, t), (0, 5),
                                     SEED_Y0, method="DOP853", rtol=1e-10, atol=1e-10)
@@ -110,12 +108,13 @@ def test_rk4_energy_drift_bound(seed_params, dt):
 def test_time_reversal_returns_to_the_initial_state(asym_params):
     """The equations are reversible (T is quadratic in the rates, V independent
     of them): run T forward, flip the rates, run T again, flip back. DOP853 at
-    rtol 1e-13: two runs of ~1e-11 error each."""
+    rtol 1e-13: measured 1.4e-12 (the rates; the angles 8e-15); bound 1e-11."""
     T = 3.0
     fwd = simulate(asym_params, Y_ASYM, T, rtol=1e-13, atol=1e-13, t_eval=[T])
     y = fwd.y[-1] * np.array([1, 1, -1, -1])
     back = simulate(asym_params, y, T, rtol=1e-13, atol=1e-13, t_eval=[T])
-    np.testing.assert_allclose(back.y[-1] * np.array([1, 1, -1, -1]), Y_ASYM, atol=1e-9)
+    np.testing.assert_allclose(back.y[-1] * np.array([1, 1, -1, -1]), Y_ASYM, rtol=0,
+                               atol=1e-11)
 
 
 def test_mirror_symmetry_phi_to_minus_phi(asym_params):
@@ -130,23 +129,25 @@ def test_mirror_symmetry_phi_to_minus_phi(asym_params):
 
 def test_output_grid_is_independent_of_the_steps(seed_params):
     """RK4 samples between steps come from a cubic Hermite interpolant (error
-    O(dt^4) like the method); on a step they are the step's value exactly."""
+    O(dt^4) like the method); on a step they are the step's value exactly. Off the
+    steps, against DOP853 at rtol 1e-13: measured 5.4e-11 (dt = 1e-3), bound 2e-10."""
     on = simulate(seed_params, SEED_Y0, 1.0, method="rk4", dt=1e-3, output_dt=0.1)
     fine = simulate(seed_params, SEED_Y0, 1.0, method="rk4", dt=1e-3, output_dt=1e-3)
     np.testing.assert_array_equal(on.y, fine.y[::100])
     off = simulate(seed_params, SEED_Y0, 1.0, method="rk4", dt=1e-3, t_eval=[0.12345, 0.5])
     ref = simulate(seed_params, SEED_Y0, 1.0, rtol=1e-13, atol=1e-13, t_eval=[0.12345, 0.5])
-    np.testing.assert_allclose(off.y, ref.y, atol=1e-10)
+    np.testing.assert_allclose(off.y, ref.y, rtol=0, atol=2e-10)
     assert on.t[-1] == 1.0 and on.t.size == 11
 
 
 def test_dop853_dense_output_matches_tight_run(seed_params):
-    """The 7th-order dense output between steps at rtol 1e-10 agrees with a
-    tight run within the tolerance times the ~1e2 error growth of 3 s."""
+    """Samples between the steps of a run at rtol 1e-10 (110 steps) agree with a tight
+    run within its global error: measured 3.8e-9 (|y| <= 5.8), bound 1e-8. The dense
+    output's own accuracy (~1e-10 within a step) is tested in test_dense_output.py."""
     grid = np.linspace(0, 3, 301)
     loose = simulate(seed_params, SEED_Y0, 3.0, rtol=1e-10, atol=1e-10, t_eval=grid)
     tight = simulate(seed_params, SEED_Y0, 3.0, rtol=3e-14, atol=3e-14, t_eval=grid)
-    np.testing.assert_allclose(loose.y, tight.y, atol=1e-7)
+    np.testing.assert_allclose(loose.y, tight.y, rtol=0, atol=1e-8)
 
 
 def test_chunking_does_not_change_a_bit(seed_params, monkeypatch):
@@ -202,4 +203,5 @@ def test_trajectory_to_xarray(seed_params):
     assert ds["phi"].attrs["units"] == "rad"
     np.testing.assert_array_equal(ds["t"].values, run.t)
     assert ds.attrs["status"] == 0
-    assert math.isclose(ds.attrs["energy_drift"], run.energy_drift)
+    drift = np.max(np.abs(run.energy - run.energy[0]))
+    assert ds.attrs["energy_drift"] == run.energy_drift == drift

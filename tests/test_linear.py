@@ -22,13 +22,13 @@ def test_seed_equilibria_and_normal_modes_by_hand(seed_params):
     eqs = linear.equilibria(seed_params)
     assert [(e.theta, round(e.phi, 15), e.free) for e in eqs] == [
         (0.0, 0.0, ("theta",)), (0.0, round(math.pi, 15), ("theta",))]
-    assert eqs[0].potential == pytest.approx(-4.905, rel=1e-15)
+    assert eqs[0].potential == pytest.approx(-4.905, rel=1e-15, abs=0)
     omega = math.sqrt(4.905 * 48 / 7)
     hang = linear.normal_modes(seed_params)
     assert hang.equilibrium == eqs[0]
     assert hang.kinds == ("neutral", "oscillatory") and hang.stable
     assert hang.frequencies[0] == 0.0
-    assert hang.frequencies[1] == pytest.approx(omega, rel=1e-14)
+    assert hang.frequencies[1] == pytest.approx(omega, rel=1e-14, abs=0)
     assert np.allclose(hang.M, [[4 / 3, 0.5], [0.5, 1 / 3]], rtol=1e-15, atol=0)
     # K = -M dq_ddot/dq: rounding of products of O(5) numbers, ~1e-15
     assert np.allclose(hang.K, [[0, 0], [0, 4.905]], rtol=1e-14, atol=1e-14)
@@ -37,7 +37,7 @@ def test_seed_equilibria_and_normal_modes_by_hand(seed_params):
     assert np.abs(ev.real).max() <= 1e-12
     inv = linear.linearize(seed_params, eqs[1])
     assert not inv.stable and inv.kinds == ("unstable", "neutral")
-    assert inv.growth_rates[0] == pytest.approx(omega, rel=1e-14)
+    assert inv.growth_rates[0] == pytest.approx(omega, rel=1e-14, abs=0)
     assert math.isnan(inv.frequencies[0])
 
 
@@ -62,8 +62,9 @@ def test_state_space_matrices_are_the_derivatives_of_the_rhs(asym_params):
         key = lambda z: (round(z.real, 8), round(z.imag, 8))  # noqa: E731
         got = np.array(sorted(lin.eigenvalues, key=key))
         assert np.allclose(got, sorted(expect, key=key), rtol=1e-10, atol=1e-10)
+        # M-orthonormal mode shapes: rounding of eigh, measured <= 5.8e-16
         assert np.allclose(lin.mode_shapes.T @ lin.M @ lin.mode_shapes, np.eye(2),
-                           atol=1e-13)
+                           rtol=0, atol=1e-14)
 
 
 def test_tilted_axis_has_four_isolated_equilibria(asym_params):

@@ -15,8 +15,11 @@ import platform
 from importlib import metadata as md
 from pathlib import Path
 
+import cf_xarray  # noqa: F401  (the .cf accessor; in the test group)
+import h5py  # noqa: F401  (a runtime dependency: the NetCDF backend writes with it)
 import numpy as np
 import pytest
+import xarray as xr
 
 from spatial_pendulum._version import __version__
 from spatial_pendulum.cli.main import main
@@ -24,11 +27,6 @@ from spatial_pendulum.io.config import load_config
 from spatial_pendulum.io.output import write_netcdf
 from spatial_pendulum.io.runs import run_config
 from spatial_pendulum.simulation import cf
-
-xr = pytest.importorskip("xarray")
-pytest.importorskip("h5netcdf")
-pytest.importorskip("h5py", reason="NetCDF output needs h5py")
-cf_xarray = pytest.importorskip("cf_xarray")
 
 CONFIG = """\
 [body1]
@@ -82,7 +80,7 @@ def test_cf_xarray_finds_the_time_axis_and_coordinate(files, which):
         assert ds.cf.coordinates == {"time": ["t"]}
         assert ds.cf.standard_names == {"time": ["t"]}
         assert ds.cf["T"].name == "t" and ds.cf["time"].name == "t"
-        np.testing.assert_allclose(ds.cf["T"].values[[0, -1]], [0.0, 0.5])
+        np.testing.assert_array_equal(ds.cf["T"].values[[0, -1]], [0.0, 0.5])
 
 
 @pytest.mark.parametrize("which", ["streamed", "to_xarray"])
@@ -114,8 +112,8 @@ def test_global_attributes_are_readable_without_xarray(files, which):
     assert "Dynamical analysis of a 2-degrees of freedom spatial pendulum" in attrs["references"]
     assert attrs["body1_mass"] == 0.7 and attrs["body1_inertia_z"] == 0.013
     np.testing.assert_array_equal(attrs["body2_inertia"], [0.002, 0.011, 0.012])
-    assert attrs["tilt"] == pytest.approx(math.radians(20.0), rel=1e-15)
-    assert attrs["axis_angle"] == pytest.approx(math.radians(70.0), rel=1e-15)
+    assert attrs["tilt"] == pytest.approx(math.radians(20.0), rel=1e-15, abs=0)
+    assert attrs["axis_angle"] == pytest.approx(math.radians(70.0), rel=1e-15, abs=0)
     assert attrs["inertia_model"] == "full"
     assert "tilt: rad" in attrs["parameter_units"]
     assert attrs["initial_phi"] == 1.0 and attrs["initial_theta_dot"] == 0.5

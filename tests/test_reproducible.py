@@ -137,7 +137,7 @@ def _check_metadata(meta: dict, cfg_path: Path) -> None:
     assert meta["version"] == __version__
     assert meta["inputs"] == json.loads(json.dumps(cfg.inputs()))
     assert meta["inputs"]["body2"]["inertia"] == [0.002, 0.011, 0.012]
-    assert meta["inputs"]["model"]["tilt"] == pytest.approx(20.0, rel=1e-15)
+    assert meta["inputs"]["model"]["tilt"] == pytest.approx(20.0, rel=1e-15, abs=0)
     assert meta["method"] == "dop853"
     assert meta["settings"]["rtol"] == 1e-9 and meta["settings"]["atol"] == 1e-9
     assert meta["settings"]["t_end"] == 2.0 and meta["settings"]["output_dt"] == 0.01
