@@ -92,9 +92,9 @@ def test_long_run_energy_midpoint_bounded_rk4_drifts(study):
     assert last >= 5 * first
     k, env = accuracy.energy_envelope(runs["midpoint"])
     assert k[0] == 1 and k[-1] == TINY.long_periods and env.size == TINY.long_periods
-    # gauss6 (order 6, 64 steps a period, samples on step ends) stays far below the
+    # gauss6 (order 6, 64.5 steps a period, samples on step ends) stays far below the
     # midpoint rule at 25 steps a period (measured 2.7e-10 J against 3.6e-3 J; bound
-    # 1e-2 of it) and bounded too (first and last tenth 2.6852e-10 and 2.6856e-10 J)
+    # 1e-2 of it) and bounded too (first and last tenth 2.6608e-10 and 2.6628e-10 J)
     g_first, g_last = runs["gauss6"].growth()
     assert g_last <= 1e-2 * runs["midpoint"].growth()[1]
     assert g_last <= 1.1 * g_first
