@@ -17,7 +17,7 @@ import numba as nb
 import numpy as np
 import pytest
 
-from spatial_pendulum.integrate import DOP853, RK4, Event, Integrator, System
+from spatial_pendulum.integrate import DOP853, RK4, Event, Integrator, System, Vern9
 from spatial_pendulum.integrate.inlined import Inlined, inlined_for, register
 from spatial_pendulum.integrate.signatures import EVENT_SIGNATURE, RHS_SIGNATURE, addressed
 from spatial_pendulum.io.cases import PRESETS
@@ -52,8 +52,9 @@ def _runs(system: System, solver: object, y0: np.ndarray) -> tuple[Integrator, I
     return out[0], out[1]
 
 
-@pytest.mark.parametrize("solver", [RK4(dt=1e-3), DOP853(rtol=1e-11, atol=1e-11)],
-                         ids=["rk4", "dop853"])
+@pytest.mark.parametrize("solver", [RK4(dt=1e-3), DOP853(rtol=1e-11, atol=1e-11),
+                                    Vern9(rtol=1e-13, atol=1e-13)],
+                         ids=["rk4", "dop853", "vern9"])
 @pytest.mark.parametrize("preset", ["seed", "double-physical", "tilted"])
 def test_inlined_kernels_give_the_bits_of_the_address_path(preset: str, solver: object) -> None:
     model = Model(PRESETS[preset].config().params)
@@ -93,7 +94,7 @@ def test_every_entry_point_closes_over_the_stamp_only() -> None:
     """numba hashes a closure's cells into its cache key: the stamp, nothing else (a
     dispatcher there would change the key in every process)."""
     for kernels in K.KERNELS.values():
-        for fn in (kernels.rk4, kernels.dop853):
+        for fn in (kernels.rk4, kernels.dop853, kernels.vern9):
             cells = [c.cell_contents for c in fn.py_func.__closure__]
             assert cells == [K.STAMP]
             assert fn._cache.__class__.__name__ == "FunctionCache"  # cache=True
@@ -112,7 +113,8 @@ def test_the_stamp_follows_every_source(tmp_path, monkeypatch) -> None:
         changed = K._stamp()
         assert changed != base
         base = changed
-    assert {p.name for p in K.SOURCES} == {"s0.py", "s1.py", "s2.py", "s3.py", "s4.py"}
+    assert {p.name for p in K.SOURCES} == {"s0.py", "s1.py", "s2.py", "s3.py", "s4.py",
+                                           "s5.py"}
 
 
 WARM = """

@@ -26,12 +26,14 @@ class Inlined:
 
     Each takes the arguments of the general kernel without its first (``rhs``):
     ``rk4(evfn, y, f, p, t0, h, ...)`` as ``rk4_chunk(rhs, evfn, y, f, p, t0, h,
-    ...)``, ``dop853`` as ``dop853_chunk``.
+    ...)``, ``dop853`` as ``dop853_chunk``, ``vern9`` (optional) as
+    ``verner.vern9_chunk``.
     """
 
     rk4: Any
     dop853: Any
     name: str = ""
+    vern9: Any = None
 
 
 _REGISTRY: dict[int, tuple[Any, Inlined]] = {}

@@ -221,10 +221,13 @@ class Integrator:
         # the kernels compiled with this field inlined, where its library registered
         # them (integrate.inlined: the same arguments less the field, the same bits)
         self._rk4_kernel, self._dop853_kernel = _rk4.rk4_chunk, _dop.dop853_chunk
+        self._vern9_kernel = _vern.vern9_chunk
         inlined = inlined_for(system.field)
         if inlined is not None:
             self._rk4_kernel = _without_field(inlined.rk4)
             self._dop853_kernel = _without_field(inlined.dop853)
+            if inlined.vern9 is not None:
+                self._vern9_kernel = _without_field(inlined.vern9)
         self._map = (addressed(output_map, RHS_SIGNATURE) if output_map is not None
                      else addressed(_mp.identity_map, RHS_SIGNATURE))
         self._mapped = output_map is not None
@@ -441,7 +444,7 @@ class Integrator:
         else:
             assert isinstance(s, DOP853 | Vern9)
             tstate = self._tstate.copy()
-            chunk = self._dop853_kernel if isinstance(s, DOP853) else _vern.vern9_chunk
+            chunk = self._dop853_kernel if isinstance(s, DOP853) else self._vern9_kernel
             chunk(self._field, self._evfn, self._x, self._f, self._p, self.t,
                               self._h_next, self.t, s.rtol, s.atol, 0, self._window(),
                               self._y_out, self._k, info, tstate, self._g, self._flags,
@@ -500,7 +503,7 @@ class Integrator:
                 self.t_fail = self.t0 + (int(info[1]) + 1) * self._h
             return
         assert isinstance(s, DOP853 | Vern9)
-        chunk = self._dop853_kernel if isinstance(s, DOP853) else _vern.vern9_chunk
+        chunk = self._dop853_kernel if isinstance(s, DOP853) else self._vern9_kernel
         remaining = s.max_steps - int(info[1])
         if remaining <= 0:
             info[0] = MAX_STEPS

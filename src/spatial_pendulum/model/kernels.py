@@ -28,14 +28,14 @@ from typing import Any
 
 import numba as nb
 
-from spatial_pendulum.integrate import _common, dop853, rk4, signatures
+from spatial_pendulum.integrate import _common, dop853, rk4, signatures, verner
 from spatial_pendulum.integrate.inlined import Inlined
 from spatial_pendulum.integrate.inlined import register as _register
 from spatial_pendulum.model import _equations as _eq
 
 #: The sources that the entry points compile in, besides this file.
 SOURCES = tuple(Path(m.__file__).resolve()  # type: ignore[arg-type]
-                for m in (_eq, rk4, dop853, _common, signatures))
+                for m in (_eq, rk4, dop853, verner, _common, signatures))
 
 
 def _stamp() -> str:
@@ -114,10 +114,37 @@ def _entry_points(stamp: str) -> dict[str, Inlined]:
                                           atol, max_steps, t_out, y_out, k, info, tstate,
                                           g_prev, flags, ev_t, ev_y, ev_i, dense, dstate)
 
+    @nb.njit(**options)
+    def vern9_general(evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_out, y_out, k,
+                      info, tstate, g_prev, flags, ev_t, ev_y, ev_i, dense,
+                      dstate):  # pragma: no cover
+        stamp  # noqa: B018 - in the cache key
+        return verner.vern9_chunk_inline(_rhs_general, evfn, y, f, p, t, h, t_end, rtol,
+                                         atol, max_steps, t_out, y_out, k, info, tstate,
+                                         g_prev, flags, ev_t, ev_y, ev_i, dense, dstate)
+
+    @nb.njit(**options)
+    def vern9_vertical(evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_out, y_out, k,
+                       info, tstate, g_prev, flags, ev_t, ev_y, ev_i, dense,
+                       dstate):  # pragma: no cover
+        stamp  # noqa: B018 - in the cache key
+        return verner.vern9_chunk_inline(_rhs_vertical, evfn, y, f, p, t, h, t_end, rtol,
+                                         atol, max_steps, t_out, y_out, k, info, tstate,
+                                         g_prev, flags, ev_t, ev_y, ev_i, dense, dstate)
+
+    @nb.njit(**options)
+    def vern9_planar(evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_out, y_out, k,
+                     info, tstate, g_prev, flags, ev_t, ev_y, ev_i, dense,
+                     dstate):  # pragma: no cover
+        stamp  # noqa: B018 - in the cache key
+        return verner.vern9_chunk_inline(_rhs_planar, evfn, y, f, p, t, h, t_end, rtol,
+                                         atol, max_steps, t_out, y_out, k, info, tstate,
+                                         g_prev, flags, ev_t, ev_y, ev_i, dense, dstate)
+
     return {
-        "general": Inlined(rk4_general, dop853_general, "general"),
-        "vertical": Inlined(rk4_vertical, dop853_vertical, "vertical"),
-        "planar": Inlined(rk4_planar, dop853_planar, "planar"),
+        "general": Inlined(rk4_general, dop853_general, "general", vern9_general),
+        "vertical": Inlined(rk4_vertical, dop853_vertical, "vertical", vern9_vertical),
+        "planar": Inlined(rk4_planar, dop853_planar, "planar", vern9_planar),
     }
 
 
