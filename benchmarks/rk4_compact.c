@@ -101,6 +101,7 @@ int main(int argc, char **argv)
     long n_saved = 1;
 
     double k1[4], k2[4], k3[4], k4[4], tmp[4];
+    long until_out = out_every; /* a countdown: no integer division per step */
     const double t0 = clock_s(CLOCK_MONOTONIC), c0 = clock_s(CLOCK_PROCESS_CPUTIME_ID);
     for (long i = 0; i < n_steps; i++) {
         rhs(&k, y, k1);
@@ -112,9 +113,10 @@ int main(int argc, char **argv)
         rhs(&k, tmp, k4);
         for (int j = 0; j < 4; j++)
             y[j] += h / 6.0 * (k1[j] + 2.0 * (k2[j] + k3[j]) + k4[j]);
-        if ((i + 1) % out_every == 0) {
+        if (--until_out == 0) {
             for (int j = 0; j < 4; j++) y_out[4 * n_saved + j] = y[j];
             n_saved++;
+            until_out = out_every;
         }
     }
     const double loop_s = clock_s(CLOCK_MONOTONIC) - t0;

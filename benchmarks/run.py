@@ -201,12 +201,21 @@ def build_c() -> dict[str, Path]:
                                "-lm"], capture_output=True, text=True)
         check(proc, f"gcc ({name})")
         exes[name] = exe
-    exe = BUILD / "rk4_compact"
-    proc = subprocess.run(["gcc", *CFLAGS, "-o", str(exe), str(HERE / "rk4_compact.c"), "-lm"],
-                          capture_output=True, text=True)
-    check(proc, "gcc (rk4_compact)")
-    exes["rk4_compact"] = exe
+    # the hand-written baseline at -O3 and -O2: gcc 12's -O3 runs it slower here
+    # (measured 125 vs 79 ns per step), so the faster of the two builds in this run is
+    # the baseline (COMPACT_BUILDS; bench_rk4 picks it, bench_cli uses it)
+    for name, level in COMPACT_BUILDS.items():
+        exe = BUILD / name
+        flags = [level if f == "-O3" else f for f in CFLAGS]
+        proc = subprocess.run(["gcc", *flags, "-o", str(exe), str(HERE / "rk4_compact.c"),
+                               "-lm"], capture_output=True, text=True)
+        check(proc, f"gcc ({name})")
+        exes[name] = exe
     return exes
+
+
+#: The builds of the hand-written baseline, and their optimisation level.
+COMPACT_BUILDS = {"c_compact_O3": "-O3", "c_compact_O2": "-O2"}
 
 
 def c_args(exe: Path, n_steps: int, h: float, out_every: int, p: tuple[float, ...]) -> list[str]:
@@ -437,7 +446,7 @@ def bench_rk4(cfg: dict[str, Any], exes: dict[str, Path], model: Any,
                                               inlined=True),
         "package_kernel": kernel_call(R.rk4_chunk, rhs),
         "kernel_general_rhs": kernel_call(R.rk4_chunk, model.rhs),
-        "c_compact": c_run(exes["rk4_compact"]),
+        **{name: c_run(exes[name]) for name in COMPACT_BUILDS},
         "c": c_run(exes["rk4"]),
         "c_indirect_call": c_run(exes["rk4_indirect"]),
         "c_no_sincos": c_run(exes["rk4_no_sincos"]),
@@ -470,16 +479,19 @@ def bench_rk4(cfg: dict[str, Any], exes: dict[str, Path], model: Any,
             wall[name].append(w / n * 1e9)
             cpu[name].append(c / n * 1e9)
             final[name] = r
-    ref = final["c_compact"]
+    # the baseline: the faster build of the hand-written compact C in this run
+    best = min(COMPACT_BUILDS, key=lambda name: min(cpu[name]))
+    ref = final[best]
     res = {name: {"ns_per_step_cpu": stats(cpu[name]), "ns_per_step_wall": stats(wall[name]),
                   "final_state_max_abs_diff_vs_c": float(np.max(np.abs(final[name] - ref)))}
            for name in cases}
-    pkg, c = res["package_simulate"], res["c_compact"]
+    pkg, c = res["package_simulate"], res[best]
     ratio = pkg["ns_per_step_cpu"]["min"] / c["ns_per_step_cpu"]["min"]
     main = {
         "case": f"seed case, h = {h} s, {n} steps, 11 output samples",
         "equations": model.equations,
         "baseline": "benchmarks/rk4_compact.c (hand-written compact equations)",
+        "baseline_build": best,
         "steps": n,
         "h": h,
         "statistic": "min over rounds of CPU ns per step",
@@ -490,12 +502,13 @@ def bench_rk4(cfg: dict[str, Any], exes: dict[str, Path], model: Any,
         "target_ratio_max": TARGETS["rk4_ratio_max"],
         "meets_target": ratio <= TARGETS["rk4_ratio_max"],
         "final_state_max_abs_diff_vs_c": pkg["final_state_max_abs_diff_vs_c"],
-        "c_flags": " ".join(CFLAGS),
+        "c_flags": " ".join(COMPACT_BUILDS[best] if f == "-O3" else f for f in CFLAGS),
     }
     diag = {
-        "note": "diagnostic variants, not part of the package; ratios are to 'c_compact' "
-                "(CPU-time minima)",
+        "note": f"diagnostic variants, not part of the package; ratios are to {best!r}, the "
+                "faster build of the hand-written compact C (CPU-time minima)",
         "variants": res,
+        "baseline": best,
         "ratios_to_c": {k: v["ns_per_step_cpu"]["min"] / c["ns_per_step_cpu"]["min"]
                         for k, v in res.items()},
         "missing_variants": sorted({"kernel_runtime_n", "kernel_runtime_n_rhs_python_errors",
@@ -759,7 +772,8 @@ output_dt = {output_dt}
 """
 
 
-def bench_cli(cfg: dict[str, Any], exes: dict[str, Path], model: Any, tmp: Path) -> dict[str, Any]:
+def bench_cli(cfg: dict[str, Any], exes: dict[str, Path], model: Any, tmp: Path,
+              baseline: str) -> dict[str, Any]:
     import numpy as np
 
     n = cfg["cli_steps"]
@@ -775,7 +789,7 @@ def bench_cli(cfg: dict[str, Any], exes: dict[str, Path], model: Any, tmp: Path)
     tiny.write_text(CONFIG.format(n=10, phi0=f17(PHI0), dt=f17(1e-3), t_end=f17(1e-2),
                                   output_dt=f17(1e-2)))
     pv = tuple(float(v) for v in model.p)
-    c_cmd = c_args(exes["rk4_compact"], n, dt, round(output_dt / dt), pv)
+    c_cmd = c_args(exes[baseline], n, dt, round(output_dt / dt), pv)
     wall: dict[str, list[float]] = {"cli": [], "c": [], "startup": []}
     cpu: dict[str, list[float]] = {"cli": [], "c": [], "startup": []}
     final: dict[str, Any] = {}
@@ -802,6 +816,7 @@ def bench_cli(cfg: dict[str, Any], exes: dict[str, Path], model: Any, tmp: Path)
     return {
         "case": f"seed case, {n} steps of {dt:g} s over {t_end} s, output every {output_dt} s",
         "baseline": "benchmarks/rk4_compact.c (hand-written compact equations)",
+        "baseline_build": baseline,
         "command": f"spatial-pendulum simulate CONFIG --out FILE --quiet ({conf.name} below)",
         "config": conf.read_text(),
         "statistic": "min over rounds of process wall time (start-up included)",
@@ -872,7 +887,7 @@ def table(res: dict[str, Any]) -> str:
     rows = [
         ("RK4, ns per step (CPU, min)",
          f"{rk4['package_ns_per_step']:.1f} ns",
-         f"compact C -O3: {rk4['c_ns_per_step']:.1f} ns",
+         f"compact C {rk4['c_flags'].split()[0]}: {rk4['c_ns_per_step']:.1f} ns",
          f"{rk4['ratio']:.2f}x", f"<= {TARGETS['rk4_ratio_max']:g}x", ok(rk4["meets_target"])),
         (f"DOP853 rtol = atol = 1e-12, {dop['t_end']:g} s (CPU, min)",
          f"{dop['package']['seconds']['min'] * 1e3:.2f} ms",
@@ -900,7 +915,7 @@ def table(res: dict[str, Any]) -> str:
          f"({per['speedup']['scipy_compiled_rhs']:.0f}x)", "", ""),
         (f"CLI, {cli['steps']:.0e} RK4 steps (wall, min)",
          f"{cli['cli_seconds']['min']:.2f} s",
-         f"compact C -O3: {cli['c_seconds']['min']:.2f} s",
+         f"compact C ({cli['baseline_build']}): {cli['c_seconds']['min']:.2f} s",
          f"{cli['ratio']:.2f}x", f"<= {TARGETS['cli_ratio_max']:g}x", ok(cli["meets_target"])),
         ("`paper --out DIR` (wall, min)",
          f"{paper['seconds']['min']:.2f} s" if paper["status"] == "measured"
@@ -928,7 +943,8 @@ def diagnosis_table(diag: dict[str, Any]) -> str:
         "kernel_runtime_n_rhs_python_errors": "... and rhs with `error_model=\"python\"`: "
                                               "the kernel before f1f53a2",
         "numba_scalar_inlined": "numba, scalar state, rhs inlined, `error_model=\"numpy\"`",
-        "c_compact": "C -O3, hand-written compact equations (the baseline)",
+        "c_compact_O3": "C -O3, hand-written compact equations",
+        "c_compact_O2": "C -O2, hand-written compact equations",
         "c": "C -O3, the generated general equations (`pendulum_rhs.h`)",
         "c_indirect_call": "C -O3, rhs through an opaque function pointer",
         "c_no_sincos": "C -O3, `-fno-builtin-sin -fno-builtin-cos` (no `sincos` merging)",
@@ -1007,7 +1023,7 @@ def main(argv: list[str] | None = None) -> int:
         variants = numba_variants(model)
         res["rk4"], res["rk4_diagnosis"] = bench_rk4(cfg, exes, model, variants)
         res["dop853"] = bench_dop853(cfg, model, variants)
-        res["cli"] = bench_cli(cfg, exes, model, tmp)
+        res["cli"] = bench_cli(cfg, exes, model, tmp, res["rk4"]["baseline_build"])
         res["paper"] = bench_paper(cfg, tmp)
         log("version")
         res["version"] = bench_version(cfg)
