@@ -147,7 +147,8 @@ CONFIG_CASES: list[tuple[str, str, str]] = [
      "[solver] output_dt must be >= t_end / 1e+08 = 1e-05 s (at most 1e+08 samples), "
      "got 1e-06"),
     ("method-unknown", toml(solver='method = "euler"'),
-     "[solver] method must be one of rk4, dop853, midpoint, gauss4, gauss6, gauss8, vern9, got 'euler'"),
+     "[solver] method must be one of rk4, dop853, midpoint, gauss4, gauss6, gauss8, vern9, "
+     "got 'euler'"),
     # ---- keys
     ("misspelt-key", toml(body1="mass = 1.0\nlenght = 1.0"),
      "unknown key 'lenght' in [body1]; did you mean 'length'? Valid keys: mass, length, "
@@ -442,7 +443,8 @@ def test_simulate_rejects_every_catalogue_solver_setting():
         ({"method": "rk4", "dt": 0.0}, "dt must be > 0 s, got 0.0"),
         ({"rtol": 1e-16}, "rtol must lie in [2.22e-14, 1), got 1e-16"),
         ({"atol": 0.0}, "atol must be > 0, got 0.0"),
-        ({"method": "euler"}, "method must be one of rk4, dop853, midpoint, gauss4, gauss6, gauss8, vern9, got 'euler'"),
+        ({"method": "euler"}, "method must be one of rk4, dop853, midpoint, gauss4, gauss6, "
+                              "gauss8, vern9, got 'euler'"),
     ]:
         with pytest.raises(SolverError) as info:
             simulate(p, y0, 1.0, **kw)
