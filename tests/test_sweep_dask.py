@@ -65,7 +65,7 @@ initial.theta = {start = 0.5, stop = 2.5, num = 16}
 @pytest.fixture(scope="module")
 def cluster():
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None) as c, Client(c) as client:
+                      dashboard_address=":0") as c, Client(c) as client:
         yield c, client
 
 
@@ -147,7 +147,7 @@ def test_a_scheduler_without_workers_one_line(tmp_path, capsys):
     sweep = tmp_path / "s.toml"
     sweep.write_text(SWEEP)
     with LocalCluster(n_workers=0, processes=True, host="127.0.0.1",
-                      dashboard_address=None) as c:
+                      dashboard_address=":0") as c:
         address = c.scheduler_address
         code = main(["sweep", str(sweep), "--out", str(tmp_path / "out"), "--scheduler",
                      address, "--connect-timeout", "1"])
