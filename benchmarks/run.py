@@ -388,6 +388,7 @@ def bench_rk4(cfg: dict[str, Any], exes: dict[str, Path], model: Any,
 
     from spatial_pendulum.integrate import RK4, Integrator
     from spatial_pendulum.integrate import rk4 as R
+    from spatial_pendulum.integrate.signatures import RHS_SIGNATURE, addressed
     from spatial_pendulum.integrate.system import _no_events
     from spatial_pendulum.model import kernels as MK
     from spatial_pendulum.simulation.simulate import simulate
@@ -410,7 +411,9 @@ def bench_rk4(cfg: dict[str, Any], exes: dict[str, Path], model: Any,
             t_out = np.array([t_end])
             y_out = np.empty((1, 4))
             info = np.zeros(5, dtype=np.int64)
-            fns = (_no_events,) if inlined else (rhs, _no_events)
+            # by address: a dispatcher argument would add an overload typed on it to the
+            # entry point's cache index, whose loading then rebuilds (compiles) it
+            fns = (addressed(_no_events, RHS_SIGNATURE),) if inlined else (rhs, _no_events)
             kernel(*fns, y, f, p, 0.0, h, 0, n, t_out, y_out, 0, info, *no_events(4),
                    np.zeros(2), np.empty((8, 4)), np.zeros(5))
             assert info[0] == 0 and info[1] == n, info  # a kernel that ran to the end
