@@ -323,6 +323,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=ROOT / "out" / "mutation.md")
     args = ap.parse_args(argv)
     mutants = [m for m in MUTANTS if not args.only or m.name in args.only]
+    mutants.sort(key=lambda m: m.numba)  # the cheap ones first (a warm numba cache)
     if args.only and len(mutants) != len(set(args.only)):
         unknown = set(args.only) - {m.name for m in MUTANTS}
         ap.error(f"unknown mutants: {sorted(unknown)}")
