@@ -212,7 +212,7 @@ def _fixed_steps(n_steps, t_end=2 * math.pi):
         bound = (i + 1) * h if i < n_steps - 1 else t_end
         verner.vern9_chunk(kepler, _no_events, y, f, np.zeros(1), tstate[0], 2 * h, bound,
                            0.5, 1e300, 1, np.zeros(0), np.empty((0, 4)), 0, info, tstate,
-                           *KC.no_events(4), np.empty((verner.DENSE_ROWS, 4)), np.zeros(5))
+                           *KC.no_events(4), np.zeros((verner.DENSE_ROWS, 4)), np.zeros(5))
         assert info[0] == 0 and tstate[0] == bound
     assert info[1] == n_steps and info[2] == 16 * n_steps  # 15 stages and f(t + h, y_new)
     return y

@@ -252,7 +252,8 @@ class Integrator:
         self._y_out = np.empty((self._wsize, n))
         self._k = 0  # samples in the window
         # the interpolant of a step whose samples wait
-        self._dense = np.empty((_vern.DENSE_ROWS if isinstance(solver, Vern9) else 8, n))
+        # (Vern9's last row: the compensation of its summed state, zero for a new state)
+        self._dense = np.zeros((_vern.DENSE_ROWS if isinstance(solver, Vern9) else 8, n))
         self._dstate = np.zeros(5)
         self.t = t0
         self.t_fail = math.nan
@@ -346,6 +347,8 @@ class Integrator:
             self._f = np.full(n, np.nan)  # a component the field does not write stays NaN
             self._field(self.t, self._x, self._p, self._f)
             self.info[2] += 1
+            if isinstance(s, Vern9):
+                self._dense[-1] = 0.0  # a new state: no compensation
             if isinstance(s, DOP853 | Vern9) and not restart:
                 self._h_next = 0.0  # the first call chooses the initial step
 

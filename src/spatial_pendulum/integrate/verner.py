@@ -10,7 +10,10 @@ order 9 (:data:`~spatial_pendulum.integrate._common.VERN9_DENSE`) takes 9 more, 
 in steps with output samples or events. Error control: the RMS norm of the
 difference of the 9th- and 8th-order solutions scaled by
 ``atol + rtol * max(|y|, |y_new|)``; the next step h * min(10, max(0.2,
-0.9 err^(-1/9))), never larger after a rejection.
+0.9 err^(-1/9))), never larger after a rejection. The state is summed with
+compensation (Kahan): the rounding of y + h sum b K is carried to the next step in the
+last row of the dense-output array, so that at rtol 1e-15 the error of a run does not
+stop at its rounding (``docs/benchmarks.md``).
 
 J. H. Verner, "Numerically optimal Runge-Kutta pairs with interpolants", Numer.
 Algorithms 53 (2010) 383-396.
@@ -62,8 +65,10 @@ _NS_EXTENDED = _T.N_STAGES_EXTENDED
 _SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 10.0
 _ERROR_EXPONENT = -1.0 / 9.0  # error estimator of order 8
 VERN9_ORDER = 9
-#: Rows of the dense-output array: the Chebyshev coefficients Q0 .. Q9 and y0.
-DENSE_ROWS = _T.INTERPOLANT_DEGREE + 2
+#: Rows of the dense-output array: the Chebyshev coefficients Q0 .. Q9 and y0, then
+#: the compensation of the summed state (kept between calls; zero it to restart).
+DENSE_ROWS = _T.INTERPOLANT_DEGREE + 3
+_COMP = DENSE_ROWS - 1
 
 
 @nb.njit(cache=True)
@@ -124,6 +129,8 @@ def _vern9_steps(n, rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_ou
         info[2] += 1
     K = np.empty((_NS_EXTENDED, n))
     y_new = np.empty(n)
+    dy = np.empty(n)
+    comp_new = np.empty(n)
     n_ev = g_prev.size
     g_new = np.empty(n_ev)
     g = np.empty(n_ev)
@@ -288,7 +295,7 @@ def _vern9_steps(n, rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_ou
                 )
             rhs(t + 1.0 * hh, ytmp, p, K[15])
             for j in range(n):
-                y_new[j] = y[j] + hh * (
+                dy[j] = hh * (
                     0.014611976858423152 * K[0, j]
                     - 0.3915211862331339 * K[7, j]
                     + 0.23109325002895065 * K[8, j]
@@ -300,6 +307,10 @@ def _vern9_steps(n, rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_ou
                     + 0.030570139830827976 * K[14, j]
                 )
             # END GENERATED stages
+            for j in range(n):  # compensated summation (Kahan) of the state
+                inc = dy[j] + F[_COMP, j]
+                y_new[j] = y[j] + inc
+                comp_new[j] = inc - (y_new[j] - y[j])
             rhs(t + hh, y_new, p, K[_FSAL])
             info[2] += _NS
             if not (all_finite(y_new) and all_finite(K[_FSAL])):
@@ -723,7 +734,7 @@ def _vern9_steps(n, rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_ou
                     - 0.005972658613773649 * K[25, j]
                 )
                 # END GENERATED dense_terms
-                F[DENSE_ROWS - 1, j] = y[j]
+                F[_COMP - 1, j] = y[j]
             if fired:
                 stop = record_events(evfn, evfn, False, VERN9_DENSE, F, hh, t, hh, p, g_prev,
                                      g_new, flags, xs, ytmp, ytmp, g, ev_t, ev_y, ev_i, info)
@@ -747,6 +758,7 @@ def _vern9_steps(n, rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_ou
                 t = t + stop * hh
                 for j in range(n):
                     y[j] = ytmp[j]
+                    F[_COMP, j] = 0.0
                 rhs(t, y, p, f)
                 info[2] += 1
             else:
@@ -754,6 +766,7 @@ def _vern9_steps(n, rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_ou
                 for j in range(n):
                     y[j] = y_new[j]
                     f[j] = K[_FSAL, j]
+                    F[_COMP, j] = comp_new[j]
             info[1] += 1
             info[0] = TERMINATED
             tstate[0] = t
@@ -762,6 +775,7 @@ def _vern9_steps(n, rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_ou
         for j in range(n):
             y[j] = y_new[j]
             f[j] = K[_FSAL, j]
+            F[_COMP, j] = comp_new[j]
         t = t_new
         h = h_next
         steps += 1
@@ -777,7 +791,8 @@ def vern9_chunk(rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_out, y
 
     The arguments and results of
     :func:`spatial_pendulum.integrate.dop853.dop853_chunk`; ``dense`` has at least
-    :data:`DENSE_ROWS` (11) rows. ``f`` holds f(t, y) and is updated with the state.
+    :data:`DENSE_ROWS` (12) rows, its last the compensation of the state's summation
+    (zeros for a new state). ``f`` holds f(t, y) and is updated with the state.
     """
     n = y.size
     if (f.size != n or y_out.shape[1] != n or ev_y.shape[1] != n or tstate.size < 2

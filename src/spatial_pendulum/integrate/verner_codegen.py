@@ -58,9 +58,9 @@ def check_tableau() -> None:
 def region(name: str, indent: str) -> list[str]:
     """The lines of one generated region (without its BEGIN and END lines)."""
     ns, ne = T.N_STAGES, T.N_STAGES_EXTENDED
-    if name == "stages":  # stages 1..15, then the 9th-order solution
+    if name == "stages":  # stages 1..15, then the 9th-order increment
         lines = [line for s in range(1, ns) for line in _stage(s, indent)]
-        prefix = f"{indent}{_STEP}y_new[j] = y[j] + hh * "
+        prefix = f"{indent}{_STEP}dy[j] = hh * "
         return [*lines, f"{indent}for j in range(n):",
                 prefix + sum_expression(T.B, indent + _STEP, prefix)]
     if name == "error_terms":  # (y9 - y8) / hh of component j
