@@ -131,7 +131,6 @@ def test_the_tree_generator_counts_the_rooted_trees():
     assert [len(TREES[n]) for n in range(1, 10)] == [1, 1, 2, 4, 9, 20, 48, 115, 286]
 
 
-@pytest.mark.slow
 def test_order_conditions_of_the_pair_and_the_interpolant():
     """b of order 9 (all 719 trees up to order 9), b - e of order exactly 8 (all
     200 trees up to order 8, and not order 9), the interpolant's weights b(x) of
