@@ -48,7 +48,8 @@ from spatial_pendulum.integrate.signatures import (
     SCALAR_TYPE,
 )
 
-__all__ = ["BAD_START", "dop853_batch", "invariants_batch", "midpoint_batch", "rk4_batch"]
+__all__ = ["BAD_START", "dop853_batch", "invariants_batch", "midpoint_batch", "rk4_batch",
+           "rk4_sample_steps"]
 
 #: Status of a run whose field is not finite at its initial state (no step taken):
 #: the batch form of the error a single run raises before it starts.
@@ -243,3 +244,32 @@ def invariants_batch(fa, fb, rows, P, Y_out, k_out, A, B):
             else:
                 A[i, k] = np.nan
                 B[i, k] = np.nan
+
+
+@nb.njit(types.boolean(_f8_1d, types.float64, types.int64, _i8_1d), cache=True)
+def rk4_sample_steps(t_out, h, steps, m_out):
+    """Whether every sample of :func:`rk4_batch` is a step's end state, copied exactly.
+
+    Replays the sampling of :func:`~spatial_pendulum.integrate.rk4.rk4_chunk` from
+    t0 = 0 (the same comparisons on the same floats): ``m_out[k]`` receives the number
+    of steps after which sample k is written (0: the initial state, at t_out[0] == 0).
+    False where a sample would be interpolated within a step or is never reached.
+    """
+    S = t_out.size
+    k = 0
+    if S > 0 and t_out[0] == 0.0:
+        m_out[0] = 0
+        k = 1
+    t0 = 0.0
+    for i in range(steps):
+        if k >= S:
+            break
+        t = t0 + i * h
+        t1 = t0 + (i + 1) * h
+        while k < S and t_out[k] <= t1 + 1e-9 * h:
+            s = (t_out[k] - t) / h
+            if not s >= 1.0 - 1e-9:
+                return False
+            m_out[k] = i + 1
+            k += 1
+    return k == S

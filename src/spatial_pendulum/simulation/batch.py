@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import numbers
+from collections import Counter
 from collections.abc import Sequence
 from typing import Any
 
@@ -39,7 +40,7 @@ from spatial_pendulum.model.params import (
 from spatial_pendulum.simulation import cf
 from spatial_pendulum.simulation.simulate import sampling, solver_for
 
-__all__ = ["simulate_batch"]
+__all__ = ["PATHS", "rk4_soa_plan", "simulate_batch"]
 
 _N = len(STATE_NAMES)
 #: ``long_name`` of the per-trajectory variables.
@@ -310,8 +311,16 @@ def simulate_batch(
                 fa = addressed(field, RHS_SIGNATURE)
                 if solver.name == "rk4":
                     steps = solver.steps(t_end)
-                    _kernels.rk4_batch(fa, evfn, rows, Y0, P_full, t_end / steps, steps, t_out,
-                                       Y, info, k_out, t_run)
+                    h = t_end / steps
+                    kernel, m_out = rk4_soa_plan(field, t_out, h, steps)
+                    if kernel is None or m_out is None:
+                        PATHS["address", _equations_name(field)] += rows.size
+                        _kernels.rk4_batch(fa, evfn, rows, Y0, P_full, h, steps, t_out, Y,
+                                           info, k_out, t_run)
+                    else:
+                        PATHS["soa", _equations_name(field)] += rows.size
+                        _rk4_soa(kernel, fa, evfn, rows, Y0, P_full, h, steps, t_out,
+                                 m_out, Y, info, k_out, t_run)
                 else:
                     _kernels.dop853_batch(fa, evfn, rows, Y0, P_full, t_end, solver.rtol,  # type: ignore[attr-defined]
                                           solver.atol, solver.max_steps, t_out, Y, info,  # type: ignore[attr-defined]
@@ -339,6 +348,73 @@ def simulate_batch(
         Y[r, k_out[r]:] = np.nan
     return _dataset(batch, n, Y0, t_out, Y, E, Pt, info, njev, k_out, t_run, solver, t_end,
                     dt_out)
+
+
+#: Trajectories run by each path of ``method="rk4"``, by (path, equations): ``"soa"``
+#: (the kernels of :mod:`spatial_pendulum.model._lanes`, vectorised across runs) or
+#: ``"address"`` (:func:`~spatial_pendulum.integrate.batch.rk4_batch`, one run per
+#: thread, the field called through its address). Counted by every call.
+PATHS: Counter[tuple[str, str]] = Counter()
+
+
+def _equations_name(field: Any) -> str:
+    """The name of the generated equations whose compiled rhs ``field`` is, else ``""``."""
+    from spatial_pendulum.model import compiled
+
+    if field is compiled.rhs:
+        return compiled.GENERAL
+    for name, (f, _) in compiled.SPECIALISED.items():
+        if field is f:
+            return name
+    return ""
+
+
+def rk4_soa_plan(field: Any, t_out: np.ndarray, h: float,
+                 steps: int) -> tuple[Any, np.ndarray | None]:
+    """The SoA kernel and the sample steps for RK4 runs of ``field``, or (None, None).
+
+    The fast path serves a field that is one of the generated equations (its lane is
+    in ``model/_lanes.py``) where every output time falls on a step's end (as
+    :func:`~spatial_pendulum.integrate.rk4.rk4_chunk` decides it: the sample is
+    then the step's end state, copied exactly); elsewhere samples are interpolated
+    and the address path runs.
+    """
+    from spatial_pendulum.model import _lanes
+
+    name = _equations_name(field)
+    if name not in _lanes.EQUATIONS:
+        return None, None
+    m_out = np.zeros(t_out.size, dtype=np.int64)
+    if not _kernels.rk4_sample_steps(t_out, float(h), int(steps), m_out):
+        return None, None
+    return getattr(_lanes, f"rk4_soa_{name}"), m_out
+
+
+def _rk4_soa(kernel: Any, fa: Any, evfn: Any, rows: np.ndarray, Y0: np.ndarray,
+             P: np.ndarray, h: float, steps: int, t_out: np.ndarray, m_out: np.ndarray,
+             Y: np.ndarray, info: np.ndarray, k_out: np.ndarray, t_run: np.ndarray) -> None:
+    """The runs ``rows`` by the SoA ``kernel``; those with a non-finite stage again by
+    :func:`~spatial_pendulum.integrate.batch.rk4_batch` (its samples, counts and times
+    of the failure: those of ``simulate``)."""
+    import numba
+
+    failed = np.zeros(Y0.shape[0], dtype=np.bool_)
+    previous = numba.set_parallel_chunksize(1)  # blocks of equal cost, one at a time
+    try:
+        kernel(rows, Y0, P, h, steps, m_out, Y, failed)
+    finally:
+        numba.set_parallel_chunksize(previous)
+    bad = failed[rows]
+    ok = rows[~bad]
+    info[ok] = 0
+    info[ok, 1] = steps
+    info[ok, 2] = 1 + 4 * steps  # f(0, y0), then 4 per step (rk4_chunk's count)
+    k_out[ok] = t_out.size
+    t_run[ok, 0] = 0.0 + steps * h  # rk4_chunk's t0 + i_stop * h
+    t_run[ok, 1] = math.nan
+    if bad.any():
+        _kernels.rk4_batch(fa, evfn, np.ascontiguousarray(rows[bad]), Y0, P, h, steps, t_out,
+                           Y, info, k_out, t_run)
 
 
 #: The methods with a batch kernel (:mod:`spatial_pendulum.integrate.batch`); every
