@@ -70,7 +70,8 @@ PHYSICS = ("tests/test_properties.py::test_energy_bound_is_tight",
 KERNELS = ("tests/test_tableau.py", "tests/test_integrators.py", "tests/test_kernels.py")
 WRITERS = ("tests/test_outputs_independent.py", "tests/test_output.py", "tests/test_cli.py",
            "tests/test_netcdf_cf.py", "tests/test_reproducible.py")
-VALIDATORS = ("tests/test_params.py", "tests/test_bad_inputs.py", "tests/test_config_fuzz.py")
+VALIDATORS = ("tests/test_mutants_killed.py", "tests/test_params.py", "tests/test_bad_inputs.py",
+              "tests/test_config_fuzz.py")
 CONFIG = ("tests/test_config_fuzz.py::test_valid_configurations_are_accepted_as_written",
           "tests/test_config_roundtrip.py", "tests/test_presets.py", "tests/test_cases.py")
 
@@ -175,8 +176,8 @@ MUTANTS: tuple[Mutant, ...] = (
            what="the triangle inequality not checked at all"),
     Mutant("singular-rtol", "model/params.py", "if not rel > SINGULAR_RTOL:",
            "if not rel > -1.0:", VALIDATORS, what="a singular mass matrix accepted"),
-    Mutant("negative-g", "model/params.py", "if g is not None and g < 0:",
-           "if g is not None and g < -1.0:", VALIDATORS, what="g = -0.5 accepted"),
+    Mutant("negative-g", "model/params.py", "if gv is not None and gv < 0:",
+           "if gv is not None and gv < -1.0:", VALIDATORS, what="g = -0.5 accepted"),
     Mutant("angle-range", "model/params.py", "not 0 <= v <= math.pi",
            "not 0 <= v <= 2 * math.pi", VALIDATORS, what="tilt / axis_angle up to 2 pi accepted"),
     # ---------------------------------------------------------------- config defaults

@@ -1,0 +1,55 @@
+"""Tests written for the survivors of ``make mutate`` (tools/mutate.py, docs/testing.md).
+
+Each names the mutant it kills; the references are physics, not the package:
+the triangle inequality of principal moments (J_x + J_y - J_z = 2 int x_3^2 dm >= 0)
+and det M(phi) from the independent kinematics of tests/rigid_body.py.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import rigid_body
+from spatial_pendulum.errors import ParameterError
+from spatial_pendulum.model.params import Body1, Body2, PendulumParams
+
+ARM = Body1(1.0, 1.0, 0.5, 1.0 / 12)
+
+
+@pytest.mark.parametrize("shortfall", [1e-6, 1e-4])
+def test_moments_breaking_the_triangle_inequality_by_a_little_are_refused(shortfall):
+    """Kills ``triangle-rtol``: J_x + J_y = J_z (1 - 1e-6) is no rigid body; only
+    the rounding of a thin rod (J_x + J_y = J_z to a few ulp) may pass."""
+    jz = 0.02
+    jx = jy = jz * (1 - shortfall) / 2
+    with pytest.raises(ParameterError, match="triangle"):
+        PendulumParams(ARM, Body2(1.0, 1.0, 0.5, (jx, jy, jz)))
+    # the same moments are fine for the paper's eq. 7 (no rigid body meant)
+    PendulumParams(ARM, Body2(1.0, 1.0, 0.5, (jx, jy, jz)), inertia_model="paper")
+    # and at the rounding of a thin rod they pass under "full" too
+    PendulumParams(ARM, Body2(1.0, 1.0, 0.5, (0.0, jz, jz * (1 + 1e-15))))
+
+
+def test_a_mass_matrix_singular_at_one_phi_is_refused():
+    """Kills ``singular-rtol``: the plane double pendulum (tilt 90 deg, parallel
+    axes) with no moment on the first joint but rod 2's point mass has
+    det M = M2^2 xi2^2 L1^2 sin^2(phi), zero at phi = 0 (independently computed
+    here), and must be refused; a moment on joint 1 makes it regular."""
+    b2 = Body2(1.0, 1.0, 0.5, (0.0, 0.0, 0.0))
+    bare = Body1(1.0, 1.0, 0.0, 0.0)
+    m = rigid_body.mass_matrix(0.0, 1.0, 1.0, 0.0, 0.0, 1.0, 0.5, (0.0, 0.0, 0.0), 0.0)
+    np.testing.assert_allclose(np.linalg.det(m), 0.0, rtol=0, atol=1e-15)
+    m = rigid_body.mass_matrix(0.3, 1.0, 1.0, 0.0, 0.0, 1.0, 0.5, (0.0, 0.0, 0.0), 0.0)
+    np.testing.assert_allclose(np.linalg.det(m), 0.25 * math.sin(0.3) ** 2, rtol=1e-12, atol=0)
+    with pytest.raises(ParameterError, match=r"singular|mass matrix"):
+        PendulumParams(bare, b2, tilt=math.pi / 2, axis_angle=0.0)
+    PendulumParams(Body1(1.0, 1.0, 0.0, 0.01), b2, tilt=math.pi / 2, axis_angle=0.0)
+
+
+def test_negative_gravity_is_refused():
+    """Kills ``negative-g`` (g >= 0: the weight points down by convention)."""
+    with pytest.raises(ParameterError, match="g"):
+        PendulumParams(ARM, Body2(1.0, 1.0, 0.5, (0.0, 1 / 12, 1 / 12)), g=-0.5)
