@@ -53,3 +53,20 @@ def test_negative_gravity_is_refused():
     """Kills ``negative-g`` (g >= 0: the weight points down by convention)."""
     with pytest.raises(ParameterError, match="g"):
         PendulumParams(ARM, Body2(1.0, 1.0, 0.5, (0.0, 1 / 12, 1 / 12)), g=-0.5)
+
+
+def test_a_nearly_singular_mass_matrix_is_refused():
+    """Kills ``singular-rtol``: the same pendulum with a moment of 1e-12 kg m^2 on
+    joint 1 has det M / (M00 M11) = 4.4e-13 at phi = 0 (independently computed),
+    below the documented 1e-9 (params.SINGULAR_RTOL) though det itself is far from
+    underflow: refused; with 2.25e-6 kg m^2 (ratio 1e-6) accepted."""
+    b2 = Body2(1.0, 1.0, 0.5, (0.0, 0.0, 0.0))
+    for j1, refused in ((1e-12, True), (2.25e-6, False)):
+        m = rigid_body.mass_matrix(0.0, 1.0, 1.0, 0.0, j1, 1.0, 0.5, (0.0, 0.0, 0.0), 0.0)
+        ratio = np.linalg.det(m) / (m[0, 0] * m[1, 1])
+        assert (ratio < 1e-9) == refused, ratio
+        if refused:
+            with pytest.raises(ParameterError, match=r"singular|mass matrix"):
+                PendulumParams(Body1(1.0, 1.0, 0.0, j1), b2, tilt=math.pi / 2, axis_angle=0.0)
+        else:
+            PendulumParams(Body1(1.0, 1.0, 0.0, j1), b2, tilt=math.pi / 2, axis_angle=0.0)
