@@ -8,7 +8,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 OUT ?= out/paper
 
-.PHONY: paper test test-fast lint bench install clean explore docs dist test-oldest system-deps
+.PHONY: paper test test-fast lint bench install clean explore docs dist test-oldest system-deps mutate
 
 $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -70,6 +70,11 @@ dist: $(VENV)/.installed
 # the fast tests in a separate venv on the oldest versions that pyproject.toml declares
 test-oldest:
 	PYTHON=$(PYTHON) bash .ci/test-oldest
+
+# hand-written mutants against the fast tests (tools/mutate.py; docs/testing.md): a table of
+# killed / survived / stale, out/mutation.md; exit 1 if one survives. Not part of make test.
+mutate: $(VENV)/.installed
+	$(PY) tools/mutate.py
 
 bench: $(VENV)/.installed
 	$(PY) benchmarks/run.py
