@@ -70,3 +70,27 @@ def test_a_nearly_singular_mass_matrix_is_refused():
                 PendulumParams(Body1(1.0, 1.0, 0.0, j1), b2, tilt=math.pi / 2, axis_angle=0.0)
         else:
             PendulumParams(Body1(1.0, 1.0, 0.0, j1), b2, tilt=math.pi / 2, axis_angle=0.0)
+
+
+@pytest.mark.parametrize("axis_deg", [0.0, 30.0, 60.0, 120.0])
+@pytest.mark.parametrize("inertia_model", ["full", "paper"])
+def test_p_theta_equals_the_independent_kinematics_off_the_right_angle(axis_deg, inertia_model):
+    """Kills ``p-theta-term``: the term J_z2 phi_dot cos(alpha) of p_theta vanishes
+    at the paper's right angle, so p_theta is compared with dT/d theta_dot of the
+    independent kinematics (tests/rigid_body.py) at joint axes 0 to 120 degrees apart.
+
+    Both are a few products of O(1) numbers (|p_theta| <= ~5 kg m^2/s here):
+    rounding gives ~1e-15; atol 1e-13 keeps a margin of ~100 while the mutant's
+    error, 2 J_z2 |phi_dot cos(alpha)| >= 2 * 0.02 * 0.7 * 0.5 = 0.014, is 1e11 above it.
+    """
+    from spatial_pendulum.model.compiled import Model
+
+    params = PendulumParams(ARM, Body2(0.8, 0.9, 0.4, (0.001, 0.02, 0.02)),
+                            tilt=math.radians(20.0), axis_angle=math.radians(axis_deg),
+                            inertia_model=inertia_model)
+    model = Model(params)
+    rng = np.random.default_rng(17)
+    for _ in range(5):
+        y = np.array([*rng.uniform(-3, 3, 2), *rng.uniform(0.7, 2.0, 2)])
+        np.testing.assert_allclose(model.p_theta(y), rigid_body.p_theta(y, params),
+                                   rtol=0, atol=1e-13)
