@@ -102,7 +102,9 @@ MUTANTS: tuple[Mutant, ...] = (
            anchor="def jac(t, y, p, out):", numba=True, what="sign in d theta_ddot / d phi"),
     Mutant("energy-sign", EQ, "- M1*x7*xi1", "+ M1*x7*xi1", PHYSICS,
            anchor="def energy(y, p):", numba=True, what="sign of rod 1's potential in E"),
-    Mutant("p-theta-term", EQ, "+ J_z2*x1 +", "- J_z2*x1 +", PHYSICS,
+    Mutant("p-theta-term", EQ, "+ J_z2*x1 +", "- J_z2*x1 +",
+           (*PHYSICS, "tests/test_mutants_killed.py::"
+            "test_p_theta_equals_the_independent_kinematics_off_the_right_angle"),
            anchor="def p_theta(y, p):", numba=True, what="sign of J_z2 phi_dot cos(a) in p_theta"),
     Mutant("mass-matrix-b", EQ, "b = J_z2*cos_alpha + cos_alpha*x1 + x6",
            "b = J_z2*cos_alpha + cos_alpha*x1 - x6", (*PHYSICS, *VALIDATORS),
