@@ -18,6 +18,7 @@ import pytest
 import xarray as xr
 from scipy.integrate import quad
 
+import rigid_body
 from spatial_pendulum.cli.main import main
 from spatial_pendulum.io.sweep import load_sweep
 from spatial_pendulum.simulation.simulate import simulate
@@ -95,6 +96,11 @@ def test_final_state_and_max_phi_are_those_of_simulate_of_each_point(grid_run):
         model = cfg.model()
         energy = np.array([model.energy(np.ascontiguousarray(y)) for y in tr.y])
         assert ds["energy_drift"].values[i] == np.max(np.abs(energy - energy[0]))
+        # and with the energy of the independent kinematics (tests/rigid_body.py): the
+        # two energies agree to ~1e-15 J (O(10) J, a few ulp), so their drifts to 1e-13
+        e_ind = np.array([rigid_body.energy(y, cfg.params) for y in tr.y])
+        np.testing.assert_allclose(ds["energy_drift"].values[i],
+                                   np.max(np.abs(e_ind - e_ind[0])), rtol=0, atol=1e-13)
     assert np.array_equal(ds["status"].values, np.zeros(6, dtype=np.int32))
 
 
