@@ -50,14 +50,15 @@ def test_the_seed_is_the_papers_case():
 
 def test_what_each_preset_is():
     seed = cases.preset("seed").params
-    assert (seed.tilt, seed.axis_angle) == (0.0, pytest.approx(math.pi / 2))
+    # the angles are set from math constants: equal to an ulp (abs 1e-15 on pi/2)
+    assert (seed.tilt, seed.axis_angle) == (0.0, pytest.approx(math.pi / 2, rel=0, abs=1e-15))
     tilted = cases.preset("tilted").params
-    assert tilted.tilt == pytest.approx(math.radians(30))
+    assert tilted.tilt == pytest.approx(math.radians(30), rel=0, abs=1e-15)  # ulp-level
     assert (tilted.body1, tilted.body2) == (seed.body1, seed.body2)  # the seed's rods
     assert Model(seed).p_theta_conserved and not Model(tilted).p_theta_conserved
     for name in ("double-mathematical", "double-physical"):
         p = cases.preset(name).params
-        assert (p.tilt, p.axis_angle) == (pytest.approx(math.pi / 2), 0.0)
+        assert (p.tilt, p.axis_angle) == (pytest.approx(math.pi / 2, rel=0, abs=1e-15), 0.0)
     point = cases.preset("double-mathematical").params
     assert point.body1.com == point.body1.length and point.body1.inertia_z == 0.0
     assert point.body2.com == point.body2.length and point.body2.inertia == (0.0, 0.0, 0.0)
@@ -105,15 +106,17 @@ def test_absolute_angles_are_the_textbooks(name, rng):
     for _ in range(20):
         y = np.concatenate([rng.uniform(-math.pi, math.pi, 2), rng.uniform(-3, 3, 2)])
         t1, t2, w1, w2 = cases.to_absolute(y)
-        assert (t1, t2, w1, w2) == pytest.approx((y[0], y[0] + y[1], y[2], y[2] + y[3]))
-        assert cases.from_absolute((t1, t2, w1, w2)) == pytest.approx(tuple(y))
+        assert (t1, t2, w1, w2) == pytest.approx((y[0], y[0] + y[1], y[2], y[2] + y[3]),
+                                                 rel=0, abs=1e-14)  # sums of |.| < 7: ulps
+        assert cases.from_absolute((t1, t2, w1, w2)) == pytest.approx(tuple(y), rel=0, abs=1e-14)
         rows = model.kinematics(y)
         o2, g2 = rows[0], rows[2]
         assert abs(o2[0]) < 1e-12 and abs(g2[0]) < 1e-12  # the plane x0 = 0
         horizontal = l1 * math.sin(t1) + c2 * math.sin(t2)
-        assert g2[2] == pytest.approx(-(l1 * math.cos(t1) + c2 * math.cos(t2)), abs=1e-12)
-        assert abs(g2[1]) == pytest.approx(abs(horizontal), abs=1e-12)
-        assert o2[2] == pytest.approx(-l1 * math.cos(t1), abs=1e-12)
+        assert g2[2] == pytest.approx(-(l1 * math.cos(t1) + c2 * math.cos(t2)),
+                                      rel=0, abs=1e-12)  # O(1) lengths: rounding only
+        assert abs(g2[1]) == pytest.approx(abs(horizontal), rel=0, abs=1e-12)
+        assert o2[2] == pytest.approx(-l1 * math.cos(t1), rel=0, abs=1e-12)
         if abs(horizontal) > 1e-3:
             signs.add(math.copysign(1.0, g2[1] * horizontal))
     assert len(signs) == 1  # one orientation of the plane for every state
