@@ -82,10 +82,12 @@ def test_scene_tip_and_axis(asym_params, rng):
     K = kinematics(asym_params, Y)
     np.testing.assert_allclose(sc.tip, K[:, 0] + asym_params.body2.length * K[:, 3],
                                rtol=0, atol=1e-15)
-    np.testing.assert_allclose(np.linalg.norm(sc.rod2, axis=1), 1.0, rtol=1e-14)
+    # unit vectors: 1 ulp measured
+    np.testing.assert_allclose(np.linalg.norm(sc.rod2, axis=1), 1.0, rtol=1e-14, atol=0)
     # O2 turns about the fixed axis at L1 from it: the axis is normal to rod 1
-    np.testing.assert_allclose(sc.o2 @ sc.axis, 0.0, atol=1e-14)
-    np.testing.assert_allclose(np.linalg.norm(sc.o2, axis=1), asym_params.body1.length)
+    np.testing.assert_allclose(sc.o2 @ sc.axis, 0.0, rtol=0, atol=1e-14)  # 3e-17 measured
+    np.testing.assert_allclose(np.linalg.norm(sc.o2, axis=1), asym_params.body1.length,
+                               rtol=0, atol=1e-15)  # 5.6e-17 measured, 18x
 
 
 def test_known_states_by_hand():
@@ -93,31 +95,34 @@ def test_known_states_by_hand():
     and lies along +y0 at phi = pi/2 (docs/theory.md, section 1)."""
     sc = scene(rods(), [0.0, 1.0, 2.0], [[0, 0, 0, 0], [0, math.pi / 2, 0, 0],
                                          [math.pi / 2, 0, 0, 0]])
-    np.testing.assert_allclose(sc.o2, [[1, 0, 0], [1, 0, 0], [0, 1, 0]], atol=1e-15)
-    np.testing.assert_allclose(sc.tip, [[1, 0, -1], [1, 1, 0], [0, 1, -1]], atol=1e-15)
-    np.testing.assert_allclose(sc.axis, [0, 0, 1])
+    np.testing.assert_allclose(sc.o2, [[1, 0, 0], [1, 0, 0], [0, 1, 0]], rtol=0, atol=1e-15)
+    # cos(pi/2) = 6.1e-17: 16x margin
+    np.testing.assert_allclose(sc.tip, [[1, 0, -1], [1, 1, 0], [0, 1, -1]], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(sc.axis, [0, 0, 1], rtol=0, atol=1e-16)  # tilt 0: measured exact
     tilted = scene(rods(tilt=math.pi / 2), [0.0], [[0, 0, 0, 0]])
-    np.testing.assert_allclose(tilted.axis, [1, 0, 0], atol=1e-16)
-    np.testing.assert_allclose(tilted.o2, [[0, 0, -1]], atol=1e-15)  # hangs down
+    np.testing.assert_allclose(tilted.axis, [1, 0, 0], rtol=0, atol=1e-16)  # cos(pi/2) = 6.1e-17
+    np.testing.assert_allclose(tilted.o2, [[0, 0, -1]], rtol=0, atol=1e-15)  # hangs down
 
 
 def test_camera_projection():
     cam = Camera(azimuth=90.0, elevation=0.0)  # from +y0: across is -x0, up is z0
     np.testing.assert_allclose(cam.project([[1, 0, -1], [0, 5, 0]]), [[-1, -1], [0, 0]],
-                               atol=1e-15)
+                               rtol=0, atol=1e-15)  # 3.1e-16 measured
     cam = Camera(azimuth=0.0, elevation=90.0)  # from above: across is +y0, up is -x0
-    np.testing.assert_allclose(cam.project([1.0, 2.0, 3.0]), [2.0, -1.0], atol=1e-15)
+    # 2.2e-16 measured
+    np.testing.assert_allclose(cam.project([1.0, 2.0, 3.0]), [2.0, -1.0], rtol=0, atol=1e-15)
     right, up, back = Camera(35, 20).basis()
     np.testing.assert_allclose(np.array([right, up, back]) @ np.array([right, up, back]).T,
-                               np.eye(3), atol=1e-15)
+                               np.eye(3), rtol=0, atol=1e-15)  # 1.1e-16 measured
     (x0, x1), (y0, y1) = view_limits(2.0, (640, 480))
-    assert (x1 - x0) / (y1 - y0) == pytest.approx(640 / 480)
+    assert (x1 - x0) / (y1 - y0) == pytest.approx(640 / 480, rel=1e-15, abs=0)  # exact measured
 
 
 def test_frame_times():
     assert frame_times(0.0, 10.0, fps=25, speed=1).size == 251
     assert frame_times(0.0, 10.0, fps=10, speed=2).size == 51
-    np.testing.assert_allclose(frame_times(0.0, 1.0, fps=4, speed=0.5)[:3], [0, 0.125, 0.25])
+    np.testing.assert_allclose(frame_times(0.0, 1.0, fps=4, speed=0.5)[:3], [0, 0.125, 0.25],
+                               rtol=0, atol=1e-15)  # dyadic steps: exact measured
     with pytest.raises(ValueError, match="fps"):
         frame_times(0, 1, fps=0)
 
@@ -139,8 +144,10 @@ def test_a_frame_shows_the_tip_where_the_state_says(size):
                       else (reach * height / width, reach))
     expected = np.array([(-1 + half_w) / (2 * half_w) * width,
                          (half_h - (-1)) / (2 * half_h) * height])
-    np.testing.assert_allclose(red_centroid(rgb), expected, atol=1.0)
-    np.testing.assert_allclose(anim.pixel([1, 0, -1]), expected, atol=1e-9)
+    # disc centroid vs projection: 0.64 px measured
+    np.testing.assert_allclose(red_centroid(rgb), expected, rtol=0, atol=1.0)
+    # same formula: 0 measured
+    np.testing.assert_allclose(anim.pixel([1, 0, -1]), expected, rtol=0, atol=1e-9)
 
 
 def test_frames_of_a_run_follow_its_states():
@@ -161,7 +168,8 @@ def test_frames_of_a_run_follow_its_states():
         o2, _, _, x2 = m.kinematics(traj.y[k])
         tip = o2 + cfg.params.body2.length * x2
         expected = pixels(cam.project(tip), anim.size, 2.0)
-        np.testing.assert_allclose(red_centroid(anim.frame(i)), expected, atol=1.0)
+        # 0.88 px measured
+        np.testing.assert_allclose(red_centroid(anim.frame(i)), expected, rtol=0, atol=1.0)
 
 
 def test_trace_and_clock(tmp_path):
@@ -228,7 +236,8 @@ def test_mp4_frame_count_size_and_tip(short_run, tmp_path):
     sc = scene(params, [0.0], [[0.0, math.pi / 3, 1.5, 0.0]])
     expected = pixels(Camera().project(sc.tip[0]), (640, 480), 2.0)
     # the trace is red too, but it starts at the tip: at t = 0 there is none
-    np.testing.assert_allclose(red_centroid(first, tol=60), expected, atol=1.5)
+    # 1.1 px measured (video codec)
+    np.testing.assert_allclose(red_centroid(first, tol=60), expected, rtol=0, atol=1.5)
 
 
 def test_html_is_self_contained(short_run, tmp_path):
