@@ -43,8 +43,8 @@ def qube_lqr(qube):
 def test_the_preset_has_the_motor_limits(qube):
     cfg, _ = qube
     # k_t V_max / R_m and k_t k_m / R_m of Quanser's data (docs/control.md)
-    assert cfg.forces.torque1.limit == pytest.approx(0.042 * 10 / 8.4)
-    assert cfg.forces.friction.b1 == pytest.approx(0.042 * 0.042 / 8.4)
+    assert cfg.forces.torque1.limit == pytest.approx(0.042 * 10 / 8.4, rel=1e-15, abs=0)
+    assert cfg.forces.friction.b1 == pytest.approx(0.042 * 0.042 / 8.4, rel=1e-15, abs=0)
     assert not cfg.forces.torque1.acts  # simulate runs the motor without a command
 
 
@@ -80,7 +80,7 @@ def test_a_and_b_against_finite_differences_and_sympy(qube, which, actuated):
     np.testing.assert_allclose(pl.B, B_fd, rtol=1e-8, atol=1e-8 * np.abs(pl.B).max())
     A_s, B_s = symbolic_plant(model.params, pl.equilibrium.phi, (2.1e-4, 0.0), actuated)
     np.testing.assert_allclose(pl.A, A_s, rtol=1e-11, atol=1e-11 * np.abs(pl.A).max())
-    np.testing.assert_allclose(pl.B, B_s, rtol=1e-11)
+    np.testing.assert_allclose(pl.B, B_s, rtol=1e-11, atol=0)
     assert pl.equilibrium.phi == (math.pi if which == "inverted" else 0.0)
 
 
@@ -94,7 +94,7 @@ def test_coulomb_friction_linearises_to_its_slope_at_rest(asym_params):
         pl = C.plant(model, which, (0, 1))
         A_fd, B_fd = C.finite_difference_plant(pl)
         np.testing.assert_allclose(pl.A, A_fd, rtol=1e-6, atol=1e-6 * np.abs(pl.A).max())
-        np.testing.assert_allclose(pl.B, B_fd, rtol=1e-8)
+        np.testing.assert_allclose(pl.B, B_fd, rtol=1e-8, atol=0)
 
 
 def test_controllability_and_the_state_space_object(qube):
@@ -118,7 +118,7 @@ def test_lqr_closed_loop_is_stable_and_is_the_riccati_solution(qube_lqr):
     assert ctrl.stable and np.all(ctrl.closed_loop_eigenvalues.real < -1.0)
     A, B = ctrl.plant.A, ctrl.plant.B
     S = scipy.linalg.solve_continuous_are(A, B, ctrl.Q, ctrl.R)
-    np.testing.assert_allclose(ctrl.K, np.linalg.solve(ctrl.R, B.T @ S), rtol=1e-8)
+    np.testing.assert_allclose(ctrl.K, np.linalg.solve(ctrl.R, B.T @ S), rtol=1e-8, atol=0)
 
 
 def test_lqr_rejects_a_disturbance_within_the_torque_limit(qube, qube_lqr):
@@ -130,8 +130,10 @@ def test_lqr_rejects_a_disturbance_within_the_torque_limit(qube, qube_lqr):
     assert run.events["disturbance"] == 0.5
     k = np.searchsorted(run.t, 0.5, side="right")
     assert np.max(np.abs(run.y[k:, 1] - math.pi)) > 0.01  # it was disturbed
-    np.testing.assert_allclose(run.y[-1], eq.y, atol=1e-5)  # and came back
-    assert run.max_torque <= limit and run.max_torque == pytest.approx(limit)  # saturated
+    # and came back: measured max |y - y_eq| 6.8e-7 at t = 5 s, bound 1e-5 (margin ~15x)
+    np.testing.assert_allclose(run.y[-1], eq.y, rtol=0, atol=1e-5)
+    # saturated: the clipped torque equals the limit (measured difference 0)
+    assert run.max_torque <= limit and run.max_torque == pytest.approx(limit, rel=1e-12, abs=0)
     assert run.time_to_upright() is not None and run.time_to_upright() < 1.5
     assert run.energy_balance_error < 1e-11  # the impulse's work is counted
 
