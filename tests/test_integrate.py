@@ -142,7 +142,7 @@ def test_lorenz_fixed_step_orders(solver_cls, order):
     system = I.System(lorenz, 3, LORENZ_P, jac=lorenz_jac)
     errs = [np.max(np.abs(I.solve(system, solver_cls(dt=dt), [1.0, 1.0, 1.0], 2.0,
                                   saveat=ts).y - ref)) for dt in (1e-3, 5e-4)]
-    assert math.log2(errs[0] / errs[1]) == pytest.approx(order, abs=0.2)
+    assert math.log2(errs[0] / errs[1]) == pytest.approx(order, rel=0, abs=0.2)
 
 
 # ---------------------------------------------------- 8 states: exact solution
@@ -252,7 +252,7 @@ def test_terminal_event_ends_the_run_on_its_root():
                   events=[I.Event(position, direction=1, terminal=True)])
     t_up = _zeros(10.0)[1]  # the first upward zero is the second zero
     assert sol.status == TERMINATED and sol.success
-    assert sol.t_final == pytest.approx(t_up, abs=1e-12)
+    assert sol.t_final == pytest.approx(t_up, rel=0, abs=1e-12)
     assert sol.events[0].t.tolist() == [sol.t_final]
     assert abs(sol.y_final[0]) < 1e-12 and sol.y_final[1] > 0
     assert sol.t[-1] <= sol.t_final < sol.t[-1] + 0.1  # samples stop at the event
@@ -283,7 +283,7 @@ def test_inputs_are_added_at_every_stage():
     system = I.System(decay, 1, [2.0], inputs=unit_input)
     assert not system.conservative
     sol = I.solve(system, I.DOP853(rtol=1e-13, atol=1e-13), [0.5], 3.0)
-    assert sol.y_final[0] == pytest.approx(2.0 - 1.5 * math.exp(-3.0), abs=1e-12)
+    assert sol.y_final[0] == pytest.approx(2.0 - 1.5 * math.exp(-3.0), rel=0, abs=1e-12)
     with pytest.raises(I.SolverError, match="needs a conservative system"):
         system.require_conservative("an energy drift read as an error")
 
@@ -352,7 +352,8 @@ def test_integrator_advances_to_times_and_chunks_change_no_bit():
     for t_stop in (0.25, 0.2505, 1.0):
         run.advance(t_stop)
         # a fixed-step method stops on its grid, at the last step end <= t_stop
-        assert run.t == pytest.approx(math.floor(t_stop / 1e-3 + 1e-9) * 1e-3, abs=1e-15)
+        assert run.t == pytest.approx(math.floor(t_stop / 1e-3 + 1e-9) * 1e-3, rel=0,
+                                      abs=1e-15)
     while not run.done:
         run.advance(max_steps=7)
     got = run.solution()
@@ -369,11 +370,13 @@ def test_dop853_advance_lands_on_the_time_and_set_state_restarts():
     run = I.Integrator(system, I.DOP853(rtol=1e-13, atol=1e-13), [1.0], 2.0)
     run.advance(0.7)
     assert run.t == 0.7
-    assert run.y[0] == pytest.approx(math.exp(-0.7), rel=1e-12)
+    # measured relative error 7.5e-15 at rtol = atol = 1e-13, bound 1e-12 (margin ~130x)
+    assert run.y[0] == pytest.approx(math.exp(-0.7), rel=1e-12, abs=0)
     run.set_state([3.0])
     run.advance()
     assert run.done and run.t == 2.0
-    assert run.y[0] == pytest.approx(3.0 * math.exp(-1.3), rel=1e-12)
+    # measured relative error 1.4e-14, bound 1e-12 (margin ~70x)
+    assert run.y[0] == pytest.approx(3.0 * math.exp(-1.3), rel=1e-12, abs=0)
 
 
 @nb.njit(I.EVENT_SIGNATURE)
