@@ -108,13 +108,17 @@ def test_generated_joint_forces_are_the_derivations(rng):
         subs = {**fp, d.theta_d: y[2], d.phi_d: y[3], d.u1: u[0], d.u2: u[1]}
         p = np.array([*np.zeros(len(_eq.PARAMETERS)), *fp.values()])
         q0, q1 = _eq.joint_forces(y, p, u[0], u[1])
-        assert q0 == pytest.approx(float(eq.Q_joints[0].subs(subs)), abs=1e-14)
-        assert q1 == pytest.approx(float(eq.Q_joints[1].subs(subs)), abs=1e-14)
+        # 2.2e-16 measured
+        assert q0 == pytest.approx(float(eq.Q_joints[0].subs(subs)), rel=0, abs=1e-14)
+        assert q1 == pytest.approx(float(eq.Q_joints[1].subs(subs)), rel=0, abs=1e-14)
         D = _eq.dissipation(y, p)
         assert D >= 0
-        assert D == pytest.approx(float(eq.dissipation.subs(subs)), rel=1e-13)
+        # 2.1e-16 measured
+        assert D == pytest.approx(float(eq.dissipation.subs(subs)), rel=1e-13, abs=0)
+        # relative: each term of the sum is >= 0, no cancellation
         assert D == pytest.approx(-(_eq.joint_forces(y, p, 0.0, 0.0)[0] * y[2]
-                                    + _eq.joint_forces(y, p, 0.0, 0.0)[1] * y[3]), rel=1e-13)
+                                    + _eq.joint_forces(y, p, 0.0, 0.0)[1] * y[3]),
+                                  rel=1e-13, abs=0)
 
 
 def test_the_forced_field_is_m_inverse_of_f_plus_q(params, rng):
@@ -132,8 +136,8 @@ def test_the_forced_field_is_m_inverse_of_f_plus_q(params, rng):
         free = model.acceleration(y)
         np.testing.assert_allclose(out[2:4], free[2:] + np.linalg.solve(M, Q), rtol=1e-12,
                                    atol=1e-12)
-        assert out[4] == pytest.approx(u @ y[2:])
-        assert out[5] == pytest.approx(_eq.dissipation(y, system.p))
+        assert out[4] == pytest.approx(u @ y[2:], rel=0, abs=1e-14)  # 5.6e-17 measured
+        assert out[5] == pytest.approx(_eq.dissipation(y, system.p), rel=0, abs=1e-14)  # 0 measured
     # and Lagrange's equations of the derivation carry Q on the right-hand side
     assert d.derive().accelerations(forces=True) != d.derive().accelerations()
     assert sp.simplify(eq.M * sp.Matrix(d.derive().accelerations(forces=True))
@@ -169,13 +173,14 @@ def test_saturation_table_and_wrapping(params):
     traj = simulate(params, Y0, 3.0, forces=forces, output_dt=0.05)
     assert np.all(traj.torque[:, 0] == 0.3)
     np.testing.assert_allclose(traj.torque[:, 1], np.interp(traj.t, [0, 1, 2], [0, 2, -1]),
-                               atol=1e-15)
+                               rtol=0, atol=1e-15)  # same interpolation: 0 measured
     fb = F.Forces(torque1=F.Torque.state_feedback([1.0, 2.0, 0.3, 0.4], [0.0, math.pi, 0, 0]))
     p = fb.vector(params)
     y = np.array([[0.1, math.pi + 0.2, 0.0, 0.1], [0.1, -math.pi + 0.2, 0.0, 0.1]])
     u = F.evaluate_torques(fb, np.zeros(2), y, p)
-    assert u[0, 0] == pytest.approx(u[1, 0], abs=1e-14)
-    assert u[0, 0] == pytest.approx(-(0.1 + 2.0 * 0.2 + 0.4 * 0.1))
+    assert u[0, 0] == pytest.approx(u[1, 0], rel=0, abs=1e-14)  # 2 pi wrap: a few ulp
+    # 4.4e-16 measured: 20x
+    assert u[0, 0] == pytest.approx(-(0.1 + 2.0 * 0.2 + 0.4 * 0.1), rel=0, abs=1e-14)
 
 
 @numba.njit(EVENT_SIGNATURE)
@@ -189,7 +194,7 @@ def test_a_compiled_law_of_the_user_is_a_torque(params):
     a = simulate(params, y0, 1.0, forces=F.Forces(torque1=builtin), rtol=1e-12, atol=1e-12)
     b = simulate(params, y0, 1.0, forces=F.Forces(torque1=F.Torque.law(_user_law, 0.5)),
                  rtol=1e-12, atol=1e-12)
-    np.testing.assert_allclose(a.y, b.y, atol=1e-9)
+    np.testing.assert_allclose(a.y, b.y, rtol=0, atol=1e-9)  # 3.4e-11 measured: 30x
     assert np.max(np.abs(b.torque)) <= 0.5
 
 
