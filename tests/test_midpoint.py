@@ -97,7 +97,9 @@ def test_canonical_field_is_the_hamiltonian_vector_field(asym_params):
         back = np.empty(4)
         hamiltonian.to_state(0.0, x, p, back)
         assert np.allclose(back, y, rtol=1e-14, atol=1e-14)
-        assert x[2] == pytest.approx(Model(asym_params).p_theta(y), rel=1e-14)
+        # measured |difference| <= 1.7e-17 on |p_theta| 0.003-1.1; the abs 1e-15 floor (was
+        # the default 1e-12) keeps a p_theta near 0 from failing on rounding alone
+        assert x[2] == pytest.approx(Model(asym_params).p_theta(y), rel=1e-14, abs=1e-15)
         F = np.empty(4)
         hamiltonian.rhs(0.0, x, p, F)
         grad = np.empty(4)
@@ -165,8 +167,8 @@ def test_order_two_against_the_exact_solution(seed_params):
     err = [np.abs(simulate(seed_params, y0, 1.0, method="midpoint", dt=dt,
                            output_dt=1.0).y[-1] - ref).max()
            for dt in (4e-3, 2e-3, 1e-3)]
-    assert err[0] / err[1] == pytest.approx(4.0, rel=0.05)
-    assert err[1] / err[2] == pytest.approx(4.0, rel=0.05)
+    assert err[0] / err[1] == pytest.approx(4.0, rel=0.05, abs=0)
+    assert err[1] / err[2] == pytest.approx(4.0, rel=0.05, abs=0)
 
 
 def test_energy_stays_bounded_over_a_million_steps():
@@ -187,7 +189,7 @@ def test_energy_stays_bounded_over_a_million_steps():
     assert last <= 1.1 * first + 1e-12
     coarse = simulate(params, y0, 100.0, method="midpoint", dt=2e-3, output_dt=0.01)
     assert np.abs(coarse.energy - coarse.energy[0]).max() / first == pytest.approx(4.0,
-                                                                                   rel=0.05)
+                                                                                   rel=0.05, abs=0)
     assert run.p_theta_drift <= 1e-12
     # the kept Newton matrix contracts by <= REFRESH_RATIO = 0.01 per iteration:
     # from the predictor's error, (h^2/2) |dF/dt| ~ 1e-5, to the tolerance 1e-14
@@ -207,7 +209,9 @@ def test_nonconvergence_is_reported(seed_params):
 
 def test_simulate_midpoint_settings_and_validation(seed_params):
     run = simulate(seed_params, SEED_Y0, 1.0, method="midpoint", dt=0.03, output_dt=0.1)
-    assert run.method == "midpoint" and run.settings["dt_used"] == pytest.approx(1 / 34)
+    # 1 s in 34 equal steps: measured difference 0 (bound: a few ulps)
+    assert run.method == "midpoint"
+    assert run.settings["dt_used"] == pytest.approx(1 / 34, rel=1e-14, abs=0)
     assert run.settings["newton_rtol"] == MP.NEWTON_RTOL
     assert run.t.size == 11 and np.array_equal(run.y[0], SEED_Y0)
     with pytest.raises(SolverError, match="dt is required by method 'midpoint'"):
