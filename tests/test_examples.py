@@ -153,7 +153,9 @@ def check_against_textbook(model, m1c1, i1, m2, l1, c2, i2, g):
         expected = [acc_abs[0], acc_abs[1] - acc_abs[0]]
         np.testing.assert_allclose(model.acceleration(y)[2:], expected, rtol=1e-10,
                                    atol=1e-10 * (1 + np.max(np.abs(expected))))
-        np.testing.assert_allclose(model.acceleration(y)[:2], [theta_dot, phi_dot])
+        # the rates pass through unchanged (measured difference 0)
+        np.testing.assert_allclose(model.acceleration(y)[:2], [theta_dot, phi_dot], rtol=0,
+                                   atol=0)
 
 
 def test_point_mass_double_pendulum_is_the_textbook_one():
@@ -169,7 +171,8 @@ def test_point_mass_double_pendulum_is_the_textbook_one():
     for phi in np.random.default_rng(RNG_SEED).uniform(-math.pi, math.pi, 10):
         M_abs = np.array([[(m1 + m2) * l1**2, m2 * l1 * l2 * math.cos(-phi)],
                           [m2 * l1 * l2 * math.cos(-phi), m2 * l2**2]])
-        np.testing.assert_allclose(model.mass_matrix(phi), S.T @ M_abs @ S, rtol=1e-12)
+        np.testing.assert_allclose(model.mass_matrix(phi), S.T @ M_abs @ S, rtol=1e-12,
+                                   atol=0)
     check_against_textbook(model, m1 * l1, m1 * l1**2, m2, l1, l2, 0.0, p.g)
 
 
@@ -271,4 +274,5 @@ def test_furuta_small_oscillation_period():
     measured = float(np.mean(np.diff(crossings)))
     # the arm's coupling shortens the period below that of the link on a fixed arm
     assert measured < 2 * math.pi / math.sqrt(mp * g * lp / J2)
-    assert measured == pytest.approx(period, rel=1e-6)
+    # measured relative difference 2.2e-9, bound 1e-6 (margin ~450x)
+    assert measured == pytest.approx(period, rel=1e-6, abs=0)
