@@ -137,7 +137,7 @@ def test_directions():
     assert np.all(up.y[:, 3] > 0) and np.all(down.y[:, 3] < 0)
     assert len(both) == len(up) + len(down)
     np.testing.assert_allclose(np.sort(both.t), np.sort(np.concatenate([up.t, down.t])),
-                               atol=1e-9)
+                               rtol=0, atol=1e-9)  # the same crossings: 0 measured
     for sec in (up, down, both):
         assert np.all(np.cos(sec.y[:, 1]) > 0)
 
@@ -148,7 +148,7 @@ def test_another_angle_and_value():
     model = Model(cfg.params)
     states = P.section_states(model, model.energy(cfg.y0) + 5.0, 2, seed=1)
     surf = P.AngleSurface(0, 0.5 + 4 * math.pi, "theta")
-    assert surf.value == pytest.approx(0.5, abs=1e-15)  # wrapped to [-pi, pi]
+    assert surf.value == pytest.approx(0.5, rel=0, abs=1e-15)  # wrapped to [-pi, pi]
     sec = P.poincare_section(model.system(), states, t_total=100.0, surface=surf, direction=0)
     assert len(sec) > 10
     d = sec.y[:, 0] - 0.5
@@ -215,7 +215,8 @@ def test_the_seed_section_is_a_circle_the_double_pendulums_an_area():
     assert len(sec) > 2000 and gaps.max() < 0.05  # theta fills the circle
     extent = ((-math.pi, math.pi), (-bound, bound))
     d_seed, counts = slope(pts, extent, [8, 16, 32, 64])
-    assert counts == [8, 16, 32, 64] and d_seed == pytest.approx(1.0, abs=1e-12)
+    # 0 measured
+    assert counts == [8, 16, 32, 64] and d_seed == pytest.approx(1.0, rel=0, abs=1e-12)
 
     dbl = double_model()
     energy2 = dbl.energy(DOUBLE.y0)
@@ -228,7 +229,7 @@ def test_the_seed_section_is_a_circle_the_double_pendulums_an_area():
     assert d_double > 1.6, d_double
     # the package's counting agrees with the one here
     assert P.box_counting_dimension(pts2, extent2, sizes=(4, 8, 16, 32))[0] == \
-        pytest.approx(d_double, rel=1e-12)
+        pytest.approx(d_double, rel=1e-12, abs=0)  # 0 measured
     # boxes of a 48 x 48 grid: the area's keep filling as the crossings grow from
     # 250 to 1000, a curve's do not
     few, more = boxes(pts2[:250], extent2, 48), boxes(pts2[:1000], extent2, 48)
@@ -277,11 +278,13 @@ def test_section_states_at_one_p_theta():
     model = seed_model()
     energy = model.energy(SEED.y0)
     states = P.section_states(model, energy, 50, p_theta=0.4, seed=1)
-    np.testing.assert_allclose([model.p_theta(y) for y in states], 0.4, atol=1e-13)
-    np.testing.assert_allclose([model.energy(y) for y in states], energy, atol=1e-13)
+    # 1.1e-16 measured
+    np.testing.assert_allclose([model.p_theta(y) for y in states], 0.4, rtol=0, atol=1e-13)
+    # 8.9e-16 measured
+    np.testing.assert_allclose([model.energy(y) for y in states], energy, rtol=0, atol=1e-13)
     y = P.section_state(model, energy, 1.0, -0.2, direction=-1)
-    assert model.p_theta(y) == pytest.approx(-0.2, abs=1e-14) and y[3] < 0
-    assert model.energy(y) == pytest.approx(energy, abs=1e-13)
+    assert model.p_theta(y) == pytest.approx(-0.2, rel=0, abs=1e-14) and y[3] < 0
+    assert model.energy(y) == pytest.approx(energy, rel=0, abs=1e-13)  # 0 measured
 
 
 def test_energies_the_section_cannot_have():
@@ -310,9 +313,11 @@ def test_hanging_kick():
         eq = hanging_equilibrium(model)
         y = P.hanging_kick(model, 3.0)
         assert (y[0], y[1]) == (eq.theta, eq.phi)
-        assert model.energy(y) - eq.potential == pytest.approx(3.0, rel=1e-12)
+        # 5.9e-16 measured
+        assert model.energy(y) - eq.potential == pytest.approx(3.0, rel=1e-12, abs=0)
         M = model.mass_matrix(y[1])
-        assert M[0, 0] * y[2] ** 2 == pytest.approx(M[1, 1] * y[3] ** 2, rel=1e-12)
+        # 1.4e-16 measured
+        assert M[0, 0] * y[2] ** 2 == pytest.approx(M[1, 1] * y[3] ** 2, rel=1e-12, abs=0)
         assert y[2] > 0 and y[3] > 0
         np.testing.assert_array_equal(P.hanging_kick(model, 0.0)[2:], [0.0, 0.0])
     with pytest.raises(ValueError, match=">= 0 J"):
