@@ -159,7 +159,8 @@ def test_the_page_plays_seeks_and_shows_the_state(browser, exported):
     assert page.evaluate("spPlayer.index") == stopped and clock(page) > 0.0
     # the time slider: sample 123 and its state
     page.fill("#sp-time", "123")
-    assert clock(page) == pytest.approx(1.23)
+    # the clock shows "t = 1.230 s": the parsed decimal is the float 1.23 itself
+    assert clock(page) == pytest.approx(1.23, rel=0, abs=1e-12)
     readout = page.inner_text("#sp-readout")
     assert f"φ = {run.data['phi'][123]:.4f} rad" in readout
     assert f"dθ/dt = {run.data['theta_dot'][123]:.4f} rad/s" in readout
@@ -170,10 +171,12 @@ def test_the_page_plays_seeks_and_shows_the_state(browser, exported):
     state = [run.data[k][123] for k in ("theta", "phi", "theta_dot", "phi_dot")]
     tip = scene(params, [0.0], [state]).tip[0]
     expected = pixels(Camera().project(tip), (640, 480), 2.0)
-    np.testing.assert_allclose(page.evaluate("spPlayer.tipPixel()"), expected, atol=0.01)
+    np.testing.assert_allclose(page.evaluate("spPlayer.tipPixel()"), expected, rtol=0,
+                               atol=0.01)  # 0.01 px
     shot = artefact("page-scene.png")
     page.locator("#sp-scene").screenshot(path=str(shot))
-    np.testing.assert_allclose(red_centroid(shot) - 1, expected, atol=2.0)  # 1 px border
+    # 1 px border; the centroid of the rasterised bob within 2 px
+    np.testing.assert_allclose(red_centroid(shot) - 1, expected, rtol=0, atol=2.0)
     # a click on a plot moves to its time (t = 0.505 s: sample 50)
     box = page.evaluate("spPlayer.plots[2].box")
     x = box[0] + 0.505 / 2.0 * (box[2] - box[0])
@@ -261,7 +264,8 @@ def test_the_explorer_runs_what_the_form_says(browser, explorer_url):
     cfg = config_from_form(form)
     e0 = Model(cfg.params).energy(np.array(cfg.y0))
     assert f"E(0)\t{e0:.10g} J" in page.inner_text("#sp-invariants")
-    assert e0 == pytest.approx(-9.81 * 0.5 * math.cos(0.5))  # at rest: rod 2's weight
+    # at rest: rod 2's weight, to rounding (one product, rel 1e-12)
+    assert e0 == pytest.approx(-9.81 * 0.5 * math.cos(0.5), rel=1e-12, abs=0)
     page.screenshot(path=str(artefact("explorer.png")), full_page=True)
     # a tilted axis: p_theta is not conserved, and the table says so
     page.fill("#sp-f-model-tilt", "30")
