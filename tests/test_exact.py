@@ -107,7 +107,7 @@ def test_libration_period_and_theta_advance_match_phi_dot_zero_crossings(case):
     # crossings 2m apart (the same turning point), m periods later
     assert len(times) >= 2 * m + 1
     T_num = (times[2 * m] - times[0]) / m
-    assert T_num == pytest.approx(o.period, rel=PERIOD_RTOL)
+    assert T_num == pytest.approx(o.period, rel=PERIOD_RTOL, abs=0)  # 2.5e-14 measured
     adv_num = (states[2 * m, 0] - states[0, 0]) / m
     assert abs(adv_num - o.theta_advance) <= PERIOD_RTOL * max(1.0, abs(o.theta_advance))
     # the crossings sit at the turning points
@@ -122,7 +122,7 @@ def test_seed_case_is_symmetric_and_theta_returns():
     o = exact.orbit(params, y0)
     a, b = o.phi_turning_points
     assert b == y0[1]
-    assert a == pytest.approx(-math.pi / 3, abs=4e-16)
+    assert a == pytest.approx(-math.pi / 3, rel=0, abs=4e-16)  # 0 measured
     assert o.p_theta == 0.0
     assert abs(o.theta_advance) <= 1e-15
 
@@ -142,10 +142,10 @@ def test_rotation_period_and_theta_advance_match_full_turns(direction):
         lambda y: 0.5 * math.cos(0.5 * (y[1] - y0[1])) * y[3])
     assert len(times) >= m
     T_num = (times[m - 1] - times[0]) / (m - 1)
-    assert T_num == pytest.approx(o.period, rel=PERIOD_RTOL)
-    assert times[0] == pytest.approx(o.period, rel=PERIOD_RTOL)
+    assert T_num == pytest.approx(o.period, rel=PERIOD_RTOL, abs=0)  # 1.6e-13 measured
+    assert times[0] == pytest.approx(o.period, rel=PERIOD_RTOL, abs=0)  # 9.1e-14 measured
     adv_num = (states[m - 1, 0] - states[0, 0]) / (m - 1)
-    assert adv_num == pytest.approx(o.theta_advance, rel=PERIOD_RTOL)
+    assert adv_num == pytest.approx(o.theta_advance, rel=PERIOD_RTOL, abs=0)  # 1.9e-13 measured
 
 
 @pytest.mark.parametrize("y0", [(0.2, 0.5, 2.0, 0.3), (0.1, 0.3, -0.5, -12.0),
@@ -193,7 +193,8 @@ def test_state_at_long_and_negative_times_uses_the_period(seed_params):
     t = np.array([0.37, 0.37 + 1000 * o.period, -0.37])
     s = o.state(t)
     assert np.allclose(s[1, 1:], s[0, 1:], rtol=0, atol=1e-11)  # phi and rates periodic
-    assert s[1, 0] - s[0, 0] == pytest.approx(1000 * o.theta_advance, rel=1e-13)
+    # 3.0e-16 measured
+    assert s[1, 0] - s[0, 0] == pytest.approx(1000 * o.theta_advance, rel=1e-13, abs=0)
     back = simulate(seed_params, s[2], 0.37, t_eval=[0.37], **NUM).y[-1]
     assert np.allclose(back, o.y0, rtol=0, atol=1e-11)
 
@@ -231,12 +232,12 @@ def test_small_amplitude_period_is_the_normal_mode_period(inertia_model):
            for eps in (1e-6, 1e-3, 2e-3)}
     assert abs(dev[1e-6]) <= 1e-12
     # quadratic: dev(2 eps) / dev(eps) = 4 (1 + O(eps^2)), eps = 1e-3
-    assert dev[2e-3] / dev[1e-3] == pytest.approx(4.0, rel=1e-4)
+    assert dev[2e-3] / dev[1e-3] == pytest.approx(4.0, rel=1e-4, abs=0)  # 3.1e-6 measured
     # the same limit with phi_dot0 != 0 and p_theta = 0 (theta_dot0 = -B phi_dot0 / A)
     A, B = Model(params).mass_matrix(0.0)[0]
     o = exact.orbit(params, (0.0, 0.0, -B * 1e-6 / A, 1e-6))
-    assert o.p_theta == pytest.approx(0.0, abs=1e-21)
-    assert o.period / T0 - 1 == pytest.approx(0.0, abs=1e-12)
+    assert o.p_theta == pytest.approx(0.0, rel=0, abs=1e-21)  # 1.3e-22 measured
+    assert o.period / T0 - 1 == pytest.approx(0.0, rel=0, abs=1e-12)  # 1.6e-14 measured
 
 
 def test_period_near_the_separatrix_grows_with_the_saddle_rate(seed_params):
@@ -260,8 +261,9 @@ def test_period_near_the_separatrix_grows_with_the_saddle_rate(seed_params):
     rot = [period(d) for d in (-1e-6, -1e-8)]
     assert [o.motion for o in lib + rot] == ["libration"] * 2 + ["rotation"] * 2
     assert (lib[1].period - lib[0].period) * lam / (2 * math.log(100)) == pytest.approx(
-        1.0, rel=1e-4)
-    assert (rot[1].period - rot[0].period) * lam / math.log(100) == pytest.approx(1.0, rel=1e-4)
+        1.0, rel=1e-4, abs=0)  # 5.2e-6 measured
+    assert (rot[1].period - rot[0].period) * lam / math.log(100) == pytest.approx(
+        1.0, rel=1e-4, abs=0)  # 5.2e-6 measured
 
 
 def test_separatrix_is_refused_with_infinite_period(seed_params):
@@ -352,7 +354,7 @@ def test_tilt_180_is_a_vertical_axis(y0):
             lambda y: 0.5 * math.cos(0.5 * (y[1] - y0[1])) * y[3])
         T_num = (times[m - 1] - times[0]) / (m - 1)
         adv_num = (states[m - 1, 0] - states[0, 0]) / (m - 1)
-    assert T_num == pytest.approx(o.period, rel=PERIOD_RTOL)
+    assert T_num == pytest.approx(o.period, rel=PERIOD_RTOL, abs=0)  # 2.3e-13 measured
     assert abs(adv_num - o.theta_advance) <= PERIOD_RTOL * max(1.0, abs(o.theta_advance))
     # states on a grid over two periods, and p_theta of the full equations: both to
     # the DOP853 budget of the module docstring (1e-11 per unit; |y| <= 12 here)
@@ -379,7 +381,7 @@ def test_tilt_180_maps_onto_the_upright_axis():
         o = exact.orbit(UPSIDE_DOWN, y0)
         u = exact.orbit(upright, (-y0[0], y0[1] + math.pi, -y0[2], y0[3]))
         assert o.motion == u.motion
-        assert o.period == pytest.approx(u.period, rel=rtol)
+        assert o.period == pytest.approx(u.period, rel=rtol, abs=0)  # 4.0e-13 measured (3e-11 case)
         assert abs(o.theta_advance + u.theta_advance) <= rtol * max(1.0, abs(u.theta_advance))
         if o.motion == "libration":
             assert np.allclose(np.array(o.phi_turning_points) + math.pi,
@@ -418,7 +420,7 @@ def test_inertia_models_give_different_periods():
     paper = full.with_inertia_model("paper")
     y0 = (0.0, 0.5, 2.0, 0.0)
     assert exact.orbit(full, y0).period != pytest.approx(exact.orbit(paper, y0).period,
-                                                         rel=1e-3)
+                                                         rel=1e-3, abs=0)  # they differ by 4.5%
 
 
 def test_trajectory_is_a_labelled_exact_run(seed_params):
@@ -464,7 +466,8 @@ def test_exact_command_prints_and_writes_the_issue_json(tmp_path, capsys):
     assert rec["phi_turning_points"] == list(o.phi_turning_points)
     # hanging equilibrium: theta free (0) and omega^2 = M2 g xi2 / (C - B^2/A) (test_linear)
     w0, w1 = rec["normal_mode_frequencies"]
-    assert w0 == 0.0 and w1 == pytest.approx(math.sqrt(4.905 * 48 / 7), rel=1e-14)
+    # 0 measured
+    assert w0 == 0.0 and w1 == pytest.approx(math.sqrt(4.905 * 48 / 7), rel=1e-14, abs=0)
     assert main(["exact", str(cfg), "--json", str(out)]) == 2  # exists, no --force
     assert "--force" in capsys.readouterr().err
     # a rotation has no turning points, an equilibrium no period
