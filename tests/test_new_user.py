@@ -188,8 +188,9 @@ def test_cli_summary_line_and_metadata_for_a_tilted_axis(capsys, tmp_path):
     summary = json.loads(meta_file.read_text())["summary"]
     assert summary["p_theta_conserved"] is False and "p_theta_drift" not in summary
     lo, hi = summary["p_theta_range"]
-    assert float(match[1]) == pytest.approx(lo, rel=1e-5)
-    assert float(match[2]) == pytest.approx(hi, rel=1e-5)
+    # printed to 6 significant digits: rounding <= 5e-6 relative (measured 4.5e-6 on lo)
+    assert float(match[1]) == pytest.approx(lo, rel=1e-5, abs=0)
+    assert float(match[2]) == pytest.approx(hi, rel=1e-5, abs=0)
     assert hi - lo > 1.0
 
 
@@ -221,7 +222,9 @@ def test_step_budget_message_names_the_last_sample():
     match = re.fullmatch(r"The step budget max_steps was exhausted at t = (\S+) s "
                          r"\(last sample (\S+) s\)\.", traj.message)
     assert match, traj.message
-    assert float(match[2]) == pytest.approx(traj.t[-1], rel=1e-5) and traj.t[-1] < float(match[1])
+    # the sample time as printed (6 significant digits: <= 5e-6 relative; measured 0 at 0.19)
+    assert float(match[2]) == pytest.approx(traj.t[-1], rel=1e-5, abs=0)
+    assert traj.t[-1] < float(match[1])
 
 
 def test_cli_message_says_only_what_happened_and_that_nothing_was_written(capsys, tmp_path):
