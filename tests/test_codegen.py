@@ -168,7 +168,7 @@ def test_compiled_rhs_seed_case_against_eq19_by_hand(seed_params):
     f1 = k * thd**2 * math.sin(ph) * math.cos(ph) - m * 9.81 * xi * math.sin(ph)
     qdd = np.linalg.solve([[A, B], [B, C]], [f0, f1])
     got = Model(seed_params).acceleration([th, ph, thd, phd])
-    np.testing.assert_allclose(got, [thd, phd, *qdd], rtol=1e-13)
+    np.testing.assert_allclose(got, [thd, phd, *qdd], rtol=1e-13, atol=0)
 
 
 def test_jacobian_against_central_differences(asym_params):
