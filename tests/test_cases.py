@@ -23,14 +23,15 @@ def test_the_paper_case_values(model):
     cfg = paper_config(model)
     p = cfg.params
     assert p.inertia_model == model
-    # two identical uniform rods of 1 kg and 1 m, pivoted at one end
+    # two identical uniform rods of 1 kg and 1 m, pivoted at one end; abs=0 (the default
+    # 1e-12 would dwarf rel 1e-15 on 1/12): measured differences 0
     for body in (p.body1, p.body2):
         assert (body.mass, body.length, body.com) == (1.0, 1.0, 0.5)
-    assert p.body1.inertia_z == pytest.approx(1 / 12, rel=1e-15)
-    assert p.body2.inertia == pytest.approx((0.0, 1 / 12, 1 / 12), rel=1e-15)
+    assert p.body1.inertia_z == pytest.approx(1 / 12, rel=1e-15, abs=0)
+    assert p.body2.inertia == pytest.approx((0.0, 1 / 12, 1 / 12), rel=1e-15, abs=0)
     # the paper's geometry: vertical fixed axis, joint axes perpendicular
     assert (p.g, p.tilt) == (9.81, 0.0)
-    assert p.axis_angle == pytest.approx(math.pi / 2, rel=1e-15)
+    assert p.axis_angle == pytest.approx(math.pi / 2, rel=1e-15, abs=0)
     # released from rest at phi = pi/3 (bit for bit)
     assert cfg.y0 == (0.0, math.pi / 3, 0.0, 0.0)
     assert dict(cfg.solver) == {"method": "rk4", "dt": 1e-4, "t_end": 10.0, "output_dt": 0.01}
