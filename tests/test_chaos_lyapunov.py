@@ -68,7 +68,7 @@ def test_tangent_vectors_are_the_derivative_of_the_flow():
     sol = I.solve(ts, solver, tangent_state(LORENZ_Y0, np.eye(3)), 1.0)
     y, Q = split_tangent(sol.y_final, 3, 3)
     ref = I.solve(LORENZ, solver, LORENZ_Y0, 1.0).y_final
-    np.testing.assert_allclose(y, ref, rtol=1e-9)
+    np.testing.assert_allclose(y, ref, rtol=1e-9, atol=0)  # 4.5e-13 measured
     h = 1e-5
     fd = np.empty((3, 3))
     for j in range(3):
@@ -143,18 +143,20 @@ def test_lorenz_spectrum_matches_the_literature():
     (it converges like 1/T: 1e-4 here)."""
     spec = lyapunov_spectrum(LORENZ, LORENZ_Y0, t_total=1e4, t_transient=10.0)
     lam = spec.exponents
-    assert lam[0] == pytest.approx(LORENZ_SPECTRUM[0], rel=0.01)
+    assert lam[0] == pytest.approx(LORENZ_SPECTRUM[0], rel=0.01, abs=0)
     assert abs(lam[1]) < 0.01 * LORENZ_SPECTRUM[0]
-    assert lam[2] == pytest.approx(LORENZ_SPECTRUM[2], rel=0.01)
+    assert lam[2] == pytest.approx(LORENZ_SPECTRUM[2], rel=0.01, abs=0)
     # the error estimate is small and honest: the reference within 4 errors
     assert spec.error[0] < 0.005 * lam[0]
     assert abs(lam[0] - LORENZ_SPECTRUM[0]) < 4 * spec.error[0]
     assert spec.pair_sums.shape == (1,)
-    assert spec.pair_sums[0] == pytest.approx(lam[0] + lam[2])
+    assert spec.pair_sums[0] == pytest.approx(lam[0] + lam[2], rel=1e-14, abs=0)  # 0 measured
     assert spec.curve.shape == (spec.t.size, 3) and spec.t.size == 10_000
-    assert spec.t[0] == pytest.approx(11.0) and spec.t[-1] == pytest.approx(10010.0)
-    assert spec.t_total == pytest.approx(1e4)
-    np.testing.assert_allclose(np.sort(spec.curve[-1])[::-1], lam)
+    assert spec.t[0] == pytest.approx(11.0, rel=1e-14, abs=0) and spec.t[-1] == pytest.approx(
+        10010.0, rel=1e-14, abs=0)  # both exact measured: rel 1e-14 is 100 ulp of 11
+    assert spec.t_total == pytest.approx(1e4, rel=1e-14, abs=0)  # exact measured
+    # exact measured
+    np.testing.assert_allclose(np.sort(spec.curve[-1])[::-1], lam, rtol=1e-14, atol=0)
     assert list(spec.to_dict()) == ["exponents", "pair_sums", "t_total", "error"]
 
 
@@ -167,14 +169,14 @@ def test_lorenz_sum_is_the_trace(options):
     any averaging time: what remains is integration error (measured 7e-9, 2e-9 and
     1e-8 at these settings); a tangent map off by 1e-6 would show."""
     spec = lyapunov_spectrum(LORENZ, LORENZ_Y0, t_total=100.0, **options)
-    assert spec.sum == pytest.approx(LORENZ_TRACE, abs=1e-6)
+    assert spec.sum == pytest.approx(LORENZ_TRACE, rel=0, abs=1e-6)
 
 
 def test_lorenz_max_lyapunov_two_trajectories():
     """The two-trajectory method over 1e3 s: its statistical error is about 0.007
     (the spectrum's batch error at 1e3 s), so 3 % (0.027) is four of them."""
     lam = max_lyapunov(LORENZ, LORENZ_Y0, t_total=1e3, t_transient=10.0)
-    assert lam == pytest.approx(LORENZ_SPECTRUM[0], rel=0.03)
+    assert lam == pytest.approx(LORENZ_SPECTRUM[0], rel=0.03, abs=0)
 
 
 # ------------------------------------------------------------------ pendulum
@@ -224,7 +226,7 @@ def test_plane_double_pendulum_spectrum_is_hamiltonian(plane_spectrum):
         assert abs(spec.pair_sums[i]) < err[i] + err[3 - i]
         assert abs(spec.pair_sums[i]) < 0.01 * lam[0]
     assert abs(lam[1]) < 0.01 and abs(lam[2]) < 0.01
-    assert spec.sum == pytest.approx(0.0, abs=1e-3)  # Liouville: no volume change
+    assert spec.sum == pytest.approx(0.0, rel=0, abs=1e-3)  # Liouville: no volume change
 
 
 def test_plane_double_pendulum_spectrum_against_two_trajectories():
@@ -234,10 +236,10 @@ def test_plane_double_pendulum_spectrum_against_two_trajectories():
     initial directions' alignment, O(1) / T. Measured 0.3 % at 300 s; 3 %."""
     spec = lyapunov_spectrum(PLANE, PLANE_Y0, t_total=300.0, solver=RK4_PENDULUM)
     two = max_lyapunov(PLANE, PLANE_Y0, t_total=300.0, solver=RK4_PENDULUM)
-    assert two == pytest.approx(spec.exponents[0], rel=0.03)
+    assert two == pytest.approx(spec.exponents[0], rel=0.03, abs=0)
     # k = 1 follows the first QR column: the largest exponent of the full spectrum
     one = largest_exponent(PLANE, PLANE_Y0, t_total=300.0, solver=RK4_PENDULUM)
-    assert one == pytest.approx(spec.exponents[0], rel=0.03)
+    assert one == pytest.approx(spec.exponents[0], rel=0.03, abs=0)
 
 
 def test_spectrum_is_reproducible():
@@ -258,7 +260,7 @@ def test_divergence_of_the_chaotic_and_the_integrable_pendulum(plane_spectrum):
     only linearly and stays below 1e-6 over 30 s (measured 1.3e-7)."""
     div = divergence(PLANE, PLANE_Y0, t_total=30.0)
     assert div.t[0] == 0.0 and div.t[-1] == 30.0 and div.t.size == 1001
-    assert div.log10_separation[0] == pytest.approx(-9.0, abs=1e-6)
+    assert div.log10_separation[0] == pytest.approx(-9.0, rel=0, abs=1e-6)  # 9.0e-9 measured
     expected = math.log(1e-2 / 1e-9) / plane_spectrum.exponents[0]
     assert expected / 1.6 < div.predictability_time < 1.6 * expected
     i = np.searchsorted(div.t, div.predictability_time)
