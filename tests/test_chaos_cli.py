@@ -62,7 +62,8 @@ def test_lyapunov_of_the_double_pendulum(tmp_path, capsys):
     assert len(lam) == 4 and lam == sorted(lam, reverse=True)
     assert lam[0] > 0.5  # clearly chaotic
     assert max(abs(s) for s in rec["pair_sums"]) < 0.05 * lam[0]  # +/- pairs
-    assert len(rec["error"]) == 4 and rec["t_total"] == pytest.approx(150.0)
+    # the span asked for (measured difference 0)
+    assert len(rec["error"]) == 4 and rec["t_total"] == pytest.approx(150.0, rel=0, abs=1e-12)
     assert rec["units"]["exponents"] == "1/s"
     assert rec["max_lyapunov_two_trajectory"] > 0.5
     meta = rec["metadata"]
@@ -216,10 +217,12 @@ def test_divergence(tmp_path, capsys):
     assert code == 0, err
     assert fig.read_bytes().startswith(b"%PDF")
     rec = json.loads(out_json.read_text())
-    assert rec["log10_separation"][0] == pytest.approx(-9.0, abs=1e-6)
+    # d0 = 1e-9 at t = 0: measured |log10 d - (-9)| 9.0e-9, bound 1e-6 (margin ~100x)
+    assert rec["log10_separation"][0] == pytest.approx(-9.0, rel=0, abs=1e-6)
     assert 0 < rec["predictability_time"] < 25
     assert rec["growth_rate"] == pytest.approx(
-        math.log(rec["threshold"] / rec["d0"]) / rec["predictability_time"])
+        math.log(rec["threshold"] / rec["d0"]) / rec["predictability_time"],
+        rel=1e-12, abs=0)  # the same formula: measured difference 0
     assert len(rec["t"]) == len(rec["log10_separation"]) == 1001
     assert "predictability time" in out
     # the seed: never reaches the threshold; the JSON says null, not NaN
