@@ -209,8 +209,8 @@ def test_validate_rate_figure_panels(runs):
     assert ax_model.get_xlabel() == "t [s]"
     # |package - MuJoCo| of the stand-in MuJoCo runs offset by 1e-6 and 2e-6 rad/s
     diffs = [line.get_ydata() for line in ax_diff.get_lines()]
-    np.testing.assert_allclose(diffs[0], 1e-6, rtol=1e-9)
-    np.testing.assert_allclose(diffs[1], 2e-6, rtol=1e-9)
+    np.testing.assert_allclose(diffs[0], 1e-6, rtol=1e-9, atol=0)
+    np.testing.assert_allclose(diffs[1], 2e-6, rtol=1e-9, atol=0)
     (model_line,) = [ln for ln in ax_model.get_lines() if ln.get_label().startswith("paper")]
     np.testing.assert_array_equal(model_line.get_ydata(), runs[0].theta_dot - runs[1].theta_dot)
     given = Figure()
