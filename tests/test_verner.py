@@ -339,7 +339,7 @@ def test_terminal_event_ends_the_run_on_its_root():
                   events=[I.Event(position, direction=1, terminal=True)])
     t_up = (2 * math.pi - PHASE) / OMEGA  # the first upward zero
     assert sol.status == TERMINATED
-    assert sol.t_final == pytest.approx(t_up, abs=1e-12)
+    assert sol.t_final == pytest.approx(t_up, rel=0, abs=1e-12)
     assert abs(sol.y_final[0]) < 1e-12 and sol.y_final[1] > 0
     assert sol.t[-1] <= sol.t_final
 
