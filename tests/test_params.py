@@ -40,5 +40,6 @@ def test_triangle_inequality_only_under_full():
 def test_angles_in_radians():
     p = PendulumParams.uniform_rods(mass1=1, length1=1, mass2=1, length2=1,
                                     tilt=math.pi / 6)
-    assert p.vector[10] == pytest.approx(math.cos(math.pi / 6))
-    assert p.vector[11] == pytest.approx(0.5)
+    # cos and sin of the tilt, to an ulp (sin(pi/6) is 0.5 - 5.6e-17 in floating point)
+    assert p.vector[10] == pytest.approx(math.cos(math.pi / 6), rel=0, abs=1e-15)
+    assert p.vector[11] == pytest.approx(0.5, rel=0, abs=1e-15)
