@@ -73,7 +73,9 @@ def test_serial_map_and_the_spectrum(serial):
     # a map point is the spectrum's largest exponent with one tangent vector (the
     # same logs, summed in another order: to rounding)
     spec = lyapunov_spectrum(*spatial(TILTS[1], PHI0[0]), t_total=T_TOTAL, k=1)
-    assert serial[0, 1] == pytest.approx(spec.exponents[0], rel=1e-12)
+    # measured relative difference 2.2e-16 (one ulp), bound 1e-12; abs=0 as the default
+    # abs 1e-12 would be 5x the relative bound on lambda ~ 0.19
+    assert serial[0, 1] == pytest.approx(spec.exponents[0], rel=1e-12, abs=0)
 
 
 def test_map_writes_netcdf_with_its_coordinates(tmp_path, serial):
@@ -93,7 +95,8 @@ def test_a_failing_point_is_nan_with_its_reason():
     lam = ds["lambda_max"].values
     assert math.isnan(lam[0, 1]) and "failed" in ds["failure"].values[0, 1]
     # y' = -y^2: the tangent decays like (1 + t)^-2, lambda = -2 log(3) / 2
-    assert lam[0, 0] == pytest.approx(-math.log(3.0), rel=1e-6)
+    # measured relative error 1.8e-11, bound 1e-6 (margin ~5e4x)
+    assert lam[0, 0] == pytest.approx(-math.log(3.0), rel=1e-6, abs=0)
     assert ds["failure"].values[0, 0] == ""
 
 
