@@ -105,7 +105,9 @@ def test_mjcf_closes_a_rounding_gap_of_the_triangle_inequality():
     p = PendulumParams(Body1(1.0, 1.0, 0.5, 0.08), Body2(1.0, 1.0, 0.5, (0.0, j, j * (1 + 5e-10))))
     mj = build_mjcf(p)
     jx, jy, jz = mj.inertia2
-    assert jx + jy >= jz and jx == pytest.approx(FLOOR + 5e-11, rel=1e-3)
+    # measured relative difference 2.0e-4 on jx = 5e-11, bound 1e-3 (margin 5x); abs=0: the
+    # default abs 1e-12 was 20x the relative bound here
+    assert jx + jy >= jz and jx == pytest.approx(FLOOR + 5e-11, rel=1e-3, abs=0)
     assert any("triangle inequality" in n for n in mj.notes)
 
 
