@@ -245,7 +245,9 @@ def test_issue_case_released_near_the_top():
     T = r[1]
     assert float(T) == 9.911462822985602
     cT, _ = ref.conditioning(y, r)
-    assert cT == pytest.approx(3e-12, rel=0.1)  # the issue's "3e-12 relative"
+    # the issue's "3e-12 relative"; measured 3.09e-12. abs=0: the default abs 1e-12 would
+    # have widened the window from +/-3e-13 to +/-1e-12
+    assert cT == pytest.approx(3e-12, rel=0.1, abs=0)
     o = exact.orbit(SEED, y)
     assert abs(o.period - float(T)) / float(T) <= FACTOR * cT
     # both turning points: b = phi0 and, U being even in phi, a = -phi0 exactly;
@@ -308,4 +310,7 @@ def test_period_and_theta_advance_near_the_separatrix(name, kind, delta):
     res = _check(params, y, kind)
     # the state is where it was meant to be (delta of the rounded state; bisection
     # to the last bit leaves a relative change of ~cond_ulp / delta)
-    assert res["delta"] == pytest.approx(-delta if kind == "libration" else delta, rel=1e-3)
+    # to rounding. Measured: at most 4.4e-10 relative over the 24 cases (skew libration,
+    # 2e-14). abs=0: the default abs 1e-12 made the 1e-12 and 2e-14 cases vacuous
+    assert res["delta"] == pytest.approx(-delta if kind == "libration" else delta, rel=1e-3,
+                                         abs=0)
