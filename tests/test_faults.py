@@ -136,7 +136,7 @@ def test_partial_keeps_a_labelled_file_on_sigterm(tmp_path):
     # every row written is whole, and the file says where it stops
     assert data.shape[1] == 7 and data.shape[0] == meta["summary"]["samples"] > 1000
     assert data[-1, 0] == meta["stopped"]["last_sample"] < 1e4
-    np.testing.assert_allclose(np.diff(data[:, 0]), 1e-3, rtol=1e-9)
+    np.testing.assert_allclose(np.diff(data[:, 0]), 1e-3, rtol=1e-9, atol=0)
 
 
 def _wait_for_rows(folder: Path, size: int = 1 << 20, timeout: float = 120.0) -> None:
