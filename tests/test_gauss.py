@@ -73,14 +73,14 @@ def test_four_stage_tableau_against_independent_nodes_and_weights():
     x, wn = np.polynomial.legendre.leggauss(4)
     assert_allclose(T.C[4], (x + 1) / 2, rtol=0, atol=1e-15)  # numpy's rule: ~1 ulp
     assert_allclose(T.B[4], wn / 2, rtol=0, atol=1e-15)
-    mpmath.mp.dps = 30
-    cm = [mpmath.mpf(str(v)) for v in c]
+    with mpmath.workdps(30):  # local: the global precision is other tests' too
+        cm = [mpmath.mpf(str(v)) for v in c]
 
-    def basis(j):
-        return lambda u: mpmath.fprod((u - cm[m]) / (cm[j] - cm[m]) for m in range(4) if m != j)
+        def basis(j):
+            return lambda u: mpmath.fprod((u - cm[m]) / (cm[j] - cm[m]) for m in range(4) if m != j)
 
-    A = [[float(mpmath.quad(basis(j), [0, cm[i]])) for j in range(4)] for i in range(4)]
-    assert_allclose(T.A[4], A, rtol=0, atol=TAB_TOL)
+        A = [[float(mpmath.quad(basis(j), [0, cm[i]])) for j in range(4)] for i in range(4)]
+        assert_allclose(T.A[4], A, rtol=0, atol=TAB_TOL)
 
 
 @pytest.mark.parametrize("s", T.STAGES)

@@ -27,6 +27,14 @@ mpmath.mp.dps = 50
 SQRT6 = mpmath.sqrt(6)
 
 
+@pytest.fixture(autouse=True)
+def _fifty_digits():
+    """Every test here works in 50 digits, whatever precision another test module
+    left in mpmath's global context (the suite runs them in one process)."""
+    with mpmath.workdps(50):
+        yield
+
+
 # ------------------------------------------------------------------ the tableau
 
 
