@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 
+import numba as nb
 import numpy as np
 import pytest
 
@@ -94,3 +95,19 @@ def test_p_theta_equals_the_independent_kinematics_off_the_right_angle(axis_deg,
         y = np.array([*rng.uniform(-3, 3, 2), *rng.uniform(0.7, 2.0, 2)])
         np.testing.assert_allclose(model.p_theta(y), rigid_body.p_theta(y, params),
                                    rtol=0, atol=1e-13)
+
+
+def test_rk4_evaluates_its_stages_at_their_times():
+    """Kills ``rk4-stage-time``: an autonomous field cannot see the time of a stage.
+    On y' = cos t (a quadrature) RK4 is Simpson's rule on each step, whose error over
+    [0, 1] with h = 1/64 is at most h^4 / 2880 * max|cos''''| = 2.1e-11 (measured
+    1.74e-11); bound 5e-11 (margin 2.4 on the estimate). A third stage at t + h/4 instead of t + h/2 errs by O(h): ~6e-4."""
+    from spatial_pendulum import integrate as I
+
+    @nb.njit(I.RHS_SIGNATURE)
+    def cos_t(t, y, p, out):  # pragma: no cover - compiled
+        out[0] = math.cos(t)
+
+    sol = I.solve(I.System(cos_t, 1, np.zeros(1)), I.RK4(dt=1 / 64), [0.0], 1.0)
+    assert sol.status == 0
+    assert abs(sol.y_final[0] - math.sin(1.0)) <= 5e-11

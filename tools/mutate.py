@@ -136,7 +136,9 @@ MUTANTS: tuple[Mutant, ...] = (
            "y1[j] = y[j] + h / 6.0 * (f[j] + 2.0 * (k2[j] + k3[j]) + 1.000001 * k4[j])",
            KERNELS, numba=True, what="an RK4 weight 1e-6 off"),
     Mutant("rk4-stage-time", "integrate/rk4.py", "rhs(t + 0.5 * h, tmp, p, k3)",
-           "rhs(t + 0.25 * h, tmp, p, k3)", ("tests/test_integrate.py", "tests/test_forces.py",
+           "rhs(t + 0.25 * h, tmp, p, k3)", ("tests/test_mutants_killed.py::"
+                                             "test_rk4_evaluates_its_stages_at_their_times",
+                                             "tests/test_integrate.py", "tests/test_forces.py",
                                              *KERNELS), numba=True,
            what="RK4's third stage at the wrong time (seen by time-dependent systems)"),
     Mutant("midpoint-half", "integrate/midpoint.py", "half = 0.5 * h", "half = 0.5000001 * h",
