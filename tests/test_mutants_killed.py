@@ -101,7 +101,8 @@ def test_rk4_evaluates_its_stages_at_their_times():
     """Kills ``rk4-stage-time``: an autonomous field cannot see the time of a stage.
     On y' = cos t (a quadrature) RK4 is Simpson's rule on each step, whose error over
     [0, 1] with h = 1/64 is at most h^4 / 2880 * max|cos''''| = 2.1e-11 (measured
-    1.74e-11); bound 5e-11 (margin 2.4 on the estimate). A third stage at t + h/4 instead of t + h/2 errs by O(h): ~6e-4."""
+    1.74e-11); bound 5e-11 (margin 2.4 on the estimate). A third stage at t + h/4
+    instead of t + h/2 errs by O(h): ~6e-4."""
     from spatial_pendulum import integrate as I
 
     @nb.njit(I.RHS_SIGNATURE)
