@@ -276,15 +276,18 @@ def test_unreadable_file(tmp_path, monkeypatch):
     assert str(info.value) == f"config file {str(path)!r} cannot be read: permission denied"
 
 
-#: Runs a command as the unprivileged user nobody (util-linux, in every Debian base).
-SETPRIV = ["setpriv", "--reuid=nobody", "--regid=nogroup", "--clear-groups"]
+#: Runs a command as root without the capabilities that let root ignore file modes
+#: (util-linux, in every Debian base). Staying uid 0 keeps the interpreter and the
+#: package reachable wherever the checkout lies (a 0700 home or temporary folder hides
+#: a venv from the user nobody); only the mode of the file is then in the way.
+SETPRIV = ["setpriv", "--bounding-set=-dac_override,-dac_read_search"]
 
 
 def test_unreadable_file_by_mode(tmp_path):
     """A real chmod 000, not an injected error. Root reads files whatever their mode,
-    so as root (CI) the loader runs in a subprocess as the user nobody (setpriv), on a
-    file in a folder that nobody can enter (mode 755); as any other user, in this
-    process."""
+    so as root (CI) the loader runs in a subprocess without CAP_DAC_OVERRIDE and
+    CAP_DAC_READ_SEARCH (setpriv), which then obeys the mode like any user; as any
+    other user, in this process."""
     expect = "config file {!r} cannot be read: permission denied"
     if os.geteuid() != 0:
         path = tmp_path / "run.toml"
@@ -299,7 +302,7 @@ def test_unreadable_file_by_mode(tmp_path):
     import sys
     import tempfile
 
-    assert shutil.which("setpriv"), "setpriv (util-linux) is needed to drop root here"
+    assert shutil.which("setpriv"), "setpriv (util-linux) is needed to drop root's capabilities"
     folder = Path(tempfile.mkdtemp(prefix="spatial-pendulum-mode-"))
     try:
         folder.chmod(0o755)
