@@ -83,16 +83,16 @@ def check_rows(P, rows, rtol, code, det_out, phi_out):
             code[i] = c_i
 
 
-def first_bad(P: np.ndarray, rows: np.ndarray) -> tuple[int, int, float, float]:
-    """Return (index, code, det, phi) of the first refused row of ``rows``, or (-1, 0, ...)."""
+def first_bad(P: np.ndarray, rows: np.ndarray,
+              singular_rtol: float) -> tuple[int, int, float, float]:
+    """Return (index, code, det, phi) of the first refused row of ``rows``, or (-1, 0, ...);
+    ``singular_rtol`` is the caller's bound on det M relative to its diagonal."""
     n = P.shape[0]
     code = np.zeros(n, dtype=np.int64)
     det = np.zeros(n)
     phi = np.zeros(n)
-    from spatial_pendulum.model.params import SINGULAR_RTOL
-
     check_rows(np.ascontiguousarray(P), np.ascontiguousarray(rows, dtype=np.int64),
-               SINGULAR_RTOL, code, det, phi)
+               singular_rtol, code, det, phi)
     bad = np.flatnonzero(code[rows] != OK)
     if not bad.size:
         return -1, OK, 0.0, 0.0

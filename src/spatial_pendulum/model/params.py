@@ -648,7 +648,7 @@ class ParamsBatch:
         matrix = self._vector_matrix(head, models if models.size == 1 else models[:first])
         from spatial_pendulum.model import _params_check
 
-        i, code, det, phi = _params_check.first_bad(matrix, np.arange(first))
+        i, code, det, phi = _params_check.first_bad(matrix, np.arange(first), SINGULAR_RTOL)
         if i >= 0:
             message = (singular_message(det, phi) if code == _params_check.SINGULAR
                        else out_of_range_message(det, phi))
