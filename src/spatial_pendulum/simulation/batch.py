@@ -150,38 +150,17 @@ def _workers(workers: Any) -> int | None:
 def _groups(batch: ParamsBatch) -> list[tuple[Any, np.ndarray]]:
     """The trajectories by the field that ``Model(params).system()`` gives them.
 
-    The sets are sorted by the equations that ``model.compiled.functions_for`` (the
-    choice ``Model`` makes) names for their vectors, or by their whole vectors where
-    it does not exist; one ``Model`` per group then gives the field, which must be
-    the function the group was sorted by.
+    The sets are sorted by the equations ``model.compiled.functions_for`` names for
+    their vectors (the choice ``Model.functions`` makes); one ``Model`` per group then
+    gives the field.
     """
-    from spatial_pendulum.model import compiled
+    from spatial_pendulum.model.compiled import functions_for
 
-    choose = getattr(compiled, "functions_for", None)
-    matrix = batch.matrix
-    if choose is not None:
-        chosen = [choose(row)[0] for row in matrix]
-        ids = np.array([id(f) for f in chosen], dtype=np.int64)
-        _, first, inverse = np.unique(ids, return_index=True, return_inverse=True)
-    else:
-        chosen = None
-        _, first, inverse = np.unique(matrix, axis=0, return_index=True, return_inverse=True)
+    ids = np.array([id(functions_for(row)[0]) for row in batch.matrix], dtype=np.int64)
+    _, first, inverse = np.unique(ids, return_index=True, return_inverse=True)
     inverse = inverse.reshape(-1)
-    fields: dict[int, Any] = {}
-    members: dict[int, list[np.ndarray]] = {}
-    for g, rep in enumerate(first.tolist()):
-        field = Model(batch[rep]).system().field
-        rows = np.flatnonzero(inverse == g)
-        if chosen is not None and field is not chosen[rep]:  # Model chose otherwise
-            for i in rows.tolist():
-                f = Model(batch[i]).system().field
-                fields.setdefault(id(f), f)
-                members.setdefault(id(f), []).append(np.array([i]))
-            continue
-        fields.setdefault(id(field), field)
-        members.setdefault(id(field), []).append(rows)
-    return [(field, np.sort(np.concatenate(members[key])).astype(np.int64))
-            for key, field in fields.items()]
+    return [(Model(batch[rep]).system().field, np.flatnonzero(inverse == g).astype(np.int64))
+            for g, rep in enumerate(first.tolist())]
 
 
 def simulate_batch(
