@@ -216,3 +216,49 @@ def test_simulate_midpoint_settings_and_validation(seed_params):
     assert run.t.size == 11 and np.array_equal(run.y[0], SEED_Y0)
     with pytest.raises(SolverError, match="dt is required by method 'midpoint'"):
         simulate(seed_params, SEED_Y0, 1.0, method="midpoint")
+
+
+@pytest.mark.parametrize(("tilt", "axis_angle", "name"), [
+    (0.0, math.pi / 2, "vertical"), (math.pi / 2, 0.0, "planar"), (0.4, 1.1, "general")])
+def test_canonical_field_from_the_specialised_equations(asym_params, tilt, axis_angle, name):
+    """The symplectic runs' field is built from the equations ``Model.system()`` uses
+    (the specialised ones where the geometry has them), and it is still J grad H with H
+    from the *general* energy (central differences of H as above: bound 1e-8, measured
+    <= 9.2e-11), equal to the general canonical field to rounding (measured <= 1.4e-15 on
+    max |F| = 4.7; bound 1e-14 max |F|, margin 35); its Jacobian the forward differences
+    of :func:`canonical.rhs` (relative error ~ sqrt(eps) |F''| / |F'|: measured <= 6.4e-9
+    of max(1, max |DF|) against central differences; bound 1e-7)."""
+    params = PendulumParams(asym_params.body1, asym_params.body2, g=9.81, tilt=tilt,
+                            axis_angle=axis_angle)
+    model = Model(params)
+    sys_c = hamiltonian.canonical_system(model)
+    assert (sys_c.field, sys_c.jac) == hamiltonian.FUNCTIONS[name]
+    assert (name == "general") == (sys_c.field is hamiltonian.rhs)
+    p = model.p
+    rng = np.random.default_rng(11)
+    for _ in range(5):
+        y = rng.normal(size=4) * [2, 2, 3, 3]
+        x = np.empty(4)
+        hamiltonian.to_canonical(0.0, y, p, x)
+        F = np.empty(4)
+        sys_c.field(0.0, x, p, F)
+        grad = np.empty(4)
+        for j in range(4):
+            e = np.zeros(4)
+            e[j] = 1e-5
+            grad[j] = (hamiltonian.hamiltonian(x + e, p) - hamiltonian.hamiltonian(x - e, p)) / 2e-5
+        np.testing.assert_allclose(F, J2 @ grad, rtol=1e-8, atol=1e-8)
+        G = np.empty(4)
+        hamiltonian.rhs(0.0, x, p, G)
+        np.testing.assert_allclose(F, G, rtol=0, atol=1e-14 * np.max(np.abs(G)))
+        D = np.empty((4, 4))
+        sys_c.jac(0.0, x, p, D)
+        Dc = np.empty((4, 4))
+        for j in range(4):
+            e = np.zeros(4)
+            e[j] = 1e-6
+            Fp, Fm = np.empty(4), np.empty(4)
+            hamiltonian.rhs(0.0, x + e, p, Fp)
+            hamiltonian.rhs(0.0, x - e, p, Fm)
+            Dc[:, j] = (Fp - Fm) / 2e-6
+        np.testing.assert_allclose(D, Dc, rtol=0, atol=1e-7 * max(1.0, np.max(np.abs(Dc))))

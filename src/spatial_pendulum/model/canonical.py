@@ -38,6 +38,8 @@ import numpy as np
 from spatial_pendulum.integrate import System
 from spatial_pendulum.integrate.signatures import JAC_SIGNATURE, RHS_SIGNATURE
 from spatial_pendulum.model import _equations as _eq
+from spatial_pendulum.model.compiled import GENERAL, equations_for
+from spatial_pendulum.model.compiled import SPECIALISED as _SPECIALISED
 from spatial_pendulum.model.compiled import jac as _jac_y
 from spatial_pendulum.model.compiled import mass_matrix as _mass
 from spatial_pendulum.model.compiled import rhs as _rhs_y
@@ -70,9 +72,9 @@ def to_state(t, x, p, out):
     out[3] = (a * x[3] - b * x[2]) / det
 
 
-@nb.njit(RHS_SIGNATURE, cache=True, error_model="numpy")
-def rhs(t, x, p, out):
-    """dx/dt = (M^-1 p, dL/dq) by (*) of the module docstring."""
+@nb.njit(inline="always", error_model="numpy")
+def _field(rhs_y, jac_y, t, x, p, out):  # pragma: no cover - compiled
+    """dx/dt = (M^-1 p, dL/dq) by (*) of the module docstring, from ``rhs_y``/``jac_y``."""
     a, b, c = _mass(x[1], p)
     det = a * c - b * b
     v0 = (c * x[2] - b * x[3]) / det
@@ -84,12 +86,12 @@ def rhs(t, x, p, out):
     y[1] = x[1]
     y[2] = 0.0
     y[3] = 0.0
-    _rhs_y(t, y, p, acc)
+    rhs_y(t, y, p, acc)
     f0 = a * acc[2] + b * acc[3]  # f(q, 0) = M q_ddot(q, 0) = -grad V
     f1 = b * acc[2] + c * acc[3]
     y[2] = v0
     y[3] = v1
-    _jac_y(t, y, p, J)
+    jac_y(t, y, p, J)
     # G = M d q_ddot / d v  (rows: components of f; columns: v0, v1)
     g00 = a * J[2, 2] + b * J[3, 2]
     g01 = a * J[2, 3] + b * J[3, 3]
@@ -101,6 +103,30 @@ def rhs(t, x, p, out):
     out[3] = f1 - 0.5 * (g01 * v0 + g11 * v1)
 
 
+@nb.njit(inline="always", error_model="numpy")
+def _difference_jac(field, t, x, p, out):  # pragma: no cover - compiled
+    """d(field)/dx by forward differences (steps ``FD_STEP * max(1, |x_j|)``)."""
+    f0 = np.empty(4)
+    f1 = np.empty(4)
+    xp = np.empty(4)
+    field(t, x, p, f0)
+    for j in range(4):
+        for i in range(4):
+            xp[i] = x[i]
+        d = FD_STEP * max(1.0, abs(x[j]))
+        xp[j] = x[j] + d
+        d = xp[j] - x[j]  # the step actually taken
+        field(t, xp, p, f1)
+        for i in range(4):
+            out[i, j] = (f1[i] - f0[i]) / d
+
+
+@nb.njit(RHS_SIGNATURE, cache=True, error_model="numpy")
+def rhs(t, x, p, out):
+    """dx/dt = (M^-1 p, dL/dq) by (*) of the module docstring (general equations)."""
+    _field(_rhs_y, _jac_y, t, x, p, out)
+
+
 @nb.njit(JAC_SIGNATURE, cache=True, error_model="numpy")
 def jac(t, x, p, out):
     """d(rhs)/dx by forward differences (steps ``FD_STEP * max(1, |x_j|)``).
@@ -109,28 +135,59 @@ def jac(t, x, p, out):
     slows the convergence of the iteration negligibly and does not change the
     converged step.
     """
-    f0 = np.empty(4)
-    f1 = np.empty(4)
-    xp = np.empty(4)
-    rhs(t, x, p, f0)
-    for j in range(4):
-        for i in range(4):
-            xp[i] = x[i]
-        d = FD_STEP * max(1.0, abs(x[j]))
-        xp[j] = x[j] + d
-        d = xp[j] - x[j]  # the step actually taken
-        rhs(t, xp, p, f1)
-        for i in range(4):
-            out[i, j] = (f1[i] - f0[i]) / d
+    _difference_jac(rhs, t, x, p, out)
+
+
+_rhs_vertical, _jac_vertical = _SPECIALISED["vertical"]
+_rhs_planar, _jac_planar = _SPECIALISED["planar"]
+
+
+@nb.njit(RHS_SIGNATURE, cache=True, error_model="numpy")
+def rhs_vertical(t, x, p, out):
+    """:func:`rhs` from the specialised equations of the vertical axis."""
+    _field(_rhs_vertical, _jac_vertical, t, x, p, out)
+
+
+@nb.njit(JAC_SIGNATURE, cache=True, error_model="numpy")
+def jac_vertical(t, x, p, out):
+    """:func:`jac` of :func:`rhs_vertical`."""
+    _difference_jac(rhs_vertical, t, x, p, out)
+
+
+@nb.njit(RHS_SIGNATURE, cache=True, error_model="numpy")
+def rhs_planar(t, x, p, out):
+    """:func:`rhs` from the specialised equations of the plane double pendulum."""
+    _field(_rhs_planar, _jac_planar, t, x, p, out)
+
+
+@nb.njit(JAC_SIGNATURE, cache=True, error_model="numpy")
+def jac_planar(t, x, p, out):
+    """:func:`jac` of :func:`rhs_planar`."""
+    _difference_jac(rhs_planar, t, x, p, out)
+
+
+#: The canonical (rhs, jac) of each equations name of ``compiled.equations_for``.
+FUNCTIONS: dict[str, tuple[Any, Any]] = {GENERAL: (rhs, jac),
+                                         "vertical": (rhs_vertical, jac_vertical),
+                                         "planar": (rhs_planar, jac_planar)}
+
+
+def functions_for(p: Any) -> tuple[Any, Any]:
+    """The canonical (rhs, jac) built from the equations that serve the parameter
+    vector ``p`` (:func:`~spatial_pendulum.model.compiled.equations_for`)."""
+    return FUNCTIONS[equations_for(p)]
 
 
 def canonical_system(model: Any) -> System:
     """The pendulum of ``model`` (a :class:`~spatial_pendulum.model.compiled.Model`)
     as a :class:`~spatial_pendulum.integrate.System` in x = (q, p), with
     :func:`rhs` and :func:`jac`. The identity (*) of the module docstring holds for
-    a Lagrangian with no forces besides gravity: a system with inputs is refused."""
+    a Lagrangian with no forces besides gravity: a system with inputs is refused.
+    The field is built from the specialised equations where the geometry has them
+    (:func:`functions_for`), as ``model.system()``'s is."""
     model.system().require_conservative("the canonical form (q, p) of the pendulum")
-    return System(rhs, 4, model.p, jac=jac, name="pendulum in canonical coordinates")
+    field, jacobian = functions_for(model.p)
+    return System(field, 4, model.p, jac=jacobian, name="pendulum in canonical coordinates")
 
 
 def hamiltonian(x: np.ndarray, params_vector: np.ndarray) -> float:

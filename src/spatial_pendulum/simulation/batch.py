@@ -277,12 +277,15 @@ def simulate_batch(
 
             stats = np.zeros((n, 3), dtype=np.int64)
             h = t_end / solver.steps(t_end)
-            _kernels.midpoint_batch(
-                addressed(canonical.rhs, RHS_SIGNATURE), addressed(canonical.jac, JAC_SIGNATURE),
-                addressed(canonical.to_canonical, RHS_SIGNATURE),
-                addressed(canonical.to_state, RHS_SIGNATURE), evfn, rows_all, Y0, P_full, h,
-                solver.steps(t_end), solver.newton_rtol, solver.newton_atol,  # type: ignore[attr-defined]
-                solver.max_iter, t_out, Y, info, stats, k_out, t_run)  # type: ignore[attr-defined]
+            src = batch if n_p == n else _broadcast_batch(batch, n)
+            for field, rows in _groups(src):  # the canonical field of simulate's choice
+                c_rhs, c_jac = canonical.FUNCTIONS[_equations_name(field)]
+                _kernels.midpoint_batch(
+                    addressed(c_rhs, RHS_SIGNATURE), addressed(c_jac, JAC_SIGNATURE),
+                    addressed(canonical.to_canonical, RHS_SIGNATURE),
+                    addressed(canonical.to_state, RHS_SIGNATURE), evfn, rows, Y0, P_full, h,
+                    solver.steps(t_end), solver.newton_rtol, solver.newton_atol,  # type: ignore[attr-defined]
+                    solver.max_iter, t_out, Y, info, stats, k_out, t_run)  # type: ignore[attr-defined]
             njev = stats[:, 0] * canonical.JAC_RHS_CALLS
         else:
             src = batch if n_p == n else _broadcast_batch(batch, n)
