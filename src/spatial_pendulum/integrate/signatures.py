@@ -8,7 +8,9 @@ Every compiled function a kernel calls has one of these numba signatures:
   objects are compiled into;
 * :data:`JAC_SIGNATURE` ``jac(t, y, p, out) -> None``: df/dy into the (n, n) ``out``;
 * :data:`EVENT_SIGNATURE` ``g(t, y, p) -> float``: one event function;
-* :data:`SCALAR_SIGNATURE` ``fn(y, p) -> float``: a function of the state (an energy).
+* :data:`SCALAR_SIGNATURE` ``fn(y, p) -> float``: a function of the state (an energy);
+* :data:`TAYLOR_SIGNATURE` ``taylor(t, y, p, order, c) -> None``: the Taylor
+  coefficients of the solution through y (method ``taylor``).
 
 Kernels are compiled eagerly against these function *types*, not against one
 function, so they are cached on disk once and serve every system.
@@ -35,9 +37,15 @@ RHS_SIGNATURE = types.void(types.float64, _f8_1d, _f8_1d, _f8_1d)
 JAC_SIGNATURE = types.void(types.float64, _f8_1d, _f8_1d, _f8_2d)
 EVENT_SIGNATURE = types.float64(types.float64, _f8_1d, _f8_1d)
 SCALAR_SIGNATURE = types.float64(_f8_1d, _f8_1d)
+#: ``taylor(t, y, p, order, c) -> None``: the normalised Taylor coefficients
+#: y_i^(k)(t) / k!, k = 0..order, of the solution through y into rows 0..n-1 of the
+#: (rows, order + 1) array ``c`` (its other rows are the function's work space;
+#: ``integrate.taylor.TaylorCoefficients``).
+TAYLOR_SIGNATURE = types.void(types.float64, _f8_1d, _f8_1d, types.int64, _f8_2d)
 RHS_TYPE = types.FunctionType(RHS_SIGNATURE)
 JAC_TYPE = types.FunctionType(JAC_SIGNATURE)
 SCALAR_TYPE = types.FunctionType(SCALAR_SIGNATURE)
+TAYLOR_TYPE = types.FunctionType(TAYLOR_SIGNATURE)
 
 #: Status codes of ``info[0]`` and of :attr:`Solution.status`. Negative: failure.
 OK = 0
