@@ -106,6 +106,11 @@ class System:
         with inputs is not conservative (:attr:`conservative`).
     name : str, optional
         For messages and metadata.
+    taylor : TaylorCoefficients, optional
+        The Taylor coefficient function of ``rhs``
+        (:class:`~spatial_pendulum.integrate.taylor.TaylorCoefficients`, built by
+        :func:`spatial_pendulum.symbolic.taylor.compile_taylor`): needed by method
+        ``taylor``, which never calls ``rhs`` in a step.
     """
 
     rhs: Any
@@ -114,6 +119,7 @@ class System:
     jac: Any = None
     inputs: Any = None
     name: str = ""
+    taylor: Any = None
 
     def __post_init__(self) -> None:
         if isinstance(self.n, bool) or not isinstance(self.n, numbers.Integral) or self.n < 1:
@@ -125,6 +131,15 @@ class System:
             object.__setattr__(self, "jac", compiled("jac", self.jac, JAC_SIGNATURE))
         if self.inputs is not None:
             object.__setattr__(self, "inputs", compiled("inputs", self.inputs, RHS_SIGNATURE))
+        if self.taylor is not None:
+            from spatial_pendulum.integrate.taylor import TaylorCoefficients
+
+            if not isinstance(self.taylor, TaylorCoefficients):
+                raise SolverError(
+                    f"taylor must be an integrate.taylor.TaylorCoefficients (from "
+                    f"symbolic.taylor.compile_taylor), got {_describe(self.taylor)}")
+            if self.taylor.rows < self.n:
+                raise SolverError(f"taylor.rows must be >= n = {self.n}, got {self.taylor.rows}")
         try:
             p = np.array(self.p, dtype=np.float64)
         except (TypeError, ValueError):
@@ -169,7 +184,7 @@ class System:
 
     def with_p(self, p: Any) -> System:
         """Return the same system with another parameter vector."""
-        return System(self.rhs, self.n, p, self.jac, self.inputs, self.name)
+        return System(self.rhs, self.n, p, self.jac, self.inputs, self.name, self.taylor)
 
     def __call__(self, t: float, y: Any) -> np.ndarray:
         """dy/dt at one state (convenience; the kernels call the field directly)."""
