@@ -285,9 +285,50 @@ class Vern9(Solver):
         object.__setattr__(self, "max_steps", integer("max_steps", self.max_steps, 1))
 
 
+#: The smallest tolerance the Taylor method accepts: its order grows as -ln(tol) / 2,
+#: and below the double's resolution a higher order buys nothing
+#: (``benchmarks/precision.py``).
+RTOL_MIN_TAYLOR = 1e-16
+
+
+@dataclass(frozen=True)
+class Taylor(Solver):
+    """An adaptive Taylor method of order p = ceil(-ln(min(rtol, atol)) / 2 + 1).
+
+    One call of the system's Taylor coefficient function per step (``System.taylor``,
+    generated from the symbolic model); the step from the last two coefficients
+    (Jorba & Zou, as heyoka chooses it); the polynomial is the dense output; no
+    events. ``rtol`` down to 1e-16; at most ``max_steps`` steps
+    (:mod:`spatial_pendulum.integrate.taylor`).
+    """
+
+    rtol: float = 1e-10
+    atol: float = 1e-10
+    max_steps: int = 10**9
+    name: ClassVar[str] = "taylor"
+    order: ClassVar[int] = 0  # it depends on the tolerance: see taylor_order
+    stepping: ClassVar[str] = "it chooses its steps"
+
+    def __post_init__(self) -> None:
+        rtol = real("rtol", self.rtol)
+        atol = real("atol", self.atol)
+        if not RTOL_MIN_TAYLOR <= rtol < 1:
+            raise SolverError(f"rtol must lie in [{RTOL_MIN_TAYLOR:.3g}, 1), got {rtol!r}")
+        if not RTOL_MIN_TAYLOR <= atol < 1:
+            raise SolverError(f"atol must lie in [{RTOL_MIN_TAYLOR:.3g}, 1), got {atol!r}")
+        object.__setattr__(self, "rtol", rtol)
+        object.__setattr__(self, "atol", atol)
+        object.__setattr__(self, "max_steps", integer("max_steps", self.max_steps, 1))
+
+    @property
+    def taylor_order(self) -> int:
+        """The order of the expansion, ceil(-ln(min(rtol, atol)) / 2 + 1)."""
+        return max(2, math.ceil(-math.log(min(self.rtol, self.atol)) / 2.0 + 1.0))
+
+
 SOLVERS: dict[str, type[Solver]] = {"rk4": RK4, "dop853": DOP853, "midpoint": ImplicitMidpoint,
                                     "gauss4": Gauss4, "gauss6": Gauss6, "gauss8": Gauss8,
-                                    "vern9": Vern9}
+                                    "vern9": Vern9, "taylor": Taylor}
 
 
 def make_solver(method: Any, **options: Any) -> Solver:
