@@ -26,6 +26,7 @@ from spatial_pendulum.integrate import dop853 as _dop
 from spatial_pendulum.integrate import gauss as _gl
 from spatial_pendulum.integrate import midpoint as _mp
 from spatial_pendulum.integrate import rk4 as _rk4
+from spatial_pendulum.integrate import taylor as _tay
 from spatial_pendulum.integrate import verner as _vern
 from spatial_pendulum.integrate._common import all_finite, check_times
 from spatial_pendulum.integrate.errors import SolverError
@@ -40,6 +41,7 @@ from spatial_pendulum.integrate.signatures import (
     MESSAGES,
     OK,
     RHS_SIGNATURE,
+    TAYLOR_SIGNATURE,
     TERMINATED,
     addressed,
 )
@@ -53,6 +55,7 @@ from spatial_pendulum.integrate.solvers import (
     GaussLegendre,
     ImplicitMidpoint,
     Solver,
+    Taylor,
     Vern9,
     integer,
     real,
@@ -69,7 +72,7 @@ _NO_INDICES = np.empty(0, dtype=np.int64)
 #: below 1 % of a chunk). Chunks do not change a bit of the result.
 CHUNK: dict[type[Solver], int] = {RK4: 1 << 16, DOP853: 1 << 11, ImplicitMidpoint: 1 << 14,
                                   Vern9: 1 << 11, Gauss4: 1 << 13, Gauss6: 1 << 12,
-                                  Gauss8: 1 << 12}
+                                  Gauss8: 1 << 12, Taylor: 1 << 11}
 
 
 def _state(name: str, y0: Any, n: int) -> np.ndarray:
@@ -108,6 +111,21 @@ def _without_field(kernel: Any) -> Any:
     def call(_field: Any, *args: Any) -> Any:
         return kernel(*args)
     return call
+
+
+def _check_taylor(system: System, events: tuple[Event, ...]) -> None:
+    """Refuse what method taylor cannot do: no coefficient function, inputs, events."""
+    if system.taylor is None:
+        raise SolverError(
+            f"method 'taylor' needs the Taylor coefficient function of "
+            f"{system.name or 'the system'} (System(..., taylor=...), built by "
+            "symbolic.taylor.compile_taylor); it has none")
+    if system.inputs is not None:
+        raise SolverError(
+            f"method 'taylor' cannot integrate {system.name or 'a system'} with inputs "
+            "(generalised forces): its coefficient function knows the free field only")
+    if events:
+        raise SolverError("method 'taylor' does not support events; use vern9 or dop853")
 
 
 def check_saveat(saveat: Any, t0: float, t_end: float, name: str = "saveat") -> Any:
@@ -201,6 +219,8 @@ class Integrator:
         for e in events:
             if not isinstance(e, Event):
                 raise SolverError(f"events must be Event objects, got {type(e).__name__}")
+        if isinstance(solver, Taylor):
+            _check_taylor(system, events)
         if output_map is not None:
             if not isinstance(solver, ImplicitMidpoint | GaussLegendre):
                 raise SolverError(f"output_map is supported by method 'midpoint' and the "
@@ -347,6 +367,12 @@ class Integrator:
             self._f = np.full(n, np.nan)  # a component the field does not write stays NaN
             self._field(self.t, self._x, self._p, self._f)
             self.info[2] += 1
+            if isinstance(s, Taylor):
+                self._comp = np.zeros(n)  # a new state: no compensation
+                if not restart:
+                    self._coef = addressed(self.system.taylor.fn, TAYLOR_SIGNATURE)
+                    self._c = np.zeros((self.system.taylor.rows, s.taylor_order + 1))
+                    self._ynew = np.empty(n)
             if isinstance(s, Vern9):
                 self._dense[-1] = 0.0  # a new state: no compensation
             if isinstance(s, DOP853 | Vern9) and not restart:
@@ -444,6 +470,12 @@ class Integrator:
                                       s.newton_atol, s.max_iter, info, self._stats.copy(),
                                       self._g, self._flags, self._ev_t, self._ev_y, self._ev_i,
                                       self._tstate.copy(), self._dense, self._dstate)
+        elif isinstance(s, Taylor):
+            tstate = self._tstate.copy()
+            _tay.taylor_chunk(self._coef, self._x, self._comp, self._p, self.t, self.t,
+                              s.rtol, s.atol, 0, self._c, self._ynew, self._window(),
+                              self._y_out, self._k, info, tstate, self._dstate)
+            self._k = int(tstate[1])
         else:
             assert isinstance(s, DOP853 | Vern9)
             tstate = self._tstate.copy()
@@ -504,6 +536,21 @@ class Integrator:
             else:
                 self.t = self.t0 + int(info[1]) * self._h
                 self.t_fail = self.t0 + (int(info[1]) + 1) * self._h
+            return
+        if isinstance(s, Taylor):
+            remaining = s.max_steps - int(info[1])
+            if remaining <= 0:
+                info[0] = MAX_STEPS
+                self.t_fail = self.t
+                return
+            _tay.taylor_chunk(self._coef, self._x, self._comp, self._p, self.t, bound, s.rtol,
+                              s.atol, min(budget, remaining), self._c, self._ynew,
+                              self._window(), self._y_out, self._k, info, self._tstate,
+                              self._dstate)
+            self.t = float(self._tstate[0])
+            self._k = int(self._tstate[1])
+            if info[0] < 0:
+                self.t_fail = self.t
             return
         assert isinstance(s, DOP853 | Vern9)
         chunk = self._dop853_kernel if isinstance(s, DOP853) else self._vern9_kernel

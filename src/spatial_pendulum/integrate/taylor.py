@@ -1,0 +1,228 @@
+"""An adaptive Taylor method: a compiled kernel.
+
+A step expands the solution through (t, y) in its Taylor series to a fixed order p
+with the system's coefficient function (``taylor(t, y, p, order, c)``,
+:data:`~spatial_pendulum.integrate.signatures.TAYLOR_SIGNATURE`; generated from sympy
+expressions by :mod:`spatial_pendulum.symbolic.taylor`) and sums the polynomial at
+the step size (Horner, then compensated (Kahan) summation of the state, as Vern9
+does). No step is rejected.
+
+Order and step (Jorba & Zou 2005, the choice heyoka makes): with tol = min(rtol,
+atol), ``p = ceil(-ln(tol) / 2 + 1)``; each step is ``h = rho / e^2 exp(-0.7 /
+(p - 1))``, ``rho = min((K / ||x^[p-1]||)^(1 / (p - 1)), (K / ||x^[p]||)^(1 / p))``
+with ``||x^[k]||`` the max norm of the coefficients of order k of the state and
+``K = max(atol, rtol ||y||_inf) / tol``: 1 (absolute error control) where the state
+is small, ``||y||_inf`` (relative control) where ``rtol ||y||`` exceeds ``atol``; with
+rtol = atol = tol it is heyoka's formula exactly.
+
+Dense output: the step's Taylor polynomial itself (its coefficients stay in ``c``),
+evaluated by Horner at the output times; a sample on a step end is the step's
+state. Output windows as in the other kernels (``dstate`` = (t, h, pending, t_limit,
+t_end) of a step whose samples did not fit). Events are not supported (the
+integrator refuses them for this method). ``info[2]`` counts the calls of the
+coefficient function, one per step.
+
+A. Jorba, M. Zou, "A software package for the numerical integration of ODEs by
+means of high-order Taylor methods", Experimental Mathematics 14 (2005) 99-117;
+F. Biscani, D. Izzo, "Revisiting high-order Taylor methods for astrodynamics and
+celestial mechanics", MNRAS 504 (2021) 2614-2628.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numba as nb
+from numba import types
+
+from spatial_pendulum.integrate.errors import SolverError
+from spatial_pendulum.integrate.signatures import (
+    BAD_SIZE,
+    NONFINITE,
+    SPECIALISED_SIZE,
+    STEP_UNDERFLOW,
+    TAYLOR_SIGNATURE,
+    TAYLOR_TYPE,
+)
+
+_f8_1d = types.float64[::1]
+_f8_2d = types.float64[:, ::1]
+_i8_1d = types.int64[::1]
+
+#: The highest order the kernel accepts (tol far below the double's resolution).
+MAX_ORDER = 60
+
+
+def order_for(rtol: float, atol: float) -> int:
+    """The order p = ceil(-ln(min(rtol, atol)) / 2 + 1) (Jorba & Zou), at least 2."""
+    return max(2, min(MAX_ORDER, math.ceil(-math.log(min(rtol, atol)) / 2.0 + 1.0)))
+
+
+@dataclass(frozen=True)
+class TaylorCoefficients:
+    """A compiled coefficient function and the rows of its coefficient array.
+
+    ``fn(t, y, p, order, c)`` (:data:`TAYLOR_SIGNATURE`) writes the coefficients of
+    the n state components into rows 0..n-1 of ``c``, shape (``rows``, order + 1),
+    and uses the others as work space. Built by
+    :func:`spatial_pendulum.symbolic.taylor.compile_taylor` (or the generated
+    ``model/_taylor.py`` for the pendulum).
+    """
+
+    fn: Any
+    rows: int
+
+    def __post_init__(self) -> None:
+        from spatial_pendulum.integrate.system import compiled
+
+        object.__setattr__(self, "fn", compiled("taylor", self.fn, TAYLOR_SIGNATURE))
+        if isinstance(self.rows, bool) or not isinstance(self.rows, int) or self.rows < 1:
+            raise SolverError(f"rows must be an integer >= 1, got {self.rows!r}")
+
+
+@nb.njit(inline="always")
+def _poly(c, i, order, tau):
+    """sum_{j=1..order} c[i, j] tau^j (Horner)."""
+    d = c[i, order]
+    for j in range(order - 1, 0, -1):
+        d = d * tau + c[i, j]
+    return d * tau
+
+
+@nb.njit(inline="always")
+def _flush(n, c, dstate, y, t_out, y_out, k):
+    t0, t_limit, t_step_end = dstate[0], dstate[3], dstate[4]
+    order = c.shape[1] - 1
+    n_out = t_out.size
+    room = y_out.shape[0]
+    while k < n_out and k < room and t_out[k] <= t_limit:
+        if t_out[k] == t_step_end:
+            for i in range(n):
+                y_out[k, i] = y[i]
+        else:
+            tau = t_out[k] - t0
+            for i in range(n):
+                y_out[k, i] = c[i, 0] + _poly(c, i, order, tau)
+        k += 1
+    if not (k < n_out and t_out[k] <= t_limit):
+        dstate[2] = 0.0
+    return k
+
+
+@nb.njit(inline="always")
+def _taylor_steps(n, coef, y, comp, p, t, t_end, rtol, atol, max_steps, c, ynew, t_out,
+                  y_out, k, info, tstate, dstate):
+    order = c.shape[1] - 1
+    n_out = t_out.size
+    room = y_out.shape[0]
+    if dstate[2] != 0.0:  # samples of the last step that did not fit the window
+        k = _flush(n, c, dstate, y, t_out, y_out, k)
+        if dstate[2] != 0.0:
+            tstate[0] = t
+            tstate[1] = k
+            return
+    tol = min(rtol, atol)
+    factor = math.exp(-2.0 - 0.7 / (order - 1))
+    e1 = 1.0 / (order - 1)
+    e2 = 1.0 / order
+    steps = 0
+    while steps < max_steps and t < t_end:
+        if k >= room and k < n_out:  # the output window is full: the driver takes it
+            break
+        coef(t, y, p, order, c)
+        info[2] += 1
+        xn = 0.0
+        n1 = 0.0
+        n2 = 0.0
+        for i in range(n):
+            xn = max(xn, abs(y[i]))
+            n1 = max(n1, abs(c[i, order - 1]))
+            n2 = max(n2, abs(c[i, order]))
+        if not (math.isfinite(n1) and math.isfinite(n2)):
+            info[0] = NONFINITE
+            break
+        scale = max(atol, rtol * xn) / tol
+        rho = math.inf
+        if n1 > 0.0:
+            rho = (scale / n1) ** e1
+        if n2 > 0.0:
+            rho = min(rho, (scale / n2) ** e2)
+        t_new = t + rho * factor
+        if not t_new < t_end:  # also an infinite step (a polynomial solution)
+            t_new = t_end
+        hh = t_new - t
+        if not hh > 0.0:
+            info[0] = STEP_UNDERFLOW
+            break
+        ok = True
+        for i in range(n):  # the increments, compensated (Kahan) with the last rounding
+            ynew[i] = _poly(c, i, order, hh) + comp[i]
+            if not math.isfinite(y[i] + ynew[i]):
+                ok = False
+        if not ok:
+            info[0] = NONFINITE
+            break
+        for i in range(n):
+            inc = ynew[i]
+            s = y[i] + inc
+            comp[i] = inc - (s - y[i])
+            y[i] = s
+        t_prev = t
+        t = t_new
+        steps += 1
+        info[1] += 1
+        while k < n_out and t_out[k] <= t:  # the samples of the step
+            if k >= room:  # window full: keep the polynomial, write them next call
+                dstate[0] = t_prev
+                dstate[1] = hh
+                dstate[2] = 1.0
+                dstate[3] = t
+                dstate[4] = t
+                break
+            if t_out[k] == t:
+                for i in range(n):
+                    y_out[k, i] = y[i]
+            else:
+                tau = t_out[k] - t_prev
+                for i in range(n):
+                    y_out[k, i] = c[i, 0] + _poly(c, i, order, tau)
+            k += 1
+    tstate[0] = t  # a spent step budget (t < t_end) is the driver's to report
+    tstate[1] = k
+
+
+def taylor_chunk(coef, y, comp, p, t, t_end, rtol, atol, max_steps, c, ynew, t_out, y_out, k,
+                 info, tstate, dstate):
+    """At most ``max_steps`` Taylor steps from ``t`` towards ``t_end`` (the last one
+    lands on it).
+
+    ``coef``: the coefficient function; ``y`` (updated in place) and ``comp`` its
+    compensation (zeros for a new state); ``c``: the (rows, order + 1) coefficient
+    array, its order the method's (it keeps the last step's polynomial: the dense
+    output); ``ynew``: n of scratch. Samples into ``y_out`` from ``k`` at the times
+    ``t_out`` (every remaining one) while its rows have room; ``info``, ``tstate`` =
+    (t reached, next sample index) and ``dstate`` as in the other kernels.
+    """
+    n = y.size
+    if (comp.size != n or ynew.size != n or y_out.shape[1] != n or c.shape[0] < n
+            or c.shape[1] < 3 or tstate.size < 2 or dstate.size < 5):
+        info[0] = BAD_SIZE
+        return
+    if n == SPECIALISED_SIZE:
+        _taylor_steps(SPECIALISED_SIZE, coef, y, comp, p, t, t_end, rtol, atol, max_steps, c,
+                      ynew, t_out, y_out, k, info, tstate, dstate)
+    else:
+        _taylor_steps(n, coef, y, comp, p, t, t_end, rtol, atol, max_steps, c, ynew, t_out,
+                      y_out, k, info, tstate, dstate)
+
+
+#: The kernel of every system: the coefficient function passed by address
+#: (``numba.types.FunctionType``), compiled once and cached.
+taylor_chunk = nb.njit(
+    types.void(TAYLOR_TYPE, _f8_1d, _f8_1d, _f8_1d, types.float64, types.float64,
+               types.float64, types.float64, types.int64, _f8_2d, _f8_1d, _f8_1d, _f8_2d,
+               types.int64, _i8_1d, _f8_1d, _f8_1d),
+    cache=True,
+)(taylor_chunk)
