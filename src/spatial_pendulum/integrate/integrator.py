@@ -14,6 +14,7 @@ changes the step sequence after it (as a new ``t_bound`` does in SciPy).
 
 from __future__ import annotations
 
+import importlib
 import math
 import numbers
 from collections.abc import Sequence
@@ -22,12 +23,6 @@ from typing import Any
 import numpy as np
 
 from spatial_pendulum.integrate import _gauss_tableau as _gt
-from spatial_pendulum.integrate import dop853 as _dop
-from spatial_pendulum.integrate import gauss as _gl
-from spatial_pendulum.integrate import midpoint as _mp
-from spatial_pendulum.integrate import rk4 as _rk4
-from spatial_pendulum.integrate import taylor as _tay
-from spatial_pendulum.integrate import verner as _vern
 from spatial_pendulum.integrate._common import all_finite, check_times
 from spatial_pendulum.integrate.errors import SolverError
 from spatial_pendulum.integrate.events import Event, EventRecord
@@ -63,6 +58,23 @@ from spatial_pendulum.integrate.solvers import (
 from spatial_pendulum.integrate.system import System, compiled, event_vector
 from spatial_pendulum.integrate.times import UniformTimes
 
+
+class _Lazy:
+    """A kernel module of this package, imported on the first use of a name of it.
+
+    Importing one loads its compiled kernels from numba's cache (15 to 60 ms each):
+    a run loads its own solver's only (the start-up of a command).
+    """
+
+    def __init__(self, name: str):
+        self._name = f"spatial_pendulum.integrate.{name}"
+
+    def __getattr__(self, attr: str) -> Any:
+        return getattr(importlib.import_module(self._name), attr)
+
+
+_dop, _gl, _mp, _rk4 = _Lazy("dop853"), _Lazy("gauss"), _Lazy("midpoint"), _Lazy("rk4")
+_tay, _vern = _Lazy("taylor"), _Lazy("verner")
 _EVENT_CAPACITY = 64
 _NO_FLAGS = np.zeros((0, 2), dtype=np.int64)
 _NO_TIMES = np.empty(0)
@@ -240,16 +252,21 @@ class Integrator:
         self._field = system.field_address()
         # the kernels compiled with this field inlined, where its library registered
         # them (integrate.inlined: the same arguments less the field, the same bits)
-        self._rk4_kernel, self._dop853_kernel = _rk4.rk4_chunk, _dop.dop853_chunk
-        self._vern9_kernel = _vern.vern9_chunk
+        # (only the solver's own: a kernel is loaded on its first use)
         inlined = inlined_for(system.field)
-        if inlined is not None:
-            self._rk4_kernel = _without_field(inlined.rk4)
-            self._dop853_kernel = _without_field(inlined.dop853)
-            if inlined.vern9 is not None:
-                self._vern9_kernel = _without_field(inlined.vern9)
+        self._rk4_kernel = self._dop853_kernel = self._vern9_kernel = None
+        if isinstance(solver, RK4):
+            self._rk4_kernel = (_rk4.rk4_chunk if inlined is None
+                                else _without_field(inlined.rk4))
+        elif isinstance(solver, DOP853):
+            self._dop853_kernel = (_dop.dop853_chunk if inlined is None
+                                   else _without_field(inlined.dop853))
+        elif isinstance(solver, Vern9):
+            self._vern9_kernel = (_vern.vern9_chunk if inlined is None or inlined.vern9 is None
+                                  else _without_field(inlined.vern9))
         self._map = (addressed(output_map, RHS_SIGNATURE) if output_map is not None
-                     else addressed(_mp.identity_map, RHS_SIGNATURE))
+                     else addressed(_mp.identity_map, RHS_SIGNATURE)
+                     if isinstance(solver, ImplicitMidpoint | GaussLegendre) else None)
         self._mapped = output_map is not None
         self._evfn = addressed(event_vector(tuple(e.g for e in events)), RHS_SIGNATURE)
         m = len(events)
@@ -355,10 +372,12 @@ class Integrator:
             st = s.stages
             if not restart:
                 self._tab = (np.array(_gt.A[st]), np.array(_gt.B[st]), np.array(_gt.C[st]),
-                             np.array(_gt.PREDICT[st]))
+                             np.array(_gt.PREDICT[st]), np.array(_gt.D[st]))
                 self._Z = np.empty((st, n))
                 self._W = np.empty((st * n, st * n))
                 self._piv = np.empty(st * n, dtype=np.int64)
+                self._jh = np.zeros((2 * n, n))  # the last two Jacobians
+                self._gs = np.zeros(3)
                 self._stats = np.zeros(3, dtype=np.int64)
             _gl.start_stages(self._h, self._tab[2], self._s, self._Z)
             self._stats[2] = 0
@@ -370,7 +389,8 @@ class Integrator:
             if isinstance(s, Taylor):
                 self._comp = np.zeros(n)  # a new state: no compensation
                 if not restart:
-                    self._coef = addressed(self.system.taylor.fn, TAYLOR_SIGNATURE)
+                    self._coef = addressed(_tay.checked(self.system.taylor),
+                                           TAYLOR_SIGNATURE)
                     self._c = np.zeros((self.system.taylor.rows, s.taylor_order + 1))
                     self._ynew = np.empty(n)
             if isinstance(s, Vern9):
@@ -465,9 +485,10 @@ class Integrator:
             i = int(info[1])
             self._k = _gl.gauss_chunk(self._field, self._jac, self._map, self._evfn, self._x,
                                       self._Z.copy(), self._comp.copy(), self._W, self._piv,
-                                      self._p, *self._tab, self.t0, self._h, i, i,
-                                      self._window(), self._y_out, self._k, s.newton_rtol,
-                                      s.newton_atol, s.max_iter, info, self._stats.copy(),
+                                      self._jh, self._gs.copy(), self._p, *self._tab,
+                                      self.t0, self._h, i, i, self._window(), self._y_out,
+                                      self._k, s.newton_rtol, s.newton_atol, s.max_iter, info,
+                                      self._stats.copy(),
                                       self._g, self._flags, self._ev_t, self._ev_y, self._ev_i,
                                       self._tstate.copy(), self._dense, self._dstate)
         elif isinstance(s, Taylor):
@@ -507,9 +528,10 @@ class Integrator:
             if isinstance(s, GaussLegendre):
                 self._k = _gl.gauss_chunk(self._field, self._jac, self._map, self._evfn,
                                           self._x, self._Z, self._comp, self._W, self._piv,
-                                          self._p, *self._tab, self.t0, self._h, i0, i1,
-                                          self._window(), self._y_out, self._k, s.newton_rtol,
-                                          s.newton_atol, s.max_iter, info, self._stats,
+                                          self._jh, self._gs, self._p, *self._tab, self.t0,
+                                          self._h, i0, i1, self._window(), self._y_out,
+                                          self._k, s.newton_rtol, s.newton_atol, s.max_iter,
+                                          info, self._stats,
                                           self._g, self._flags, self._ev_t, self._ev_y,
                                           self._ev_i, self._tstate, self._dense, self._dstate)
             elif isinstance(s, RK4):

@@ -36,10 +36,12 @@ from typing import Any
 
 import numba as nb
 from numba import types
+from numba.core.registry import CPUDispatcher
 
 from spatial_pendulum.integrate.errors import SolverError
 from spatial_pendulum.integrate.signatures import (
     BAD_SIZE,
+    Addressed,
     NONFINITE,
     SPECIALISED_SIZE,
     STEP_UNDERFLOW,
@@ -66,7 +68,8 @@ class TaylorCoefficients:
 
     ``fn(t, y, p, order, c)`` (:data:`TAYLOR_SIGNATURE`) writes the coefficients of
     the n state components into rows 0..n-1 of ``c``, shape (``rows``, order + 1),
-    and uses the others as work space. Built by
+    and uses the others as work space; it is compiled for the signature when a run
+    of method taylor first uses it (:func:`checked`). Built by
     :func:`spatial_pendulum.symbolic.taylor.compile_taylor` (or the generated
     ``model/_taylor.py`` for the pendulum).
     """
@@ -75,11 +78,19 @@ class TaylorCoefficients:
     rows: int
 
     def __post_init__(self) -> None:
-        from spatial_pendulum.integrate.system import compiled
-
-        object.__setattr__(self, "fn", compiled("taylor", self.fn, TAYLOR_SIGNATURE))
+        if not isinstance(self.fn, CPUDispatcher | Addressed):
+            raise SolverError(
+                f"taylor must be a numba-compiled function (numba.njit) of signature "
+                f"{TAYLOR_SIGNATURE}, got {type(self.fn).__name__}")
         if isinstance(self.rows, bool) or not isinstance(self.rows, int) or self.rows < 1:
             raise SolverError(f"rows must be an integer >= 1, got {self.rows!r}")
+
+
+def checked(tc: TaylorCoefficients) -> Any:
+    """Return ``tc.fn`` compiled for :data:`TAYLOR_SIGNATURE`, or a one-line error."""
+    from spatial_pendulum.integrate.system import compiled
+
+    return compiled("taylor", tc.fn, TAYLOR_SIGNATURE)
 
 
 @nb.njit(inline="always")
