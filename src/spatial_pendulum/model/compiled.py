@@ -23,7 +23,9 @@ from spatial_pendulum.integrate.signatures import (
     SCALAR_SIGNATURE,
     addressed,
 )
+from spatial_pendulum.integrate.taylor import TaylorCoefficients
 from spatial_pendulum.model import _equations as _eq
+from spatial_pendulum.model import _taylor as _tay
 from spatial_pendulum.model import kernels as _kernels
 from spatial_pendulum.model.forces import Forces
 from spatial_pendulum.model.params import PendulumParams
@@ -67,6 +69,21 @@ def equations_for(p: Any) -> str:
         if all(float(p[i]) in values for i, values in entries):
             return name
     return GENERAL
+
+
+#: The Taylor coefficient functions of the generated ``model/_taylor.py`` (method
+#: ``taylor``), one per name of :func:`equations_for`. Compiled on first use (a run
+#: of method taylor), cached on disk like the right-hand sides.
+TAYLOR: dict[str, TaylorCoefficients] = {
+    name: TaylorCoefficients(nb.njit(cache=True, error_model="numpy")(
+        getattr(_tay, f"taylor_{name}")), _tay.ROWS[name])
+    for name in _tay.ROWS
+}
+
+
+def taylor_for(p: Any) -> TaylorCoefficients:
+    """Return the Taylor coefficient function of :func:`equations_for` ``(p)``."""
+    return TAYLOR[equations_for(p)]
 
 
 def functions_for(p: Any) -> tuple[Any, Any]:
@@ -170,7 +187,8 @@ class Model:
         cached = self.__dict__.get("_system")
         if cached is None:
             f, J = self.functions
-            cached = System(f, len(STATE_NAMES), self.p, jac=J, name="pendulum")
+            cached = System(f, len(STATE_NAMES), self.p, jac=J, name="pendulum",
+                            taylor=taylor_for(self.params.vector))
             self.__dict__["_system"] = cached  # frozen: no __setattr__, a cache only
         return cached
 
