@@ -53,6 +53,11 @@ _f8_1d = types.float64[::1]
 _f8_2d = types.float64[:, ::1]
 _i8_1d = types.int64[::1]
 
+#: The numba fastmath flags the generated coefficient functions are compiled with:
+#: reassociation lets LLVM interleave and vectorise the sums of the recurrences
+#: (about 1.4x at order 15, measured), contraction fuses their products and sums.
+#: No flag about NaN or infinity: a non-finite coefficient still stops the run.
+FASTMATH = frozenset({"reassoc", "contract"})
 #: The highest order the kernel accepts (tol far below the double's resolution).
 MAX_ORDER = 60
 

@@ -126,131 +126,98 @@ def taylor_general(t, y, p, order, c):
     c[2, 1] = c[38, 0]
     c[3, 1] = c[42, 0]
     for k in range(1, order):
-        s = 0.0
-        s2 = 0.0
-        for j in range(1, k + 1):
-            ju = j * c[1, j]
-            s += ju * c[5, k - j]
-            s2 += ju * c[4, k - j]
-        c[4, k] = s / k
-        c[5, k] = -s2 / k
-        s = 0.0
-        for j in range((k + 1) // 2):
-            s += c[5, j] * c[5, k - j]
-        s = 2.0 * s
-        if k % 2 == 0:
-            s += c[5, k // 2] * c[5, k // 2]
-        c[6, k] = s
+        s4 = 0.0
+        s5 = 0.0
+        s6 = 0.0
+        s10 = 0.0
+        s11 = 0.0
+        s13 = 0.0
+        s14 = 0.0
+        s15 = 0.0
+        for j in range(1, k):
+            s4 += j * c[1, j] * c[5, k - j]
+            s5 += j * c[1, j] * c[4, k - j]
+            s6 += c[5, j] * c[5, k - j]
+            s10 += j * c[0, j] * c[11, k - j]
+            s11 += j * c[0, j] * c[10, k - j]
+            s13 += c[4, j] * c[5, k - j]
+            s14 += c[13, j] * c[3, k - j]
+            s15 += c[14, j] * c[2, k - j]
+        s18 = 0.0
+        s20 = 0.0
+        s22 = 0.0
+        s23 = 0.0
+        s26 = 0.0
+        s27 = 0.0
+        s28 = 0.0
+        s29 = 0.0
+        for j in range(1, k):
+            s18 += c[17, j] * c[11, k - j]
+            s20 += c[12, j] * c[5, k - j]
+            s22 += c[2, j] * c[2, k - j]
+            s23 += c[13, j] * c[22, k - j]
+            s26 += c[3, j] * c[3, k - j]
+            s27 += c[4, j] * c[26, k - j]
+            s28 += c[4, j] * c[3, k - j]
+            s29 += c[28, j] * c[2, k - j]
+        s31 = 0.0
+        s32 = 0.0
+        s34 = 0.0
+        s36 = 0.0
+        s38 = 0.0
+        s39 = 0.0
+        s40 = 0.0
+        s42 = 0.0
+        for j in range(1, k):
+            s31 += c[4, j] * c[22, k - j]
+            s32 += c[31, j] * c[5, k - j]
+            s34 += c[25, j] * c[25, k - j]
+            s36 += c[25, j] * c[33, k - j]
+            s38 += c[35, j] * c[38, k - j]
+            s39 += c[24, j] * c[33, k - j]
+            s40 += c[25, j] * c[30, k - j]
+            s42 += c[35, j] * c[42, k - j]
+        c[4, k] = (s4 + k * c[1, k] * c[5, 0]) / k
+        c[5, k] = -(s5 + k * c[1, k] * c[4, 0]) / k
+        c[6, k] = s6 + 2.0 * (c[5, 0] * c[5, k])
         c[7, k] = k3 * c[6, k]
         c[8, k] = k7 * c[5, k]
         c[9, k] = k8 * c[6, k]
-        s = 0.0
-        s2 = 0.0
-        for j in range(1, k + 1):
-            ju = j * c[0, j]
-            s += ju * c[11, k - j]
-            s2 += ju * c[10, k - j]
-        c[10, k] = s / k
-        c[11, k] = -s2 / k
+        c[10, k] = (s10 + k * c[0, k] * c[11, 0]) / k
+        c[11, k] = -(s11 + k * c[0, k] * c[10, 0]) / k
         c[12, k] = k10 * c[10, k]
-        s = 0.0
-        for j in range(k + 1):
-            s += c[4, j] * c[5, k - j]
-        c[13, k] = s
-        s = 0.0
-        for j in range(k + 1):
-            s += c[13, j] * c[3, k - j]
-        c[14, k] = s
-        s = 0.0
-        for j in range(k + 1):
-            s += c[14, j] * c[2, k - j]
-        c[15, k] = s
+        c[13, k] = s13 + c[4, 0] * c[5, k] + c[4, k] * c[5, 0]
+        c[14, k] = s14 + c[13, 0] * c[3, k] + c[13, k] * c[3, 0]
+        c[15, k] = s15 + c[14, 0] * c[2, k] + c[14, k] * c[2, 0]
         c[16, k] = 2.0 * c[15, k]
         c[17, k] = k12 * c[4, k]
-        s = 0.0
-        for j in range(k + 1):
-            s += c[17, j] * c[11, k - j]
-        c[18, k] = s
+        c[18, k] = s18 + c[17, 0] * c[11, k] + c[17, k] * c[11, 0]
         c[19, k] = k10 * c[18, k]
-        s = 0.0
-        for j in range(k + 1):
-            s += c[12, j] * c[5, k - j]
-        c[20, k] = s
+        c[20, k] = s20 + c[12, 0] * c[5, k] + c[12, k] * c[5, 0]
         c[21, k] = k12 * c[20, k]
-        s = 0.0
-        for j in range((k + 1) // 2):
-            s += c[2, j] * c[2, k - j]
-        s = 2.0 * s
-        if k % 2 == 0:
-            s += c[2, k // 2] * c[2, k // 2]
-        c[22, k] = s
-        s = 0.0
-        for j in range(k + 1):
-            s += c[13, j] * c[22, k - j]
-        c[23, k] = s
+        c[22, k] = s22 + 2.0 * (c[2, 0] * c[2, k])
+        c[23, k] = s23 + c[13, 0] * c[22, k] + c[13, k] * c[22, 0]
         c[24, k] = k13 * c[7, k] + k14 * c[9, k] + k15 * c[6, k] + k16 * c[8, k]
         c[25, k] = c[8, k]
-        s = 0.0
-        for j in range((k + 1) // 2):
-            s += c[3, j] * c[3, k - j]
-        s = 2.0 * s
-        if k % 2 == 0:
-            s += c[3, k // 2] * c[3, k // 2]
-        c[26, k] = s
-        s = 0.0
-        for j in range(k + 1):
-            s += c[4, j] * c[26, k - j]
-        c[27, k] = s
-        s = 0.0
-        for j in range(k + 1):
-            s += c[4, j] * c[3, k - j]
-        c[28, k] = s
-        s = 0.0
-        for j in range(k + 1):
-            s += c[28, j] * c[2, k - j]
-        c[29, k] = s
+        c[26, k] = s26 + 2.0 * (c[3, 0] * c[3, k])
+        c[27, k] = s27 + c[4, 0] * c[26, k] + c[4, k] * c[26, 0]
+        c[28, k] = s28 + c[4, 0] * c[3, k] + c[4, k] * c[3, 0]
+        c[29, k] = s29 + c[28, 0] * c[2, k] + c[28, k] * c[2, 0]
         c[30, k] = (-c[19, k] + k20 * c[21, k] + k21 * c[12, k] + k22 * c[16, k] + k23 * c[27, k]
                     + k24 * c[15, k] + k25 * c[29, k])
-        s = 0.0
-        for j in range(k + 1):
-            s += c[4, j] * c[22, k - j]
-        c[31, k] = s
-        s = 0.0
-        for j in range(k + 1):
-            s += c[31, j] * c[5, k - j]
-        c[32, k] = s
+        c[31, k] = s31 + c[4, 0] * c[22, k] + c[4, k] * c[22, 0]
+        c[32, k] = s32 + c[31, 0] * c[5, k] + c[31, k] * c[5, 0]
         c[33, k] = (-c[21, k] + k20 * c[19, k] + k26 * c[23, k] + k27 * c[32, k] + k28 * c[31, k]
                     + k29 * c[17, k])
-        s = 0.0
-        for j in range((k + 1) // 2):
-            s += c[25, j] * c[25, k - j]
-        s = 2.0 * s
-        if k % 2 == 0:
-            s += c[25, k // 2] * c[25, k // 2]
-        c[34, k] = s
+        c[34, k] = s34 + 2.0 * (c[25, 0] * c[25, k])
         c[35, k] = -c[34, k] + k30 * c[24, k]
-        s = 0.0
-        for j in range(k + 1):
-            s += c[25, j] * c[33, k - j]
-        c[36, k] = s
+        c[36, k] = s36 + c[25, 0] * c[33, k] + c[25, k] * c[33, 0]
         c[37, k] = k30 * c[30, k] - c[36, k]
-        s = c[37, k]
-        for j in range(1, k + 1):
-            s -= c[35, j] * c[38, k - j]
-        c[38, k] = s / c[35, 0]
-        s = 0.0
-        for j in range(k + 1):
-            s += c[24, j] * c[33, k - j]
-        c[39, k] = s
-        s = 0.0
-        for j in range(k + 1):
-            s += c[25, j] * c[30, k - j]
-        c[40, k] = s
+        c[38, k] = (c[37, k] - s38 - c[35, k] * c[38, 0]) / c[35, 0]
+        c[39, k] = s39 + c[24, 0] * c[33, k] + c[24, k] * c[33, 0]
+        c[40, k] = s40 + c[25, 0] * c[30, k] + c[25, k] * c[30, 0]
         c[41, k] = c[39, k] - c[40, k]
-        s = c[41, k]
-        for j in range(1, k + 1):
-            s -= c[35, j] * c[42, k - j]
-        c[42, k] = s / c[35, 0]
+        c[42, k] = (c[41, k] - s42 - c[35, k] * c[42, 0]) / c[35, 0]
         q = 1.0 / (k + 1)
         c[0, k + 1] = c[2, k] * q
         c[1, k + 1] = c[3, k] * q
@@ -317,82 +284,60 @@ def taylor_vertical(t, y, p, order, c):
     c[2, 1] = c[21, 0]
     c[3, 1] = c[25, 0]
     for k in range(1, order):
-        s = 0.0
-        s2 = 0.0
-        for j in range(1, k + 1):
-            ju = j * c[1, j]
-            s += ju * c[5, k - j]
-            s2 += ju * c[4, k - j]
-        c[4, k] = s / k
-        c[5, k] = -s2 / k
-        s = 0.0
-        for j in range((k + 1) // 2):
-            s += c[5, j] * c[5, k - j]
-        s = 2.0 * s
-        if k % 2 == 0:
-            s += c[5, k // 2] * c[5, k // 2]
-        c[6, k] = s
+        s4 = 0.0
+        s5 = 0.0
+        s6 = 0.0
+        s9 = 0.0
+        s11 = 0.0
+        s12 = 0.0
+        s13 = 0.0
+        s14 = 0.0
+        for j in range(1, k):
+            s4 += j * c[1, j] * c[5, k - j]
+            s5 += j * c[1, j] * c[4, k - j]
+            s6 += c[5, j] * c[5, k - j]
+            s9 += c[5, j] * c[2, k - j]
+            s11 += c[4, j] * c[3, k - j]
+            s12 += c[11, j] * c[10, k - j]
+            s13 += c[2, j] * c[2, k - j]
+            s14 += c[5, j] * c[13, k - j]
+        s16 = 0.0
+        s17 = 0.0
+        s19 = 0.0
+        s21 = 0.0
+        s22 = 0.0
+        s23 = 0.0
+        s25 = 0.0
+        for j in range(1, k):
+            s16 += c[4, j] * c[15, k - j]
+            s17 += c[8, j] * c[8, k - j]
+            s19 += c[8, j] * c[16, k - j]
+            s21 += c[18, j] * c[21, k - j]
+            s22 += c[7, j] * c[16, k - j]
+            s23 += c[8, j] * c[12, k - j]
+            s25 += c[18, j] * c[25, k - j]
+        c[4, k] = (s4 + k * c[1, k] * c[5, 0]) / k
+        c[5, k] = -(s5 + k * c[1, k] * c[4, 0]) / k
+        c[6, k] = s6 + 2.0 * (c[5, 0] * c[5, k])
         c[7, k] = k5 * c[6, k]
         c[8, k] = k7 * c[5, k]
-        s = 0.0
-        for j in range(k + 1):
-            s += c[5, j] * c[2, k - j]
-        c[9, k] = s
+        c[9, k] = s9 + c[5, 0] * c[2, k] + c[5, k] * c[2, 0]
         c[10, k] = k7 * c[3, k] + k9 * c[9, k]
-        s = 0.0
-        for j in range(k + 1):
-            s += c[4, j] * c[3, k - j]
-        c[11, k] = s
-        s = 0.0
-        for j in range(k + 1):
-            s += c[11, j] * c[10, k - j]
-        c[12, k] = s
-        s = 0.0
-        for j in range((k + 1) // 2):
-            s += c[2, j] * c[2, k - j]
-        s = 2.0 * s
-        if k % 2 == 0:
-            s += c[2, k // 2] * c[2, k // 2]
-        c[13, k] = s
-        s = 0.0
-        for j in range(k + 1):
-            s += c[5, j] * c[13, k - j]
-        c[14, k] = s
+        c[11, k] = s11 + c[4, 0] * c[3, k] + c[4, k] * c[3, 0]
+        c[12, k] = s12 + c[11, 0] * c[10, k] + c[11, k] * c[10, 0]
+        c[13, k] = s13 + 2.0 * (c[2, 0] * c[2, k])
+        c[14, k] = s14 + c[5, 0] * c[13, k] + c[5, k] * c[13, 0]
         c[15, k] = k10 * c[14, k]
-        s = 0.0
-        for j in range(k + 1):
-            s += c[4, j] * c[15, k - j]
-        c[16, k] = s
-        s = 0.0
-        for j in range((k + 1) // 2):
-            s += c[8, j] * c[8, k - j]
-        s = 2.0 * s
-        if k % 2 == 0:
-            s += c[8, k // 2] * c[8, k // 2]
-        c[17, k] = s
+        c[16, k] = s16 + c[4, 0] * c[15, k] + c[4, k] * c[15, 0]
+        c[17, k] = s17 + 2.0 * (c[8, 0] * c[8, k])
         c[18, k] = -c[17, k] + k12 * c[7, k]
-        s = 0.0
-        for j in range(k + 1):
-            s += c[8, j] * c[16, k - j]
-        c[19, k] = s
+        c[19, k] = s19 + c[8, 0] * c[16, k] + c[8, k] * c[16, 0]
         c[20, k] = k12 * c[12, k] - c[19, k]
-        s = c[20, k]
-        for j in range(1, k + 1):
-            s -= c[18, j] * c[21, k - j]
-        c[21, k] = s / c[18, 0]
-        s = 0.0
-        for j in range(k + 1):
-            s += c[7, j] * c[16, k - j]
-        c[22, k] = s
-        s = 0.0
-        for j in range(k + 1):
-            s += c[8, j] * c[12, k - j]
-        c[23, k] = s
+        c[21, k] = (c[20, k] - s21 - c[18, k] * c[21, 0]) / c[18, 0]
+        c[22, k] = s22 + c[7, 0] * c[16, k] + c[7, k] * c[16, 0]
+        c[23, k] = s23 + c[8, 0] * c[12, k] + c[8, k] * c[12, 0]
         c[24, k] = c[22, k] - c[23, k]
-        s = c[24, k]
-        for j in range(1, k + 1):
-            s -= c[18, j] * c[25, k - j]
-        c[25, k] = s / c[18, 0]
+        c[25, k] = (c[24, k] - s25 - c[18, k] * c[25, 0]) / c[18, 0]
         q = 1.0 / (k + 1)
         c[0, k + 1] = c[2, k] * q
         c[1, k + 1] = c[3, k] * q
@@ -463,92 +408,69 @@ def taylor_planar(t, y, p, order, c):
     c[2, 1] = c[28, 0]
     c[3, 1] = c[32, 0]
     for k in range(1, order):
-        s = 0.0
-        s2 = 0.0
-        for j in range(1, k + 1):
-            ju = j * c[1, j]
-            s += ju * c[5, k - j]
-            s2 += ju * c[4, k - j]
-        c[4, k] = s / k
-        c[5, k] = -s2 / k
+        s4 = 0.0
+        s5 = 0.0
+        s7 = 0.0
+        s8 = 0.0
+        s10 = 0.0
+        s14 = 0.0
+        s15 = 0.0
+        s17 = 0.0
+        for j in range(1, k):
+            s4 += j * c[1, j] * c[5, k - j]
+            s5 += j * c[1, j] * c[4, k - j]
+            s7 += j * c[0, j] * c[8, k - j]
+            s8 += j * c[0, j] * c[7, k - j]
+            s10 += c[5, j] * c[9, k - j]
+            s14 += c[3, j] * c[3, k - j]
+            s15 += c[3, j] * c[2, k - j]
+            s17 += c[4, j] * c[16, k - j]
+        s19 = 0.0
+        s21 = 0.0
+        s24 = 0.0
+        s26 = 0.0
+        s28 = 0.0
+        s29 = 0.0
+        s30 = 0.0
+        s32 = 0.0
+        for j in range(1, k):
+            s19 += c[2, j] * c[2, k - j]
+            s21 += c[4, j] * c[20, k - j]
+            s24 += c[13, j] * c[13, k - j]
+            s26 += c[13, j] * c[23, k - j]
+            s28 += c[25, j] * c[28, k - j]
+            s29 += c[12, j] * c[23, k - j]
+            s30 += c[13, j] * c[18, k - j]
+            s32 += c[25, j] * c[32, k - j]
+        c[4, k] = (s4 + k * c[1, k] * c[5, 0]) / k
+        c[5, k] = -(s5 + k * c[1, k] * c[4, 0]) / k
         c[6, k] = k1 * c[5, k]
-        s = 0.0
-        s2 = 0.0
-        for j in range(1, k + 1):
-            ju = j * c[0, j]
-            s += ju * c[8, k - j]
-            s2 += ju * c[7, k - j]
-        c[7, k] = s / k
-        c[8, k] = -s2 / k
+        c[7, k] = (s7 + k * c[0, k] * c[8, 0]) / k
+        c[8, k] = -(s8 + k * c[0, k] * c[7, 0]) / k
         c[9, k] = k3 * c[7, k]
-        s = 0.0
-        for j in range(k + 1):
-            s += c[5, j] * c[9, k - j]
-        c[10, k] = s
+        c[10, k] = s10 + c[5, 0] * c[9, k] + c[5, k] * c[9, 0]
         c[11, k] = k3 * c[8, k]
         c[12, k] = 2.0 * c[6, k]
         c[13, k] = c[6, k]
-        s = 0.0
-        for j in range((k + 1) // 2):
-            s += c[3, j] * c[3, k - j]
-        s = 2.0 * s
-        if k % 2 == 0:
-            s += c[3, k // 2] * c[3, k // 2]
-        c[14, k] = s
-        s = 0.0
-        for j in range(k + 1):
-            s += c[3, j] * c[2, k - j]
-        c[15, k] = s
+        c[14, k] = s14 + 2.0 * (c[3, 0] * c[3, k])
+        c[15, k] = s15 + c[3, 0] * c[2, k] + c[3, k] * c[2, 0]
         c[16, k] = -c[11, k] + k7 * c[14, k] + k8 * c[15, k]
-        s = 0.0
-        for j in range(k + 1):
-            s += c[4, j] * c[16, k - j]
-        c[17, k] = s
+        c[17, k] = s17 + c[4, 0] * c[16, k] + c[4, k] * c[16, 0]
         c[18, k] = k9 * c[9, k] + k10 * c[10, k] + k4 * c[17, k]
-        s = 0.0
-        for j in range((k + 1) // 2):
-            s += c[2, j] * c[2, k - j]
-        s = 2.0 * s
-        if k % 2 == 0:
-            s += c[2, k // 2] * c[2, k // 2]
-        c[19, k] = s
+        c[19, k] = s19 + 2.0 * (c[2, 0] * c[2, k])
         c[20, k] = c[11, k] + k7 * c[19, k]
-        s = 0.0
-        for j in range(k + 1):
-            s += c[4, j] * c[20, k - j]
-        c[21, k] = s
+        c[21, k] = s21 + c[4, 0] * c[20, k] + c[4, k] * c[20, 0]
         c[22, k] = c[10, k] + c[21, k]
         c[23, k] = k10 * c[22, k]
-        s = 0.0
-        for j in range((k + 1) // 2):
-            s += c[13, j] * c[13, k - j]
-        s = 2.0 * s
-        if k % 2 == 0:
-            s += c[13, k // 2] * c[13, k // 2]
-        c[24, k] = s
+        c[24, k] = s24 + 2.0 * (c[13, 0] * c[13, k])
         c[25, k] = -c[24, k] + k11 * c[12, k]
-        s = 0.0
-        for j in range(k + 1):
-            s += c[13, j] * c[23, k - j]
-        c[26, k] = s
+        c[26, k] = s26 + c[13, 0] * c[23, k] + c[13, k] * c[23, 0]
         c[27, k] = k11 * c[18, k] - c[26, k]
-        s = c[27, k]
-        for j in range(1, k + 1):
-            s -= c[25, j] * c[28, k - j]
-        c[28, k] = s / c[25, 0]
-        s = 0.0
-        for j in range(k + 1):
-            s += c[12, j] * c[23, k - j]
-        c[29, k] = s
-        s = 0.0
-        for j in range(k + 1):
-            s += c[13, j] * c[18, k - j]
-        c[30, k] = s
+        c[28, k] = (c[27, k] - s28 - c[25, k] * c[28, 0]) / c[25, 0]
+        c[29, k] = s29 + c[12, 0] * c[23, k] + c[12, k] * c[23, 0]
+        c[30, k] = s30 + c[13, 0] * c[18, k] + c[13, k] * c[18, 0]
         c[31, k] = c[29, k] - c[30, k]
-        s = c[31, k]
-        for j in range(1, k + 1):
-            s -= c[25, j] * c[32, k - j]
-        c[32, k] = s / c[25, 0]
+        c[32, k] = (c[31, k] - s32 - c[25, k] * c[32, 0]) / c[25, 0]
         q = 1.0 / (k + 1)
         c[0, k + 1] = c[2, k] * q
         c[1, k + 1] = c[3, k] * q

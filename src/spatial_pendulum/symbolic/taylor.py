@@ -373,12 +373,70 @@ def _op_lines(op: _Op, first: bool, ind: str) -> list[str]:
     raise AssertionError(op.kind)
 
 
+def _sums(op: _Op) -> list[tuple[str, str]]:
+    """The interior sums over j = 1..k-1 of ``op``'s recurrence: (name, term in j)."""
+    r = op.row
+    if op.kind in ("mul", "sqr"):
+        a, b = (op.args[0], op.args[0]) if op.kind == "sqr" else op.args
+        return [(f"s{r}", f"c[{a}, j] * c[{b}, k - j]")]
+    if op.kind == "div":
+        b = op.args[1]
+        return [(f"s{r}", f"c[{b}, j] * c[{r}, k - j]")]
+    if op.kind == "pow":
+        a, ex = op.args
+        return [(f"s{r}", f"({ex} * (k - j) - j) * c[{a}, k - j] * c[{r}, j]")]
+    if op.kind == "exp":
+        (u,) = op.args
+        return [(f"s{r}", f"j * c[{u}, j] * c[{r}, k - j]")]
+    if op.kind == "sincos":
+        (u,) = op.args
+        return [(f"s{r}", f"j * c[{u}, j] * c[{r + 1}, k - j]"),
+                (f"s{r + 1}", f"j * c[{u}, j] * c[{r}, k - j]")]
+    return []
+
+
+def _finish(op: _Op, ind: str) -> list[str]:
+    """Order k >= 1 of ``op`` from its interior sum and the terms j = 0 and j = k."""
+    r = op.row
+    if op.kind == "lin":
+        return _op_lines(op, False, ind)
+    if op.kind == "mul":
+        a, b = op.args
+        return [f"{ind}c[{r}, k] = s{r} + c[{a}, 0] * c[{b}, k] + c[{a}, k] * c[{b}, 0]"]
+    if op.kind == "sqr":
+        (a,) = op.args
+        return [f"{ind}c[{r}, k] = s{r} + 2.0 * (c[{a}, 0] * c[{a}, k])"]
+    if op.kind == "div":
+        a, b, _ = op.args
+        num = f"c[{a}, k] - " if a is not None else "-"
+        return [f"{ind}c[{r}, k] = ({num}s{r} - c[{b}, k] * c[{r}, 0]) / c[{b}, 0]"]
+    if op.kind == "pow":
+        a, ex = op.args
+        return [f"{ind}c[{r}, k] = (s{r} + {ex} * k * c[{a}, k] * c[{r}, 0]) / (k * c[{a}, 0])"]
+    if op.kind == "exp":
+        (u,) = op.args
+        return [f"{ind}c[{r}, k] = (s{r} + k * c[{u}, k] * c[{r}, 0]) / k"]
+    if op.kind == "sincos":
+        (u,) = op.args
+        return [f"{ind}c[{r}, k] = (s{r} + k * c[{u}, k] * c[{r + 1}, 0]) / k",
+                f"{ind}c[{r + 1}, k] = -(s{r + 1} + k * c[{u}, k] * c[{r}, 0]) / k"]
+    raise AssertionError(op.kind)
+
+
+#: Interior sums per loop over j: the sums of one order are independent, so that one
+#: loop carries several chains of additions at once instead of one per operation (a
+#: latency-bound chain each); more would spill registers.
+GROUP = 8
+
+
 def emit(prog: TaylorProgram, name: str, params: list[tuple[str, str]],
          doc: str) -> list[str]:
     """The source lines of ``def name(t, y, p, order, c)`` for ``prog``.
 
     ``params``: (local name, Python expression reading it from p) for the parameters
-    the program's constants read.
+    the program's constants read. At each order k >= 1 the sums over j = 1..k-1 of
+    every recurrence (they read orders < k only) run first, in loops of at most
+    :data:`GROUP` sums; then each operation adds its terms j = 0 and j = k in order.
     """
     ind = "    "
     lines = [f"def {name}(t, y, p, order, c):", f'{ind}"""{doc}"""']
@@ -399,10 +457,17 @@ def emit(prog: TaylorProgram, name: str, params: list[tuple[str, str]],
     lines.append(f"{ind}    return")
     lines += [f"{ind}c[{i}, 1] = c[{f}, 0]" for i, f in enumerate(prog.outputs)]
     lines.append(f"{ind}for k in range(1, order):")
+    sums = [s for op in prog.ops for s in _sums(op)]
+    i2 = ind + ind
+    for g in range(0, len(sums), GROUP):
+        group = sums[g:g + GROUP]
+        lines += [f"{i2}{n} = 0.0" for n, _ in group]
+        lines.append(f"{i2}for j in range(1, k):")
+        lines += [f"{i2}    {n} += {term}" for n, term in group]
     for op in prog.ops:
-        lines += _op_lines(op, False, ind + ind)
-    lines.append(f"{ind}{ind}q = 1.0 / (k + 1)")
-    lines += [f"{ind}{ind}c[{i}, k + 1] = c[{f}, k] * q" for i, f in enumerate(prog.outputs)]
+        lines += _finish(op, i2)
+    lines.append(f"{i2}q = 1.0 / (k + 1)")
+    lines += [f"{i2}c[{i}, k + 1] = c[{f}, k] * q" for i, f in enumerate(prog.outputs)]
     return lines
 
 
@@ -503,7 +568,7 @@ def compile_taylor(rhs: list[Any], state: list[sp.Symbol], params: list[sp.Symbo
     import numba as nb
 
     from spatial_pendulum.integrate.signatures import TAYLOR_SIGNATURE
-    from spatial_pendulum.integrate.taylor import TaylorCoefficients
+    from spatial_pendulum.integrate.taylor import FASTMATH, TaylorCoefficients
 
     state = list(state)
     params = list(params)
@@ -529,7 +594,7 @@ def compile_taylor(rhs: list[Any], state: list[sp.Symbol], params: list[sp.Symbo
         linecache.cache[filename] = (len(source), None, source.splitlines(True), filename)
         glb: dict[str, Any] = {}
         exec(compile(source, filename, "exec"), glb)  # generated from the expressions
-        fn = nb.njit(TAYLOR_SIGNATURE, error_model="numpy")(glb[name])
+        fn = nb.njit(TAYLOR_SIGNATURE, error_model="numpy", fastmath=FASTMATH)(glb[name])
         _COMPILED[source] = fn
     return TaylorCoefficients(fn, prog.rows)
 
