@@ -23,7 +23,7 @@ from spatial_pendulum.integrate.signatures import (
     SCALAR_SIGNATURE,
     addressed,
 )
-from spatial_pendulum.integrate.taylor import TaylorCoefficients
+from spatial_pendulum.integrate.taylor import FASTMATH, TaylorCoefficients
 from spatial_pendulum.model import _equations as _eq
 from spatial_pendulum.model import _taylor as _tay
 from spatial_pendulum.model import kernels as _kernels
@@ -75,7 +75,7 @@ def equations_for(p: Any) -> str:
 #: ``taylor``), one per name of :func:`equations_for`. Compiled on first use (a run
 #: of method taylor), cached on disk like the right-hand sides.
 TAYLOR: dict[str, TaylorCoefficients] = {
-    name: TaylorCoefficients(nb.njit(cache=True, error_model="numpy")(
+    name: TaylorCoefficients(nb.njit(cache=True, error_model="numpy", fastmath=FASTMATH)(
         getattr(_tay, f"taylor_{name}")), _tay.ROWS[name])
     for name in _tay.ROWS
 }
