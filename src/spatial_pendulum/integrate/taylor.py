@@ -41,12 +41,12 @@ from numba.core.registry import CPUDispatcher
 from spatial_pendulum.integrate.errors import SolverError
 from spatial_pendulum.integrate.signatures import (
     BAD_SIZE,
-    Addressed,
     NONFINITE,
     SPECIALISED_SIZE,
     STEP_UNDERFLOW,
     TAYLOR_SIGNATURE,
     TAYLOR_TYPE,
+    Addressed,
 )
 
 _f8_1d = types.float64[::1]
