@@ -1,4 +1,4 @@
-"""Work-precision frontier at tight tolerances: DOP853, Vern9 and heyoka, one run.
+"""Work-precision frontier at tight tolerances: DOP853, Vern9, Taylor and heyoka, one run.
 
 Usage (from the repository root)::
 
@@ -15,7 +15,8 @@ of :mod:`spatial_pendulum.analysis.exact` (reduction to quadratures) holds:
   theta_dot = 2 rad/s (p_theta != 0: the first joint turns).
 
 At each tolerance tol = rtol = atol in 1e-8 .. 1e-15, ``integrate.solve`` with
-``DOP853`` (down to its limit 2.22e-14) and ``Vern9`` on ``Model.system()``, and
+``DOP853`` (down to its limit 2.22e-14), ``Vern9`` and ``Taylor`` on ``Model.system()``
+(the Taylor method on the generated coefficients of the specialised equations), and
 heyoka's ``taylor_adaptive(tol=tol)`` on the generated equations
 (``analysis.accuracy.heyoka_system``, as the ``accuracy`` command does), each from
 the initial state to t_end with no output between. Error: the ``accuracy`` measure,
@@ -73,6 +74,8 @@ def _runners(params: PendulumParams, y0: np.ndarray, tol: float) -> dict[str, An
         out["dop853"] = lambda: _ours(system, dop, y0)
     vern = I.Vern9(rtol=tol, atol=tol, max_steps=10**8)
     out["vern9"] = lambda: _ours(system, vern, y0)
+    tay = I.solvers.Taylor(rtol=tol, atol=tol, max_steps=10**8)
+    out["taylor"] = lambda: _ours(system, tay, y0)
     try:
         import heyoka as hy
     except ImportError:
@@ -154,18 +157,25 @@ def report(results: dict[str, Any]) -> str:
     for case, r in results.items():
         lines.append(f"## {case} (T = {r['period_s']:.4g} s, t_end = {T_END:g} s)")
         lines.append(f"{'tol':>7} | {'method':>7} | {'error':>9} | {'time [ms]':>9} | nfev")
+        lines.append("(taylor's nfev: calls of its coefficient function, one per step, and one "
+                     "evaluation of the field at the start)")
         for p in sorted(r["points"], key=lambda p: (-p["tol"], p["method"])):
             lines.append(f"{p['tol']:7.0e} | {p['method']:>7} | {p['error']:9.2e} | "
                          f"{1e3 * p['time_s']:9.3f} | {p['nfev'] if p['nfev'] else '-'}")
         lines.append("")
-        lines.append("time at equal error (log-log interpolation), ratio heyoka / vern9 "
-                     "(> 1: vern9 faster), and dop853 / vern9:")
-        for error in (1e-8, 1e-9, 1e-10, 1e-11, 1e-12, 1e-13, 1e-14):
+        lines.append("time at equal error (log-log interpolation), ratios heyoka / method "
+                     "(> 1: the method faster); ours = the fastest of ours at that error:")
+        for error in (1e-8, 1e-9, 1e-10, 1e-11, 1e-12, 1e-13, 1e-14, 1e-15):
             tv = _time_at(r["points"], "vern9", error)
             th = _time_at(r["points"], "heyoka", error)
             td = _time_at(r["points"], "dop853", error)
+            tt = _time_at(r["points"], "taylor", error)
+            known = [(x, m) for x, m in ((td, "dop853"), (tv, "vern9"), (tt, "taylor"))
+                     if x is not None]
+            tb, mb = min(known) if known else (None, "-")
             lines.append(f"  error {error:7.0e}: heyoka/vern9 {_ratio(th, tv)}   "
-                         f"dop853/vern9 {_ratio(td, tv)}")
+                         f"heyoka/taylor {_ratio(th, tt)}   dop853/vern9 {_ratio(td, tv)}   "
+                         f"heyoka/ours {_ratio(th, tb)} ({mb})")
         lines.append("")
     return "\n".join(lines)
 
