@@ -26,6 +26,11 @@ increments of the previous step (u of degree s, u(0) = x_n), the new step's stag
 increments are predicted as u(1 + c_i) - u(1) = sum_j PREDICT[i, j] Z_j
 ([2]_ Sec. VIII.6.1: an error O(h^{s+1})).
 
+:data:`D` holds d = A^-T b: where the stage equations Z = h (A (x) I) F hold,
+h sum_j b_j F_j = sum_j d_j Z_j, so that the step's end is x_n + sum_j d_j Z_j
+without the field at the stages (the kernel uses it only for the last Newton
+correction, which is of the size of the iteration's tolerance).
+
 References
 ----------
 .. [1] E. Hairer, S. P. Norsett, G. Wanner, "Solving Ordinary Differential
@@ -136,7 +141,24 @@ def _value(coef: list[Decimal], x: Decimal) -> Decimal:
     return sum((a * x**k for k, a in enumerate(coef)), Decimal(0))
 
 
-def _tableau(s: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _solve(M: list[list[Decimal]], rhs: list[Decimal]) -> list[Decimal]:
+    """The solution of M u = rhs by Gaussian elimination with partial pivoting."""
+    n = len(rhs)
+    a = [[*row, v] for row, v in zip(M, rhs, strict=True)]
+    for col in range(n):
+        piv = max(range(col, n), key=lambda r: abs(a[r][col]))
+        a[col], a[piv] = a[piv], a[col]
+        for r in range(col + 1, n):
+            f = a[r][col] / a[col][col]
+            a[r] = [u - f * v for u, v in zip(a[r], a[col], strict=True)]
+    u = [Decimal(0)] * n
+    for r in range(n - 1, -1, -1):
+        acc = a[r][n] - sum((a[r][j] * u[j] for j in range(r + 1, n)), Decimal(0))
+        u[r] = acc / a[r][r]
+    return u
+
+
+def _tableau(s: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     with localcontext() as ctx:
         ctx.prec = _DIGITS
         c = _nodes(s)
@@ -149,10 +171,13 @@ def _tableau(s: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         lag = [_basis(ext, j + 1) for j in range(s)]
         P = [[_value(lag[j], 1 + c[i]) - _value(lag[j], Decimal(1)) for j in range(s)]
              for i in range(s)]
+        # d^T A = b^T: the update x_n + sum_j d_j Z_j of stage increments Z = h A F
+        d = _solve([[A[i][j] for i in range(s)] for j in range(s)], b)
         return (np.array([[float(v) for v in row] for row in A]),
                 np.array([float(v) for v in b]),
                 np.array([float(v) for v in c]),
-                np.array([[float(v) for v in row] for row in P]))
+                np.array([[float(v) for v in row] for row in P]),
+                np.array([float(v) for v in d]))
 
 
 _TABLES = {s: _tableau(s) for s in STAGES}
@@ -162,6 +187,9 @@ B = {s: np.ascontiguousarray(t[1]) for s, t in _TABLES.items()}
 C = {s: np.ascontiguousarray(t[2]) for s, t in _TABLES.items()}
 #: PREDICT[s]: the extrapolation of the previous step's stages (module docstring).
 PREDICT = {s: np.ascontiguousarray(t[3]) for s, t in _TABLES.items()}
-for _tables in (A, B, C, PREDICT):
+#: D[s]: the weights d = A^-T b, with which x_{n+1} = x_n + sum_j d_j Z_j when
+#: Z = h A F holds exactly (module docstring).
+D = {s: np.ascontiguousarray(t[4]) for s, t in _TABLES.items()}
+for _tables in (A, B, C, PREDICT, D):
     for _arr in _tables.values():
         _arr.flags.writeable = False

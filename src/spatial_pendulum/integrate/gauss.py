@@ -92,7 +92,10 @@ NEWTON_ATOL = 1e-14
 MAX_ITER = 50
 #: The Newton matrix is kept while the residual falls by this factor or more per
 #: iteration, and refreshed otherwise (measured in benchmarks/symplectic.py).
-REFRESH_RATIO = 0.01
+REFRESH_RATIO = 1e-3
+#: Contraction ratios are measured while the scaled residual exceeds this (above
+#: the rounding floor).
+_THETA_FLOOR = 1e3
 
 _f8_1d = types.float64[::1]
 _f8_2d = types.float64[:, ::1]
@@ -101,29 +104,57 @@ _i8_2d = types.int64[:, ::1]
 
 
 @nb.njit(cache=True)
-def _newton_matrix(jac, t, x, Z, p, h, A, b, J, Y, W, piv, stats):
-    """W = LU(I - h A (x) J), J = jac at the middle of the step, (t + h/2,
-    x + sum_i b_i Z_i); False if singular or non-finite."""
+def _jacobian(jac, t, x, Z, p, h, b, Jh, gs, Y, stats):
+    """A fresh Jacobian at the predicted middle of the step, (t + h/2, x + sum_i b_i Z_i),
+    into ``Jh[:n]``; the one before moves to ``Jh[n:]`` (``gs`` = (its time, the
+    time of the one before or NaN where the history restarts))."""
     n = x.size
-    s = A.shape[0]
+    s = b.size
     for a in range(n):
         acc = 0.0
         for i in range(s):
             acc += b[i] * Z[i, a]
         Y[a] = x[a] + acc
-    jac(t + 0.5 * h, Y, p, J)
+    if stats[2] == 0:
+        gs[1] = math.nan  # a new history: no slope
+    else:
+        for a in range(n):
+            for q in range(n):
+                Jh[n + a, q] = Jh[a, q]
+        gs[1] = gs[0]
+    jac(t + 0.5 * h, Y, p, Jh[:n])
+    gs[0] = t + 0.5 * h
     stats[0] += 1
+    stats[2] = 1
+
+
+@nb.njit(cache=True)
+def _newton_matrix(t, h, A, c, Jh, gs, Jm, dJ, W, piv):
+    """W = LU(I - h [a_ij J_j]) with stage Jacobians J_j = J(t + h/2) + (c_j - 1/2) h J',
+    both extrapolated linearly in time from the last two Jacobians (``Jh``, at the
+    times ``gs[0]``, ``gs[1]``; J' = 0 with one). False if singular or non-finite."""
+    n = Jm.shape[0]
+    s = A.shape[0]
+    tm = t + 0.5 * h
+    have_slope = not math.isnan(gs[1]) and gs[0] != gs[1]
+    for a in range(n):
+        for q in range(n):
+            if have_slope:
+                slope = (Jh[a, q] - Jh[n + a, q]) / (gs[0] - gs[1])
+            else:
+                slope = 0.0
+            Jm[a, q] = Jh[a, q] + (tm - gs[0]) * slope
+            dJ[a, q] = h * slope
     for i in range(s):
         for j in range(s):
             f = -h * A[i, j]
+            w = c[j] - 0.5
             for a in range(n):
-                for b in range(n):
-                    W[i * n + a, j * n + b] = f * J[a, b]
+                for q in range(n):
+                    W[i * n + a, j * n + q] = f * (Jm[a, q] + w * dJ[a, q])
     for r in range(s * n):
         W[r, r] += 1.0
-    ok = _lu_factor(W, piv)
-    stats[2] = 1 if ok else 0
-    return ok
+    return _lu_factor(W, piv)
 
 
 @nb.njit(cache=True)
@@ -136,15 +167,15 @@ def start_stages(h, c, f0, Z):
 
 @nb.njit(
     types.int64(RHS_TYPE, JAC_TYPE, RHS_TYPE, RHS_TYPE, _f8_1d, _f8_2d, _f8_1d, _f8_2d, _i8_1d,
-                _f8_1d, _f8_2d, _f8_1d, _f8_1d, _f8_2d, types.float64, types.float64,
-                types.int64, types.int64, _f8_1d, _f8_2d, types.int64, types.float64,
-                types.float64, types.int64, _i8_1d, _i8_1d, _f8_1d, _i8_2d, _f8_1d, _f8_2d,
-                _i8_1d, _f8_1d, _f8_2d, _f8_1d),
+                _f8_2d, _f8_1d, _f8_1d, _f8_2d, _f8_1d, _f8_1d, _f8_2d, _f8_1d,
+                types.float64, types.float64, types.int64, types.int64, _f8_1d, _f8_2d,
+                types.int64, types.float64, types.float64, types.int64, _i8_1d, _i8_1d,
+                _f8_1d, _i8_2d, _f8_1d, _f8_2d, _i8_1d, _f8_1d, _f8_2d, _f8_1d),
     cache=True,
 )
-def gauss_chunk(rhs, jac, out_map, evfn, x, Z, comp, W, piv, p, A, b, c, P, t0, h, i_start,
-                i_stop, t_out, y_out, k, rtol, atol, max_iter, info, stats, g_prev, flags, ev_t,
-                ev_y, ev_i, tstate, C, dstate):
+def gauss_chunk(rhs, jac, out_map, evfn, x, Z, comp, W, piv, Jh, gs, p, A, b, c, P, d, t0, h,
+                i_start, i_stop, t_out, y_out, k, rtol, atol, max_iter, info, stats, g_prev,
+                flags, ev_t, ev_y, ev_i, tstate, C, dstate):
     """Gauss-Legendre steps ``i_start .. i_stop-1`` of size ``h`` from ``t0``.
 
     Parameters
@@ -158,11 +189,14 @@ def gauss_chunk(rhs, jac, out_map, evfn, x, Z, comp, W, piv, p, A, b, c, P, t0, 
         Kahan compensation (initially zeros); updated in place, so that chunked
         calls give bit-identical results.
     W, piv : ndarray, shapes (s n, s n) and (s n,)
-        The factorised Newton matrix, kept between steps and calls (valid once
-        ``stats[2]`` = 1; pass ``stats[2]`` = 0 initially).
-    A, b, c, P : ndarray
-        The tableau and the predictor (:mod:`~spatial_pendulum.integrate.
-        _gauss_tableau`), shapes (s, s), (s,), (s,), (s, s).
+        Room for the factorised Newton matrix (built at every step).
+    Jh, gs : ndarray, shapes (2 n, n) and (3,)
+        The last two Jacobians and (their times, the contraction of the last step),
+        kept between steps and calls (valid once ``stats[2]`` = 1; pass ``stats[2]``
+        = 0 initially, and after a restart).
+    A, b, c, P, d : ndarray
+        The tableau, the predictor and the weights A^-T b (:mod:`~spatial_pendulum.
+        integrate._gauss_tableau`), shapes (s, s), (s,), (s,), (s, s), (s,).
     t_out, y_out, k, rtol, atol, max_iter, info, stats, g_prev, flags, ev_t, ev_y, ev_i,
     tstate, C, dstate
         As for the midpoint kernel.
@@ -178,7 +212,8 @@ def gauss_chunk(rhs, jac, out_map, evfn, x, Z, comp, W, piv, p, A, b, c, P, t0, 
     n_map = y_out.shape[1]
     if (Z.shape[0] != s or Z.shape[1] != n or comp.size != n or W.shape[0] != sn
             or W.shape[1] != sn or piv.size != sn or A.shape[1] != s or b.size != s
-            or c.size != s or P.shape[0] != s or P.shape[1] != s
+            or c.size != s or P.shape[0] != s or P.shape[1] != s or d.size != s
+            or Jh.shape[0] != 2 * n or Jh.shape[1] != n or gs.size < 3
             or n_map != n or tstate.size < 2 or ev_y.shape[1] != n_map
             or C.shape[0] < 4 or C.shape[1] != n or dstate.size < 5
             or flags.shape[0] != g_prev.size
@@ -193,8 +228,13 @@ def gauss_chunk(rhs, jac, out_map, evfn, x, Z, comp, W, piv, p, A, b, c, P, t0, 
     Y = np.empty(n)
     F = np.empty((s, n))
     r = np.empty(sn)
+    dz = np.empty(sn)
     Zn = np.empty((s, n))
-    J = np.empty((n, n))
+    Jm = np.empty((n, n))
+    dJ = np.empty((n, n))
+    dsum = 0.0
+    for q in range(s):
+        dsum += abs(d[q])
     x1 = np.empty(n)
     fa = np.empty(n)
     fb = np.empty(n)
@@ -216,15 +256,25 @@ def gauss_chunk(rhs, jac, out_map, evfn, x, Z, comp, W, piv, p, A, b, c, P, t0, 
         if k >= room and k < n_out:  # the output window is full: the driver takes it
             tstate[0] = t
             return k
-        fresh = False
-        if stats[2] == 0:
-            if not _newton_matrix(jac, t, x, Z, p, h, A, b, J, Y, W, piv, stats):
-                info[0] = SINGULAR if all_finite(W.ravel()) else NONFINITE
-                tstate[0] = t
-                return k
-            fresh = True
+        if stats[2] == 0 or not gs[2] <= REFRESH_RATIO:
+            _jacobian(jac, t, x, Z, p, h, b, Jh, gs, Y, stats)
+        if not _newton_matrix(t, h, A, c, Jh, gs, Jm, dJ, W, piv):
+            info[0] = SINGULAR if all_finite(W.ravel()) else NONFINITE
+            tstate[0] = t
+            return k
+        # what the test on the residual leaves in x_{n+1}, h |b^T (J r)| <= h |J| tol:
+        # the bound of the last correction's error when it is taken unevaluated
+        bound = 0.0
+        for a in range(n):
+            row_sum = 0.0
+            for q in range(n):
+                row_sum += abs(Jm[a, q])
+            bound = max(bound, row_sum)
+        bound = min(1.0, h * bound)
         converged = False
+        corrected = False  # the last correction taken without the field at its stages
         last = math.inf
+        theta_max = 0.0
         it = 0
         while it < max_iter:
             finite = True
@@ -261,26 +311,40 @@ def gauss_chunk(rhs, jac, out_map, evfn, x, Z, comp, W, piv, p, A, b, c, P, t0, 
                     else:
                         ratio = 0.0
                     worst = max(worst, ratio)
+            if worst > _THETA_FLOOR and last < math.inf:
+                theta_max = max(theta_max, worst / last)
             if worst <= 1.0:
                 converged = True
                 break
-            if worst > REFRESH_RATIO * last and not fresh:
-                # slow contraction with a kept matrix: refresh it
-                if not _newton_matrix(jac, t, x, Z, p, h, A, b, J, Y, W, piv, stats):
-                    info[0] = SINGULAR if all_finite(W.ravel()) else NONFINITE
-                    stats[1] += it
-                    tstate[0] = t
-                    return k
-                fresh = True
-            elif worst <= STALL_FACTOR and worst > _STALL_RATIO * last:
+            if worst <= STALL_FACTOR and worst > _STALL_RATIO * last:
                 converged = True  # the rounding floor
                 break
+            for q in range(sn):
+                dz[q] = r[q]
+            _lu_solve(W, piv, dz)
+            if last < math.inf and worst < last:
+                # the error left after this correction, ~ theta / (1 - theta) |dz|, and
+                # that of the step's end, at most sum |d_j| times it (Hairer & Wanner)
+                theta = worst / last
+                est = 0.0
+                for q in range(s):
+                    for j in range(n):
+                        sc = atol + rtol * (abs(x[j]) + abs(Z[q, j]))
+                        if sc > 0.0:
+                            est = max(est, abs(dz[q * n + j]) / sc)
+                        elif dz[q * n + j] != 0.0:
+                            est = math.inf
+                if theta / (1.0 - theta) * est * dsum <= bound:
+                    corrected = True
+                    converged = True
             last = worst
-            _lu_solve(W, piv, r)
             for q in range(s):
                 for j in range(n):
-                    Z[q, j] -= r[q * n + j]
+                    Z[q, j] -= dz[q * n + j]
+            if corrected:
+                break
         stats[1] += it
+        gs[2] = theta_max
         if not converged:
             info[0] = NOT_CONVERGED
             tstate[0] = t
@@ -291,6 +355,11 @@ def gauss_chunk(rhs, jac, out_map, evfn, x, Z, comp, W, piv, p, A, b, c, P, t0, 
             for q in range(s):
                 acc += b[q] * F[q, j]
             inc = h * acc - comp[j]
+            if corrected:  # + sum_q d_q (r_q - dz_q): the last correction, linearised
+                cor = 0.0
+                for q in range(s):
+                    cor += d[q] * (r[q * n + j] - dz[q * n + j])
+                inc += cor
             tj = x[j] + inc
             comp[j] = (tj - x[j]) - inc
             x1[j] = tj
