@@ -75,7 +75,7 @@ def equations_for(p: Any) -> str:
 #: ``taylor``), one per name of :func:`equations_for`. Compiled on first use (a run
 #: of method taylor), cached on disk like the right-hand sides.
 TAYLOR: dict[str, TaylorCoefficients] = {
-    name: TaylorCoefficients(nb.njit(cache=True, error_model="numpy", fastmath=FASTMATH)(
+    name: TaylorCoefficients(nb.njit(cache=True, error_model="numpy", fastmath=set(FASTMATH))(
         getattr(_tay, f"taylor_{name}")), _tay.ROWS[name])
     for name in _tay.ROWS
 }
