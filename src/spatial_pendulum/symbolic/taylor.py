@@ -594,7 +594,7 @@ def compile_taylor(rhs: list[Any], state: list[sp.Symbol], params: list[sp.Symbo
         linecache.cache[filename] = (len(source), None, source.splitlines(True), filename)
         glb: dict[str, Any] = {}
         exec(compile(source, filename, "exec"), glb)  # generated from the expressions
-        fn = nb.njit(TAYLOR_SIGNATURE, error_model="numpy", fastmath=FASTMATH)(glb[name])
+        fn = nb.njit(TAYLOR_SIGNATURE, error_model="numpy", fastmath=set(FASTMATH))(glb[name])
         _COMPILED[source] = fn
     return TaylorCoefficients(fn, prog.rows)
 
