@@ -16,24 +16,42 @@ by ``spatial_pendulum.model.kernels``.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 
 @dataclass(frozen=True)
 class Inlined:
-    """The entry points compiled for one right-hand side.
+    """The entry points compiled for one right-hand side, each made on first use.
 
-    Each takes the arguments of the general kernel without its first (``rhs``):
-    ``rk4(evfn, y, f, p, t0, h, ...)`` as ``rk4_chunk(rhs, evfn, y, f, p, t0, h,
-    ...)``, ``dop853`` as ``dop853_chunk``, ``vern9`` (optional) as
+    ``make(kind)`` returns the entry point of ``kind`` ("rk4", "dop853" or "vern9";
+    None for one it does not provide), called at most once per kind: making one
+    imports the kernel it inlines, and a run needs only its own solver's. Each entry
+    point takes the arguments of the general kernel without its first
+    (``rhs``): ``rk4(evfn, y, f, p, t0, h, ...)`` as ``rk4_chunk(rhs, evfn, y, f, p,
+    t0, h, ...)``, ``dop853`` as ``dop853_chunk``, ``vern9`` (optional) as
     ``verner.vern9_chunk``.
     """
 
-    rk4: Any
-    dop853: Any
+    make: Callable[[str], Any]
     name: str = ""
-    vern9: Any = None
+
+    @cached_property
+    def rk4(self) -> Any:
+        """The RK4 entry point."""
+        return self.make("rk4")
+
+    @cached_property
+    def dop853(self) -> Any:
+        """The DOP853 entry point."""
+        return self.make("dop853")
+
+    @cached_property
+    def vern9(self) -> Any:
+        """The Vern9 entry point, or None."""
+        return self.make("vern9")
 
 
 _REGISTRY: dict[int, tuple[Any, Inlined]] = {}

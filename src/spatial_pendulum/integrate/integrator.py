@@ -254,7 +254,9 @@ class Integrator:
         # them (integrate.inlined: the same arguments less the field, the same bits)
         # (only the solver's own: a kernel is loaded on its first use)
         inlined = inlined_for(system.field)
-        self._rk4_kernel = self._dop853_kernel = self._vern9_kernel = None
+        self._rk4_kernel: Any = None
+        self._dop853_kernel: Any = None
+        self._vern9_kernel: Any = None
         if isinstance(solver, RK4):
             self._rk4_kernel = (_rk4.rk4_chunk if inlined is None
                                 else _without_field(inlined.rk4))
@@ -264,7 +266,7 @@ class Integrator:
         elif isinstance(solver, Vern9):
             self._vern9_kernel = (_vern.vern9_chunk if inlined is None or inlined.vern9 is None
                                   else _without_field(inlined.vern9))
-        self._map = (addressed(output_map, RHS_SIGNATURE) if output_map is not None
+        self._map: Any = (addressed(output_map, RHS_SIGNATURE) if output_map is not None
                      else addressed(_mp.identity_map, RHS_SIGNATURE)
                      if isinstance(solver, ImplicitMidpoint | GaussLegendre) else None)
         self._mapped = output_map is not None

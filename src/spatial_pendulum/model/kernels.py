@@ -9,33 +9,45 @@ numba dispatchers, so that numba inlines them: no call through an address, and L
 optimises the stages and the equations together. The operations are the same, in
 the same order: the bits are those of the address path (tests/test_inlined.py).
 
-Each entry point is a module-level ``njit(cache=True)`` function, compiled on its
-first call (only the equations a run uses) and cached on disk. numba checks only the
-source file of a cached function, not the modules it calls: an entry point stays
-cached when ``_equations.py`` is regenerated or a kernel changes. Each therefore
-closes over :data:`STAMP`, the SHA-256 of those sources, which numba hashes into the
-key of its cache index (the contents of a closure's cells): a change in any of them
-compiles the entry points afresh, and the stale entries are never loaded.
-:func:`register` hands them to ``integrate.inlined`` for the compiled ``rhs`` that
-``Model.system()`` carries.
+Each entry point is a ``njit(cache=True)`` function, compiled on its first call (only
+the equations a run uses) and cached on disk; those of one kernel are made together
+on the first use of that kernel (:class:`~spatial_pendulum.integrate.inlined.Inlined`),
+which imports its module then: a run loads the cached kernels of its own solver only,
+not every solver's (the start-up of a command). numba checks only the source file of
+a cached function, not the modules it calls: an entry point stays cached when
+``_equations.py`` is regenerated or a kernel changes. Each therefore closes over
+:data:`STAMP`, the SHA-256 of those sources, which numba hashes into the key of its
+cache index (the contents of a closure's cells): a change in any of them compiles
+the entry points afresh, and the stale entries are never loaded. :func:`register`
+hands them to ``integrate.inlined`` for the compiled ``rhs`` that ``Model.system()``
+carries.
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
+import importlib.util
 from pathlib import Path
 from typing import Any
 
 import numba as nb
 
-from spatial_pendulum.integrate import _common, dop853, rk4, signatures, verner
 from spatial_pendulum.integrate.inlined import Inlined
 from spatial_pendulum.integrate.inlined import register as _register
 from spatial_pendulum.model import _equations as _eq
 
+
+def _source(module: str) -> Path:
+    spec = importlib.util.find_spec(f"spatial_pendulum.{module}")  # found, not imported
+    assert spec is not None and spec.origin is not None
+    return Path(spec.origin).resolve()
+
+
 #: The sources that the entry points compile in, besides this file.
-SOURCES = tuple(Path(m.__file__).resolve()  # type: ignore[arg-type]
-                for m in (_eq, rk4, dop853, verner, _common, signatures))
+SOURCES = (Path(_eq.__file__).resolve(),
+           *(_source(f"integrate.{m}") for m in ("rk4", "dop853", "verner", "_common",
+                                                  "signatures")))
 
 
 def _stamp() -> str:
@@ -53,17 +65,21 @@ STAMP = _stamp()
 _rhs_general = nb.njit(inline="always")(_eq.rhs)
 _rhs_vertical = nb.njit(inline="always")(_eq.rhs_vertical)
 _rhs_planar = nb.njit(inline="always")(_eq.rhs_planar)
+_OPTIONS: dict[str, Any] = {"cache": True, "error_model": "numpy"}
+
+# Each factory below makes the entry points of one kernel, closing over ``stamp``
+# (numba's cache key; unused otherwise). Each names its rhs and its kernel's module
+# as globals: a dispatcher or a module in a closure cell would put numba's
+# per-process id of it into the key. The module is imported by its factory (the
+# ``global`` binds it here, as an import at the top would).
 
 
-def _entry_points(stamp: str) -> dict[str, Inlined]:
-    """The entry points, closing over ``stamp`` (numba's cache key; unused otherwise).
+def _rk4_entry_points(stamp: str) -> dict[str, Any]:
+    """The rk4 entry points of each equations, closing over ``stamp``."""
+    global rk4
+    from spatial_pendulum.integrate import rk4
 
-    One per equations and kernel, each naming its rhs as a global: a dispatcher in a
-    closure cell would put numba's per-process id of it into the key.
-    """
-    options: dict[str, Any] = {"cache": True, "error_model": "numpy"}
-
-    @nb.njit(**options)
+    @nb.njit(**_OPTIONS)
     def rk4_general(evfn, y, f, p, t0, h, i_start, i_stop, t_out, y_out, k, info, g_prev,
                     flags, ev_t, ev_y, ev_i, tstate, dense, dstate):  # pragma: no cover
         stamp  # noqa: B018 - in the cache key
@@ -71,7 +87,7 @@ def _entry_points(stamp: str) -> dict[str, Inlined]:
                                     t_out, y_out, k, info, g_prev, flags, ev_t, ev_y, ev_i,
                                     tstate, dense, dstate)
 
-    @nb.njit(**options)
+    @nb.njit(**_OPTIONS)
     def rk4_vertical(evfn, y, f, p, t0, h, i_start, i_stop, t_out, y_out, k, info, g_prev,
                      flags, ev_t, ev_y, ev_i, tstate, dense, dstate):  # pragma: no cover
         stamp  # noqa: B018 - in the cache key
@@ -79,7 +95,7 @@ def _entry_points(stamp: str) -> dict[str, Inlined]:
                                     t_out, y_out, k, info, g_prev, flags, ev_t, ev_y, ev_i,
                                     tstate, dense, dstate)
 
-    @nb.njit(**options)
+    @nb.njit(**_OPTIONS)
     def rk4_planar(evfn, y, f, p, t0, h, i_start, i_stop, t_out, y_out, k, info, g_prev,
                    flags, ev_t, ev_y, ev_i, tstate, dense, dstate):  # pragma: no cover
         stamp  # noqa: B018 - in the cache key
@@ -87,7 +103,15 @@ def _entry_points(stamp: str) -> dict[str, Inlined]:
                                     t_out, y_out, k, info, g_prev, flags, ev_t, ev_y, ev_i,
                                     tstate, dense, dstate)
 
-    @nb.njit(**options)
+    return {"general": rk4_general, "vertical": rk4_vertical, "planar": rk4_planar}
+
+
+def _dop853_entry_points(stamp: str) -> dict[str, Any]:
+    """The dop853 entry points of each equations, closing over ``stamp``."""
+    global dop853
+    from spatial_pendulum.integrate import dop853
+
+    @nb.njit(**_OPTIONS)
     def dop853_general(evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_out, y_out, k,
                        info, tstate, g_prev, flags, ev_t, ev_y, ev_i, dense,
                        dstate):  # pragma: no cover
@@ -96,7 +120,7 @@ def _entry_points(stamp: str) -> dict[str, Inlined]:
                                           atol, max_steps, t_out, y_out, k, info, tstate,
                                           g_prev, flags, ev_t, ev_y, ev_i, dense, dstate)
 
-    @nb.njit(**options)
+    @nb.njit(**_OPTIONS)
     def dop853_vertical(evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_out, y_out, k,
                         info, tstate, g_prev, flags, ev_t, ev_y, ev_i, dense,
                         dstate):  # pragma: no cover
@@ -105,7 +129,7 @@ def _entry_points(stamp: str) -> dict[str, Inlined]:
                                           atol, max_steps, t_out, y_out, k, info, tstate,
                                           g_prev, flags, ev_t, ev_y, ev_i, dense, dstate)
 
-    @nb.njit(**options)
+    @nb.njit(**_OPTIONS)
     def dop853_planar(evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_out, y_out, k,
                       info, tstate, g_prev, flags, ev_t, ev_y, ev_i, dense,
                       dstate):  # pragma: no cover
@@ -114,7 +138,15 @@ def _entry_points(stamp: str) -> dict[str, Inlined]:
                                           atol, max_steps, t_out, y_out, k, info, tstate,
                                           g_prev, flags, ev_t, ev_y, ev_i, dense, dstate)
 
-    @nb.njit(**options)
+    return {"general": dop853_general, "vertical": dop853_vertical, "planar": dop853_planar}
+
+
+def _vern9_entry_points(stamp: str) -> dict[str, Any]:
+    """The vern9 entry points of each equations, closing over ``stamp``."""
+    global verner
+    from spatial_pendulum.integrate import verner
+
+    @nb.njit(**_OPTIONS)
     def vern9_general(evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_out, y_out, k,
                       info, tstate, g_prev, flags, ev_t, ev_y, ev_i, dense,
                       dstate):  # pragma: no cover
@@ -123,7 +155,7 @@ def _entry_points(stamp: str) -> dict[str, Inlined]:
                                          atol, max_steps, t_out, y_out, k, info, tstate,
                                          g_prev, flags, ev_t, ev_y, ev_i, dense, dstate)
 
-    @nb.njit(**options)
+    @nb.njit(**_OPTIONS)
     def vern9_vertical(evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_out, y_out, k,
                        info, tstate, g_prev, flags, ev_t, ev_y, ev_i, dense,
                        dstate):  # pragma: no cover
@@ -132,7 +164,7 @@ def _entry_points(stamp: str) -> dict[str, Inlined]:
                                          atol, max_steps, t_out, y_out, k, info, tstate,
                                          g_prev, flags, ev_t, ev_y, ev_i, dense, dstate)
 
-    @nb.njit(**options)
+    @nb.njit(**_OPTIONS)
     def vern9_planar(evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_out, y_out, k,
                      info, tstate, g_prev, flags, ev_t, ev_y, ev_i, dense,
                      dstate):  # pragma: no cover
@@ -141,15 +173,27 @@ def _entry_points(stamp: str) -> dict[str, Inlined]:
                                          atol, max_steps, t_out, y_out, k, info, tstate,
                                          g_prev, flags, ev_t, ev_y, ev_i, dense, dstate)
 
-    return {
-        "general": Inlined(rk4_general, dop853_general, "general", vern9_general),
-        "vertical": Inlined(rk4_vertical, dop853_vertical, "vertical", vern9_vertical),
-        "planar": Inlined(rk4_planar, dop853_planar, "planar", vern9_planar),
-    }
+    return {"general": vern9_general, "vertical": vern9_vertical, "planar": vern9_planar}
 
 
-#: The entry points of each equations (keys of compiled.GENERAL and SPECIALISED).
-KERNELS = _entry_points(STAMP)
+_FACTORIES = {"rk4": _rk4_entry_points, "dop853": _dop853_entry_points,
+              "vern9": _vern9_entry_points}
+
+
+@functools.cache
+def _entry_points(kind: str) -> dict[str, Any]:
+    """The entry points of the kernel ``kind``, made once (immutable: a cache only)."""
+    return _FACTORIES[kind](STAMP)
+
+
+def _entry_point(name: str, kind: str) -> Any:
+    return _entry_points(kind)[name]
+
+
+#: The entry points of each equations (keys of compiled.GENERAL and SPECIALISED),
+#: each kernel's made on its first use.
+KERNELS = {name: Inlined(functools.partial(_entry_point, name), name)
+           for name in ("general", "vertical", "planar")}
 
 
 def register(rhs_by_name: dict[str, Any]) -> None:
