@@ -109,6 +109,25 @@ def test_predictor_extrapolates_polynomials_of_degree_s_exactly(s):
         assert_allclose(T.PREDICT[s] @ c**k, (1 + c) ** k - 1, rtol=0, atol=1e-11)
 
 
+@pytest.mark.parametrize("s", T.STAGES)
+def test_update_weights_end_the_collocation_polynomial(s):
+    """D = A^-T b: sum_j d_j Z_j = u(1) - u(0) for the polynomial u of degree s with
+    u(0) = 0 and u(c_j) = Z_j, so d_j = L_j(1), the Lagrange basis of the nodes
+    {0, c_1 .. c_s} at 1 (nodes here from numpy's Gauss-Legendre rule, not the
+    tableau's: products of s <= 4 ratios of float nodes, ~10 eps: bound 1e-14);
+    the closed forms for s = 1, 2, 3; d^T A = b^T to the tableau's rounding."""
+    x, _ = np.polynomial.legendre.leggauss(s)
+    c = (x + 1) / 2
+    nodes = np.concatenate(([0.0], c))
+    want = [np.prod([(1 - nodes[m]) / (c[j] - nodes[m]) for m in range(s + 1) if m != j + 1])
+            for j in range(s)]
+    assert_allclose(T.D[s], want, rtol=0, atol=1e-14)
+    closed = {1: [2.0], 2: [-math.sqrt(3.0), math.sqrt(3.0)], 3: [5 / 3, -4 / 3, 5 / 3]}
+    if s in closed:
+        assert_allclose(T.D[s], closed[s], rtol=0, atol=TAB_TOL * 4)
+    assert_allclose(T.D[s] @ T.A[s], T.B[s], rtol=0, atol=1e-15)
+
+
 # ------------------------------------------------------------------ test systems
 
 @nb.njit(RHS_SIGNATURE)
@@ -420,3 +439,83 @@ def test_cli_simulate_with_gauss(tmp_path):
     # gauss6 at dt = 0.025 over 3 s: error 1.7e-9 (the order test's run); the CSV
     # keeps 17 significant digits
     assert_allclose(data[-1, 1:5], ref, rtol=0, atol=1e-8)
+
+
+# ------------------------------------------------------------------ the iteration
+
+def _collocation_step(f, x0, h, s, dps=40):
+    """One step of the s-stage Gauss method with the float64 tableau in the package
+    (taken as exact binary numbers) solved in ``dps`` digits by mpmath's Newton
+    iteration: the step the kernel's iteration approximates, without its error."""
+    import mpmath
+
+    A = [[mpmath.mpf(float(v)) for v in row] for row in T.A[s]]
+    b = [mpmath.mpf(float(v)) for v in T.B[s]]
+    n = len(x0)
+    with mpmath.workdps(dps):
+        x = [mpmath.mpf(float(v)) for v in x0]
+        hh = mpmath.mpf(h)
+
+        def residual(*z):
+            Z = [z[i * n:(i + 1) * n] for i in range(s)]
+            F = [f([x[j] + Z[i][j] for j in range(n)]) for i in range(s)]
+            return [Z[i][j] - hh * mpmath.fsum(A[i][m] * F[m][j] for m in range(s))
+                    for i in range(s) for j in range(n)]
+
+        guess = [mpmath.mpf(0)] * (s * n)
+        z = mpmath.findroot(residual, guess, tol=mpmath.mpf(10) ** (-dps + 5))
+        Z = [[z[i * n + j] for j in range(n)] for i in range(s)]
+        F = [f([x[j] + Z[i][j] for j in range(n)]) for i in range(s)]
+        return np.array([float(x[j] + hh * mpmath.fsum(b[i] * F[i][j] for i in range(s)))
+                         for j in range(n)])
+
+
+@pytest.mark.parametrize("s", (2, 3, 4))
+def test_every_step_is_the_collocation_solution(s):
+    """40 steps of the plane pendulum at h = 0.3 (about 21 a period: large steps, where
+    the extrapolated guess is far off and many steps end on the unevaluated last
+    correction): each step, from the state the kernel reached, equals the collocation
+    step solved in 40 digits to the Newton tolerance, 1e-14 (1 + |x| + |Z|) <= 3e-14
+    here (|x| <= 1.5, |Z| <= 0.45). Measured: max 7.8e-15, 1.8e-14, 1.2e-15 and median
+    7e-16, 1e-15, 2e-16 (s = 2, 3, 4); with every step ending on an evaluated
+    residual (the former kernel) max 3.6e-15, median 2e-16. Bounds: max 3e-14 and
+    median 3e-15."""
+    import mpmath
+
+    def f(y):
+        return [y[1], -mpmath.sin(y[0])]
+
+    h, n = 0.3, 40
+    grid = h * np.arange(n + 1)  # step ends: the samples are the steps' own values
+    sol = I.solve(I.System(pendulum, 2, jac=pendulum_jac), GAUSS[s](dt=h), [1.5, 0.0],
+                  h * n, saveat=grid)
+    assert sol.success and sol.stats["nsteps"] == n
+    errs = [float(np.abs(sol.y[k + 1] - _collocation_step(f, sol.y[k], h, s)).max())
+            for k in range(n)]
+    assert max(errs) <= 3e-14
+    assert float(np.median(errs)) <= 3e-15
+
+
+#: Evaluations per step (nfev / nsteps, the 5 of each finite-difference Jacobian
+#: included) on the paper's case at large steps, 20 s: measured 18.6 (gauss6,
+#: dt = 1/20) and 30.6 (gauss8, dt = 1/10); the kernel before the Jacobian history
+#: and the unevaluated last correction took 22.4 and 35.4.
+EVALS_PER_STEP = {("gauss6", 20): 19.5, ("gauss8", 10): 32.0}
+
+
+@pytest.mark.parametrize(("method", "n"), sorted(EVALS_PER_STEP))
+def test_evaluations_per_step_at_large_steps(method, n):
+    """The iteration's cost where it matters most, the large steps of an energy error
+    near 1e-5 J (benchmarks/symplectic.py): bounds 5 % above the measured counts and
+    below the former kernel's (which fail them); the energy error is the same to 1e-9
+    relative (the same collocation steps: measured 6.415438e-6 and 8.697431e-5 J
+    before and after)."""
+    from spatial_pendulum.io.cases import paper_config
+
+    cfg = paper_config("full")
+    run = simulate(cfg.params, cfg.y0, 20.0, method=method, dt=1.0 / n, output_dt=1.0)
+    assert run.success
+    assert run.nfev / run.nsteps <= EVALS_PER_STEP[(method, n)]
+    err = float(np.abs(run.energy - run.energy[0]).max())
+    want = {"gauss6": 6.415438e-6, "gauss8": 8.697431e-5}[method]
+    assert_allclose(err, want, rtol=1e-6, atol=0)

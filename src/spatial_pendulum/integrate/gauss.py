@@ -16,11 +16,18 @@ midpoint`), whose structure this kernel follows: for the pendulum, ``F`` must be
 the field in canonical coordinates, :func:`spatial_pendulum.model.canonical.rhs`.
 
 Iteration. The s n equations are solved by a simplified Newton iteration with the
-matrix W = I - h A (x) J (the Kronecker product; J = ``jac`` at the middle of the
-step, x_n + sum_i b_i Z_i, which halves the variation of the Jacobian across the
-stages that limits the contraction to O(h^2)), factorised once and kept from step
-to step while the iteration contracts by :data:`REFRESH_RATIO` or better per iteration
-(otherwise refreshed, at most once per step), as in the midpoint kernel. The
+matrix W = I - h [a_ij J_j] (block (i, j) of size n), the stage Jacobians J_j =
+J(t_n + h/2) + (c_j - 1/2) h J' extrapolated linearly in time from the last two
+Jacobians ``jac`` took, each at the predicted middle of its step, x_n + sum_i b_i Z_i
+(one Jacobian alone: J' = 0). The variation of the Jacobian across the stages limits
+the contraction to O(h^2) with one Jacobian for all stages, and to O(h^3) with the
+slope. W is built and factorised at every step; a fresh Jacobian is taken at the
+start of a step when the last step's iteration contracted by less than
+:data:`REFRESH_RATIO` per iteration (otherwise the two are extrapolated on), and
+within a step, once, at the current iterate and without the slope, when the
+iteration contracts by less than :data:`SLOW_RATIO` (steps too large for the
+slope). A step whose iteration fails (non-finite, or ``max_iter`` iterations) is
+tried once more from the guess Z_i = c_i h F(x_n) with a fresh Jacobian. The
 starting guess extrapolates the previous step's collocation polynomial,
 Z_i = sum_j PREDICT[i, j] Z_j^prev ([1]_ Sec. VIII.6.1; error O(h^{s+1})). The
 iteration stops when the residual r_i = Z_i - h sum_j a_ij F_j satisfies
@@ -28,12 +35,19 @@ iteration stops when the residual r_i = Z_i - h sum_j a_ij F_j satisfies
     |r_ij| <= atol + rtol * (|x_{n,j}| + |Z_ij|)    for every stage i and component j,
 
 ``rtol`` = ``atol`` = 1e-14 by default (the midpoint rule's bounds, about 45
-machine epsilons: the iteration error left in x_{n+1} is then below its rounding,
-so the step is symplectic to rounding and the energy shows no drift); a residual
-that stalls within 100 times that bound with a fresh W is the rounding floor and
-is accepted. A step that has not converged after ``max_iter`` iterations stops the
-run with status NOT_CONVERGED. The update x_{n+1} uses the F_j of the accepted
-iterate and compensated (Kahan) summation.
+machine epsilons; the error left in x_{n+1} = x_n + h sum_j b_j F_j is then about
+h |J| times that), or, without evaluating the field at the corrected stages, when the
+last correction dZ is so small that the error it leaves, estimated from the
+contraction theta = |r^(k)| / |r^(k-1)| as theta / (1 - theta) |dZ| ([2]_ Sec.
+IV.8), carried to the step's end by at most sum_j |d_j| (d = A^-T b), is below that
+same h |J| times the bound (``|J|`` the row-sum norm of the middle Jacobian, h |J|
+capped at 1). The step's end is then x_n + sum_j d_j (Z_j - dZ_j), computed as
+x_n + h sum_j b_j F_j + sum_j d_j (r_j - dZ_j) (the F_j of the last evaluated
+iterate: the same value, with the rounding of the quadrature sum). A residual that
+stalls within 100 times the bound is the rounding floor and is accepted. A step that
+has not converged in either try stops the run with status NOT_CONVERGED (NONFINITE
+where the field became non-finite). The update of x uses
+compensated (Kahan) summation.
 
 Output. Samples inside a step are filled by the cubic Hermite interpolant of
 x_n, x_{n+1} and the slopes F(x_n), F(x_{n+1}) (error O(h^4): below the order of
@@ -41,12 +55,14 @@ the step ends for s >= 3; two extra evaluations, only in steps holding a sample 
 an event), passed through ``out_map``; a sample on a step end is the step's value.
 
 ``info`` follows :mod:`spatial_pendulum.integrate.signatures`; ``stats`` = (jac
-evaluations, Newton iterations, 1 once ``W`` holds factors).
+evaluations, Newton iterations, 1 once the Jacobian history holds one).
 
 References
 ----------
 .. [1] E. Hairer, C. Lubich, G. Wanner, "Geometric Numerical Integration", 2nd ed.,
        Springer 2006.
+.. [2] E. Hairer, G. Wanner, "Solving Ordinary Differential Equations II", 2nd ed.,
+       Springer 1996.
 """
 
 from __future__ import annotations
@@ -90,11 +106,16 @@ from spatial_pendulum.integrate.signatures import (
 NEWTON_RTOL = 1e-14
 NEWTON_ATOL = 1e-14
 MAX_ITER = 50
-#: The Newton matrix is kept while the residual falls by this factor or more per
-#: iteration, and refreshed otherwise (measured in benchmarks/symplectic.py).
+#: A step whose iteration contracted by less than this factor per iteration (its
+#: worst ratio of successive residuals) makes the next step take a fresh Jacobian;
+#: otherwise the last two are extrapolated (measured in benchmarks/symplectic.py:
+#: 1e-2 takes fewer Jacobians and more iterations, 0 one Jacobian a step).
 REFRESH_RATIO = 1e-3
-#: Contraction ratios are measured while the scaled residual exceeds this (above
-#: the rounding floor).
+#: A step whose iteration contracts by less than this takes a fresh Jacobian at its
+#: current iterate, the same for all stages (at most once a step).
+SLOW_RATIO = 0.1
+#: Contraction ratios count while the scaled residual exceeds this (far above the
+#: rounding floor, where the ratio is noise).
 _THETA_FLOOR = 1e3
 
 _f8_1d = types.float64[::1]
@@ -129,14 +150,15 @@ def _jacobian(jac, t, x, Z, p, h, b, Jh, gs, Y, stats):
 
 
 @nb.njit(cache=True)
-def _newton_matrix(t, h, A, c, Jh, gs, Jm, dJ, W, piv):
+def _newton_matrix(t, h, A, c, Jh, gs, Jm, dJ, W, piv, use_slope):
     """W = LU(I - h [a_ij J_j]) with stage Jacobians J_j = J(t + h/2) + (c_j - 1/2) h J',
     both extrapolated linearly in time from the last two Jacobians (``Jh``, at the
-    times ``gs[0]``, ``gs[1]``; J' = 0 with one). False if singular or non-finite."""
+    times ``gs[0]``, ``gs[1]``), or J_j = the last one (``use_slope`` False, or one
+    only). False if singular or non-finite."""
     n = Jm.shape[0]
     s = A.shape[0]
     tm = t + 0.5 * h
-    have_slope = not math.isnan(gs[1]) and gs[0] != gs[1]
+    have_slope = use_slope and not math.isnan(gs[1]) and gs[0] != gs[1]
     for a in range(n):
         for q in range(n):
             if have_slope:
@@ -258,10 +280,11 @@ def gauss_chunk(rhs, jac, out_map, evfn, x, Z, comp, W, piv, Jh, gs, p, A, b, c,
             return k
         if stats[2] == 0 or not gs[2] <= REFRESH_RATIO:
             _jacobian(jac, t, x, Z, p, h, b, Jh, gs, Y, stats)
-        if not _newton_matrix(t, h, A, c, Jh, gs, Jm, dJ, W, piv):
+        if not _newton_matrix(t, h, A, c, Jh, gs, Jm, dJ, W, piv, True):
             info[0] = SINGULAR if all_finite(W.ravel()) else NONFINITE
             tstate[0] = t
             return k
+        rebuilt = False
         # what the test on the residual leaves in x_{n+1}, h |b^T (J r)| <= h |J| tol:
         # the bound of the last correction's error when it is taken unevaluated
         bound = 0.0
@@ -272,11 +295,33 @@ def gauss_chunk(rhs, jac, out_map, evfn, x, Z, comp, W, piv, Jh, gs, p, A, b, c,
             bound = max(bound, row_sum)
         bound = min(1.0, h * bound)
         converged = False
+        finite = True
         corrected = False  # the last correction taken without the field at its stages
         last = math.inf
         theta_max = 0.0
         it = 0
-        while it < max_iter:
+        it_try = 0  # iterations of this try
+        retried = False
+        while True:
+            if it_try >= max_iter or not finite:
+                if retried:
+                    break
+                # the last resort: again from the midpoint rule's guess, Z_i = c_i h F(x),
+                # with a fresh Jacobian at the middle it predicts (costs only in steps
+                # too large for the extrapolated guess and Jacobians)
+                retried = True
+                rhs(t, x, p, tmp)
+                info[2] += 1
+                start_stages(h, c, tmp, Z)
+                _jacobian(jac, t, x, Z, p, h, b, Jh, gs, Y, stats)
+                if not _newton_matrix(t, h, A, c, Jh, gs, Jm, dJ, W, piv, False):
+                    info[0] = SINGULAR if all_finite(W.ravel()) else NONFINITE
+                    stats[1] += it
+                    tstate[0] = t
+                    return k
+                last = math.inf
+                rebuilt = False
+                it_try = 0
             finite = True
             for q in range(s):
                 for j in range(n):
@@ -290,11 +335,9 @@ def gauss_chunk(rhs, jac, out_map, evfn, x, Z, comp, W, piv, Jh, gs, p, A, b, c,
                     finite = False
                     break
             it += 1
+            it_try += 1
             if not finite:
-                info[0] = NONFINITE
-                stats[1] += it
-                tstate[0] = t
-                return k
+                continue
             worst = 0.0  # max |r| / scale over stages and components
             for q in range(s):
                 for j in range(n):
@@ -319,6 +362,16 @@ def gauss_chunk(rhs, jac, out_map, evfn, x, Z, comp, W, piv, Jh, gs, p, A, b, c,
             if worst <= STALL_FACTOR and worst > _STALL_RATIO * last:
                 converged = True  # the rounding floor
                 break
+            if worst > SLOW_RATIO * last and not rebuilt:
+                # slow: a fresh Jacobian at the current iterate, the same for every
+                # stage (the slope is what fails at steps too large for it; once a step)
+                rebuilt = True
+                _jacobian(jac, t, x, Z, p, h, b, Jh, gs, Y, stats)
+                if not _newton_matrix(t, h, A, c, Jh, gs, Jm, dJ, W, piv, False):
+                    info[0] = SINGULAR if all_finite(W.ravel()) else NONFINITE
+                    stats[1] += it
+                    tstate[0] = t
+                    return k
             for q in range(sn):
                 dz[q] = r[q]
             _lu_solve(W, piv, dz)
@@ -344,9 +397,9 @@ def gauss_chunk(rhs, jac, out_map, evfn, x, Z, comp, W, piv, Jh, gs, p, A, b, c,
             if corrected:
                 break
         stats[1] += it
-        gs[2] = theta_max
+        gs[2] = theta_max if not retried else math.inf
         if not converged:
-            info[0] = NOT_CONVERGED
+            info[0] = NONFINITE if not finite else NOT_CONVERGED
             tstate[0] = t
             return k
         # x_{n+1} = x_n + h sum_j b_j F_j, compensated
