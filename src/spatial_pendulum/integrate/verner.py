@@ -7,13 +7,31 @@ status), with a dense-output array of at least 10 rows. A step takes 16 evaluati
 of the field: the 15 stages after f(t, y), and f(t + h, y_new), which is the next
 step's first stage and Verner's first interpolation stage. The interpolant of
 order 9 (:data:`~spatial_pendulum.integrate._common.VERN9_DENSE`) takes 9 more, only
-in steps with output samples or events. Error control: the RMS norm of the
-difference of the 9th- and 8th-order solutions scaled by
-``atol + rtol * max(|y|, |y_new|)``; the next step h * min(10, max(0.2,
-0.9 err^(-1/9))), never larger after a rejection. The state is summed with
-compensation (Kahan): the rounding of y + h sum b K is carried to the next step in the
-last row of the dense-output array, so that at rtol 1e-15 the error of a run does not
-stop at its rounding (``docs/benchmarks.md``).
+in steps with output samples or events.
+
+Error control: err is the RMS norm of the difference of the 9th- and 8th-order
+solutions scaled by ``atol + rtol * max(|y|, |y_new|)``; a step is accepted when
+err < 1. Step size: Gustafsson's predictive controller, in the form of Hairer's
+RADAU5 (Hairer & Wanner, *Solving ODEs II*, Sec. IV.8, eq. (8.21)): after an accepted
+step h_n with error err_n, following an accepted step h_{n-1} with error err_{n-1},
+
+    h_{n+1} = h_n * min(10, max(0.2, min(q, q * (h_n / h_{n-1})
+                                         * (max(0.01, err_{n-1}) / err_n)^(1/9)))),
+    q = 0.85 err_n^(-1/9)
+
+(q alone after the first accepted step of a run; no larger than h_n after a
+rejection); a rejected step is retried with h * max(0.2, q). The prediction
+extrapolates the growth of the error constant from one step to the next: on the
+pendulum it grows about fourfold a step as it falls, and the elementary controller
+(q alone, safety 0.9) rejected a third of the steps there (the seed's case at
+tol 1e-10 over 10 s: 95 rejected for 245 accepted; with the prediction 29 for 264,
+``benchmarks/precision.py``). h_{n-1} and max(0.01, err_{n-1}) are kept between calls
+in rows ``_HACC`` and ``_EACC`` (column 0) of the dense-output array (0 before the
+first step: no prediction). The state is summed with compensation (Kahan): the
+rounding of y + h sum b K is carried to the next step in the last row of the
+dense-output array, so that at rtol 1e-15 the error of a run does not stop at its
+rounding (``docs/benchmarks.md``). A new state zeroes that last row; the controller's
+memory may stay, since the prediction can only shorten a step.
 
 J. H. Verner, "Numerically optimal Runge-Kutta pairs with interpolants", Numer.
 Algorithms 53 (2010) 383-396.
@@ -62,12 +80,18 @@ _i8_2d = types.int64[:, ::1]
 _NS = _T.N_STAGES
 _FSAL = _T.FSAL_STAGE
 _NS_EXTENDED = _T.N_STAGES_EXTENDED
-_SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.9, 0.2, 10.0
+_SAFETY, _MIN_FACTOR, _MAX_FACTOR = 0.85, 0.2, 10.0
 _ERROR_EXPONENT = -1.0 / 9.0  # error estimator of order 8
+_ERROR_FLOOR = 1e-2  # err_{n-1} in the prediction is at least this (RADAU5's ERRACC)
 VERN9_ORDER = 9
-#: Rows of the dense-output array: the Chebyshev coefficients Q0 .. Q9 and y0, then
-#: the compensation of the summed state (kept between calls; zero it to restart).
-DENSE_ROWS = _T.INTERPOLANT_DEGREE + 3
+#: Rows of the dense-output array: the Chebyshev coefficients Q0 .. Q9 and y0; the
+#: controller's memory of the last accepted step (its h, and its err floored at
+#: 0.01, in column 0); the compensation of the summed state. Kept between calls;
+#: zeros for a new run.
+DENSE_ROWS = _T.INTERPOLANT_DEGREE + 5
+_Y0 = _T.INTERPOLANT_DEGREE + 1
+_HACC = _Y0 + 1
+_EACC = _Y0 + 2
 _COMP = DENSE_ROWS - 1
 
 
@@ -349,10 +373,16 @@ def _vern9_steps(n, rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_ou
                 if err == 0.0:
                     factor = _MAX_FACTOR
                 else:
-                    factor = min(_MAX_FACTOR, _SAFETY * err ** _ERROR_EXPONENT)
+                    factor = _SAFETY * err ** _ERROR_EXPONENT
+                    if F[_HACC, 0] > 0.0:  # Gustafsson's prediction from the last step
+                        factor = min(factor, factor * (hh / F[_HACC, 0])
+                                     * (F[_EACC, 0] / err) ** -_ERROR_EXPONENT)
+                    factor = min(_MAX_FACTOR, max(_MIN_FACTOR, factor))
                 if rejected:
                     factor = min(1.0, factor)
                 h_next = hh * factor
+                F[_HACC, 0] = hh
+                F[_EACC, 0] = max(_ERROR_FLOOR, err)
                 accepted = True
             else:
                 h = hh * max(_MIN_FACTOR, _SAFETY * err ** _ERROR_EXPONENT)
@@ -734,7 +764,7 @@ def _vern9_steps(n, rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_ou
                     - 0.005972658613773649 * K[25, j]
                 )
                 # END GENERATED dense_terms
-                F[_COMP - 1, j] = y[j]
+                F[_Y0, j] = y[j]
             if fired:
                 stop = record_events(evfn, evfn, False, VERN9_DENSE, F, hh, t, hh, p, g_prev,
                                      g_new, flags, xs, ytmp, ytmp, g, ev_t, ev_y, ev_i, info)
@@ -791,8 +821,9 @@ def vern9_chunk(rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_out, y
 
     The arguments and results of
     :func:`spatial_pendulum.integrate.dop853.dop853_chunk`; ``dense`` has at least
-    :data:`DENSE_ROWS` (12) rows, its last the compensation of the state's summation
-    (zeros for a new state). ``f`` holds f(t, y) and is updated with the state.
+    :data:`DENSE_ROWS` (14) rows: the interpolant, the controller's memory and, last,
+    the compensation of the state's summation (zeros for a new run). ``f`` holds
+    f(t, y) and is updated with the state.
     """
     n = y.size
     if (f.size != n or y_out.shape[1] != n or ev_y.shape[1] != n or tstate.size < 2
