@@ -16,12 +16,10 @@ import numba as nb
 import numpy as np
 
 from spatial_pendulum.integrate import System
-from spatial_pendulum.integrate.evaluate import evaluate_pair
 from spatial_pendulum.integrate.signatures import (
     JAC_SIGNATURE,
     RHS_SIGNATURE,
     SCALAR_SIGNATURE,
-    addressed,
 )
 from spatial_pendulum.integrate.taylor import FASTMATH, TaylorCoefficients
 from spatial_pendulum.model import _equations as _eq
@@ -96,12 +94,16 @@ def functions_for(p: Any) -> tuple[Any, Any]:
 def evaluate_invariants(Y: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Return the energy and p_theta of every row of the C-contiguous states ``Y``.
 
-    ``Y`` has shape (n, 4); one kernel call, both functions passed by address.
+    ``Y`` has shape (n, 4); one kernel call, both functions inlined in it
+    (``kernels.invariants_kernel``: the bits of ``integrate.evaluate.evaluate_pair`` on
+    them, without two function arguments to type on every call).
     """
+    if not (isinstance(Y, np.ndarray) and Y.dtype == np.float64 and Y.ndim == 2
+            and Y.flags.c_contiguous):
+        raise TypeError("Y must be a C-contiguous float64 array of shape (n, 4)")
     E = np.empty(Y.shape[0])
     P = np.empty(Y.shape[0])
-    evaluate_pair(addressed(energy, SCALAR_SIGNATURE), addressed(p_theta, SCALAR_SIGNATURE),
-                  Y, p, E, P)
+    _kernels.invariants_kernel()(Y, p, E, P)
     return E, P
 
 

@@ -176,6 +176,28 @@ def _vern9_entry_points(stamp: str) -> dict[str, Any]:
     return {"general": vern9_general, "vertical": vern9_vertical, "planar": vern9_planar}
 
 
+_energy = nb.njit(inline="always")(_eq.energy)
+_p_theta = nb.njit(inline="always")(_eq.p_theta)
+
+
+def _invariants_entry_point(stamp: str) -> Any:
+    """The energy and p_theta of rows of states with both inlined, closing over ``stamp``.
+
+    The error model of ``model.compiled.energy`` and ``p_theta`` (numba's default):
+    the bits of ``integrate.evaluate.evaluate_pair`` on them, without its two
+    function arguments to type on every call (tests/test_invariants_kernel.py).
+    """
+
+    @nb.njit(cache=True)
+    def invariants(Y, p, E, P):  # pragma: no cover - compiled
+        stamp  # noqa: B018 - in the cache key
+        for i in range(Y.shape[0]):
+            E[i] = _energy(Y[i], p)
+            P[i] = _p_theta(Y[i], p)
+
+    return invariants
+
+
 _FACTORIES = {"rk4": _rk4_entry_points, "dop853": _dop853_entry_points,
               "vern9": _vern9_entry_points}
 
@@ -194,6 +216,15 @@ def _entry_point(name: str, kind: str) -> Any:
 #: each kernel's made on its first use.
 KERNELS = {name: Inlined(functools.partial(_entry_point, name), name)
            for name in ("general", "vertical", "planar")}
+
+
+@functools.cache
+def invariants_kernel() -> Any:
+    """``invariants(Y, p, E, P)``: ``E[i]``, ``P[i]`` = energy, p_theta of ``Y[i]``.
+
+    ``Y`` C-contiguous (n, 4), ``p`` the model's parameter vector; made on first use.
+    """
+    return _invariants_entry_point(STAMP)
 
 
 def register(rhs_by_name: dict[str, Any]) -> None:
