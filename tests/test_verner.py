@@ -5,7 +5,7 @@ The tableau is pinned to its source (the exact rationals, with sqrt(6), and the
 coefficients) and checked against every order condition (all rooted trees, generated
 here) in 50-digit arithmetic. The kernel: the fitted order on an exact solution,
 SciPy's DOP853 on Lorenz, the seed's exact reference at rtol 1e-15, events and samples
-on the interpolant, bad options."""
+on the interpolant, the step-size controller, bad options."""
 
 import math
 
@@ -402,3 +402,77 @@ def test_config_takes_vern9_by_name():
     with pytest.raises(ConfigError) as err:
         case(rtol=1e-16)
     assert "\n" not in str(err.value) and "rtol must lie in [1e-15, 1)" in str(err.value)
+
+
+# ------------------------------------------------------------------ the controller
+
+
+def _kepler_np(y):
+    r3 = (y[0] * y[0] + y[1] * y[1]) ** 1.5
+    return np.array([y[2], y[3], -y[0] / r3, -y[1] / r3])
+
+
+def _trial(y, hh, tol):
+    """One Vern9 trial step in numpy from the tableau (pinned above): the 9th-order
+    solution and the module's err, the RMS of h sum E K over tol + tol max(|y|, |y_new|)."""
+    K = np.zeros((T.N_STAGES, y.size))
+    K[0] = _kepler_np(y)
+    for s in range(1, T.N_STAGES):
+        K[s] = _kepler_np(y + hh * (T.A[s, :s] @ K[:s]))
+    y_new = y + hh * (T.B[:T.N_STAGES] @ K)
+    scale = tol + tol * np.maximum(np.abs(y), np.abs(y_new))
+    return y_new, math.sqrt(np.mean((hh * (T.E[:T.N_STAGES] @ K) / scale) ** 2))
+
+
+def test_step_sequence_follows_the_predictive_controller():
+    """The steps the kernel takes and proposes are those of the controller stated in
+    the module docstring, recomputed here trial by trial from the tableau: a
+    rejected trial retried with h max(0.2, q), q = 0.85 err^(-1/9); after an
+    accepted step h_n * min(10, max(0.2, min(q, q (h_n / h_{n-1})
+    (max(0.01, err_{n-1}) / err_n)^(1/9)))), never more than h_n after a rejection.
+    Two periods of the Kepler orbit of eccentricity 0.9 at tol 1e-6, one step per
+    call (the memory of the last step kept between calls in the dense-output array).
+    The kernel's err and this one differ by their rounding (sums of stages up to
+    |f| = 100 with coefficients ~2.6, cancelling to err * tol): measured 7.4e-9
+    relative in the proposed steps; bound rtol 1e-6. The run has 46 steps and 7
+    rejected trials; in 18 steps the prediction shortens the step by more than
+    1e-3 relative, so that the elementary controller (q alone) would fail here:
+    checked as at least 3 rejections and 10 predicted steps."""
+    tol, t_end = 1e-6, 4 * math.pi
+    e = 0.9
+    y = np.array([1.0 - e, 0.0, 0.0, math.sqrt((1.0 + e) / (1.0 - e))])
+    f = _kepler_np(y)
+    dense, tstate, info = np.zeros((verner.DENSE_ROWS, 4)), np.zeros(2), KC.new_info()
+    h_prop, h_acc, e_acc = 1e-2, 0.0, 0.0
+    rejections = predicted = steps = 0
+    while tstate[0] < t_end:
+        t_b, y_b = float(tstate[0]), y.copy()
+        h_ret = verner.vern9_chunk(kepler, _no_events, y, f, np.zeros(1), t_b, h_prop, t_end,
+                                   tol, tol, 1, np.zeros(0), np.empty((0, 4)), 0, info, tstate,
+                                   *KC.no_events(4), dense, np.zeros(5))
+        assert info[0] == 0
+        h_try, rejected = h_prop, False
+        while True:  # the trials of this call, recomputed
+            hh = min(t_b + h_try, t_end) - t_b
+            err = _trial(y_b, hh, tol)[1]
+            if err < 1.0:
+                break
+            h_try, rejected = hh * max(0.2, 0.85 * err ** (-1 / 9)), True
+            rejections += 1
+        q = 0.85 * err ** (-1 / 9)
+        factor = q
+        if h_acc > 0.0:
+            factor = min(q, q * (hh / h_acc) * (e_acc / err) ** (1 / 9))
+            predicted += abs(factor / q - 1.0) > 1e-3
+        factor = min(10.0, max(0.2, factor))
+        if rejected:
+            factor = min(1.0, factor)
+        assert int(info[3]) == rejections
+        np.testing.assert_allclose(tstate[0] - t_b, hh, rtol=1e-6, atol=0)
+        np.testing.assert_allclose(h_ret, hh * factor, rtol=1e-6, atol=0)
+        np.testing.assert_allclose(y, _trial(y_b, tstate[0] - t_b, tol)[0], rtol=0,
+                                   atol=1e-12)  # the step itself
+        h_prop, h_acc, e_acc = h_ret, float(tstate[0]) - t_b, max(0.01, err)
+        steps += 1
+    assert info[1] == steps and rejections >= 3 and predicted >= 10, (
+        steps, rejections, predicted)
