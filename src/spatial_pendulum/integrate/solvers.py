@@ -30,6 +30,8 @@ def _show(value: Any) -> str:
 
 def real(name: str, value: Any) -> float:
     """Check a finite real number (bool and strings refused); return it as float."""
+    if type(value) is float and math.isfinite(value):  # the common case, without the ABC
+        return value
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise SolverError(f"{name} must be a real number, got {_show(value)}")
     try:
@@ -43,6 +45,8 @@ def real(name: str, value: Any) -> float:
 
 def integer(name: str, value: Any, minimum: int) -> int:
     """Check an integer (bool refused) of at least ``minimum``; return it as int."""
+    if type(value) is int and value >= minimum:  # the common case, without the ABC
+        return value
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise SolverError(f"{name} must be an integer, got {_show(value)}")
     if value < minimum:
