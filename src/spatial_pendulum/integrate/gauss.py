@@ -113,7 +113,7 @@ MAX_ITER = 50
 REFRESH_RATIO = 1e-3
 #: A step whose iteration contracts by less than this takes a fresh Jacobian at its
 #: current iterate, the same for all stages (at most once a step).
-SLOW_RATIO = 0.1
+SLOW_RATIO = 0.3
 #: Contraction ratios count while the scaled residual exceeds this (far above the
 #: rounding floor, where the ratio is noise).
 _THETA_FLOOR = 1e3
