@@ -96,6 +96,7 @@ class Addressed(WrapperAddressProtocol):
         self.sig = signature
         self.address = _get_wrapper_address(fn, signature)
         self.numba_type = types.FunctionType(signature)
+        self._numba_type_ = self.numba_type  # typed by numba's C dispatcher (1 us less a call)
 
     def __wrapper_address__(self) -> int:
         return self.address
