@@ -26,11 +26,15 @@ start of a step when the last step's iteration contracted by less than
 :data:`REFRESH_RATIO` per iteration (otherwise the two are extrapolated on), and
 within a step, once, at the current iterate and without the slope, when the
 iteration contracts by less than :data:`SLOW_RATIO` (steps too large for the
-slope). A step whose iteration fails (non-finite, or ``max_iter`` iterations) is
-tried once more from the guess Z_i = c_i h F(x_n) with a fresh Jacobian. The
-starting guess extrapolates the previous step's collocation polynomial,
-Z_i = sum_j PREDICT[i, j] Z_j^prev ([1]_ Sec. VIII.6.1; error O(h^{s+1})). The
-iteration stops when the residual r_i = Z_i - h sum_j a_ij F_j satisfies
+slope). Between evaluations, the inverse of W is improved by Broyden's rank-one
+updates with the iteration's own steps and residual differences (no evaluation:
+the secants follow the variation of the Jacobian across the stages that W lacks;
+restarted with every new W; not near the rounding floor). A step whose iteration
+fails (non-finite, or ``max_iter`` iterations) is tried once more from the guess
+Z_i = c_i h F(x_n) with a fresh Jacobian. The starting guess extrapolates the
+previous step's collocation polynomial, Z_i = sum_j PREDICT[i, j] Z_j^prev ([1]_
+Sec. VIII.6.1; error O(h^{s+1})). The iteration stops when the residual
+r_i = Z_i - h sum_j a_ij F_j satisfies
 
     |r_ij| <= atol + rtol * (|x_{n,j}| + |Z_ij|)    for every stage i and component j,
 
@@ -114,6 +118,9 @@ REFRESH_RATIO = 1e-3
 #: A step whose iteration contracts by less than this takes a fresh Jacobian at its
 #: current iterate, the same for all stages (at most once a step).
 SLOW_RATIO = 0.3
+#: Broyden updates of the inverse Newton matrix kept in a step (it restarts at
+#: every new matrix).
+_MAX_UPDATES = 16
 #: Contraction ratios count while the scaled residual exceeds this (far above the
 #: rounding floor, where the ratio is noise).
 _THETA_FLOOR = 1e3
@@ -177,6 +184,46 @@ def _newton_matrix(t, h, A, c, Jh, gs, Jm, dJ, W, piv, use_slope):
     for r in range(s * n):
         W[r, r] += 1.0
     return _lu_factor(W, piv)
+
+
+@nb.njit(cache=True)
+def _lu_solve_t(W, piv, y):
+    """Solve W^T u = y in place (y becomes u) with the factors of ``_lu_factor``
+    (W = P^T L U: U^T a = y, L^T u = a, then the row swaps undone in reverse)."""
+    n = W.shape[0]
+    for r in range(n):
+        acc = y[r]
+        for j in range(r):
+            acc -= W[j, r] * y[j]
+        y[r] = acc / W[r, r]
+    for r in range(n - 1, -1, -1):
+        acc = y[r]
+        for j in range(r + 1, n):
+            acc -= W[j, r] * y[j]
+        y[r] = acc
+    for c in range(n - 1, -1, -1):
+        m = piv[c]
+        if m != c:
+            tmp = y[c]
+            y[c] = y[m]
+            y[m] = tmp
+
+
+@nb.njit(cache=True)
+def _apply(W, piv, U, V, m, y, out, transpose):
+    """out = H y (or H^T y) for H = W^-1 + sum_{i < m} U_i V_i^T: Broyden's inverse."""
+    for q in range(y.size):
+        out[q] = y[q]
+    if transpose:
+        _lu_solve_t(W, piv, out)
+    else:
+        _lu_solve(W, piv, out)
+    for i in range(m):
+        acc = 0.0
+        for q in range(y.size):
+            acc += (U[i, q] if transpose else V[i, q]) * y[q]
+        for q in range(y.size):
+            out[q] += acc * (V[i, q] if transpose else U[i, q])
 
 
 @nb.njit(cache=True)
@@ -251,6 +298,12 @@ def gauss_chunk(rhs, jac, out_map, evfn, x, Z, comp, W, piv, Jh, gs, p, A, b, c,
     F = np.empty((s, n))
     r = np.empty(sn)
     dz = np.empty(sn)
+    rprev = np.empty(sn)
+    dzprev = np.empty(sn)
+    hdr = np.empty(sn)
+    vt = np.empty(sn)
+    U = np.empty((_MAX_UPDATES, sn))
+    V = np.empty((_MAX_UPDATES, sn))
     Zn = np.empty((s, n))
     Jm = np.empty((n, n))
     dJ = np.empty((n, n))
@@ -285,6 +338,8 @@ def gauss_chunk(rhs, jac, out_map, evfn, x, Z, comp, W, piv, Jh, gs, p, A, b, c,
             tstate[0] = t
             return k
         rebuilt = False
+        m_upd = 0  # Broyden updates of W^-1 in this step
+        have_prev = False
         # what the test on the residual leaves in x_{n+1}, h |b^T (J r)| <= h |J| tol:
         # the bound of the last correction's error when it is taken unevaluated
         bound = 0.0
@@ -322,6 +377,8 @@ def gauss_chunk(rhs, jac, out_map, evfn, x, Z, comp, W, piv, Jh, gs, p, A, b, c,
                 last = math.inf
                 rebuilt = False
                 it_try = 0
+                m_upd = 0
+                have_prev = False
             finite = True
             for q in range(s):
                 for j in range(n):
@@ -366,15 +423,35 @@ def gauss_chunk(rhs, jac, out_map, evfn, x, Z, comp, W, piv, Jh, gs, p, A, b, c,
                 # slow: a fresh Jacobian at the current iterate, the same for every
                 # stage (the slope is what fails at steps too large for it; once a step)
                 rebuilt = True
+                m_upd = 0
+                have_prev = False
                 _jacobian(jac, t, x, Z, p, h, b, Jh, gs, Y, stats)
                 if not _newton_matrix(t, h, A, c, Jh, gs, Jm, dJ, W, piv, False):
                     info[0] = SINGULAR if all_finite(W.ravel()) else NONFINITE
                     stats[1] += it
                     tstate[0] = t
                     return k
+            if m_upd < U.shape[0] and have_prev and worst > _THETA_FLOOR:
+                # Broyden's update of the inverse with the last step (dZ, dr): H+ = H
+                # + (dZ - H dr) (dZ^T H) / (dZ^T H dr) (no evaluation; its secant
+                # follows the variation of the Jacobian that W lacks)
+                for q in range(sn):
+                    rprev[q] = r[q] - rprev[q]  # dr
+                _apply(W, piv, U, V, m_upd, rprev, hdr, False)
+                _apply(W, piv, U, V, m_upd, dzprev, vt, True)
+                den = 0.0
+                for q in range(sn):
+                    den += vt[q] * rprev[q]
+                if den != 0.0 and math.isfinite(den):
+                    for q in range(sn):
+                        U[m_upd, q] = (dzprev[q] - hdr[q]) / den
+                        V[m_upd, q] = vt[q]
+                    m_upd += 1
+            _apply(W, piv, U, V, m_upd, r, dz, False)
             for q in range(sn):
-                dz[q] = r[q]
-            _lu_solve(W, piv, dz)
+                rprev[q] = r[q]
+                dzprev[q] = -dz[q]
+            have_prev = True
             if last < math.inf and worst < last:
                 # the error left after this correction, ~ theta / (1 - theta) |dz|, and
                 # that of the step's end, at most sum |d_j| times it (Hairer & Wanner)
