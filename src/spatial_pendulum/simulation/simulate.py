@@ -9,6 +9,7 @@ coordinates for the symplectic midpoint rule), the solver from the registry
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
@@ -88,9 +89,32 @@ def solver_for(method: Any, t_end: float, **options: Any) -> Solver:
     An option given as None takes its default: the one rule for the API, configs
     and the commands.
     """
-    solver = make_solver(method, **options)
+    solver, _ = _solver(method, options)
     solver.check_span(t_end)
     return solver
+
+
+def _solver(method: Any, options: dict[str, Any]) -> tuple[Solver, Mapping[str, Any]]:
+    """``make_solver(method, **options)`` and its options, made once per method and options.
+
+    Solvers are frozen: one serves every run that names the same options. The key
+    holds each value's type with it (True == 1 and 1 == 1.0, but only 1.0 is a valid
+    step); values that cannot be hashed are checked afresh.
+    """
+    if isinstance(method, str):
+        try:
+            return _cached_solver(method, tuple((k, type(v), v) for k, v in options.items()))
+        except TypeError:  # an unhashable value: make_solver says what is wrong with it
+            pass
+    solver = make_solver(method, **options)
+    return solver, solver.options()
+
+
+@functools.lru_cache(maxsize=256)
+def _cached_solver(method: str, options: tuple[tuple[str, type, Any], ...]
+                   ) -> tuple[Solver, Mapping[str, Any]]:
+    solver = make_solver(method, **{k: v for k, _, v in options})
+    return solver, MappingProxyType(solver.options())
 
 
 class ProgressBar:
@@ -210,33 +234,38 @@ def simulate(
     plan = prepare(system, y0, t_end, method=method, dt=dt, rtol=rtol, atol=atol,
                    output_dt=output_dt, t_eval=t_eval, max_steps=max_steps, forces=forces,
                    **options)
-    bar = ProgressBar(progress, plan.t_end)
+    chunk = CHUNK[type(plan.solver)]
+    bar = ProgressBar(progress, plan.t_end) if progress else None
     try:
         run = plan.start()
         while not run.done:
-            run.advance(max_steps=CHUNK[type(plan.solver)])
-            bar(run.t)
+            run.advance(max_steps=chunk)
+            if bar is not None:
+                bar(run.t)
     finally:
-        bar.close()
-    sol = run.solution()
-    E, P = plan.invariants(sol.t, sol.y)
-    y_out = plan.states(sol.t, sol.y)
-    forced = plan.forced_columns(sol.t, sol.y)
+        if bar is not None:
+            bar.close()
+    # the samples as Integrator.take hands them over (fresh copies; no events to
+    # collect, so not the whole Solution)
+    t, y = run.take()
+    y_out = plan.states(t, y)
+    E, P = evaluate_invariants(y_out, plan.model.p)
+    stats = plan.counts(run.stats)
     return Trajectory(
-        t=np.array(sol.t),
+        t=t,
         y=y_out,
         energy=E,
         p_theta=P,
-        status=sol.status,
-        message=plan.message(sol),
+        status=run.status,
+        message=plan.outcome(run.status, run.message(), t.size),
         method=plan.solver.name,
-        nfev=plan.stats(sol)["nfev"],
-        nsteps=sol.stats["nsteps"],
-        nrejected=sol.stats["nrejected"],
+        nfev=stats["nfev"],
+        nsteps=stats["nsteps"],
+        nrejected=stats["nrejected"],
         params=plan.model.params,
         settings=plan.settings,
-        stats=plan.stats(sol),
-        **forced,
+        stats=stats,
+        **plan.forced_columns(t, y),
     )
 
 
@@ -305,7 +334,8 @@ class Plan:
                 return Integrator(sys_c, self.solver, x0, self.t_end, saveat=self.grid,
                                   output_map=canonical.to_state, window=window)
             system = self.model.system()
-            y0 = np.concatenate([self.y0, np.zeros(system.n - self.y0.size)])
+            y0 = (self.y0 if system.n == self.y0.size  # Integrator copies it
+                  else np.concatenate([self.y0, np.zeros(system.n - self.y0.size)]))
             return Integrator(system, self.solver, y0, self.t_end, saveat=self.grid,
                               window=window)
         except SolverError as exc:
@@ -336,7 +366,11 @@ class Plan:
 
     def stats(self, sol: Any) -> dict[str, int]:
         """Return the counts of the run, in terms of the pendulum's field."""
-        stats = dict(sol.stats)
+        return self.counts(sol.stats)
+
+    def counts(self, integrator_stats: Mapping[str, int]) -> dict[str, int]:
+        """Return the counts of :attr:`Integrator.stats` in terms of the pendulum's field."""
+        stats = dict(integrator_stats)
         if self.canonical:
             from spatial_pendulum.model import canonical
 
@@ -350,11 +384,17 @@ class Plan:
 
         Nothing is said of files: writing them is the caller's business.
         """
-        message = sol.message
-        if not sol.success:
-            k = sol.t.size if samples is None else samples
-            kind = "last finite sample" if sol.status == -1 else "last sample"  # NONFINITE
-            last = f"{kind} {self.grid[k - 1]:.6g} s" if k else f"no {kind}"
+        return self.outcome(sol.status, sol.message, sol.t.size if samples is None else samples)
+
+    def outcome(self, status: int, message: str, samples: int) -> str:
+        """Return ``message`` of a run that ended with ``status`` after ``samples`` samples.
+
+        On failure (a status other than 0, done, and 1, a terminal event) with where
+        the samples stop.
+        """
+        if status not in (0, 1):
+            kind = "last finite sample" if status == -1 else "last sample"  # NONFINITE
+            last = f"{kind} {self.grid[samples - 1]:.6g} s" if samples else f"no {kind}"
             message = message.rstrip(".") + f" ({last})."
         return message
 
@@ -388,11 +428,12 @@ def prepare(
                                    "state y0")) from None
     t_end, dt_out, grid = sampling(t_end, output_dt, t_eval)
     assert grid is not None
-    solver = solver_for(method, t_end, dt=dt, rtol=rtol, atol=atol, max_steps=max_steps,
-                        **options)
+    solver, solver_options = _solver(method, {"dt": dt, "rtol": rtol, "atol": atol,
+                                              "max_steps": max_steps, **options})
+    solver.check_span(t_end)  # as solver_for
     if model.forced and solver.symplectic:
         raise SolverError(FORCED_SYMPLECTIC.format(method=solver.name))
-    settings: dict[str, Any] = {"method": solver.name, "t_end": t_end, **solver.options()}
+    settings: dict[str, Any] = {"method": solver.name, "t_end": t_end, **solver_options}
     if dt_out is not None:
         settings["output_dt"] = dt_out
     if solver.fixed_step:

@@ -93,9 +93,10 @@ class Trajectory:
     torque: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        for name in ("t", "y", "energy", "p_theta", "work", "dissipation", "torque"):
-            if getattr(self, name) is not None:
-                getattr(self, name).flags.writeable = False
+        for a in (self.t, self.y, self.energy, self.p_theta, self.work, self.dissipation,
+                  self.torque):
+            if a is not None:
+                a.flags.writeable = False
         object.__setattr__(self, "settings", MappingProxyType(dict(self.settings)))
         stats = {"nfev": self.nfev, "nsteps": self.nsteps, "nrejected": self.nrejected}
         object.__setattr__(self, "stats", MappingProxyType({**stats, **dict(self.stats)}))
