@@ -148,7 +148,7 @@ CONFIG_CASES: list[tuple[str, str, str]] = [
      "got 1e-06"),
     ("method-unknown", toml(solver='method = "euler"'),
      "[solver] method must be one of rk4, dop853, midpoint, gauss4, gauss6, gauss8, vern9, "
-     "got 'euler'"),
+     "taylor, got 'euler'"),
     # ---- keys
     ("misspelt-key", toml(body1="mass = 1.0\nlenght = 1.0"),
      "unknown key 'lenght' in [body1]; did you mean 'length'? Valid keys: mass, length, "
@@ -447,7 +447,7 @@ def test_simulate_rejects_every_catalogue_solver_setting():
         ({"rtol": 1e-16}, "rtol must lie in [2.22e-14, 1), got 1e-16"),
         ({"atol": 0.0}, "atol must be > 0, got 0.0"),
         ({"method": "euler"}, "method must be one of rk4, dop853, midpoint, gauss4, gauss6, "
-                              "gauss8, vern9, got 'euler'"),
+                              "gauss8, vern9, taylor, got 'euler'"),
     ]:
         with pytest.raises(SolverError) as info:
             simulate(p, y0, 1.0, **kw)
