@@ -72,6 +72,7 @@ class StudySettings:
                                       1e-12, 1e-13)
     vern9_tols: tuple[float, ...] = (1e-6, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12, 1e-13, 1e-14,
                                      1e-15)
+    taylor_tols: tuple[float, ...] = (1e-6, 1e-8, 1e-10, 1e-12, 1e-13, 1e-14, 1e-15, 1e-16)
     scipy_tols: tuple[float, ...] = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11,
                                      1e-12, 1e-13)
     radau_tols: tuple[float, ...] = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10)
@@ -268,6 +269,7 @@ def work_precision(system: Model | PendulumParams, y0: Sequence[float] | np.ndar
     ours("rk4", settings.rk4_dts)
     ours("dop853", settings.dop853_tols)
     ours("vern9", settings.vern9_tols)
+    ours("taylor", settings.taylor_tols)
     ours("midpoint", settings.midpoint_dts)
     ours("gauss4", settings.gauss4_dts)
     ours("gauss6", settings.gauss6_dts)
