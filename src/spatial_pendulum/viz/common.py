@@ -118,7 +118,8 @@ def angle(value: float, unit: str = "rad") -> str:
 INERTIA_MODELS = {"paper": r"inertia paper (eq. 7: $J_{x2} = J_{y2} = 0$)",
                   "full": "inertia full"}
 #: The names of the integration methods in a caption.
-METHODS = {"rk4": "RK4", "dop853": "DOP853", "midpoint": "implicit midpoint", "vern9": "Vern9"}
+METHODS = {"rk4": "RK4", "dop853": "DOP853", "midpoint": "implicit midpoint", "vern9": "Vern9",
+           "taylor": "Taylor"}
 
 
 def run_caption(inputs: Mapping[str, Any], *, inertia: bool = True) -> list[str]:
