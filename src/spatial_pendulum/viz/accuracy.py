@@ -18,7 +18,7 @@ from spatial_pendulum.viz.common import new_figure
 STYLE = {"rk4": ("C0", "o"), "dop853": ("C1", "s"), "midpoint": ("C2", "D"),
          "scipy-DOP853": ("C3", "^"), "scipy-Radau": ("C4", "v"), "scipy-LSODA": ("C5", "<"),
          "heyoka": ("C6", "*"), "vern9": ("C7", "P"), "gauss4": ("C8", "h"),
-         "gauss6": ("C9", "X"), "gauss8": ("k", "d")}
+         "gauss6": ("C9", "X"), "gauss8": ("k", "d"), "taylor": ("tab:olive", "p")}
 _FLOOR = 1e-17  # errors shown at this level where they are exactly 0 (log scale)
 
 
