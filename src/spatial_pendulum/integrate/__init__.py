@@ -5,7 +5,8 @@ state of any size, an optional Jacobian, a parameter vector and an optional slot
 inputs (generalised forces evaluated inside the kernel at every stage). Solvers are
 frozen objects that check their options: :class:`RK4`, :class:`DOP853`,
 :class:`ImplicitMidpoint`, :class:`Vern9`, the Gauss-Legendre methods :class:`Gauss4`,
-:class:`Gauss6`, :class:`Gauss8`, registered by name in :data:`SOLVERS`. :func:`solve` runs
+:class:`Gauss6`, :class:`Gauss8`, and the Taylor method :class:`Taylor` (on a
+system's generated coefficient function), registered by name in :data:`SOLVERS`. :func:`solve` runs
 one to the end with output times and :class:`Event` objects located on the dense
 output; :class:`Integrator` is the chunked interface (advance to a time, read or
 replace the state between steps) under it.
@@ -35,6 +36,7 @@ from spatial_pendulum.integrate.solvers import (
     GaussLegendre,
     ImplicitMidpoint,
     Solver,
+    Taylor,
     Vern9,
     make_solver,
 )
@@ -61,6 +63,7 @@ __all__ = [
     "Solver",
     "SolverError",
     "System",
+    "Taylor",
     "Vern9",
     "make_solver",
     "solve",
