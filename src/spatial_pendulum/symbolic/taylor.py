@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import linecache
 import sys
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -553,7 +554,8 @@ def generate() -> str:
 _COMPILED: dict[str, Any] = {}
 
 
-def compile_taylor(rhs: list[Any], state: list[sp.Symbol], params: list[sp.Symbol] = (),
+def compile_taylor(rhs: Sequence[Any], state: Sequence[sp.Symbol],
+                   params: Sequence[sp.Symbol] = (),
                    time: sp.Symbol | None = None, *, name: str = "taylor_user") -> Any:
     """Compile the Taylor coefficient function of ``dy/dt = rhs(t, y; p)``.
 
