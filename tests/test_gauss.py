@@ -476,7 +476,7 @@ def test_every_step_is_the_collocation_solution(s):
     the extrapolated guess is far off and many steps end on the unevaluated last
     correction): each step, from the state the kernel reached, equals the collocation
     step solved in 40 digits to the Newton tolerance, 1e-14 (1 + |x| + |Z|) <= 3e-14
-    here (|x| <= 1.5, |Z| <= 0.45). Measured: max 1.4e-14, 3.2e-15, 1.8e-15 and median
+    here (|x| <= 1.5, |Z| <= 0.45). Measured: max 6.2e-15, 1.8e-15, 2.0e-15 and median
     2.2e-16 (s = 2, 3, 4); the former kernel, every step ending on an evaluated
     residual: max 3.6e-15, median 2e-16. Bounds: max 3e-14 and median 3e-15."""
     import mpmath
@@ -496,7 +496,7 @@ def test_every_step_is_the_collocation_solution(s):
 
 
 #: Evaluations per step (nfev / nsteps, the 5 of each finite-difference Jacobian
-#: included) on the paper's case at large steps, 20 s: measured 17.5 (gauss6,
+#: included) on the paper's case at large steps, 20 s: measured 17.4 (gauss6,
 #: dt = 1/20) and 29.1 (gauss8, dt = 1/10); the kernel before the Jacobian history,
 #: Broyden's updates and the unevaluated last correction took 22.4 and 35.4.
 EVALS_PER_STEP = {("gauss6", 20): 19.5, ("gauss8", 10): 32.0}

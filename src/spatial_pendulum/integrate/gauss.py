@@ -27,7 +27,9 @@ start of a step when the last step's iteration contracted by less than
 within a step, once, at the current iterate and without the slope, when the
 iteration contracts by less than :data:`SLOW_RATIO` (steps too large for the
 slope). Between evaluations, the inverse of W is improved by Broyden's rank-one
-updates with the iteration's own steps and residual differences (no evaluation:
+updates (his second method, on the inverse: [2]_ Sec. IV.8 for the iteration, C. G.
+Broyden, Math. Comp. 19 (1965) for the update) with the iteration's own steps and
+residual differences (no evaluation:
 the secants follow the variation of the Jacobian across the stages that W lacks;
 restarted with every new W; not near the rounding floor). A step whose iteration
 fails (non-finite, or ``max_iter`` iterations) is tried once more from the guess
@@ -177,43 +179,18 @@ def _newton_matrix(t, h, A, c, Jh, gs, Jm, dJ, W, piv, use_slope):
 
 
 @nb.njit(cache=True)
-def _lu_solve_t(W, piv, y):
-    """Solve W^T u = y in place (y becomes u) with the factors of ``_lu_factor``
-    (W = P^T L U: U^T a = y, L^T u = a, then the row swaps undone in reverse)."""
-    n = W.shape[0]
-    for r in range(n):
-        acc = y[r]
-        for j in range(r):
-            acc -= W[j, r] * y[j]
-        y[r] = acc / W[r, r]
-    for r in range(n - 1, -1, -1):
-        acc = y[r]
-        for j in range(r + 1, n):
-            acc -= W[j, r] * y[j]
-        y[r] = acc
-    for c in range(n - 1, -1, -1):
-        m = piv[c]
-        if m != c:
-            tmp = y[c]
-            y[c] = y[m]
-            y[m] = tmp
-
-
-@nb.njit(cache=True)
-def _apply(W, piv, U, V, m, y, out, transpose):
-    """out = H y (or H^T y) for H = W^-1 + sum_{i < m} U_i V_i^T: Broyden's inverse."""
+def _apply(W, piv, U, V, m, y, out):
+    """out = H y for H = W^-1 + sum_{i < m} U_i V_i^T: the inverse with Broyden's
+    updates (W as factorised by ``_lu_factor``)."""
     for q in range(y.size):
         out[q] = y[q]
-    if transpose:
-        _lu_solve_t(W, piv, out)
-    else:
-        _lu_solve(W, piv, out)
+    _lu_solve(W, piv, out)
     for i in range(m):
         acc = 0.0
         for q in range(y.size):
-            acc += (U[i, q] if transpose else V[i, q]) * y[q]
+            acc += V[i, q] * y[q]
         for q in range(y.size):
-            out[q] += acc * (V[i, q] if transpose else U[i, q])
+            out[q] += acc * U[i, q]
 
 
 @nb.njit(cache=True)
@@ -290,8 +267,6 @@ def gauss_chunk(rhs, jac, out_map, evfn, x, Z, comp, W, piv, Jh, gs, p, A, b, c,
     dz = np.empty(sn)
     rprev = np.empty(sn)
     dzprev = np.empty(sn)
-    hdr = np.empty(sn)
-    vt = np.empty(sn)
     U = np.empty((_MAX_UPDATES, sn))
     V = np.empty((_MAX_UPDATES, sn))
     Zn = np.empty((s, n))
@@ -421,23 +396,26 @@ def gauss_chunk(rhs, jac, out_map, evfn, x, Z, comp, W, piv, Jh, gs, p, A, b, c,
                     stats[1] += it
                     tstate[0] = t
                     return k
+            _apply(W, piv, U, V, m_upd, r, dz)  # dz = H r
             if m_upd < U.shape[0] and have_prev and worst > _THETA_FLOOR:
-                # Broyden's update of the inverse with the last step (dZ, dr): H+ = H
-                # + (dZ - H dr) (dZ^T H) / (dZ^T H dr) (no evaluation; its secant
-                # follows the variation of the Jacobian that W lacks)
-                for q in range(sn):
-                    rprev[q] = r[q] - rprev[q]  # dr
-                _apply(W, piv, U, V, m_upd, rprev, hdr, False)
-                _apply(W, piv, U, V, m_upd, dzprev, vt, True)
+                # Broyden's update of the inverse (his second method) with the last
+                # step dZ = Z_k - Z_k-1 and dr = r_k - r_k-1: H+ = H + (dZ - H dr)
+                # dr^T / (dr^T dr), where dZ - H dr = -H r_k (no evaluation; the
+                # secants follow the variation of the Jacobian that W lacks)
                 den = 0.0
+                dot = 0.0
                 for q in range(sn):
-                    den += vt[q] * rprev[q]
-                if den != 0.0 and math.isfinite(den):
+                    dr = r[q] - rprev[q]
+                    V[m_upd, q] = dr
+                    den += dr * dr
+                    dot += dr * r[q]
+                if den > 0.0 and math.isfinite(den):
                     for q in range(sn):
-                        U[m_upd, q] = (dzprev[q] - hdr[q]) / den
-                        V[m_upd, q] = vt[q]
+                        U[m_upd, q] = -dz[q] / den
                     m_upd += 1
-            _apply(W, piv, U, V, m_upd, r, dz, False)
+                    f = 1.0 - dot / den  # H+ r = H r + U (dr . r)
+                    for q in range(sn):
+                        dz[q] *= f
             for q in range(sn):
                 rprev[q] = r[q]
                 dzprev[q] = -dz[q]
