@@ -157,7 +157,7 @@ def check_saveat(saveat: Any, t0: float, t_end: float, name: str = "saveat") -> 
         grid = np.array(saveat, dtype=np.float64).reshape(-1)
     except (TypeError, ValueError):
         raise SolverError(f"{name} must be an array of times, got {saveat!r}") from None
-    grid = np.ascontiguousarray(grid)
+    # a fresh copy, reshaped: C-contiguous
     code = check_times(grid, t0, t_end) if grid.size else 1
     if code == 1:
         raise SolverError(f"{name} must be a non-empty array of finite times")
@@ -167,7 +167,7 @@ def check_saveat(saveat: Any, t0: float, t_end: float, name: str = "saveat") -> 
             f"{name} must increase strictly within [{lo}, t_end = {t_end!r}], "
             f"got [{float(grid[0])!r} .. {float(grid[-1])!r}]"
         )
-    return np.ascontiguousarray(grid)
+    return grid
 
 
 class Integrator:
@@ -385,7 +385,8 @@ class Integrator:
             self._stats[2] = 0
             self._jac = addressed(self.system.jac, JAC_SIGNATURE)
         else:
-            self._f = np.full(n, np.nan)  # a component the field does not write stays NaN
+            self._f = np.empty(n)
+            self._f.fill(np.nan)  # a component the field does not write stays NaN
             self._field(self.t, self._x, self._p, self._f)
             self.info[2] += 1
             if isinstance(s, Taylor):
