@@ -93,6 +93,7 @@ _Y0 = _T.INTERPOLANT_DEGREE + 1
 _HACC = _Y0 + 1
 _EACC = _Y0 + 2
 _COMP = DENSE_ROWS - 1
+_WORK_ROWS = 5  # y, y_new, dy, comp_new, ytmp after the stages
 
 
 @nb.njit(cache=True)
@@ -151,10 +152,21 @@ def _vern9_steps(n, rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_ou
     if h <= 0.0 and t < t_end:
         h = _initial_step(rhs, t, y, f, p, t_end, rtol, atol)
         info[2] += 1
-    K = np.empty((_NS_EXTENDED, n))
-    y_new = np.empty(n)
-    dy = np.empty(n)
-    comp_new = np.empty(n)
+    # the stages and the step's vectors as rows of one allocation, which LLVM sees do
+    # not overlap (separate allocations, or the argument y, might alias), so that it
+    # schedules a stage sum's loads ahead of the stores before them; y is read from
+    # its copy here and both are updated with the step (the same bits; about 3% less
+    # time a step on the pendulum)
+    W = np.empty((_NS_EXTENDED + _WORK_ROWS, n))
+    K = W[:_NS_EXTENDED]
+    y_state = y
+    y = W[_NS_EXTENDED]
+    y_new = W[_NS_EXTENDED + 1]
+    dy = W[_NS_EXTENDED + 2]
+    comp_new = W[_NS_EXTENDED + 3]
+    ytmp = W[_NS_EXTENDED + 4]
+    for j in range(n):
+        y[j] = y_state[j]
     n_ev = g_prev.size
     g_new = np.empty(n_ev)
     g = np.empty(n_ev)
@@ -788,6 +800,7 @@ def _vern9_steps(n, rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_ou
                 t = t + stop * hh
                 for j in range(n):
                     y[j] = ytmp[j]
+                    y_state[j] = ytmp[j]
                     F[_COMP, j] = 0.0
                 rhs(t, y, p, f)
                 info[2] += 1
@@ -795,6 +808,7 @@ def _vern9_steps(n, rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_ou
                 t = t_new
                 for j in range(n):
                     y[j] = y_new[j]
+                    y_state[j] = y_new[j]
                     f[j] = K[_FSAL, j]
                     F[_COMP, j] = comp_new[j]
             info[1] += 1
@@ -804,6 +818,7 @@ def _vern9_steps(n, rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_ou
             return h_next
         for j in range(n):
             y[j] = y_new[j]
+            y_state[j] = y_new[j]
             f[j] = K[_FSAL, j]
             F[_COMP, j] = comp_new[j]
         t = t_new
