@@ -306,7 +306,8 @@ def test_system_checks_its_arguments():
 
 def test_solvers_validate_themselves_and_carry_their_order():
     assert (I.RK4.order, I.DOP853.order, I.ImplicitMidpoint.order) == (4, 8, 2)
-    assert set(I.SOLVERS) == {"rk4", "dop853", "midpoint", "vern9", "gauss4", "gauss6", "gauss8"}
+    assert set(I.SOLVERS) == {"rk4", "dop853", "midpoint", "vern9", "gauss4", "gauss6", "gauss8",
+                              "taylor"}
     with pytest.raises(I.SolverError, match=r"dt must be > 0 s, got -1\.0"):
         I.RK4(dt=-1.0)
     with pytest.raises(I.SolverError, match=r"rtol must lie in \[2.22e-14, 1\), got 2.0"):
