@@ -83,7 +83,7 @@ TARGETS = {
 RESULT_KEYS = ("meta", "machine", "rk4", "rk4_diagnosis", "dop853", "cli", "paper", "version",
                "summary")
 
-FULL = {"rk4_steps": 1_000_000, "rk4_repeat": 7, "dop_t_end": 10.0, "dop_repeat": 15,
+FULL = {"rk4_steps": 1_000_000, "rk4_repeat": 7, "dop_t_end": 10.0, "dop_repeat": 100,
         "scipy_repeat": 5, "dop_long_t_end": 100.0, "dop_long_repeat": 7,
         "scipy_long_repeat": 3, "cli_steps": 50_000_000, "cli_repeat": 3, "paper_repeat": 3,
         "version_repeat": 7}
