@@ -31,7 +31,6 @@ celestial mechanics", MNRAS 504 (2021) 2614-2628.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Any
 
 import numba as nb
@@ -67,7 +66,6 @@ def order_for(rtol: float, atol: float) -> int:
     return max(2, min(MAX_ORDER, math.ceil(-math.log(min(rtol, atol)) / 2.0 + 1.0)))
 
 
-@dataclass(frozen=True)
 class TaylorCoefficients:
     """A compiled coefficient function and the rows of its coefficient array.
 
@@ -76,19 +74,61 @@ class TaylorCoefficients:
     and uses the others as work space; it is compiled for the signature when a run
     of method taylor first uses it (:func:`checked`). Built by
     :func:`spatial_pendulum.symbolic.taylor.compile_taylor` (or the generated
-    ``model/_taylor.py`` for the pendulum).
+    ``model/_taylor.py`` for the pendulum, through :meth:`lazy`: nothing of it is
+    imported before a run of method taylor reads :attr:`fn`).
     """
 
-    fn: Any
-    rows: int
+    __slots__ = ("_fn", "_loader", "_rows")
+    _fn: Any
+    _rows: int
+    _loader: Any
 
-    def __post_init__(self) -> None:
-        if not isinstance(self.fn, CPUDispatcher | Addressed):
+    def __init__(self, fn: Any, rows: int):
+        self._loader = None
+        self._set(fn, rows)
+
+    @classmethod
+    def lazy(cls, loader: Any) -> TaylorCoefficients:
+        """The coefficients of ``loader() -> (fn, rows)``, called on first use."""
+        tc = cls.__new__(cls)
+        tc._fn, tc._rows, tc._loader = None, 0, loader
+        return tc
+
+    def _set(self, fn: Any, rows: Any) -> None:
+        if not isinstance(fn, CPUDispatcher | Addressed):
             raise SolverError(
                 f"taylor must be a numba-compiled function (numba.njit) of signature "
-                f"{TAYLOR_SIGNATURE}, got {type(self.fn).__name__}")
-        if isinstance(self.rows, bool) or not isinstance(self.rows, int) or self.rows < 1:
-            raise SolverError(f"rows must be an integer >= 1, got {self.rows!r}")
+                f"{TAYLOR_SIGNATURE}, got {type(fn).__name__}")
+        if isinstance(rows, bool) or not isinstance(rows, int) or rows < 1:
+            raise SolverError(f"rows must be an integer >= 1, got {rows!r}")
+        self._fn, self._rows = fn, rows
+
+    def _load(self) -> None:
+        if self._loader is not None:
+            loader, self._loader = self._loader, None
+            self._set(*loader())
+
+    @property
+    def loaded(self) -> bool:
+        """Whether the function is at hand (a :meth:`lazy` one after its first use)."""
+        return self._loader is None
+
+    @property
+    def fn(self) -> Any:
+        """The coefficient function (numba-compiled)."""
+        self._load()
+        return self._fn
+
+    @property
+    def rows(self) -> int:
+        """The rows of its coefficient array: the state's, then the work space."""
+        self._load()
+        return int(self._rows)
+
+    def __repr__(self) -> str:
+        if not self.loaded:
+            return "TaylorCoefficients(<not loaded>)"
+        return f"TaylorCoefficients({getattr(self._fn, '__name__', self._fn)!r}, {self._rows})"
 
 
 def checked(tc: TaylorCoefficients) -> Any:
@@ -209,8 +249,8 @@ def _taylor_steps(n, coef, y, comp, p, t, t_end, rtol, atol, max_steps, c, ynew,
     tstate[1] = k
 
 
-def taylor_chunk(coef, y, comp, p, t, t_end, rtol, atol, max_steps, c, ynew, t_out, y_out, k,
-                 info, tstate, dstate):
+def _taylor_chunk(coef, y, comp, p, t, t_end, rtol, atol, max_steps, c, ynew, t_out, y_out, k,
+                  info, tstate, dstate):
     """At most ``max_steps`` Taylor steps from ``t`` towards ``t_end`` (the last one
     lands on it).
 
@@ -234,11 +274,20 @@ def taylor_chunk(coef, y, comp, p, t, t_end, rtol, atol, max_steps, c, ynew, t_o
                       y_out, k, info, tstate, dstate)
 
 
-#: The kernel of every system: the coefficient function passed by address
-#: (``numba.types.FunctionType``), compiled once and cached.
-taylor_chunk = nb.njit(
-    types.void(TAYLOR_TYPE, _f8_1d, _f8_1d, _f8_1d, types.float64, types.float64,
-               types.float64, types.float64, types.int64, _f8_2d, _f8_1d, _f8_1d, _f8_2d,
-               types.int64, _i8_1d, _f8_1d, _f8_1d),
-    cache=True,
-)(taylor_chunk)
+_CHUNK_SIGNATURE = types.void(
+    TAYLOR_TYPE, _f8_1d, _f8_1d, _f8_1d, types.float64, types.float64, types.float64,
+    types.float64, types.int64, _f8_2d, _f8_1d, _f8_1d, _f8_2d, types.int64, _i8_1d, _f8_1d,
+    _f8_1d)
+
+
+def __getattr__(name: str) -> Any:
+    """``taylor_chunk``, the kernel of every system (the coefficient function passed by
+    address, ``numba.types.FunctionType``): compiled, or loaded from numba's disk
+    cache, on first use, so that importing this module (``Model`` does, for
+    :class:`TaylorCoefficients`) costs no kernel."""
+    if name == "taylor_chunk":
+        kernel = nb.njit(_CHUNK_SIGNATURE, cache=True)(_taylor_chunk)
+        kernel.__doc__ = _taylor_chunk.__doc__
+        globals()["taylor_chunk"] = kernel
+        return kernel
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
