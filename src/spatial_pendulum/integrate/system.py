@@ -138,7 +138,7 @@ class System:
                 raise SolverError(
                     f"taylor must be an integrate.taylor.TaylorCoefficients (from "
                     f"symbolic.taylor.compile_taylor), got {_describe(self.taylor)}")
-            if self.taylor.rows < self.n:
+            if self.taylor.loaded and self.taylor.rows < self.n:
                 raise SolverError(f"taylor.rows must be >= n = {self.n}, got {self.taylor.rows}")
         try:
             p = np.array(self.p, dtype=np.float64)
