@@ -23,7 +23,6 @@ from spatial_pendulum.integrate.signatures import (
 )
 from spatial_pendulum.integrate.taylor import FASTMATH, TaylorCoefficients
 from spatial_pendulum.model import _equations as _eq
-from spatial_pendulum.model import _taylor as _tay
 from spatial_pendulum.model import kernels as _kernels
 from spatial_pendulum.model.forces import Forces
 from spatial_pendulum.model.params import PendulumParams
@@ -69,13 +68,21 @@ def equations_for(p: Any) -> str:
     return GENERAL
 
 
+def _taylor_loader(name: str) -> Any:
+    def load() -> tuple[Any, int]:
+        from spatial_pendulum.model import _taylor as _tay
+
+        fn = nb.njit(cache=True, error_model="numpy", fastmath=set(FASTMATH))(
+            getattr(_tay, f"taylor_{name}"))
+        return fn, _tay.ROWS[name]
+    return load
+
+
 #: The Taylor coefficient functions of the generated ``model/_taylor.py`` (method
-#: ``taylor``), one per name of :func:`equations_for`. Compiled on first use (a run
-#: of method taylor), cached on disk like the right-hand sides.
+#: ``taylor``), one per name of :func:`equations_for`. Imported and compiled on first
+#: use (a run of method taylor), cached on disk like the right-hand sides.
 TAYLOR: dict[str, TaylorCoefficients] = {
-    name: TaylorCoefficients(nb.njit(cache=True, error_model="numpy", fastmath=set(FASTMATH))(
-        getattr(_tay, f"taylor_{name}")), _tay.ROWS[name])
-    for name in _tay.ROWS
+    name: TaylorCoefficients.lazy(_taylor_loader(name)) for name in (GENERAL, *_eq.SPECIALISED)
 }
 
 
