@@ -79,13 +79,23 @@ import numba as nb
 import numpy as np
 from numba import types
 
-from spatial_pendulum.integrate._common import HERMITE, all_finite, flush_pending
+from spatial_pendulum.integrate._common import (
+    HERMITE,
+    NO_STOP,
+    all_finite,
+    any_fires,
+    eval_events,
+    flush_pending,
+    interpolate,
+    record_events,
+    write_sample,
+)
 from spatial_pendulum.integrate.midpoint import (
     _STALL_RATIO,
     STALL_FACTOR,
+    _hermite,
     _lu_factor,
     _lu_solve,
-    step_end,
 )
 from spatial_pendulum.integrate.signatures import (
     BAD_SIZE,
@@ -469,12 +479,46 @@ def gauss_chunk(rhs, jac, out_map, evfn, x, Z, comp, W, piv, Jh, gs, p, A, b, c,
                     acc += P[q, m] * Z[m, j]
                 Zn[q, j] = acc
         t1 = t0 + (i + 1) * h
-        k, stop = step_end(rhs, out_map, evfn, t, h, t1, x, x1, comp, p, t_out, y_out, k, info,
-                           g_prev, g_new, flags, xs, xb, row, g, ev_t, ev_y, ev_i, C, dstate,
-                           fa, fb, tmp)
-        if stop <= 1.0:  # a terminal event: x is the state at its root
-            t_stop = t1 if stop >= 1.0 else t + stop * h
-            rhs(t_stop, x, p, tmp)  # the predictor restarts
+        have_slopes = False
+        stop = NO_STOP
+        if n_ev > 0:
+            eval_events(evfn, out_map, True, t1, x1, p, row, g_new)
+            if any_fires(g_prev, g_new, flags):
+                _hermite(rhs, t, x, t1, x1, p, fa, fb, C, info)
+                have_slopes = True
+                stop = record_events(evfn, out_map, True, HERMITE, C, h, t, h, p, g_prev, g_new,
+                                     flags, xs, xb, row, g, ev_t, ev_y, ev_i, info)
+            for j in range(n_ev):
+                g_prev[j] = g_new[j]
+        t_stop = t1 if stop >= 1.0 else t + stop * h
+        t_limit = t1 + 1e-9 * h if stop >= 1.0 else t_stop
+        while k < n_out and k < room and t_out[k] <= t_limit:
+            u = (t_out[k] - t) / h
+            exact_end = u >= 1.0 - 1e-9
+            if not (exact_end or have_slopes):
+                _hermite(rhs, t, x, t1, x1, p, fa, fb, C, info)
+                have_slopes = True
+            write_sample(HERMITE, C, h, t, u, exact_end, x1, t1, out_map, True, p, tmp, row,
+                         y_out, k)
+            k += 1
+        if k >= room and k < n_out and t_out[k] <= t_limit:  # the rest: next call
+            if not have_slopes:
+                _hermite(rhs, t, x, t1, x1, p, fa, fb, C, info)
+            dstate[0] = t
+            dstate[1] = h
+            dstate[2] = 1.0
+            dstate[3] = t_limit
+            dstate[4] = t1
+        if stop <= 1.0:  # a terminal event: end on its root (the predictor restarts)
+            if stop < 1.0:
+                interpolate(HERMITE, C, h, stop, xb)
+            else:
+                for j in range(n):
+                    xb[j] = x1[j]
+            for j in range(n):
+                x[j] = xb[j]
+                comp[j] = 0.0
+            rhs(t_stop, x, p, tmp)
             info[2] += 1
             start_stages(h, c, tmp, Z)
             info[1] += 1

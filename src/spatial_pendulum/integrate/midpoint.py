@@ -183,60 +183,6 @@ def _newton_matrix(jac, tm, z, p, half, W, piv, stats):
     return ok
 
 
-@nb.njit(cache=True)
-def step_end(rhs, out_map, evfn, t, h, t1, x, x1, comp, p, t_out, y_out, k, info, g_prev,
-             g_new, flags, xs, xb, row, g, ev_t, ev_y, ev_i, C, dstate, fa, fb, tmp):
-    """The end of a fixed step from (t, x) to (t1, x1) of a kernel with the Hermite
-    interpolant (the midpoint rule, the Gauss methods): its events, its samples, the
-    samples left for the next call when the window is full. Returns (the next output
-    index, the fraction of the step where a terminal event stops the run or
-    ``NO_STOP``); at a terminal event ``x`` is set to the state there and ``comp`` to
-    zeros (the caller restarts its predictor), otherwise both are left."""
-    n = x.size
-    n_ev = g_prev.size
-    n_out = t_out.size
-    room = y_out.shape[0]
-    have_slopes = False
-    stop = NO_STOP
-    if n_ev > 0:
-        eval_events(evfn, out_map, True, t1, x1, p, row, g_new)
-        if any_fires(g_prev, g_new, flags):
-            _hermite(rhs, t, x, t1, x1, p, fa, fb, C, info)
-            have_slopes = True
-            stop = record_events(evfn, out_map, True, HERMITE, C, h, t, h, p, g_prev, g_new,
-                                 flags, xs, xb, row, g, ev_t, ev_y, ev_i, info)
-        for j in range(n_ev):
-            g_prev[j] = g_new[j]
-    t_limit = t1 + 1e-9 * h if stop >= 1.0 else t + stop * h
-    while k < n_out and k < room and t_out[k] <= t_limit:
-        u = (t_out[k] - t) / h
-        exact_end = u >= 1.0 - 1e-9
-        if not (exact_end or have_slopes):
-            _hermite(rhs, t, x, t1, x1, p, fa, fb, C, info)
-            have_slopes = True
-        write_sample(HERMITE, C, h, t, u, exact_end, x1, t1, out_map, True, p, tmp, row,
-                     y_out, k)
-        k += 1
-    if k >= room and k < n_out and t_out[k] <= t_limit:  # the rest: next call
-        if not have_slopes:
-            _hermite(rhs, t, x, t1, x1, p, fa, fb, C, info)
-        dstate[0] = t
-        dstate[1] = h
-        dstate[2] = 1.0
-        dstate[3] = t_limit
-        dstate[4] = t1
-    if stop <= 1.0:  # a terminal event: the state at its root
-        if stop < 1.0:
-            interpolate(HERMITE, C, h, stop, xb)
-        else:
-            for j in range(n):
-                xb[j] = x1[j]
-        for j in range(n):
-            x[j] = xb[j]
-            comp[j] = 0.0
-    return k, stop
-
-
 @nb.njit(
     types.int64(RHS_TYPE, JAC_TYPE, RHS_TYPE, RHS_TYPE, _f8_1d, _f8_1d, _f8_1d, _f8_2d, _i8_1d,
                 _f8_1d, types.float64, types.float64, types.int64, types.int64, _f8_1d, _f8_2d,
@@ -383,12 +329,46 @@ def midpoint_chunk(rhs, jac, out_map, evfn, x, s, comp, W, piv, p, t0, h, i_star
             x1[j] = tj
             s[j] = F[j]
         t1 = t0 + (i + 1) * h
-        k, stop = step_end(rhs, out_map, evfn, t, h, t1, x, x1, comp, p, t_out, y_out, k, info,
-                           g_prev, g_new, flags, xs, xb, row, g, ev_t, ev_y, ev_i, C, dstate,
-                           fa, fb, tmp)
-        if stop <= 1.0:  # a terminal event: x is the state at its root
-            t_stop = t1 if stop >= 1.0 else t + stop * h
-            rhs(t_stop, x, p, s)  # the predictor restarts
+        have_slopes = False
+        stop = NO_STOP
+        if n_ev > 0:
+            eval_events(evfn, out_map, True, t1, x1, p, row, g_new)
+            if any_fires(g_prev, g_new, flags):
+                _hermite(rhs, t, x, t1, x1, p, fa, fb, C, info)
+                have_slopes = True
+                stop = record_events(evfn, out_map, True, HERMITE, C, h, t, h, p, g_prev, g_new,
+                                     flags, xs, xb, row, g, ev_t, ev_y, ev_i, info)
+            for j in range(n_ev):
+                g_prev[j] = g_new[j]
+        t_stop = t1 if stop >= 1.0 else t + stop * h
+        t_limit = t1 + 1e-9 * h if stop >= 1.0 else t_stop
+        while k < n_out and k < room and t_out[k] <= t_limit:
+            u = (t_out[k] - t) / h
+            exact_end = u >= 1.0 - 1e-9
+            if not (exact_end or have_slopes):
+                _hermite(rhs, t, x, t1, x1, p, fa, fb, C, info)
+                have_slopes = True
+            write_sample(HERMITE, C, h, t, u, exact_end, x1, t1, out_map, True, p, tmp, row,
+                         y_out, k)
+            k += 1
+        if k >= room and k < n_out and t_out[k] <= t_limit:  # the rest: next call
+            if not have_slopes:
+                _hermite(rhs, t, x, t1, x1, p, fa, fb, C, info)
+            dstate[0] = t
+            dstate[1] = h
+            dstate[2] = 1.0
+            dstate[3] = t_limit
+            dstate[4] = t1
+        if stop <= 1.0:  # a terminal event: end on its root (the predictor restarts)
+            if stop < 1.0:
+                interpolate(HERMITE, C, h, stop, xb)
+            else:
+                for j in range(n):
+                    xb[j] = x1[j]
+            for j in range(n):
+                x[j] = xb[j]
+                comp[j] = 0.0
+            rhs(t_stop, x, p, s)
             info[2] += 1
             info[1] += 1
             info[0] = TERMINATED
