@@ -120,6 +120,13 @@ REFRESH_RATIO = 1e-3
 #: A step whose iteration contracts by less than this takes a fresh Jacobian at its
 #: current iterate, the same for all stages (at most once a step).
 SLOW_RATIO = 0.3
+#: The factor of the bound below which the last correction is taken without
+#: evaluating the field at it (module docstring): 0 ends every step on an evaluated
+#: residual (measured on the paper's case over 100 s: 8 to 10 % more evaluations,
+#: 9.7x instead of 10.6x fewer than the midpoint rule at 1e-5 J for gauss6 and gauss8;
+#: on Euler's rigid body over 1e5 steps the systematic drift of the energy, ~5e-18
+#: relative a step with 1, mostly 3x to 15x smaller).
+LAST_CORRECTION = 1.0
 #: Broyden updates of the inverse Newton matrix kept in a step (it restarts at
 #: every new matrix).
 _MAX_UPDATES = 16
@@ -323,7 +330,7 @@ def gauss_chunk(rhs, jac, out_map, evfn, x, Z, comp, W, piv, Jh, gs, p, A, b, c,
             for q in range(n):
                 row_sum += abs(Jm[a, q])
             bound = max(bound, row_sum)
-        bound = min(1.0, h * bound)
+        bound = LAST_CORRECTION * min(1.0, h * bound)
         converged = False
         finite = True
         corrected = False  # the last correction taken without the field at its stages
