@@ -114,8 +114,9 @@ NEWTON_ATOL = 1e-14
 MAX_ITER = 50
 #: A step whose iteration contracted by less than this factor per iteration (its
 #: worst ratio of successive residuals) makes the next step take a fresh Jacobian;
-#: otherwise the last two are extrapolated (measured in benchmarks/symplectic.py:
-#: 1e-2 takes fewer Jacobians and more iterations, 0 one Jacobian a step).
+#: otherwise the last two are extrapolated (measured on the paper's case, dt = 1/160
+#: to 1/10 s, 0 to 1e-2: 1e-3 the fewest evaluations or within 3 % of them; 1e-2
+#: takes fewer Jacobians and more iterations, 0 one Jacobian a step).
 REFRESH_RATIO = 1e-3
 #: A step whose iteration contracts by less than this takes a fresh Jacobian at its
 #: current iterate, the same for all stages (at most once a step).
