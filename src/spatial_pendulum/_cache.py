@@ -228,12 +228,12 @@ def configure(environ: MutableMapping[str, str] | None = None,
     return choice
 
 
-#: The kernels compiled on the first run of a command, as (module file relative to
-#: the package, function name): when their cache is warm, so is the rest.
+#: The kernels compiled on the first run of any command, as (module file relative to
+#: the package, function name): when their cache is warm, so is the installation's.
+#: The compiled equations only: each solver's kernels are loaded on the first run of
+#: that solver (``integrate.integrator``), so a run of one solver would leave those of
+#: the others cold, and the notice would come back on every run of it.
 KERNELS = (
-    ("integrate/rk4.py", "rk4_chunk"),
-    ("integrate/dop853.py", "dop853_chunk"),
-    ("integrate/midpoint.py", "midpoint_chunk"),
     ("model/_equations.py", "rhs"),
 )
 
