@@ -31,11 +31,29 @@ REGIONS = ("stages", "error_terms", "dense_stages", "dense_terms")
 
 
 def _stage(s: int, indent: str) -> list[str]:
-    """The state of stage s, then its derivative into K[s]."""
-    prefix = f"{indent}{_STEP}ytmp[j] = y[j] + hh * "
+    """The state of stage s, then its derivative into K[s].
+
+    The term of the newest stage r it uses is added last, outside the sum of the
+    others, as ``+ hh * a * K[r, j]`` ((hh a) computed before K[r] is known): one
+    multiplication and one addition between K[r] and the state of stage s, on the
+    chain of evaluations that a step is, instead of the four of y + hh * (... + a K[r]).
+    """
+    row = np.array(T.A[s, :s], dtype=float)
+    last = int(np.flatnonzero(row)[-1])
+    a = float(row[last])
+    newest = f"{'-' if a < 0.0 else '+'} hh * {_lit(abs(a))} * K[{last}, j]"
+    head = f"{indent}{_STEP}ytmp[j] = "
+    rest = row.copy()
+    rest[last] = 0.0
+    if not np.any(rest != 0.0):
+        state = f"{head}y[j] {newest}"
+    else:
+        prefix = f"{head}(y[j] + hh * "
+        fits = prefix + " " * (len(newest) + 2)  # one line only with the newest term
+        state = f"{prefix}{sum_expression(rest, indent + _STEP, fits)}) {newest}"
     return [
         f"{indent}for j in range(n):",
-        prefix + sum_expression(T.A[s, :s], indent + _STEP, prefix),
+        state,
         f"{indent}rhs(t + {_lit(T.C[s])} * hh, ytmp, p, K[{s}])",
     ]
 
