@@ -211,3 +211,31 @@ def test_equations_without_sympy_is_one_line(capsys, monkeypatch):
     assert main(["equations"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "pip install 'spatial-pendulum[symbolic]'" in err
+
+
+def test_simulate_taylor_reports_coefficient_evaluations(tmp_path, capsys):
+    """Method taylor never evaluates the rhs in a step: the summary line names what
+    nfev counts (one coefficient call a step, and the first slope), and the end state
+    is the exact reduction's (tol 1e-12: measured 1.1e-13 at 2 s; bound 1e-11)."""
+    conf = tmp_path / "taylor.toml"
+    text = PAPER_TOML.read_text().replace('method = "rk4"',
+                                          'method = "taylor"\nrtol = 1e-12\natol = 1e-12')
+    conf.write_text("\n".join(line for line in text.splitlines()
+                              if not line.startswith(("dt =", "t_end ="))).replace(
+        "[solver]", "[solver]\nt_end = 2.0"))
+    out = tmp_path / "run.csv"
+    assert main(["simulate", str(conf), "--out", str(out)]) == 0
+    meta = json.loads((tmp_path / "run.csv.json").read_text())
+    assert meta["method"] == "taylor"
+    s = meta["summary"]
+    assert s["nfev"] == s["nsteps"] + 1
+    printed = capsys.readouterr().out
+    assert f"steps {s['nsteps']}, Taylor coefficient evaluations {s['nfev']}," in printed
+    assert "rhs evaluations" not in printed
+    from spatial_pendulum.analysis.exact import orbit
+    cfg = load_config(conf)
+    cols = _read_csv(out)
+    ref = orbit(cfg.params, cfg.y0).state(2.0)
+    got = np.array([cols[n][-1] for n in ("theta", "phi", "theta_dot", "phi_dot")])
+    err = np.max(np.abs(got - np.asarray(ref, dtype=float).reshape(4)))
+    assert err <= 1e-11, err

@@ -83,4 +83,7 @@ def run(args: argparse.Namespace) -> None:
                       f"{s['work']:.6g} J, dissipated {s['dissipation']:.6g} J)")
         else:
             energy = f"energy drift {s['energy_drift']:.3e} J"
-        print(f"steps {s['nsteps']}, rhs evaluations {s['nfev']}, {energy}, {p_theta}")
+        # method taylor evaluates its coefficient function once a step, never the rhs
+        what = ("Taylor coefficient evaluations" if cfg.solver["method"] == "taylor"
+                else "rhs evaluations")
+        print(f"steps {s['nsteps']}, {what} {s['nfev']}, {energy}, {p_theta}")

@@ -63,6 +63,7 @@ class Solver:
     """
 
     name: ClassVar[str] = ""
+    #: The order of the method; 0 where it is not fixed (Taylor's follows the tolerance).
     order: ClassVar[int] = 0
     fixed_step: ClassVar[bool] = False
     needs_jac: ClassVar[bool] = False
@@ -310,7 +311,7 @@ class Taylor(Solver):
     atol: float = 1e-10
     max_steps: int = 10**9
     name: ClassVar[str] = "taylor"
-    order: ClassVar[int] = 0  # it depends on the tolerance: see taylor_order
+    order: ClassVar[int] = 0  # not fixed: the instance's is taylor_order
     stepping: ClassVar[str] = "it chooses its steps"
 
     def __post_init__(self) -> None:

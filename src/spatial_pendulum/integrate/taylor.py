@@ -8,7 +8,8 @@ the step size (Horner, then compensated (Kahan) summation of the state, as Vern9
 does). No step is rejected.
 
 Order and step (Jorba & Zou 2005, the choice heyoka makes): with tol = min(rtol,
-atol), ``p = ceil(-ln(tol) / 2 + 1)``; each step is ``h = rho / e^2 exp(-0.7 /
+atol), ``p = ceil(-ln(tol) / 2 + 1)`` (:attr:`~spatial_pendulum.integrate.Taylor.taylor_order`;
+the kernel reads it from the shape of ``c``); each step is ``h = rho / e^2 exp(-0.7 /
 (p - 1))``, ``rho = min((K / ||x^[p-1]||)^(1 / (p - 1)), (K / ||x^[p]||)^(1 / p))``
 with ``||x^[k]||`` the max norm of the coefficients of order k of the state and
 ``K = max(atol, rtol ||y||_inf) / tol``: 1 (absolute error control) where the state
@@ -57,15 +58,6 @@ _i8_1d = types.int64[::1]
 #: (about 1.4x at order 15, measured), contraction fuses their products and sums.
 #: No flag about NaN or infinity: a non-finite coefficient still stops the run.
 FASTMATH = frozenset({"reassoc", "contract"})
-#: The highest order the kernel accepts (tol far below the double's resolution).
-MAX_ORDER = 60
-
-
-def order_for(rtol: float, atol: float) -> int:
-    """The order p = ceil(-ln(min(rtol, atol)) / 2 + 1) (Jorba & Zou), at least 2."""
-    return max(2, min(MAX_ORDER, math.ceil(-math.log(min(rtol, atol)) / 2.0 + 1.0)))
-
-
 class TaylorCoefficients:
     """A compiled coefficient function and the rows of its coefficient array.
 

@@ -190,7 +190,7 @@ def simulate(
         Initial (theta, phi, theta_dot, phi_dot) [rad, rad/s].
     t_end : float
         Final time > 0 [s].
-    method : {"dop853", "rk4", "midpoint", "vern9"}
+    method : {"dop853", "rk4", "midpoint", "gauss4", "gauss6", "gauss8", "vern9", "taylor"}
         A name of :data:`spatial_pendulum.integrate.SOLVERS`.
         ``"rk4"``: classical Runge-Kutta with fixed step ``dt`` (the paper's method;
         if t_end/dt is not an integer the step is shortened uniformly to
@@ -206,6 +206,13 @@ def simulate(
         ``"vern9"``: Verner's 9(8) pair with error control (``rtol`` down to 1e-15,
         ``atol``, default 1e-10 each) and its 9th-order interpolant, for tight
         tolerances (:mod:`spatial_pendulum.integrate.verner`).
+        ``"gauss4"``, ``"gauss6"``, ``"gauss8"``: Gauss-Legendre collocation of orders
+        4, 6, 8 with fixed step ``dt``, symplectic in canonical coordinates like the
+        midpoint rule, for long runs (:mod:`spatial_pendulum.integrate.gauss`).
+        ``"taylor"``: an adaptive Taylor method whose order follows the tolerance
+        (``rtol``, ``atol`` down to 1e-16), its coefficients generated from the
+        symbolic model; no events (:mod:`spatial_pendulum.integrate.taylor`; ``nfev``
+        counts the calls of its coefficient function, one a step).
     dt, rtol, atol, max_steps, **options : optional
         The method's options (the fields of its solver class, for example
         ``newton_rtol`` of :class:`~spatial_pendulum.integrate.ImplicitMidpoint`);
