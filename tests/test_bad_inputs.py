@@ -146,6 +146,10 @@ CONFIG_CASES: list[tuple[str, str, str]] = [
     ("output-dt-too-many", toml(solver="t_end = 1000.0\noutput_dt = 1e-6"),
      "[solver] output_dt must be >= t_end / 1e+08 = 1e-05 s (at most 1e+08 samples), "
      "got 1e-06"),
+    ("taylor-rtol-below", toml(solver='method = "taylor"\nrtol = 1e-17'),
+     "[solver] rtol must lie in [1e-16, 1), got 1e-17"),
+    ("taylor-atol-zero", toml(solver='method = "taylor"\natol = 0.0'),
+     "[solver] atol must lie in [1e-16, 1), got 0.0"),
     ("method-unknown", toml(solver='method = "euler"'),
      "[solver] method must be one of rk4, dop853, midpoint, gauss4, gauss6, gauss8, vern9, "
      "taylor, got 'euler'"),
