@@ -122,9 +122,19 @@ def _dop853_steps(n, rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_o
     if h <= 0.0 and t < t_end:
         h = _initial_step_inline(rhs, t, y, f, p, t_end, rtol, atol)
         info[2] += 1
-    K = np.empty((_NS_EXTENDED, n))
-    y_new = np.empty(n)
-    f_new = np.empty(n)
+    # the stages and the step's vectors as rows of one allocation, which LLVM sees do
+    # not overlap (separate allocations, or the argument y, might alias), so that it
+    # schedules a stage sum's loads ahead of the stores before them; y is read from
+    # its copy here and both are updated with the step (the same bits; as in Vern9)
+    W = np.empty((_NS_EXTENDED + 4, n))
+    K = W[:_NS_EXTENDED]
+    ytmp = W[_NS_EXTENDED]
+    y_new = W[_NS_EXTENDED + 1]
+    f_new = W[_NS_EXTENDED + 2]
+    y_state = y
+    y = W[_NS_EXTENDED + 3]
+    for j in range(n):
+        y[j] = y_state[j]
     # F (8, n), the dense output F0 .. F6 and y (_common.interpolate), is the caller's:
     # it outlives the call when the window fills in the middle of a step
     n_ev = g_prev.size
@@ -455,6 +465,7 @@ def _dop853_steps(n, rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_o
                 t = t_new
             for j in range(n):
                 y[j] = ytmp[j]
+                y_state[j] = ytmp[j]
             rhs(t, y, p, f)
             info[2] += 1
             info[1] += 1
@@ -464,6 +475,7 @@ def _dop853_steps(n, rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_o
             return h_next
         for j in range(n):
             y[j] = y_new[j]
+            y_state[j] = y_new[j]
             f[j] = f_new[j]
         t = t_new
         h = h_next
