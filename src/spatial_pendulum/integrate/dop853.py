@@ -521,8 +521,7 @@ def dop853_chunk(rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_out, 
 #: :func:`dop853_chunk`. See ``spatial_pendulum.model.kernels``.
 dop853_chunk_inline = nb.njit(inline="always")(dop853_chunk)
 #: The kernel of every system: ``rhs`` and ``evfn`` passed by address
-#: (``numba.types.FunctionType``), compiled once and cached (under the name
-#: ``dop853_chunk`` that ``_cache.KERNELS`` looks for).
+#: (``numba.types.FunctionType``), compiled once and cached.
 dop853_chunk = nb.njit(
     types.float64(RHS_TYPE, RHS_TYPE, _f8_1d, _f8_1d, _f8_1d, types.float64, types.float64,
                   types.float64, types.float64, types.float64, types.int64, _f8_1d, _f8_2d,

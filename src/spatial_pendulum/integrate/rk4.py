@@ -176,8 +176,7 @@ def rk4_chunk(rhs, evfn, y, f, p, t0, h, i_start, i_stop, t_out, y_out, k, info,
 #: :func:`rk4_chunk`. See ``spatial_pendulum.model.kernels``.
 rk4_chunk_inline = nb.njit(inline="always")(rk4_chunk)
 #: The kernel of every system: ``rhs`` and ``evfn`` passed by address
-#: (``numba.types.FunctionType``), compiled once and cached (under the name
-#: ``rk4_chunk`` that ``_cache.KERNELS`` looks for).
+#: (``numba.types.FunctionType``), compiled once and cached.
 rk4_chunk = nb.njit(
     types.int64(RHS_TYPE, RHS_TYPE, _f8_1d, _f8_1d, _f8_1d, types.float64, types.float64,
                 types.int64, types.int64, _f8_1d, _f8_2d, types.int64, _i8_1d, _f8_1d, _i8_2d,
