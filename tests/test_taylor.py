@@ -37,7 +37,7 @@ def _fifty_digits():
 
 def _coefficients(tc, y, p, order, t=0.0):
     c = np.zeros((tc.rows, order + 1))
-    I.taylor.checked(tc)(float(t), np.array(y, dtype=float), np.array(p, dtype=float),
+    I.system.taylor_function(tc)(float(t), np.array(y, dtype=float), np.array(p, dtype=float),
                          order, c)
     return c[: len(y)]
 

@@ -55,7 +55,7 @@ from spatial_pendulum.integrate.solvers import (
     integer,
     real,
 )
-from spatial_pendulum.integrate.system import System, compiled, event_vector
+from spatial_pendulum.integrate.system import System, compiled, event_vector, taylor_function
 from spatial_pendulum.integrate.times import UniformTimes
 
 
@@ -392,7 +392,7 @@ class Integrator:
             if isinstance(s, Taylor):
                 self._comp = np.zeros(n)  # a new state: no compensation
                 if not restart:
-                    self._coef = addressed(_tay.checked(self.system.taylor),
+                    self._coef = addressed(taylor_function(self.system.taylor),
                                            TAYLOR_SIGNATURE)
                     self._c = np.zeros((self.system.taylor.rows, s.taylor_order + 1))
                     self._ynew = np.empty(n)

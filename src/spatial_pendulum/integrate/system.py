@@ -14,6 +14,7 @@ from spatial_pendulum.integrate.errors import SolverError
 from spatial_pendulum.integrate.signatures import (
     JAC_SIGNATURE,
     RHS_SIGNATURE,
+    TAYLOR_SIGNATURE,
     Addressed,
     addressed,
 )
@@ -51,6 +52,15 @@ def compiled(name: str, fn: Any, signature: Any) -> Any:
 
 
 _CHECKED: dict[tuple[int, int], Any] = {}
+
+
+def taylor_function(tc: Any) -> Any:
+    """Return ``tc.fn`` compiled for the Taylor signature, or a one-line error.
+
+    ``tc``: a :class:`~spatial_pendulum.integrate.taylor.TaylorCoefficients`; the
+    signature :data:`~spatial_pendulum.integrate.signatures.TAYLOR_SIGNATURE`.
+    """
+    return compiled("taylor", tc.fn, TAYLOR_SIGNATURE)
 
 
 @nb.njit(RHS_SIGNATURE, cache=True)

@@ -64,7 +64,8 @@ class TaylorCoefficients:
     ``fn(t, y, p, order, c)`` (:data:`TAYLOR_SIGNATURE`) writes the coefficients of
     the n state components into rows 0..n-1 of ``c``, shape (``rows``, order + 1),
     and uses the others as work space; it is compiled for the signature when a run
-    of method taylor first uses it (:func:`checked`). Built by
+    of method taylor first uses it
+    (:func:`spatial_pendulum.integrate.system.taylor_function`). Built by
     :func:`spatial_pendulum.symbolic.taylor.compile_taylor` (or the generated
     ``model/_taylor.py`` for the pendulum, through :meth:`lazy`: nothing of it is
     imported before a run of method taylor reads :attr:`fn`).
@@ -121,13 +122,6 @@ class TaylorCoefficients:
         if not self.loaded:
             return "TaylorCoefficients(<not loaded>)"
         return f"TaylorCoefficients({getattr(self._fn, '__name__', self._fn)!r}, {self._rows})"
-
-
-def checked(tc: TaylorCoefficients) -> Any:
-    """Return ``tc.fn`` compiled for :data:`TAYLOR_SIGNATURE`, or a one-line error."""
-    from spatial_pendulum.integrate.system import compiled
-
-    return compiled("taylor", tc.fn, TAYLOR_SIGNATURE)
 
 
 @nb.njit(inline="always")
