@@ -230,7 +230,8 @@ def test_simulate_taylor_reports_coefficient_evaluations(tmp_path, capsys):
     s = meta["summary"]
     assert s["nfev"] == s["nsteps"] + 1
     printed = capsys.readouterr().out
-    assert f"steps {s['nsteps']}, Taylor coefficient evaluations {s['nfev']}," in printed
+    assert (f"steps {s['nsteps']}, evaluations (Taylor coefficients a step, the rhs at "
+            f"the start) {s['nfev']},") in printed
     assert "rhs evaluations" not in printed
     from spatial_pendulum.analysis.exact import orbit
     cfg = load_config(conf)

@@ -506,9 +506,11 @@ EVALS_PER_STEP = {("gauss6", 20): 19.5, ("gauss8", 10): 32.0}
 def test_evaluations_per_step_at_large_steps(method, n):
     """The iteration's cost where it matters most, the large steps of an energy error
     near 1e-5 J (benchmarks/symplectic.py): bounds 5 % above the measured counts and
-    below the former kernel's (which fail them); the energy error is the same to 1e-9
-    relative (the same collocation steps: measured 6.415438e-6 and 8.697431e-5 J
-    before and after)."""
+    below the former kernel's (which fail them). The iteration's shortcuts (extrapolated
+    Jacobians, Broyden's updates, the unevaluated last correction) leave the collocation
+    steps as they are: the energy error equals that of the run iterated to a Newton
+    tolerance 100x tighter, to 1e-6 relative (measured 6.4e-6 and 8.7e-5 J; their
+    difference 4.5e-8 and 1.9e-8 relative)."""
     from spatial_pendulum.io.cases import paper_config
 
     cfg = paper_config("full")
@@ -516,5 +518,7 @@ def test_evaluations_per_step_at_large_steps(method, n):
     assert run.success
     assert run.nfev / run.nsteps <= EVALS_PER_STEP[(method, n)]
     err = float(np.abs(run.energy - run.energy[0]).max())
-    want = {"gauss6": 6.415438e-6, "gauss8": 8.697431e-5}[method]
+    tight = simulate(cfg.params, cfg.y0, 20.0, method=method, dt=1.0 / n, output_dt=1.0,
+                     newton_rtol=1e-16, newton_atol=1e-16)
+    want = float(np.abs(tight.energy - tight.energy[0]).max())
     assert_allclose(err, want, rtol=1e-6, atol=0)

@@ -46,3 +46,9 @@ def test_invariants_of_no_rows_and_refusals() -> None:
     assert E.shape == P.shape == (0,)
     with pytest.raises(TypeError, match="C-contiguous float64"):
         evaluate_invariants(np.zeros((4, 3)).T, p)
+    # a wrong width or parameter vector would be read out of bounds by the kernel
+    with pytest.raises(TypeError, match=r"shape \(n, 4\), got shape \(3, 2\)"):
+        evaluate_invariants(np.zeros((3, 2)), p)
+    with pytest.raises(TypeError, match=r"^p must be the model's parameter vector \(14 "
+                                        r"numbers\), got shape \(3,\)$"):
+        evaluate_invariants(np.zeros((3, 4)), p[:3])

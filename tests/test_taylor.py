@@ -37,8 +37,8 @@ def _fifty_digits():
 
 def _coefficients(tc, y, p, order, t=0.0):
     c = np.zeros((tc.rows, order + 1))
-    I.system.taylor_function(tc)(float(t), np.array(y, dtype=float), np.array(p, dtype=float),
-                         order, c)
+    I.system.taylor_function(tc)(float(t), np.array(y, dtype=float),
+                                 np.array(p, dtype=float), order, c)
     return c[: len(y)]
 
 
@@ -86,6 +86,19 @@ def test_each_recurrence_against_mpmath_taylor():
         ref = [float(y0[i])] + [float(series[k]) / (k + 1) for k in range(order)]
         scale = max(abs(v) for v in ref)
         assert_allclose(c[i], ref, rtol=0, atol=1e-14 * scale, err_msg=name)
+
+
+def test_a_state_named_like_a_parameter_local_stays_the_state():
+    """The generator names its parameter locals p_<i>; a state symbol called p_0 must
+    not become the first parameter. x' = a x, p_0' = 0 with a = 2: x's coefficients
+    are 2^k / k! (exact in binary to rounding: bound 2 ulp relative), p_0's are
+    (5, 0, 0, ...)."""
+    p0, x, a = sp.symbols("p_0 x a")
+    tc = ST.compile_taylor([a * x, sp.Integer(0)], [x, p0], [a])
+    c = _coefficients(tc, [1.0, 5.0], [2.0], 8)
+    want = [2.0**k / math.factorial(k) for k in range(9)]
+    assert_allclose(c[0], want, rtol=4.5e-16, atol=0)
+    assert c[1].tolist() == [5.0] + [0.0] * 8
 
 
 def test_harmonic_oscillator_coefficients_are_exact():
@@ -362,6 +375,11 @@ def test_inputs_are_refused():
     with pytest.raises(SolverError, match=r"^method 'taylor' cannot integrate forced with "
                                           r"inputs"):
         I.solve(system, I.solvers.Taylor(), np.zeros(system.n), 1.0)
+    # simulate with forces: the forced system has no coefficient function either; the
+    # message is about the forces (docs/errors.md), not about compile_taylor
+    from spatial_pendulum import simulate
+    with pytest.raises(SolverError, match=r"^method 'taylor' cannot integrate .* with inputs"):
+        simulate(model, SEED.y0, 1.0, method="taylor")
 
 
 @pytest.mark.parametrize("options, message", [

@@ -35,7 +35,10 @@ fast. See docs/errors.md, "A read-only installation".
 compile: it looks for numba's index files (``<module>.<function>-<line>.py<XY>.nbi``)
 of the main :data:`KERNELS` in the folder numba caches them in, written by this
 numba version and not older than their source. The command line then says that it
-compiles ("compiling kernels, first run only, about 10 s") before the wait.
+compiles ("compiling kernels, first run only, about 10 s") before the wait. Each
+solver's own kernels are compiled on that solver's first run (they are loaded
+lazily), without a notice: a first run of dop853, vern9, a Gauss method or taylor
+after installation takes seconds longer.
 """
 
 from __future__ import annotations

@@ -83,7 +83,8 @@ def run(args: argparse.Namespace) -> None:
                       f"{s['work']:.6g} J, dissipated {s['dissipation']:.6g} J)")
         else:
             energy = f"energy drift {s['energy_drift']:.3e} J"
-        # method taylor evaluates its coefficient function once a step, never the rhs
-        what = ("Taylor coefficient evaluations" if cfg.solver["method"] == "taylor"
-                else "rhs evaluations")
+        # method taylor calls its coefficient function once a step and evaluates the
+        # rhs only at the start (nfev counts both)
+        what = ("evaluations (Taylor coefficients a step, the rhs at the start)"
+                if cfg.solver["method"] == "taylor" else "rhs evaluations")
         print(f"steps {s['nsteps']}, {what} {s['nfev']}, {energy}, {p_theta}")

@@ -284,7 +284,6 @@ def gauss_chunk(rhs, jac, out_map, evfn, x, Z, comp, W, piv, Jh, gs, p, A, b, c,
     r = np.empty(sn)
     dz = np.empty(sn)
     rprev = np.empty(sn)
-    dzprev = np.empty(sn)
     U = np.empty((_MAX_UPDATES, sn))
     V = np.empty((_MAX_UPDATES, sn))
     Zn = np.empty((s, n))
@@ -399,9 +398,6 @@ def gauss_chunk(rhs, jac, out_map, evfn, x, Z, comp, W, piv, Jh, gs, p, A, b, c,
             if worst <= 1.0:
                 converged = True
                 break
-            if worst <= STALL_FACTOR and worst > _STALL_RATIO * last:
-                converged = True  # the rounding floor
-                break
             if worst > SLOW_RATIO * last and not rebuilt:
                 # slow: a fresh Jacobian at the current iterate, the same for every
                 # stage (the slope is what fails at steps too large for it; once a step)
@@ -414,6 +410,11 @@ def gauss_chunk(rhs, jac, out_map, evfn, x, Z, comp, W, piv, Jh, gs, p, A, b, c,
                     stats[1] += it
                     tstate[0] = t
                     return k
+            elif worst <= STALL_FACTOR and worst > _STALL_RATIO * last:
+                # the rounding floor: accepted only once the Jacobian is fresh at the
+                # iterate (a slow iteration takes one first, above), as the former kernel
+                converged = True
+                break
             _apply(W, piv, U, V, m_upd, r, dz)  # dz = H r
             if m_upd < U.shape[0] and have_prev and worst > _THETA_FLOOR:
                 # Broyden's update of the inverse (his second method) with the last
@@ -436,7 +437,6 @@ def gauss_chunk(rhs, jac, out_map, evfn, x, Z, comp, W, piv, Jh, gs, p, A, b, c,
                         dz[q] *= f
             for q in range(sn):
                 rprev[q] = r[q]
-                dzprev[q] = -dz[q]
             have_prev = True
             if last < math.inf and worst < last:
                 # the error left after this correction, ~ theta / (1 - theta) |dz|, and

@@ -126,16 +126,20 @@ def _without_field(kernel: Any) -> Any:
 
 
 def _check_taylor(system: System, events: tuple[Event, ...]) -> None:
-    """Refuse what method taylor cannot do: no coefficient function, inputs, events."""
+    """Refuse what method taylor cannot do: inputs, no coefficient function, events.
+
+    Inputs first: a forced system has no coefficient function either, and the forces
+    are what the user has to hear about.
+    """
+    if system.inputs is not None:
+        raise SolverError(
+            f"method 'taylor' cannot integrate {system.name or 'a system'} with inputs "
+            "(generalised forces): its coefficient function knows the free field only")
     if system.taylor is None:
         raise SolverError(
             f"method 'taylor' needs the Taylor coefficient function of "
             f"{system.name or 'the system'} (System(..., taylor=...), built by "
             "symbolic.taylor.compile_taylor); it has none")
-    if system.inputs is not None:
-        raise SolverError(
-            f"method 'taylor' cannot integrate {system.name or 'a system'} with inputs "
-            "(generalised forces): its coefficient function knows the free field only")
     if events:
         raise SolverError("method 'taylor' does not support events; use vern9 or dop853")
 

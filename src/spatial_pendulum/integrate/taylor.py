@@ -32,6 +32,7 @@ celestial mechanics", MNRAS 504 (2021) 2614-2628.
 from __future__ import annotations
 
 import math
+import threading
 from typing import Any
 
 import numba as nb
@@ -58,6 +59,9 @@ _i8_1d = types.int64[::1]
 #: (about 1.4x at order 15, measured), contraction fuses their products and sums.
 #: No flag about NaN or infinity: a non-finite coefficient still stops the run.
 FASTMATH = frozenset({"reassoc", "contract"})
+_LOAD_LOCK = threading.Lock()
+
+
 class TaylorCoefficients:
     """A compiled coefficient function and the rows of its coefficient array.
 
@@ -98,8 +102,10 @@ class TaylorCoefficients:
 
     def _load(self) -> None:
         if self._loader is not None:
-            loader, self._loader = self._loader, None
-            self._set(*loader())
+            with _LOAD_LOCK:  # threads of one process (a sweep's workers) load it once
+                if self._loader is not None:
+                    self._set(*self._loader())  # a loader that raises leaves it unloaded
+                    self._loader = None
 
     @property
     def loaded(self) -> bool:

@@ -106,8 +106,13 @@ def evaluate_invariants(Y: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.nd
     them, without two function arguments to type on every call).
     """
     if not (isinstance(Y, np.ndarray) and Y.dtype == np.float64 and Y.ndim == 2
-            and Y.flags.c_contiguous):
-        raise TypeError("Y must be a C-contiguous float64 array of shape (n, 4)")
+            and Y.shape[1] == len(STATE_NAMES) and Y.flags.c_contiguous):
+        raise TypeError("Y must be a C-contiguous float64 array of shape (n, 4), got "
+                        + (f"shape {Y.shape}, dtype {Y.dtype}" if isinstance(Y, np.ndarray)
+                           else type(Y).__name__))
+    if np.shape(p) != (len(_eq.PARAMETERS),):
+        raise TypeError(f"p must be the model's parameter vector ({len(_eq.PARAMETERS)} "
+                        f"numbers), got shape {np.shape(p)}")
     E = np.empty(Y.shape[0])
     P = np.empty(Y.shape[0])
     _kernels.invariants_kernel()(Y, p, E, P)

@@ -212,7 +212,8 @@ def simulate(
         ``"taylor"``: an adaptive Taylor method whose order follows the tolerance
         (``rtol``, ``atol`` down to 1e-16), its coefficients generated from the
         symbolic model; no events (:mod:`spatial_pendulum.integrate.taylor`; ``nfev``
-        counts the calls of its coefficient function, one a step).
+        counts the calls of its coefficient function, one a step, and the one
+        evaluation of the rhs at the start).
     dt, rtol, atol, max_steps, **options : optional
         The method's options (the fields of its solver class, for example
         ``newton_rtol`` of :class:`~spatial_pendulum.integrate.ImplicitMidpoint`);
