@@ -58,3 +58,33 @@ def test_inlined_entry_points_are_made_once_per_kernel() -> None:
     assert k.rk4 is rk4 and k.__dict__["rk4"] is rk4  # made on first use, then kept
     assert rk4.py_func.__name__ == "rk4_vertical"
     assert K._entry_points("rk4")["vertical"] is rk4
+
+
+TAYLOR_PROBE = """
+import json, sys
+import spatial_pendulum as sp
+import spatial_pendulum.simulation.simulate
+from spatial_pendulum.integrate import taylor as T
+state = lambda: {"generated": "spatial_pendulum.model._taylor" in sys.modules,
+                 "kernel": "taylor_chunk" in vars(T)}
+out = {"import": state()}
+params = sp.PendulumParams.uniform_rods(mass1=1, length1=1, mass2=1, length2=1)
+for method, opts in [("dop853", {"rtol": 1e-9, "atol": 1e-9}),
+                     ("taylor", {"rtol": 1e-9, "atol": 1e-9})]:
+    assert sp.simulate(params, [0.0, 1.0, 0.0, 0.0], 0.1, method=method, **opts).success
+    out[method] = state()
+print(json.dumps(out))
+"""
+
+
+@pytest.mark.slow
+def test_taylor_coefficients_and_kernel_load_on_a_taylor_run_only() -> None:
+    """model/_taylor.py (the generated coefficient functions) and the Taylor kernel
+    are loaded by the first run of method taylor, not by importing or other runs."""
+    done = subprocess.run([sys.executable, "-c", TAYLOR_PROBE], capture_output=True,
+                          text=True, timeout=900)
+    assert done.returncode == 0, done.stderr
+    out = json.loads(done.stdout.splitlines()[-1])
+    assert out["import"] == {"generated": False, "kernel": False}
+    assert out["dop853"] == {"generated": False, "kernel": False}
+    assert out["taylor"] == {"generated": True, "kernel": True}

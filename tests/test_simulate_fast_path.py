@@ -41,6 +41,10 @@ CASES = [
     ("double-physical", "vern9", {"rtol": 1e-13, "atol": 1e-13, "t_eval": [0.0, 0.5, 1.7]}),
     ("seed", "midpoint", {"dt": 1e-2}),
     ("seed", "gauss4", {"dt": 1e-2}),
+    ("tilted", "gauss6", {"dt": 2e-2}),
+    ("double-physical", "gauss8", {"dt": 5e-2, "output_dt": 0.1}),
+    ("seed", "taylor", {"rtol": 1e-12, "atol": 1e-12}),
+    ("tilted", "taylor", {"rtol": 1e-10, "atol": 1e-13, "output_dt": 0.05}),
     ("seed", "dop853", {"rtol": 1e-12, "atol": 1e-12, "max_steps": 20}),  # fails: budget
     ("seed", "rk4", {"dt": 1e-3, "forces": Forces(friction=Friction(b1=0.05))}),
 ]

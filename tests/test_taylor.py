@@ -346,6 +346,42 @@ def test_pendulum_end_state_against_the_exact_reduction(case, tol):
     assert error <= max(10 * tol, 3e-14)
 
 
+@pytest.mark.parametrize("case", ["seed", "unequal"])
+@pytest.mark.parametrize(("rtol", "atol"), [(1e-12, 1e-6), (1e-6, 1e-12)])
+def test_mixed_tolerances_control_the_larger_scale(case, rtol, atol):
+    """rtol != atol: the order follows min(rtol, atol) and the step the scale
+    max(atol, rtol ||y||) (K of the module docstring). The end state at 10 s against the
+    exact reduction is within 10 x that scale (measured 0.33x to 3.4x of it: 9.5e-7,
+    6.3e-6, 3.4e-6, 3.9e-6), and the run takes fewer steps than at rtol = atol =
+    min(rtol, atol) (measured 127-165 against 330-388): the looser scale is used."""
+    if case == "seed":
+        params, y0 = SEED.params, np.array(SEED.y0, dtype=float)
+    else:
+        params = PendulumParams.uniform_rods(mass1=1.0, length1=1.0, mass2=0.6, length2=0.8)
+        y0 = np.array([0.0, 1.2, 2.0, 0.0])
+    model = Model(params)
+    ref = orbit(model, y0).state(10.0)[0]
+    ts = np.linspace(0.0, 10.0, 201)
+    sol = I.solve(model.system(), I.solvers.Taylor(rtol=rtol, atol=atol), y0, 10.0, saveat=ts)
+    tight = I.solve(model.system(), I.solvers.Taylor(rtol=min(rtol, atol), atol=min(rtol, atol)),
+                    y0, 10.0)
+    assert sol.success and tight.success
+    scale = max(atol, rtol * float(np.max(np.abs(sol.y))))
+    assert np.max(np.abs(sol.y_final - ref)) <= 10 * scale
+    assert sol.stats["nsteps"] < tight.stats["nsteps"] / 2
+
+
+def test_step_budget_is_max_steps():
+    """max_steps = 5 over 10 s (about 390 steps needed): the run stops with the
+    kernels' MAX_STEPS status after exactly 5 steps, its samples before the stop."""
+    model = Model(SEED.params)
+    sol = I.solve(model.system(), I.solvers.Taylor(rtol=1e-12, atol=1e-12, max_steps=5),
+                  np.array(SEED.y0, dtype=float), 10.0, saveat=np.linspace(0.0, 10.0, 11))
+    assert sol.status == I.signatures.MAX_STEPS and not sol.success
+    assert sol.stats["nsteps"] == 5
+    assert sol.t.tolist() == [0.0]  # 5 steps of ~0.026 s reach no sample after t = 0
+
+
 # ---------------------------------------------------------------- bad input
 def test_system_without_coefficients_is_refused():
     @nb.njit(RHS_SIGNATURE)
