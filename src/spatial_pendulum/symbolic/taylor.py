@@ -299,7 +299,10 @@ def _sum_lines(head: str, parts: list[tuple[str, str]], width: int = 100) -> lis
 
 
 def _op_lines(op: _Op, first: bool, ind: str) -> list[str]:
-    """Order k of ``op``: ``first`` the order-0 block (scalar), else inside the loop."""
+    """Order 0 of ``op`` (``first``, scalar), or order k of a ``lin`` (inside the loop).
+
+    Orders k >= 1 of the other operations are :func:`_sums` and :func:`_finish`.
+    """
     r = op.row
     kk = "0" if first else "k"
     if op.kind == "lin":
@@ -311,64 +314,28 @@ def _op_lines(op: _Op, first: bool, ind: str) -> list[str]:
         if first and const is not None:
             parts.append(("+", const))
         return _sum_lines(f"{ind}c[{r}, {kk}] = ", parts)
+    if not first:
+        raise AssertionError(f"order k of {op.kind} is _sums and _finish")
     if op.kind == "mul":
         a, b = op.args
-        if first:
-            return [f"{ind}c[{r}, 0] = c[{a}, 0] * c[{b}, 0]"]
-        return [f"{ind}s = 0.0",
-                f"{ind}for j in range(k + 1):",
-                f"{ind}    s += c[{a}, j] * c[{b}, k - j]",
-                f"{ind}c[{r}, k] = s"]
+        return [f"{ind}c[{r}, 0] = c[{a}, 0] * c[{b}, 0]"]
     if op.kind == "sqr":
         (a,) = op.args
-        if first:
-            return [f"{ind}c[{r}, 0] = c[{a}, 0] * c[{a}, 0]"]
-        return [f"{ind}s = 0.0",
-                f"{ind}for j in range((k + 1) // 2):",
-                f"{ind}    s += c[{a}, j] * c[{a}, k - j]",
-                f"{ind}s = 2.0 * s",
-                f"{ind}if k % 2 == 0:",
-                f"{ind}    s += c[{a}, k // 2] * c[{a}, k // 2]",
-                f"{ind}c[{r}, k] = s"]
+        return [f"{ind}c[{r}, 0] = c[{a}, 0] * c[{a}, 0]"]
     if op.kind == "div":
         a, b, knum = op.args
-        if first:
-            num = f"c[{a}, 0]" if a is not None else knum
-            return [f"{ind}c[{r}, 0] = {num} / c[{b}, 0]"]
-        num = f"c[{a}, k]" if a is not None else "0.0"
-        return [f"{ind}s = {num}",
-                f"{ind}for j in range(1, k + 1):",
-                f"{ind}    s -= c[{b}, j] * c[{r}, k - j]",
-                f"{ind}c[{r}, k] = s / c[{b}, 0]"]
+        num = f"c[{a}, 0]" if a is not None else knum
+        return [f"{ind}c[{r}, 0] = {num} / c[{b}, 0]"]
     if op.kind == "pow":
         a, ex = op.args
-        if first:
-            return [f"{ind}c[{r}, 0] = c[{a}, 0] ** {ex}"]
-        return [f"{ind}s = 0.0",
-                f"{ind}for j in range(k):",
-                f"{ind}    s += ({ex} * (k - j) - j) * c[{a}, k - j] * c[{r}, j]",
-                f"{ind}c[{r}, k] = s / (k * c[{a}, 0])"]
+        return [f"{ind}c[{r}, 0] = c[{a}, 0] ** {ex}"]
     if op.kind == "exp":
         (u,) = op.args
-        if first:
-            return [f"{ind}c[{r}, 0] = math.exp(c[{u}, 0])"]
-        return [f"{ind}s = 0.0",
-                f"{ind}for j in range(1, k + 1):",
-                f"{ind}    s += j * c[{u}, j] * c[{r}, k - j]",
-                f"{ind}c[{r}, k] = s / k"]
+        return [f"{ind}c[{r}, 0] = math.exp(c[{u}, 0])"]
     if op.kind == "sincos":
         (u,) = op.args
-        if first:
-            return [f"{ind}c[{r}, 0] = math.sin(c[{u}, 0])",
-                    f"{ind}c[{r + 1}, 0] = math.cos(c[{u}, 0])"]
-        return [f"{ind}s = 0.0",
-                f"{ind}s2 = 0.0",
-                f"{ind}for j in range(1, k + 1):",
-                f"{ind}    ju = j * c[{u}, j]",
-                f"{ind}    s += ju * c[{r + 1}, k - j]",
-                f"{ind}    s2 += ju * c[{r}, k - j]",
-                f"{ind}c[{r}, k] = s / k",
-                f"{ind}c[{r + 1}, k] = -s2 / k"]
+        return [f"{ind}c[{r}, 0] = math.sin(c[{u}, 0])",
+                f"{ind}c[{r + 1}, 0] = math.cos(c[{u}, 0])"]
     raise AssertionError(op.kind)
 
 
