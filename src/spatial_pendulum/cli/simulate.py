@@ -56,6 +56,7 @@ def run(args: argparse.Namespace) -> None:
     import math
     from pathlib import Path
 
+    from spatial_pendulum.integrate import SOLVERS
     from spatial_pendulum.io.config import load_config
     from spatial_pendulum.io.output import check_netcdf_backend, check_output_path
     from spatial_pendulum.io.runs import metadata_path, run_and_write
@@ -83,8 +84,5 @@ def run(args: argparse.Namespace) -> None:
                       f"{s['work']:.6g} J, dissipated {s['dissipation']:.6g} J)")
         else:
             energy = f"energy drift {s['energy_drift']:.3e} J"
-        # method taylor calls its coefficient function once a step and evaluates the
-        # rhs only at the start (nfev counts both)
-        what = ("evaluations (Taylor coefficients a step, the rhs at the start)"
-                if cfg.solver["method"] == "taylor" else "rhs evaluations")
+        what = SOLVERS[cfg.solver["method"]].evaluations  # what nfev counts
         print(f"steps {s['nsteps']}, {what} {s['nfev']}, {energy}, {p_theta}")

@@ -72,6 +72,8 @@ class Solver:
     symplectic: ClassVar[bool] = False
     #: How the method chooses its steps, for messages about options it does not use.
     stepping: ClassVar[str] = ""
+    #: What ``nfev`` of a run counts, for summaries.
+    evaluations: ClassVar[str] = "rhs evaluations"
 
     def options(self) -> dict[str, Any]:
         """Return the options as plain data (for metadata)."""
@@ -313,6 +315,7 @@ class Taylor(Solver):
     name: ClassVar[str] = "taylor"
     order: ClassVar[int] = 0  # not fixed: the instance's is taylor_order
     stepping: ClassVar[str] = "it chooses its steps"
+    evaluations: ClassVar[str] = "evaluations (Taylor coefficients a step, the rhs at the start)"
 
     def __post_init__(self) -> None:
         rtol = real("rtol", self.rtol)
