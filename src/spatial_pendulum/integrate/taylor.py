@@ -221,22 +221,13 @@ def _taylor_steps(n, coef, y, comp, p, t, t_end, rtol, atol, max_steps, c, ynew,
         t = t_new
         steps += 1
         info[1] += 1
-        while k < n_out and t_out[k] <= t:  # the samples of the step
-            if k >= room:  # window full: keep the polynomial, write them next call
-                dstate[0] = t_prev
-                dstate[1] = hh
-                dstate[2] = 1.0
-                dstate[3] = t
-                dstate[4] = t
-                break
-            if t_out[k] == t:
-                for i in range(n):
-                    y_out[k, i] = y[i]
-            else:
-                tau = t_out[k] - t_prev
-                for i in range(n):
-                    y_out[k, i] = c[i, 0] + _poly(c, i, order, tau)
-            k += 1
+        if k < n_out and t_out[k] <= t:  # the samples of the step, as pending ones
+            dstate[0] = t_prev  # (those the window cannot hold stay pending, in c)
+            dstate[1] = hh
+            dstate[2] = 1.0
+            dstate[3] = t
+            dstate[4] = t
+            k = _flush(n, c, dstate, y, t_out, y_out, k)
     tstate[0] = t  # a spent step budget (t < t_end) is the driver's to report
     tstate[1] = k
 
