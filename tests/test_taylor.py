@@ -321,6 +321,15 @@ def test_windowed_run_equals_the_run_in_memory():
     assert np.array_equal(np.concatenate(parts), whole.y)
 
 
+def _precision_case(case):
+    """The two cases of benchmarks/precision.py: the seed's, and unequal rods released
+    with theta_dot = 2 rad/s (p_theta != 0)."""
+    if case == "seed":
+        return Model(SEED.params), np.array(SEED.y0, dtype=float)
+    params = PendulumParams.uniform_rods(mass1=1.0, length1=1.0, mass2=0.6, length2=0.8)
+    return Model(params), np.array([0.0, 1.2, 2.0, 0.0])
+
+
 @pytest.mark.parametrize("case", ["seed", "unequal"])
 @pytest.mark.parametrize("tol", [1e-8, 1e-11, 1e-14, 1e-16])
 def test_pendulum_end_state_against_the_exact_reduction(case, tol):
@@ -330,12 +339,7 @@ def test_pendulum_end_state_against_the_exact_reduction(case, tol):
     1e-14: 3.1e-15, 7.1e-15; 1e-16: 3.6e-15, 7.1e-15. Bound max(10 tol, 3e-14)
     (at least 4x): the error stays below the tolerance over these 7 to 10 periods,
     and the floor is the rounding of the reference and of ~400 compensated steps."""
-    if case == "seed":
-        params, y0 = SEED.params, np.array(SEED.y0, dtype=float)
-    else:
-        params = PendulumParams.uniform_rods(mass1=1.0, length1=1.0, mass2=0.6, length2=0.8)
-        y0 = np.array([0.0, 1.2, 2.0, 0.0])
-    model = Model(params)
+    model, y0 = _precision_case(case)
     o = orbit(model, y0)
     ref = o.state(10.0)[0]
     omega = 2 * math.pi / float(o.period)
@@ -354,12 +358,7 @@ def test_mixed_tolerances_control_the_larger_scale(case, rtol, atol):
     exact reduction is within 10 x that scale (measured 0.33x to 3.4x of it: 9.5e-7,
     6.3e-6, 3.4e-6, 3.9e-6), and the run takes fewer steps than at rtol = atol =
     min(rtol, atol) (measured 127-165 against 330-388): the looser scale is used."""
-    if case == "seed":
-        params, y0 = SEED.params, np.array(SEED.y0, dtype=float)
-    else:
-        params = PendulumParams.uniform_rods(mass1=1.0, length1=1.0, mass2=0.6, length2=0.8)
-        y0 = np.array([0.0, 1.2, 2.0, 0.0])
-    model = Model(params)
+    model, y0 = _precision_case(case)
     ref = orbit(model, y0).state(10.0)[0]
     ts = np.linspace(0.0, 10.0, 201)
     sol = I.solve(model.system(), I.solvers.Taylor(rtol=rtol, atol=atol), y0, 10.0, saveat=ts)
