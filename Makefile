@@ -2,19 +2,30 @@
 #   make paper   install into .venv and reproduce the paper's case (Figs. 4 and 5)
 #   make test    install into .venv (with the development tools) and run lint + the whole suite
 # and for development: make docs (the documentation site), make dist (sdist and wheel,
-# checked in a fresh venv), make test-oldest (the fast tests on the oldest declared versions).
+# checked in a fresh venv), make test-oldest (the fast tests on the oldest declared versions),
+# make test-latest (the suite on the newest releases, unpinned) and make lock (uv.lock anew).
+#
+# .venv holds exactly the versions of uv.lock (tools/install.py: uv sync --locked, wheels
+# only, an extra without a wheel here left out with one line); CI installs the same.
 PYTHON ?= python3
 VENV ?= .venv
 PY := $(VENV)/bin/python
 OUT ?= out/paper
+UV := .tools/uv/bin/uv
+export UV_PYTHON_DOWNLOADS := never
 
-.PHONY: paper test test-fast lint bench install clean explore docs dist test-oldest system-deps mutate
+.PHONY: paper test test-fast lint bench install clean explore docs dist test-oldest test-latest lock system-deps mutate
 
-$(VENV)/.installed: pyproject.toml
-	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --upgrade 'pip>=25.1'
-	$(PY) -m pip install --quiet -e '.[all]' --group dev
+$(VENV)/.installed: pyproject.toml uv.lock
+	$(PYTHON) tools/install.py --venv $(VENV) --group dev
 	touch $@
+
+$(UV): pyproject.toml
+	$(PYTHON) tools/install.py --uv-only > /dev/null
+
+# uv.lock anew: the newest releases within pyproject.toml's ranges (run make test-latest first)
+lock: $(UV)
+	$(UV) lock --upgrade
 
 install: $(VENV)/.installed
 
@@ -71,6 +82,12 @@ dist: $(VENV)/.installed
 test-oldest:
 	PYTHON=$(PYTHON) bash .ci/test-oldest
 
+# the fast tests on the newest releases (what `make lock` would lock next), in a copy of
+# the checkout with its own venv; prints each version that differs from uv.lock first.
+# Arguments for pytest: make test-latest ARGS='-m "" tests/test_exact.py'
+test-latest: $(UV)
+	PYTHON=$(PYTHON) UV=$(abspath $(UV)) bash .ci/test-latest $(ARGS)
+
 # hand-written mutants against the fast tests (tools/mutate.py; docs/testing.md): a table of
 # killed / survived / stale, out/mutation.md; exit 1 if one survives. Not part of make test.
 mutate: $(VENV)/.installed
@@ -80,4 +97,4 @@ bench: $(VENV)/.installed
 	$(PY) benchmarks/run.py
 
 clean:
-	rm -rf $(VENV) out build dist docs/_build docs/auto_examples docs/_generated
+	rm -rf $(VENV) .tools out build dist docs/_build docs/auto_examples docs/_generated

@@ -1,6 +1,8 @@
 
 import os
 import re
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -52,10 +54,23 @@ def pytest_collection_modifyitems(config, items):
 #: CI installs every dependency the suite exercises (`make test`: the extras `all`,
 #: the group `dev`, Debian's chromium and pdflatex), so a skip there is a broken
 #: install or a test that silently stopped running.
+def left_out_extras(prefix: str = sys.prefix) -> frozenset[str]:
+    """The extras that tools/install.py left out of this venv (no wheel for this Python
+    or platform), from the file it writes there; none where it did not install."""
+    path = Path(prefix) / "spatial-pendulum-left-out.txt"
+    if not path.is_file():
+        return frozenset()
+    return frozenset(line.strip() for line in path.read_text(encoding="utf-8").splitlines()
+                     if line.strip())
+
+
 EXPECTED_SKIPS: list[tuple[str, bool, str]] = [
     (r"heyoka", int(np.__version__.split(".")[0]) < 2,
      "heyoka needs numpy >= 2; the oldest-versions run (.ci/test-oldest, make "
      "test-oldest) pins numpy 1.26 and leaves the heyoka extra out"),
+    (r"'heyoka'", "heyoka" in left_out_extras(),
+     "tools/install.py left the extra heyoka out: its locked release has no wheel for "
+     "this Python or platform (the install said so in one line)"),
 ]
 _UNEXPECTED_SKIPS: list[tuple[str, str]] = []
 

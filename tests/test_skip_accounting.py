@@ -66,11 +66,16 @@ def test_a_skip_is_counted_outside_ci_and_fails_under_ci(suite):
     assert "test_xfails" not in res.stdout.split("skips that CI does not expect")[1]
 
 
-def test_the_heyoka_skip_is_expected_only_where_heyoka_cannot_install():
+def test_the_heyoka_skip_is_expected_only_where_heyoka_cannot_install(tmp_path):
     import conftest
 
-    (_, applies, why), = [e for e in conftest.EXPECTED_SKIPS if "heyoka" in e[0]]
-    assert applies == (int(np.__version__.split(".")[0]) < 2) and "numpy >= 2" in why
+    numpy1, no_wheel = [e for e in conftest.EXPECTED_SKIPS if "heyoka" in e[0]]
+    assert numpy1[1] == (int(np.__version__.split(".")[0]) < 2) and "numpy >= 2" in numpy1[2]
+    assert no_wheel[1] == ("heyoka" in conftest.left_out_extras()) and "wheel" in no_wheel[2]
     reason = "needs the optional 'heyoka' package (pip install 'spatial-pendulum[heyoka]')"
-    assert conftest._expected(reason) == applies
+    assert conftest._expected(reason) == (numpy1[1] or no_wheel[1])
+    # the installer's record, one extra a line (tools/install.py); none without the file
+    (tmp_path / "spatial-pendulum-left-out.txt").write_text("heyoka\n\nmujoco\n")
+    assert conftest.left_out_extras(str(tmp_path)) == {"heyoka", "mujoco"}
+    assert conftest.left_out_extras(str(tmp_path / "elsewhere")) == frozenset()
     assert not conftest._expected("needs the optional 'mujoco' package")
