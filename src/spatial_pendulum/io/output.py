@@ -209,6 +209,9 @@ class Transaction:
       the hard link that commits the file, not a look at the start);
     * if any file cannot be committed, the ones already committed are undone and the
       files they replaced are restored (kept as hard links until the end);
+    * every temporary file is synced to the disk (:func:`sync`) before any is put in
+      place: a write error that a file system reports late fails the commit, the old
+      files untouched;
     * no output may be one of the policy's input files;
     * an exception in the block (KeyboardInterrupt and the command line's SIGTERM
       and SIGHUP included) removes every temporary file; an ``OSError`` while writing
@@ -259,6 +262,9 @@ class Transaction:
         done: list[tuple[Path, Path | None]] = []  # (target, backup of what it replaced)
         current = Path("the output")
         try:
+            for tmp, target, _ in self._pending:  # on the disk before any is placed
+                current = target
+                sync(tmp)
             for tmp, target, name in self._pending:
                 current = target
                 # what kind of file is there now (an existing one without force is
@@ -413,16 +419,43 @@ def write_json(path: str | os.PathLike[str], data: Mapping[str, Any]) -> None:
     """JSON with NaN and infinities as null (JSON has none), written and synced; an
     error names the file."""
     text = json.dumps(_finite(data), indent=2, sort_keys=False, allow_nan=False) + "\n"
+    write_bytes(path, text.encode("utf-8"))
+
+
+def write_bytes(path: str | os.PathLike[str], data: bytes | memoryview) -> None:
+    """``data`` written and synced (an error of the disk comes here, not after the
+    commit); an error names the file."""
     p = Path(path)
     try:
-        with p.open("w") as fh:
-            fh.write(text)
+        with p.open("wb") as fh:
+            fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
     except OSError as exc:
         if not exc.filename:
             raise OSError(exc.errno, exc.strerror or str(exc), str(p)) from exc
         raise
+
+
+#: Errors of ``fsync`` that say a file system has nothing to sync, not a failed write.
+_NO_SYNC = (errno.EINVAL, errno.ENOTSUP, errno.EROFS)
+
+
+def sync(path: str | os.PathLike[str]) -> None:
+    """Flush what was written to ``path`` (by any writer: matplotlib, Pillow, ffmpeg,
+    HDF5) to the disk, so that an error the disk reports late (quota, NFS, delayed
+    allocation) is a failed write before the file is committed; an error names the
+    file."""
+    try:
+        fd = os.open(path, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+    except OSError as exc:
+        if exc.errno in _NO_SYNC:
+            return
+        raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from exc
 
 
 def _finite(value: Any) -> Any:
@@ -450,9 +483,14 @@ def check_netcdf_backend() -> None:
 
 def write_netcdf(path: str | os.PathLike[str], dataset: Any) -> None:
     """An ``xarray.Dataset`` as NetCDF-4 through h5netcdf, which needs h5py: a
-    missing package is a one-line :class:`ConfigError`, not a traceback."""
+    missing package is a one-line :class:`ConfigError`, not a traceback.
+
+    HDF5 builds the file in memory and :func:`write_bytes` writes it: HDF5 never
+    meets a failing disk. (Given the path, a full disk made HDF5's close fail,
+    and h5netcdf closed the half-closed file again when it was collected, in
+    h5py: a segmentation fault, exit 139, after the command's message.)"""
     check_netcdf_backend()
-    dataset.to_netcdf(path, engine="h5netcdf")
+    write_bytes(path, dataset.to_netcdf(engine="h5netcdf"))
 
 
 def write_csv(path: str | os.PathLike[str],

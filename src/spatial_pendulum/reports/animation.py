@@ -5,7 +5,8 @@ The source is a run file written by ``simulate`` (``.csv`` or ``.nc``, whose
 metadata gives the pendulum) or a configuration (``.toml``, simulated first). The
 frames come from :class:`spatial_pendulum.viz.animate.Animation`; MP4 is encoded
 by the ffmpeg that the PyPI package ``imageio-ffmpeg`` ships (the extra
-``animate``), GIF by Pillow (matplotlib's own dependency); the page is
+``animate``; :mod:`spatial_pendulum.reports.mp4` checks what it wrote), GIF by
+Pillow (matplotlib's own dependency); the page is
 :func:`spatial_pendulum.viz.page.html_page`. Every output is checked before any
 work and written through one :class:`~spatial_pendulum.io.output.Transaction`:
 all of them or none, never over an existing file without ``force``.
@@ -15,14 +16,14 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from spatial_pendulum.errors import ConfigError, MissingDependency
+from spatial_pendulum.errors import ConfigError
 from spatial_pendulum.model.params import PendulumParams
 
 #: Video formats by the extension of ``--out``.
@@ -30,8 +31,11 @@ VIDEO_FORMATS = ("mp4", "gif")
 #: Configuration files by extension.
 CONFIG_SUFFIXES = (".toml",)
 #: The most frames of a file: a GIF is held in memory while it is written
-#: (width x height bytes a frame), an MP4 is streamed to the encoder.
+#: (width x height bytes a frame, at most MAX_GIF_BYTES in all), an MP4 is
+#: streamed to the encoder. Checked (:func:`check_frames`) before anything is
+#: allocated for them, and before a configuration is simulated.
 MAX_FRAMES = {"gif": 3000, "mp4": 100_000}
+MAX_GIF_BYTES = 1 << 30
 
 
 @dataclass(frozen=True)
@@ -84,9 +88,13 @@ def params_from_inputs(inputs: Mapping[str, Any], where: str) -> PendulumParams:
                           f"{exc}") from None
 
 
-def load_source(path: str | os.PathLike[str], *, progress: bool = False) -> Source:
+def load_source(path: str | os.PathLike[str], *, progress: bool = False,
+                check: Callable[[float, float], object] | None = None) -> Source:
     """The run to animate: a run file (``.csv``, ``.nc``) with its metadata, or a
-    configuration (``.toml``) simulated here."""
+    configuration (``.toml``) simulated here. ``check(t0, t1)``, if given, is called
+    with the run's time span before the run (a configuration: 0 to its t_end) and
+    again with the samples' span."""
+    check = check or (lambda t0, t1: None)
     from spatial_pendulum.io.runfile import CSV_SUFFIXES, NETCDF_SUFFIXES, read_run
 
     p = Path(path)
@@ -97,10 +105,12 @@ def load_source(path: str | os.PathLike[str], *, progress: bool = False) -> Sour
         from spatial_pendulum.io.runs import run_config
 
         cfg = load_config(p)
+        check(0.0, float(cfg.solver["t_end"]))
         traj = run_config(cfg, progress=progress)
         if not traj.success:
             raise RunFailed(f"{traj.message[:1].lower()}{traj.message[1:].rstrip('.')}; "
                             "no output written")
+        check(float(traj.t[0]), float(traj.t[-1]))
         return Source(cfg.params, traj.columns(), str(p), cfg.inputs(),
                       f"{p.name}: {traj.t.size} samples, t = {traj.t[0]:g} to "
                       f"{traj.t[-1]:g} s")
@@ -116,6 +126,7 @@ def load_source(path: str | os.PathLike[str], *, progress: bool = False) -> Sour
                               "configuration instead")
         params = params_from_inputs(inputs, f"run file {str(p)!r}")
         t = run.data["t"]
+        check(float(t[0]), float(t[-1]))
         return Source(params, dict(run.data), str(p), inputs,
                       f"{p.name}: {run.samples} samples, t = {t[0]:g} to {t[-1]:g} s",
                       run.notes)
@@ -158,6 +169,29 @@ def _check_options(fps: float, speed: float, trace: float, size: tuple[int, int]
                           f"{width}x{height}")
 
 
+def check_frames(fmt: str, t0: float, t1: float, *, fps: float, speed: float,
+                 size: tuple[int, int]) -> int:
+    """The number of frames of a .``fmt`` of the run from ``t0`` to ``t1`` [s], or a
+    one-line ConfigError naming --fps and the limit (:data:`MAX_FRAMES`, and
+    :data:`MAX_GIF_BYTES` of a GIF's frames in memory). Nothing is allocated."""
+    from spatial_pendulum.viz.animate import frame_count
+
+    n = frame_count(t0, t1, fps=fps, speed=speed)
+    limit = MAX_FRAMES[fmt]
+    if n > limit:
+        raise ConfigError(f"--fps {fps:g} at --speed {speed:g} makes {n} frames of the "
+                          f"{t1 - t0:g} s run, more than the {limit} a .{fmt} may have; "
+                          "lower --fps or raise --speed")
+    width, height = size
+    if fmt == "gif" and n * width * height > MAX_GIF_BYTES:
+        raise ConfigError(f"--fps {fps:g} at --speed {speed:g} makes {n} frames of "
+                          f"{width}x{height} for the {t1 - t0:g} s run, "
+                          f"{n * width * height / 2**20:.0f} MiB held while a .gif is "
+                          f"written, more than its {MAX_GIF_BYTES // 2**20} MiB; lower "
+                          "--fps or --size, or raise --speed")
+    return n
+
+
 def parse_size(text: str) -> tuple[int, int]:
     """``"640x480"`` -> (640, 480); a one-line ConfigError otherwise."""
     parts = str(text).lower().split("x")
@@ -178,35 +212,6 @@ def write_gif(path: Path, frames: Any, fps: float, comment: str) -> None:
     duration = max(20, round(1000 / fps / 10) * 10)
     images[0].save(path, format="GIF", save_all=True, append_images=images[1:], loop=0,
                    duration=duration, optimize=False, comment=comment.encode("utf-8"))
-
-
-def _ffmpeg() -> Any:
-    try:
-        import imageio_ffmpeg
-    except ImportError:
-        raise MissingDependency("MP4 needs the package imageio-ffmpeg (it ships ffmpeg): "
-                                "pip install 'spatial-pendulum[animate]', or write a .gif"
-                                ) from None
-    return imageio_ffmpeg
-
-
-def write_mp4(path: Path, frames: Any, fps: float, size: tuple[int, int],
-              comment: str) -> None:
-    """Frames (RGB arrays of ``size``) as an H.264 MP4 (yuv420p, which every player
-    shows: width and height must be even), streamed to ffmpeg."""
-    ffmpeg = _ffmpeg()
-    writer = ffmpeg.write_frames(
-        str(path), size, fps=fps, codec="libx264", pix_fmt_in="rgb24",
-        pix_fmt_out="yuv420p", macro_block_size=1, quality=None, bitrate=None,
-        ffmpeg_log_level="error",
-        output_params=["-crf", "20", "-preset", "medium", "-movflags", "+faststart",
-                       "-metadata", f"comment={comment}", "-f", "mp4"])
-    writer.send(None)
-    try:
-        for frame in frames:
-            writer.send(frame)
-    finally:
-        writer.close()
 
 
 def animate(source_path: str | os.PathLike[str], *, out: str | os.PathLike[str] | None = None,
@@ -232,7 +237,8 @@ def animate(source_path: str | os.PathLike[str], *, out: str | os.PathLike[str] 
         A configuration whose run failed.
     """
     from spatial_pendulum.io.output import Transaction, check_output_path, png_metadata
-    from spatial_pendulum.viz.animate import Animation, frame_times
+    from spatial_pendulum.reports.mp4 import ffmpeg_exe, write_mp4
+    from spatial_pendulum.viz.animate import Animation
     from spatial_pendulum.viz.page import html_page, player_data
     from spatial_pendulum.viz.scene import Camera
 
@@ -248,7 +254,7 @@ def animate(source_path: str | os.PathLike[str], *, out: str | os.PathLike[str] 
     if out is not None:
         fmt = video_format(out)
         if fmt == "mp4":
-            _ffmpeg()
+            ffmpeg_exe()
             if size[0] % 2 or size[1] % 2:
                 raise ConfigError(f"--size: an MP4 (yuv420p) needs an even width and "
                                   f"height, got {size[0]}x{size[1]}")
@@ -259,14 +265,17 @@ def animate(source_path: str | os.PathLike[str], *, out: str | os.PathLike[str] 
         targets.append(check_output_path(html, force=force, name="--html"))
     if len(targets) == 2 and os.path.abspath(targets[0]) == os.path.abspath(targets[1]):
         raise ConfigError("--out and --html must be different files")
-    src = load_source(source_path, progress=progress)
+    video_fmt = fmt
+
+    def frames(t0: float, t1: float) -> int:
+        if video_fmt is None:
+            return 0  # a page alone: no frames
+        return check_frames(video_fmt, t0, t1, fps=fps, speed=speed, size=size)
+
+    src = load_source(source_path, progress=progress, check=frames)
     t = src.columns["t"]
     camera = Camera(azimuth, elevation)
-    n_frames = frame_times(float(t[0]), float(t[-1]), fps=fps, speed=speed).size
-    if fmt is not None and n_frames > MAX_FRAMES[fmt]:
-        raise ConfigError(f"--out: {n_frames} frames ({t[-1] - t[0]:g} s at --speed "
-                          f"{speed:g} and --fps {fps:g}) is more than the {MAX_FRAMES[fmt]} "
-                          f"of a .{fmt}; raise --speed or lower --fps")
+    n_frames = frames(float(t[0]), float(t[-1]))
     settings = {"fps": fps, "speed": speed, "trace": trace, "size": list(size),
                 "azimuth": azimuth, "elevation": elevation}
     meta = figure_metadata(src, settings)
@@ -279,7 +288,7 @@ def animate(source_path: str | os.PathLike[str], *, out: str | os.PathLike[str] 
                              size=size, camera=camera, title=src.title)
             if fmt == "gif":
                 write_gif(tx.path(video), iter(anim), fps, comment)
-            else:
+            else:  # ffmpeg's status, errors and the file's frames checked
                 write_mp4(tx.path(video), iter(anim), fps, size, comment)
         if html is not None:
             page = targets[-1]

@@ -347,7 +347,8 @@ def dask_chunk_size(n: int, threads: int) -> int:
 
 def connect(address: str, timeout: float = CONNECT_TIMEOUT_S) -> Any:
     """A ``distributed.Client`` of the scheduler at ``address``, or a one-line
-    :class:`ConfigError` within ``timeout`` seconds."""
+    :class:`ConfigError` within ``timeout`` seconds (:func:`probe` first: the
+    connection and Dask's handshake, within ``timeout`` together)."""
     import logging
 
     try:
@@ -368,8 +369,13 @@ def connect(address: str, timeout: float = CONNECT_TIMEOUT_S) -> Any:
     for lg in quiet:
         lg.setLevel(logging.CRITICAL)
     try:
+        probe(address, timeout)
         client = Client(address, timeout=f"{timeout}s", set_as_default=False)
-    except (OSError, TimeoutError, ValueError, TypeError) as exc:
+    except TimeoutError:  # before OSError, of which it is one
+        raise ConfigError(f"--scheduler {address!r}: no Dask scheduler answered within "
+                          f"{timeout:g} s (the connection was accepted, but no Dask "
+                          "handshake came)") from None
+    except Exception as exc:  # whatever answers there may send anything back
         reason = " ".join(str(exc).split()) or type(exc).__name__
         if len(reason) > 160:
             reason = reason[:157] + "..."
@@ -387,6 +393,45 @@ def connect(address: str, timeout: float = CONNECT_TIMEOUT_S) -> Any:
                               f"joined within {timeout:g} s); start some with dask worker "
                               f"{address}") from None
     return client
+
+
+def probe(address: str, timeout: float) -> None:
+    """Connect to ``address`` and exchange Dask's handshake, within ``timeout``
+    seconds in all, then hang up; raises ``TimeoutError``, or what the connection
+    raised.
+
+    ``distributed`` bounds the TCP connection only: a server that accepts and says
+    nothing (not Dask) held ``Client(address, timeout=...)`` in the handshake for
+    minutes. The probe runs on an event loop of its own, in a thread (``connect``
+    may be called where a loop is running), and is waited for no longer than
+    ``timeout`` and a second."""
+    import asyncio
+    import threading
+
+    from distributed.comm import connect as comm_connect
+
+    async def once() -> None:
+        comm = await comm_connect(address, timeout=timeout)
+        await comm.close()
+
+    async def bounded() -> None:
+        await asyncio.wait_for(once(), timeout)
+
+    failed: list[BaseException] = []
+
+    def run() -> None:
+        try:
+            asyncio.run(bounded())
+        except BaseException as exc:  # handed to the caller's thread
+            failed.append(exc)
+
+    thread = threading.Thread(target=run, name="dask-probe", daemon=True)
+    thread.start()
+    thread.join(timeout + 1.0)
+    if thread.is_alive():
+        raise TimeoutError(f"no handshake within {timeout:g} s")
+    if failed:
+        raise failed[0]
 
 
 def run_dask(defn: SweepDefinition, client: Any, *, values: np.ndarray | None = None,

@@ -2,7 +2,8 @@
 fading trace of the tip, and the time and the energy error in a corner.
 
 :func:`frame_times` chooses the frames' times from the playback speed and the frame
-rate, :func:`resample` interpolates a run's samples onto them, and
+rate (:func:`frame_count` says how many, before any array is made),
+:func:`resample` interpolates a run's samples onto them, and
 :class:`Animation` draws them one after the other into one figure (matplotlib's
 ``Figure`` on its own Agg canvas, moved from frame to frame, not redrawn), handing
 each out as an RGB array of exactly the requested size. Writing them as MP4, GIF
@@ -40,18 +41,30 @@ SIZE = (640, 480)
 FRAME_DPI = 100
 
 
-def frame_times(t0: float, t1: float, *, fps: float = FPS, speed: float = SPEED
-                ) -> np.ndarray:
-    """The simulated times of the frames of a run from ``t0`` to ``t1`` [s]: one
-    frame every ``speed / fps`` seconds of the run, from ``t0``, the last at or
-    before ``t1`` (``floor((t1 - t0) fps / speed) + 1`` frames)."""
+#: The largest count :func:`frame_count` gives (a count beyond is given as this).
+FRAME_COUNT_CAP = 2**53
+
+
+def frame_count(t0: float, t1: float, *, fps: float = FPS, speed: float = SPEED) -> int:
+    """How many frames :func:`frame_times` gives, ``floor((t1 - t0) fps / speed) + 1``,
+    computed without an array (to be checked against a limit before anything is
+    allocated); at most :data:`FRAME_COUNT_CAP`."""
     if not (fps > 0 and math.isfinite(fps)):
         raise ValueError(f"fps must be a positive number, got {fps!r}")
     if not (speed > 0 and math.isfinite(speed)):
         raise ValueError(f"speed must be a positive number, got {speed!r}")
     step = speed / fps
-    n = math.floor((t1 - t0) / step * (1 + 1e-12)) + 1  # a last frame on t1 stays
-    return t0 + step * np.arange(n)
+    span = (t1 - t0) / step * (1 + 1e-12) if step > 0 else math.inf  # a last frame on t1
+    return min(math.floor(min(span, float(FRAME_COUNT_CAP))), FRAME_COUNT_CAP - 1) + 1
+
+
+def frame_times(t0: float, t1: float, *, fps: float = FPS, speed: float = SPEED
+                ) -> np.ndarray:
+    """The simulated times of the frames of a run from ``t0`` to ``t1`` [s]: one
+    frame every ``speed / fps`` seconds of the run, from ``t0``, the last at or
+    before ``t1`` (:func:`frame_count` frames)."""
+    n = frame_count(t0, t1, fps=fps, speed=speed)
+    return t0 + (speed / fps) * np.arange(n)
 
 
 def resample(t: np.ndarray, columns: Mapping[str, np.ndarray], times: np.ndarray
