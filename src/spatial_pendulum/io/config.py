@@ -42,6 +42,7 @@ from typing import Any
 
 from spatial_pendulum.errors import ConfigError, ParameterError
 from spatial_pendulum.integrate import SOLVERS
+from spatial_pendulum.io.files import decode_utf8, read_bytes_bounded, read_text_bounded
 from spatial_pendulum.model._equations import STATE
 from spatial_pendulum.model.compiled import Model
 from spatial_pendulum.model.forces import Forces, Friction, Torque
@@ -99,6 +100,23 @@ CONTROL_DEFAULTS: Mapping[str, Any] = MappingProxyType({
     "start": (0.0, 0.05, 0.0, 0.0),
     "t_end": 10.0,
     "disturbance": 1.0,
+})
+
+#: The largest magnitude of an angle of the state that a file may give [rad]: about
+#: 160 000 turns. The trigonometry reduces an angle modulo 2 pi, exactly, but a
+#: double holds an angle of 1e15 rad to 0.1 rad only, and the exact reduction
+#: (``exact``, ``accuracy``, a sweep's ``period``) counts the half-turns of phi in
+#: 64-bit integers, which overflow beyond 2.9e19 rad. At 1e6 rad a double still
+#: holds the angle to 1.2e-10 rad.
+ANGLE_LIMIT = 1e6
+#: The keys that are angles of the state (bounded by :data:`ANGLE_LIMIT`), by
+#: section; ``start[0]`` is start's theta. Those of the geometry (tilt,
+#: axis_angle, switch_angle) are bounded by their own ranges.
+ANGLE_KEYS: Mapping[str, tuple[str, ...]] = MappingProxyType({
+    "initial": ("theta", "phi"),
+    "control": ("start[0]", "start[1]"),
+    "torque": ("reference[0]", "reference[1]"),
+    "torque2": ("reference[0]", "reference[1]"),
 })
 
 #: A configuration's values by section, read-only.
@@ -271,19 +289,41 @@ def _bare(name: str) -> str:
     return name if re.fullmatch(r"[A-Za-z0-9_-]{1,40}", name) else show(name)
 
 
-def _number(section: str, key: str, value: Any) -> float:
+def check_number(where: str, value: Any, *, limit: float | None = None,
+                 unit: str = "") -> float:
+    """Return a value of a TOML file as a float, checked.
+
+    It must be a number (not a string to evaluate, not a boolean), finite, and
+    where ``limit`` is given within +-``limit``. The one check of every number of
+    a configuration or sweep file; ``where`` names it in the message (``"[initial]
+    phi"``). An integer beyond the range of a double (TOML integers have no bound)
+    is refused, not raised as an :class:`OverflowError`.
+    """
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ConfigError(
-            f"[{section}] {key} must be a number, got {show(value)} ({type(value).__name__}); "
+            f"{where} must be a number, got {show(value)} ({type(value).__name__}); "
             "expressions are not evaluated"
         )
     try:
         v = float(value)
     except OverflowError:  # an integer beyond 1.8e308
-        raise ConfigError(f"[{section}] {key} must be finite, got {show(value)}") from None
+        raise ConfigError(f"{where} must be finite, got {show(value)}") from None
     if not math.isfinite(v):
-        raise ConfigError(f"[{section}] {key} must be finite, got {v!r}")
+        raise ConfigError(f"{where} must be finite, got {v!r}")
+    if limit is not None and not abs(v) <= limit:
+        raise ConfigError(f"{where} must lie within +-{limit:g} {unit} (the bound on "
+                          f"angles: docs/errors.md), got {v!r}")
     return v
+
+
+def limit_of(section: str, key: str) -> tuple[float | None, str]:
+    """Return the bound on the magnitude of ``[section] key`` and its unit (None: none)."""
+    return (ANGLE_LIMIT, "rad") if key in ANGLE_KEYS.get(section, ()) else (None, "")
+
+
+def _number(section: str, key: str, value: Any) -> float:
+    limit, unit = limit_of(section, key)
+    return check_number(f"[{section}] {key}", value, limit=limit, unit=unit)
 
 
 def _check_keys(data: dict[Any, Any]) -> None:
@@ -407,6 +447,8 @@ def _from_dict(data: dict[str, Any], source: str, base: Path) -> RunConfig:
     values["solver"] = solver
     defaulted += [f"solver.{key}" for key in solver if key not in data.get("solver", {})]
     forces, control = _forces_and_control(data, values, defaulted, base)
+    if control is not None:
+        _check_control_states(control, params)
     if forces is not None and forces.acts and SOLVERS[solver["method"]].symplectic:
         from spatial_pendulum.simulation.simulate import FORCED_SYMPLECTIC
 
@@ -437,17 +479,7 @@ def _torque_table(path: Path, name: str) -> tuple[tuple[float, ...], tuple[float
     ``#`` comments.
     """
     shown = repr(str(name))
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConfigError(f"torque file {shown} does not exist") from None
-    except IsADirectoryError:
-        raise ConfigError(f"torque file {shown} is a folder, expected a CSV file") from None
-    except UnicodeDecodeError:
-        raise ConfigError(f"torque file {shown} must be UTF-8 text") from None
-    except (OSError, ValueError) as exc:
-        reason = getattr(exc, "strerror", None) or type(exc).__name__
-        raise ConfigError(f"torque file {shown} cannot be read: {reason}") from None
+    text = read_text_bounded(path, what="torque file", expected="a CSV file", name=shown)
     times: list[float] = []
     values: list[float] = []
     rows = [(i, line.split("#", 1)[0].strip()) for i, line in enumerate(text.splitlines(), 1)]
@@ -632,6 +664,29 @@ def _control(given: Mapping[str, Any], forces: Forces | None) -> dict[str, Any]:
     return out
 
 
+def _check_control_states(control: Mapping[str, Any], params: PendulumParams) -> None:
+    """Refuse a [control] start, or a kick of the balanced pendulum, that overflows.
+
+    The control study integrates both: their energy must be finite in double
+    precision.
+    """
+    from spatial_pendulum.model._equations import energy
+
+    top = math.pi if control["equilibrium"] == "inverted" else 0.0
+    kicked = (0.0, top, 0.0, control["disturbance"])
+    for key, y, unit in (("start", control["start"], ""),
+                         ("disturbance", kicked, " rad/s on phi_dot")):
+        try:
+            e = energy(y, params.vector)
+        except OverflowError:
+            e = math.inf
+        if not math.isfinite(e):
+            shown = list(y) if key == "start" else y[3]
+            raise ConfigError(f"[control] {key} = {shown!r}{unit} gives the pendulum an "
+                              f"energy beyond double precision (got {e!r} J): rates too "
+                              "large")
+
+
 def _solver(data: dict[str, Any]) -> dict[str, Any]:
     """Check the [solver] table by the solvers' own rules; return what was given.
 
@@ -663,38 +718,34 @@ def _solver(data: dict[str, Any]) -> dict[str, Any]:
 def load_config(path: str | os.PathLike[str]) -> RunConfig:
     """Read a TOML run configuration; every problem raises :class:`ConfigError`.
 
-    The message names the file; see ``docs/errors.md`` for the catalogue.
+    The message names the file; see ``docs/errors.md`` for the catalogue. The file
+    is read through :func:`~spatial_pendulum.io.files.read_bytes_bounded`: a
+    regular file of at most :data:`~spatial_pendulum.io.files.TEXT_FILE_LIMIT`.
     """
     p = Path(path)
-    name = repr(str(p))
-    try:
-        raw = p.read_bytes()
-    except FileNotFoundError:
-        raise ConfigError(f"config file {name} does not exist") from None
-    except IsADirectoryError:
-        raise ConfigError(f"config file {name} is a folder, expected a TOML file") from None
-    except PermissionError:
-        raise ConfigError(f"config file {name} cannot be read: permission denied") from None
-    except OSError as exc:
-        raise ConfigError(f"config file {name} cannot be read: {exc.strerror}") from None
-    except ValueError:  # a NUL byte in the path
-        raise ConfigError(f"config file name must not contain NUL bytes, got {name}") from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise ConfigError(
-            f"config file {name} must be UTF-8 text, got byte {raw[exc.start]:#04x} at "
-            f"offset {exc.start}"
-        ) from None
+    data, _ = read_toml(p, what="config file")
+    return from_dict(data, source=str(p), base=p.parent)
+
+
+def read_toml(path: str | os.PathLike[str], *, what: str) -> tuple[dict[str, Any], bytes]:
+    """Return the tables of the TOML file ``path`` and its bytes, read bounded.
+
+    ``what`` names the file in the messages (``"config file"``, ``"sweep file"``):
+    not a regular file, too large, not UTF-8, not TOML, an integer of more digits
+    than Python converts, nested too deeply.
+    """
+    name = repr(str(path))
+    raw = read_bytes_bounded(path, what=what, expected="a TOML file")
+    text = decode_utf8(raw, what=what, name=name)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"config file {name} is not valid TOML: {exc}") from None
+        raise ConfigError(f"{what} {name} is not valid TOML: {exc}") from None
     except ValueError:  # int() beyond Python's digit limit, raised inside tomllib
         raise ConfigError(
-            f"config file {name} is not valid TOML: an integer has more than "
+            f"{what} {name} is not valid TOML: an integer has more than "
             f"{sys.get_int_max_str_digits()} digits"
         ) from None
     except RecursionError:
-        raise ConfigError(f"config file {name} is not valid TOML: nested too deeply") from None
-    return from_dict(data, source=str(p), base=p.parent)
+        raise ConfigError(f"{what} {name} is not valid TOML: nested too deeply") from None
+    return data, raw

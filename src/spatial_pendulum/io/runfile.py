@@ -1,6 +1,11 @@
 """Reading a run written by ``spatial-pendulum simulate``: the CSV (read with numpy)
 or the NetCDF (read with xarray), checked column by column, and its metadata.
 
+Every file is opened through :mod:`spatial_pendulum.io.files` (a regular file,
+within its limit). The CSV is read a block of rows at a time and kept column by
+column, so that memory follows the samples (8 bytes a value), never the text; its
+SHA-256 is computed on the same pass (:attr:`RunFile.sha256`).
+
 The metadata of ``run.csv`` is looked for in ``run.csv.json`` first, then in the
 older ``run.json``; a NetCDF carries it in its ``metadata_json`` attribute (tried
 first), else beside it like a CSV. A metadata file that does not describe the run
@@ -12,18 +17,27 @@ says so. Every problem with the run itself is a one-line
 
 from __future__ import annotations
 
+import hashlib
 import io
-import json
 import os
-from collections.abc import Mapping
+import warnings
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 
 from spatial_pendulum.errors import ConfigError
+from spatial_pendulum.io.files import (
+    RUN_FILE_LIMIT,
+    TEXT_FILE_LIMIT,
+    blocks,
+    open_regular,
+    parse_json,
+    read_text_bounded,
+)
 from spatial_pendulum.simulation.trajectory import UNITS
 
 #: The columns of a run, in the order ``simulate`` writes them.
@@ -31,6 +45,9 @@ COLUMNS: tuple[str, ...] = tuple(UNITS)
 #: File name suffixes read as CSV and as NetCDF (lower case).
 CSV_SUFFIXES = (".csv",)
 NETCDF_SUFFIXES = (".nc", ".nc4", ".netcdf")
+#: The longest line of a run's CSV [bytes]: a row of ``simulate`` is under 250 (ten
+#: columns of 25 characters at most); a longer one is not a run's.
+CSV_LINE_LIMIT = 4096
 
 
 @dataclass(frozen=True)
@@ -50,6 +67,9 @@ class RunFile:
         Where the metadata came from: a file path, or ``"<path>:metadata_json"``.
     notes : tuple of str
         What a reader should know (a metadata file that was passed over, and why).
+    sha256 : str or None
+        The SHA-256 (hex) of the run file's bytes, as read (None for a RunFile
+        built in code).
     """
 
     path: Path
@@ -57,6 +77,7 @@ class RunFile:
     metadata: Mapping[str, Any] | None = None
     metadata_source: str | None = None
     notes: tuple[str, ...] = field(default=())
+    sha256: str | None = None
 
     def __post_init__(self) -> None:
         for a in self.data.values():
@@ -87,56 +108,99 @@ def read_run(path: str | os.PathLike[str]) -> RunFile:
         not valid JSON.
     """
     p = Path(path)
-    if not p.exists():
-        raise ConfigError(f"run file {str(p)!r} does not exist")
-    if p.is_dir():
-        raise ConfigError(f"run file {str(p)!r} is a folder, expected a .csv or .nc file")
     suffix = p.suffix.lower()
     embedded: tuple[Mapping[str, Any], str] | None = None
-    if suffix in CSV_SUFFIXES:
-        data = _read_csv(p)
-    elif suffix in NETCDF_SUFFIXES:
-        data, embedded = _read_netcdf(p)
-    else:
-        raise ConfigError(f"run file {str(p)!r}: unknown format; expected a .csv or .nc "
-                          "file written by spatial-pendulum simulate")
+    with open_regular(p, what="run file", limit=RUN_FILE_LIMIT,
+                      expected="a .csv or .nc file") as fh:
+        if suffix in CSV_SUFFIXES:
+            data, digest = _read_csv(p, fh)
+        elif suffix in NETCDF_SUFFIXES:
+            data, embedded, digest = _read_netcdf(p, fh)
+        else:
+            raise ConfigError(f"run file {str(p)!r}: unknown format; expected a .csv or .nc "
+                              "file written by spatial-pendulum simulate")
     _check(p, data)
     meta, source, notes = _metadata(p, data, embedded)
-    return RunFile(p, data, meta, source, tuple(notes))
+    return RunFile(p, data, meta, source, tuple(notes), digest)
 
 
-def _read_csv(p: Path) -> dict[str, np.ndarray]:
+def _lines(p: Path, fh: IO[bytes], h: Any) -> Iterator[tuple[int, str]]:
+    """The rest of the open CSV in blocks of whole lines: (the number of the block's
+    first line, its text), read within :data:`RUN_FILE_LIMIT`, every byte hashed
+    into ``h``; a line longer than :data:`CSV_LINE_LIMIT` is refused."""
+    lineno, carry = 2, b""
+    for block in blocks(fh, what="run file", name=repr(str(p)), limit=RUN_FILE_LIMIT):
+        h.update(block)
+        block = carry + block
+        cut = block.rfind(b"\n") + 1
+        if len(block) - cut > CSV_LINE_LIMIT:
+            at = lineno + block.count(b"\n", 0, cut)
+            raise ConfigError(f"run file {str(p)!r}: line {at} is longer than "
+                              f"{CSV_LINE_LIMIT} bytes; not a run's CSV")
+        carry = block[cut:]
+        if cut:
+            yield lineno, block[:cut].decode("utf-8")
+            lineno += block.count(b"\n", 0, cut)
+    if carry:
+        yield lineno, carry.decode("utf-8")
+
+
+def _read_csv(p: Path, fh: IO[bytes]) -> tuple[dict[str, np.ndarray], str]:
+    """The columns of :data:`COLUMNS` of a run's CSV (others are read and left), and
+    the SHA-256 of the file."""
+    shown = repr(str(p))
+    h = hashlib.sha256()
     try:
-        with p.open(newline="") as fh:
-            header = fh.readline()
-            if not header.strip():
-                raise ConfigError(f"run file {str(p)!r} is empty; expected a header "
-                                  f"{','.join(COLUMNS)}")
-            names = [n.strip() for n in header.strip().split(",")]
-            _check_names(p, names)
-            rest = fh.read()
-            if not rest.strip():
-                raise ConfigError(f"run file {str(p)!r} has a header but no samples")
+        head = fh.readline(CSV_LINE_LIMIT + 1)
+        h.update(head)
+        header = head.decode("utf-8")
+        if not header.strip():
+            raise ConfigError(f"run file {shown} is empty; expected a header "
+                              f"{','.join(COLUMNS)}")
+        if len(head) > CSV_LINE_LIMIT:
+            raise ConfigError(f"run file {shown}: its header is longer than {CSV_LINE_LIMIT} "
+                              "bytes; not a run's CSV")
+        names = [n.strip() for n in header.strip().split(",")]
+        _check_names(p, names)
+        wanted = [names.index(n) for n in COLUMNS]
+        parts: list[list[np.ndarray]] = [[] for _ in COLUMNS]
+        seen = False
+        for lineno, text in _lines(p, fh, h):
+            seen = seen or bool(text.strip())
             try:
-                values = np.loadtxt(io.StringIO(rest), delimiter=",", dtype=float, ndmin=2)
+                with warnings.catch_warnings():  # a block of comments only: no data
+                    warnings.simplefilter("ignore", UserWarning)
+                    values = np.loadtxt(io.StringIO(text), delimiter=",", dtype=float,
+                                        ndmin=2)
             except ValueError:
-                raise ConfigError(f"run file {str(p)!r} is not a CSV of numbers: "
-                                  f"{_first_bad_line(rest, names)}") from None
+                raise ConfigError(f"run file {shown} is not a CSV of numbers: "
+                                  f"{_first_bad_line(text, names, lineno)}") from None
+            if values.size == 0:
+                continue
+            if values.shape[1] != len(names):
+                raise ConfigError(f"run file {shown}: {values.shape[1]} values per row, "
+                                  f"the header names {len(names)} columns")
+            for part, j in zip(parts, wanted, strict=True):
+                part.append(values[:, j].copy())
+            del values
     except UnicodeDecodeError:
-        raise ConfigError(f"run file {str(p)!r} is not a text CSV file") from None
+        raise ConfigError(f"run file {shown} is not a text CSV file") from None
     except OSError as exc:
-        raise ConfigError(f"run file {str(p)!r} cannot be read: "
+        raise ConfigError(f"run file {shown} cannot be read: "
                           f"{exc.strerror or exc}") from None
-    if values.shape[1] != len(names):
-        raise ConfigError(f"run file {str(p)!r}: {values.shape[1]} values per row, "
-                          f"the header names {len(names)} columns")
-    return {n: np.ascontiguousarray(values[:, names.index(n)]) for n in COLUMNS}
+    if not seen:
+        raise ConfigError(f"run file {shown} has a header but no samples")
+    data = {}
+    for name, part in zip(COLUMNS, parts, strict=True):  # one column's blocks at a time
+        data[name] = np.concatenate(part) if part else np.zeros(0)
+        part.clear()
+    return data, h.hexdigest()
 
 
-def _first_bad_line(rest: str, names: list[str]) -> str:
-    """Where the rows after the header stop being numbers: the line of the file
-    (the header is line 1) and the column."""
-    for lineno, line in enumerate(rest.splitlines(), start=2):
+def _first_bad_line(rest: str, names: list[str], start: int = 2) -> str:
+    """Where the rows stop being numbers: the line of the file (``rest`` begins at
+    line ``start``; the header is line 1) and the column."""
+    for lineno, line in enumerate(rest.splitlines(), start=start):
         if not line.strip() or line.lstrip().startswith("#"):
             continue
         fields = line.split(",")
@@ -162,14 +226,21 @@ def _check_names(p: Path, names: list[str]) -> None:
                           "simulate)")
 
 
-def _read_netcdf(p: Path) -> tuple[dict[str, np.ndarray], tuple[Mapping[str, Any], str] | None]:
+def _read_netcdf(p: Path, fh: IO[bytes]
+                 ) -> tuple[dict[str, np.ndarray], tuple[Mapping[str, Any], str] | None, str]:
+    """The columns of a run's NetCDF, read from the open file ``fh``, its embedded
+    metadata and the SHA-256 of the file."""
     try:
         import xarray as xr
     except ImportError as exc:
         raise ConfigError(f"reading {str(p)!r} needs xarray, got ImportError: {exc}; "
                           "install it (pip install xarray h5netcdf)") from None
+    h = hashlib.sha256()
+    for block in blocks(fh, what="run file", name=repr(str(p)), limit=RUN_FILE_LIMIT):
+        h.update(block)
+    fh.seek(0)
     try:
-        ds = xr.open_dataset(p, engine="h5netcdf")
+        ds = xr.open_dataset(fh, engine="h5netcdf")
     except ImportError as exc:
         raise ConfigError(f"reading {str(p)!r} needs h5netcdf, got ImportError: {exc}; "
                           "install it (pip install h5netcdf)") from None
@@ -204,7 +275,7 @@ def _read_netcdf(p: Path) -> tuple[dict[str, np.ndarray], tuple[Mapping[str, Any
     if text is not None:
         where = f"{p}:metadata_json"
         embedded = (_parse_json(str(text), where), where)
-    return data, embedded
+    return data, embedded, h.hexdigest()
 
 
 def _check(p: Path, data: Mapping[str, np.ndarray]) -> None:
@@ -224,11 +295,10 @@ def _check(p: Path, data: Mapping[str, np.ndarray]) -> None:
 
 
 def _parse_json(text: str, where: str) -> Mapping[str, Any]:
-    try:
-        meta = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ConfigError(f"metadata {where!r} is not valid JSON: {exc.msg} at line "
-                          f"{exc.lineno}; fix or remove it") from None
+    if len(text) > TEXT_FILE_LIMIT:
+        raise ConfigError(f"metadata {where!r} is {len(text)} characters, more than the "
+                          f"limit of {TEXT_FILE_LIMIT} for metadata; fix or remove it")
+    meta = parse_json(text, where=f"metadata {where!r}")
     if not isinstance(meta, dict):
         raise ConfigError(f"metadata {where!r} is not a JSON object; fix or remove it")
     return meta
@@ -252,15 +322,14 @@ def _metadata(p: Path, data: Mapping[str, np.ndarray],
     after it is not read."""
     notes: list[str] = []
     sources: list[Path | tuple[Mapping[str, Any], str]] = [] if embedded is None else [embedded]
-    sources += [c for c in metadata_candidates(p) if c.is_file()]
+    sources += [c for c in metadata_candidates(p) if os.path.lexists(c)]
     for source in sources:
         if isinstance(source, Path):
-            try:
-                text = source.read_text()
-            except (OSError, UnicodeDecodeError) as exc:
-                reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
-                notes.append(f"metadata file {str(source)!r} cannot be read ({reason}); "
-                             "not used")
+            try:  # bounded; a FIFO, a device, a folder or an oversized file: passed over
+                text = read_text_bounded(source, what="metadata file",
+                                         expected="a JSON file")
+            except ConfigError as exc:
+                notes.append(f"{exc}; not used")
                 continue
             meta, where = _parse_json(text, str(source)), str(source)
         else:

@@ -38,7 +38,6 @@ from __future__ import annotations
 import hashlib
 import math
 import os
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -53,7 +52,10 @@ from spatial_pendulum.io.config import (
     RunConfig,
     _bare,
     _suggest,
+    check_number,
     from_dict,
+    limit_of,
+    read_toml,
 )
 from spatial_pendulum.model.params import show
 
@@ -86,6 +88,8 @@ GRID_KEYS = ("start", "stop", "num")
 SWEEP_METHODS = ("rk4", "dop853", "midpoint")
 UNIFORM_KEYS = ("low", "high")
 NORMAL_KEYS = ("mean", "std")
+#: A normal range's draws are taken to lie within this many std of its mean.
+SIGMAS = 10
 
 
 @dataclass(frozen=True)
@@ -245,28 +249,8 @@ def load_sweep(path: str | os.PathLike[str], *, allow_large: bool = False) -> Sw
     ``--allow-large``).
     """
     p = Path(path)
-    name = repr(str(p))
-    try:
-        raw = p.read_bytes()
-    except FileNotFoundError:
-        raise ConfigError(f"sweep file {name} does not exist") from None
-    except IsADirectoryError:
-        raise ConfigError(f"sweep file {name} is a folder, expected a TOML file") from None
-    except OSError as exc:
-        raise ConfigError(f"sweep file {name} cannot be read: {exc.strerror}") from None
-    except ValueError:
-        raise ConfigError(f"sweep file name must not contain NUL bytes, got {name}") from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"sweep file {name} must be UTF-8 text, got byte "
-                          f"{raw[exc.start]:#04x} at offset {exc.start}") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"sweep file {name} is not valid TOML: {exc}") from None
-    except (ValueError, RecursionError):
-        raise ConfigError(f"sweep file {name} is not valid TOML") from None
+    data, raw = read_toml(p, what="sweep file")  # bounded, checked: io/files.py
+    text = raw.decode("utf-8")
     return sweep_from_dict(data, text=text, source=str(p), base_dir=p.parent,
                            allow_large=allow_large, sha256=hashlib.sha256(raw).hexdigest())
 
@@ -332,15 +316,14 @@ def _base_tables(data: dict[str, Any], base_dir: Path) -> dict[str, dict[str, An
             raise ConfigError(f"config must be the name of a TOML configuration file, got "
                               f"{show(name)}")
         path = base_dir / name
-        try:
-            tables = tomllib.loads(path.read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise ConfigError(f"config file {name!r} does not exist") from None
-        except (OSError, UnicodeDecodeError, ValueError) as exc:
-            raise ConfigError(f"config file {name!r} cannot be read as TOML: "
-                              f"{' '.join(str(exc).split())}") from None
-        if not isinstance(tables, dict):
-            raise ConfigError(f"config file {name!r} must hold tables")
+        tables, _ = read_toml(path, what="config file")  # bounded, as load_config reads
+        for section, body in tables.items():
+            if section not in SCHEMA or not isinstance(body, dict):
+                what = (f"a table [{_bare(section)}]" if isinstance(body, dict)
+                        else f"a key {_bare(section)} = {show(body)}")
+                raise ConfigError(f"config file {str(path)!r} has {what} at its top level; "
+                                  "expected only the tables of a configuration "
+                                  f"({', '.join(SCHEMA)})")
     for section in tables:
         if section in OPTIONAL_SECTIONS:
             raise ConfigError(f"the base case has a [{section}] table: sweeps integrate the "
@@ -425,6 +408,7 @@ def _sweep(data: dict[str, Any], text: str, source: str, base_dir: Path,
     if method == "midpoint" and "lyapunov" in record:
         raise ConfigError("record 'lyapunov' needs method rk4 or dop853 (the two "
                           "trajectories of the exponent), got method 'midpoint'")
+    _check_renorm(config, lyap, record)
     _check_points(defn)
     return defn
 
@@ -479,7 +463,7 @@ def _variable(section: str, key: str, spec: Any, *, random: bool) -> Variable:
                               f"the points: give {random_help}")
         if not spec:
             raise ConfigError(f"{where} is an empty list: give at least one value")
-        values = tuple(_value(f"{where}[{i}]", v) for i, v in enumerate(spec))
+        values = tuple(_value(f"{where}[{i}]", v, section, key) for i, v in enumerate(spec))
         return Variable(section, key, "list", {"values": values})
     if not isinstance(spec, dict):
         expected = random_help if random else grid_help
@@ -494,9 +478,10 @@ def _variable(section: str, key: str, spec: Any, *, random: bool) -> Variable:
         for k in GRID_KEYS:
             if k not in spec:
                 raise ConfigError(f"{where} needs {k} (a grid axis is {{start, stop, num}})")
-        start = _value(f"{where} start", spec["start"])
-        stop = _value(f"{where} stop", spec["stop"])
+        start = _value(f"{where} start", spec["start"], section, key)
+        stop = _value(f"{where} stop", spec["stop"], section, key)
         num = _integer(f"{where} num", spec["num"], least=1)
+        _span(where, start, stop, "start, stop")
         if num > 1 and start == stop:
             raise ConfigError(f"{where} is an empty range: start = stop = {start!r} with "
                               f"num = {num}; give start != stop, or num = 1")
@@ -510,35 +495,63 @@ def _variable(section: str, key: str, spec: Any, *, random: bool) -> Variable:
         for k in UNIFORM_KEYS:
             if k not in spec:
                 raise ConfigError(f"{where} needs {k} (a uniform range is {{low, high}})")
-        low = _value(f"{where} low", spec["low"])
-        high = _value(f"{where} high", spec["high"])
+        low = _value(f"{where} low", spec["low"], section, key)
+        high = _value(f"{where} high", spec["high"], section, key)
         if not low < high:
             raise ConfigError(f"{where} is an empty range: low = {low!r} must be < high = "
                               f"{high!r}")
+        _span(where, low, high, "low, high")
         return Variable(section, key, "uniform", {"low": low, "high": high})
     _keys(where, spec, NORMAL_KEYS)
     for k in NORMAL_KEYS:
         if k not in spec:
             raise ConfigError(f"{where} needs {k} (a normal distribution is {{mean, std}})")
-    mean = _value(f"{where} mean", spec["mean"])
+    mean = _value(f"{where} mean", spec["mean"], section, key)
     std = _value(f"{where} std", spec["std"])
     if not std > 0:
         raise ConfigError(f"{where} is an empty range: std must be > 0, got {std!r}")
+    # the draws lie within 10 std of the mean (all but 1 in 1e23): a bounded key's
+    # bound, and double precision, must hold that range
+    limit, unit = limit_of(section, key)
+    reach = abs(mean) + SIGMAS * std
+    if not math.isfinite(reach) or (limit is not None and reach > limit):
+        bound = (f"+-{limit:g} {unit} (the bound on angles: docs/errors.md)"
+                 if limit is not None else "double precision")
+        raise ConfigError(f"{where}: mean +- {SIGMAS} std = {mean!r} +- {SIGMAS * std!r} "
+                          f"must lie within {bound}; give a smaller std")
     return Variable(section, key, "normal", {"mean": mean, "std": std})
 
 
-def _value(where: str, value: Any) -> float:
-    """A TOML number, finite, as a float (the message names ``where``)."""
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ConfigError(f"{where} must be a number, got {show(value)} "
-                          f"({type(value).__name__}); expressions are not evaluated")
-    try:
-        v = float(value)
-    except OverflowError:
-        raise ConfigError(f"{where} must be finite, got {show(value)}") from None
-    if not math.isfinite(v):
-        raise ConfigError(f"{where} must be finite, got {v!r}")
-    return v
+def _value(where: str, value: Any, section: str = "", key: str = "") -> float:
+    """A TOML number, checked as a configuration's value of ``[section] key`` is
+    (:func:`~spatial_pendulum.io.config.check_number`: finite, an angle within its
+    bound); the message names ``where``."""
+    limit, unit = limit_of(section, key)
+    return check_number(where, value, limit=limit, unit=unit)
+
+
+def _span(where: str, low: float, high: float, names: str) -> None:
+    """Refuse a range whose width overflows (linspace and uniform compute it)."""
+    if not math.isfinite(high - low):
+        raise ConfigError(f"{where}: the range {names} = {low!r}, {high!r} is wider than "
+                          "double precision holds (its width overflows); give a narrower "
+                          "range")
+
+
+def _check_renorm(config: RunConfig, lyap: Mapping[str, float],
+                  record: tuple[str, ...]) -> None:
+    """A fixed step renormalises the exponent's pair at a step's end at the earliest:
+    ``dt_renorm`` (at most t_end, as the runner takes it) must be >= [solver] dt."""
+    from spatial_pendulum.integrate import SOLVERS
+
+    dt = config.solver.get("dt")
+    if "lyapunov" not in record or dt is None or not SOLVERS[config.solver["method"]].fixed_step:
+        return
+    every = min(lyap["dt_renorm"], config.solver["t_end"])
+    if every < dt:
+        raise ConfigError(f"[sweep] lyapunov.dt_renorm must be >= the step [solver] dt = "
+                          f"{dt!r} s (the pair is renormalised at a step's end), got "
+                          f"{lyap['dt_renorm']!r}")
 
 
 def _check_points(defn: SweepDefinition) -> None:
