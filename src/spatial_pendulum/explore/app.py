@@ -7,24 +7,23 @@ Routes:
 * ``POST /api/run``: the form's text as JSON (sections of fields); the answer is the
   player's data (:func:`spatial_pendulum.viz.page.player_data`) with the run's
   summary, or ``{"error": "..."}`` (status 400: bad input, the command line's
-  one-line message) or ``{"failed": "..."}`` (status 422: the run failed).
+  one-line message) or ``{"failed": "..."}`` (status 422: the run failed; 504: it
+  passed the time limit and was stopped).
 
-Runs go one at a time, in a worker thread, so that the page stays served.
+Every request passes the gate of :mod:`spatial_pendulum.explore.guard` first (Host,
+Origin, content type, body size). The form is read and checked here, in the server
+(bad input is answered at once, whatever the runs are doing); the run goes to a
+worker process of :mod:`spatial_pendulum.explore.pool`, so that runs go side by
+side up to the pool's size and one that passes the time limit is killed. An error
+of the program is ``{"error": "internal error ..."}`` (500), never a traceback.
 """
 
 from __future__ import annotations
 
-import threading
+import json
 from typing import Any
 
-from spatial_pendulum.errors import USER_ERRORS, RunFailed
-
-_RUN_LOCK = threading.Lock()
-
-
-def one_line(exc: BaseException) -> str:
-    """A message on one line (as the command line prints it)."""
-    return " ".join(str(exc).split())
+from spatial_pendulum.errors import RunFailed
 
 
 def plots() -> list[dict[str, Any]]:
@@ -53,8 +52,7 @@ def compute(form: Any) -> dict[str, Any]:
     from spatial_pendulum.viz.page import plain_caption, player_data
 
     cfg = config_from_form(form)
-    with _RUN_LOCK:
-        traj = run_config(cfg)
+    traj = run_config(cfg)
     if not traj.success:
         raise RunFailed(f"{traj.message[:1].lower()}{traj.message[1:].rstrip('.')}")
     inputs = cfg.inputs()
@@ -66,18 +64,28 @@ def compute(form: Any) -> dict[str, Any]:
     return data
 
 
-def create_app() -> Any:
-    """The Starlette application of the explorer."""
+def create_app(pool: Any = None) -> Any:
+    """The Starlette application of the explorer, its runs in ``pool`` (a
+    :class:`spatial_pendulum.explore.pool.Pool`; by default one worker per core and
+    the default time limit); the pool is ``app.state.pool``."""
+    import asyncio
+    import contextlib
+
     from starlette.applications import Starlette
-    from starlette.concurrency import run_in_threadpool
+    from starlette.middleware import Middleware
     from starlette.requests import Request
-    from starlette.responses import HTMLResponse, JSONResponse
+    from starlette.responses import HTMLResponse, JSONResponse, Response
     from starlette.routing import Route
 
-    from spatial_pendulum.explore.form import FIELDS, defaults
+    from spatial_pendulum.errors import USER_ERRORS
+    from spatial_pendulum.explore.form import FIELDS, config_from_form, defaults, read_form
+    from spatial_pendulum.explore.guard import Guard
     from spatial_pendulum.explore.page import page
+    from spatial_pendulum.explore.pool import Pool, cores
+    from spatial_pendulum.explore.worker import one_line
 
     html = page()
+    pool = Pool(cores()) if pool is None else pool
 
     async def index(request: Request) -> HTMLResponse:
         return HTMLResponse(html)
@@ -88,22 +96,34 @@ def create_app() -> Any:
                   for f in FIELDS]
         return JSONResponse({"fields": fields, "values": defaults()})
 
-    async def run(request: Request) -> JSONResponse:
+    async def run(request: Request) -> Response:
         try:
-            form = await request.json()
-        except ValueError:
-            return JSONResponse({"error": "the request must be JSON: sections of fields"},
-                                status_code=400)
-        try:
-            data = await run_in_threadpool(compute, form)
-        except RunFailed as exc:
-            return JSONResponse({"failed": one_line(exc)}, status_code=422)
+            form = read_form(await request.body())
+            config_from_form(form)  # bad input: answered here, without a worker
         except USER_ERRORS as exc:
             return JSONResponse({"error": one_line(exc)}, status_code=400)
-        return JSONResponse(data)
+        answer = await pool.run(json.dumps(form).encode())
+        return Response(answer.body, status_code=answer.status, media_type="application/json")
 
-    return Starlette(routes=[
+    async def internal_error(request: Request, exc: Exception) -> JSONResponse:
+        return JSONResponse({"error": f"internal error of the explorer "
+                                      f"({type(exc).__name__}): {one_line(exc)}"},
+                            status_code=500)
+
+    @contextlib.asynccontextmanager
+    async def lifespan(app: Any) -> Any:
+        warm = asyncio.get_running_loop().create_task(pool.prestart())
+        try:
+            yield
+        finally:
+            pool.close()
+            warm.cancel()
+
+    app = Starlette(routes=[
         Route("/", index),
         Route("/api/defaults", form_defaults),
         Route("/api/run", run, methods=["POST"]),
-    ])
+    ], middleware=[Middleware(Guard)], exception_handlers={Exception: internal_error},
+        lifespan=lifespan)
+    app.state.pool = pool
+    return app

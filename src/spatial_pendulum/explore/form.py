@@ -7,14 +7,21 @@ What comes from the page is text, by section and key as in a configuration file
 ``pi/3`` stays the text ``"pi/3"``), an empty field is left out (its default), and
 the tables go through :func:`spatial_pendulum.io.config.from_dict`: a bad value
 gets the one-line message that the same value in a file gets on the command line.
+
+Only the sections and keys of :data:`FIELDS` are taken (a whitelist: no torque, no
+file, no Newton options), each field's text at most :data:`MAX_FIELD_CHARS`
+characters before it is parsed, and the request's JSON (:func:`read_form`) at most
+:data:`MAX_JSON_DEPTH` levels deep before it is decoded.
 """
 
 from __future__ import annotations
 
+import json
 import math
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Any
 
 from spatial_pendulum.errors import ConfigError
@@ -26,6 +33,12 @@ MAX_SAMPLES = 200_001
 MAX_FIXED_STEPS = 20_000_000
 #: The longest run of the adaptive method [s] (its steps are unknown up front).
 MAX_T_END_ADAPTIVE = 1000.0
+#: The longest text of one field (a number, or the three moments of rod 2), checked
+#: before it is parsed: TOML's reader recurses into nested arrays and turns digits
+#: into integers, so what it reads is bounded first.
+MAX_FIELD_CHARS = 200
+#: The deepest JSON of a request: the form is sections of fields (2 levels).
+MAX_JSON_DEPTH = 2
 
 
 @dataclass(frozen=True)
@@ -73,6 +86,10 @@ FIELDS: tuple[Field, ...] = (
     Field("solver", "atol", "atol (dop853)", hint="1e-12"),
     Field("solver", "output_dt", "output every", "s", hint="t_end / 1000"),
 )
+#: The keys of each section of the form, in its order (what :func:`tables` accepts).
+SECTIONS: Mapping[str, tuple[str, ...]] = MappingProxyType({
+    section: tuple(f.key for f in FIELDS if f.section == section)
+    for section in dict.fromkeys(f.section for f in FIELDS)})
 #: The solver options that only some methods take (the form sends only those).
 METHOD_OPTIONS = {"rk4": ("dt",), "midpoint": ("dt",), "dop853": ("rtol", "atol"),
                   "gauss4": ("dt",), "gauss6": ("dt",), "gauss8": ("dt",)}
@@ -110,39 +127,104 @@ def text(value: Any) -> str:
 
 def toml_value(raw: str) -> Any:
     """The TOML value that ``raw`` spells (a number, or an array for the moments),
-    or ``raw`` itself, a string, when it spells none: never evaluated."""
+    or ``raw`` itself, a string, when it spells none: never evaluated. The caller
+    bounds its length (:data:`MAX_FIELD_CHARS`)."""
     if "\n" in raw or "\r" in raw:
         return raw
     try:
         parsed = tomllib.loads(f"v = {raw}")
-    except tomllib.TOMLDecodeError:
+    except ValueError:  # TOMLDecodeError, or an integer of too many digits
         return raw
     if list(parsed) != ["v"] or isinstance(parsed["v"], dict | bool):
         return raw
     return parsed["v"]
 
 
+def shown(name: Any, limit: int = 40) -> str:
+    """A name sent by the page, as a message quotes it: repr'd, on one line, at most
+    ``limit`` characters of it."""
+    text = str(name)
+    if len(text) <= limit:
+        return repr(text)
+    return f"{text[:limit]!r}... ({len(text)} characters)"
+
+
+def json_depth(text: str) -> int:
+    """How deep the arrays and objects of the JSON ``text`` nest (brackets inside
+    strings skipped): one pass, no recursion, whatever the text."""
+    depth = deepest = 0
+    in_string = escaped = False
+    for c in text:
+        if in_string:
+            if escaped:
+                escaped = False
+            elif c == "\\":
+                escaped = True
+            elif c == '"':
+                in_string = False
+        elif c == '"':
+            in_string = True
+        elif c in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif c in "]}":
+            depth -= 1
+    return deepest
+
+
+def read_form(body: bytes) -> Any:
+    """The JSON of a request's body, decoded once its nesting is known to be at most
+    :data:`MAX_JSON_DEPTH` (the decoder recurses); a one-line ConfigError otherwise."""
+    expected = 'sections of fields, e.g. {"body1": {"mass": "1.0"}}'
+    try:
+        text = body.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"the request must be JSON ({expected}) in UTF-8, got byte "
+                          f"0x{body[exc.start]:02x} at offset {exc.start}") from None
+    depth = json_depth(text)
+    if depth > MAX_JSON_DEPTH:
+        raise ConfigError(f"the request must be JSON ({expected}): {MAX_JSON_DEPTH} levels "
+                          f"deep, got {depth}")
+    try:
+        return json.loads(text, parse_int=float)  # no digit limit: every number is text's
+    except ValueError as exc:
+        raise ConfigError(f"the request must be JSON ({expected}): "
+                          f"{' '.join(str(exc).split())}") from None
+
+
 def tables(form: Any) -> dict[str, dict[str, Any]]:
-    """The configuration tables of the form's text: sections and keys as sent,
-    empty values left out, the others read by :func:`toml_value` (``method`` and
-    ``inertia`` as text); the solver options the chosen method does not take are
-    dropped (the page shows them all)."""
+    """The configuration tables of the form's text: only the sections and keys of
+    :data:`FIELDS`, empty values left out, the others read by :func:`toml_value`
+    (``method`` and ``inertia`` as text); the solver options the chosen method does
+    not take are dropped (the page shows them all)."""
     if not isinstance(form, Mapping) or not all(isinstance(v, Mapping) for v in form.values()):
         raise ConfigError("the form must be sent as sections of fields, e.g. "
                           '{"body1": {"mass": "1.0"}}')
     out: dict[str, dict[str, Any]] = {}
     for section, fields in form.items():
+        if section not in SECTIONS:
+            raise ConfigError(f"the explorer's form has no section {shown(section)}; its "
+                              f"sections are {', '.join(SECTIONS)} (torques, friction, "
+                              "control and their files need spatial-pendulum simulate)")
         table: dict[str, Any] = {}
         for key, raw in fields.items():
+            if key not in SECTIONS[section]:
+                raise ConfigError(f"[{section}] {shown(key)} is no field of the explorer's "
+                                  f"form; its fields of [{section}] are "
+                                  f"{', '.join(SECTIONS[section])}")
             if not isinstance(raw, str):
-                raise ConfigError(f"[{section}] {key}: the form sends text, got "
-                                  f"{type(raw).__name__}")
+                sent = json.dumps(raw)
+                raise ConfigError(f"[{section}] {key}: the form sends text (a JSON string), "
+                                  f"got {sent if len(sent) <= 40 else sent[:40] + '...'}")
             raw = raw.strip()
+            if len(raw) > MAX_FIELD_CHARS:
+                raise ConfigError(f"[{section}] {key}: a field holds at most "
+                                  f"{MAX_FIELD_CHARS} characters, got {len(raw)}")
             if raw == "":
                 continue
             is_text = (section, key) in (("model", "inertia"), ("solver", "method"))
             table[key] = raw if is_text else toml_value(raw)
-        out[str(section)] = table
+        out[section] = table
     solver = out.get("solver", {})
     method = solver.get("method")
     if isinstance(method, str) and method in METHOD_OPTIONS:
@@ -151,6 +233,18 @@ def tables(form: Any) -> dict[str, dict[str, Any]]:
                 if key not in METHOD_OPTIONS[method]:
                     solver.pop(key, None)
     return out
+
+
+def check_choices(tabs: Mapping[str, Mapping[str, Any]]) -> None:
+    """A field with choices takes one of them (after :func:`from_dict`, which gives a
+    value that no file may hold its own message): ``vern9`` or ``taylor`` are the
+    command line's."""
+    for f in FIELDS:
+        value = tabs.get(f.section, {}).get(f.key)
+        if f.choices and value is not None and value not in f.choices:
+            raise ConfigError(f"[{f.section}] {f.key}: the explorer offers "
+                              f"{', '.join(f.choices)}, got {shown(value)} (use "
+                              "spatial-pendulum simulate)")
 
 
 def check_size(cfg: RunConfig) -> None:
@@ -181,6 +275,8 @@ def config_from_form(form: Any) -> RunConfig:
     explorer's limits. Raises ConfigError with one line."""
     from spatial_pendulum.io.config import from_dict
 
-    cfg = from_dict(tables(form))
+    tabs = tables(form)
+    cfg = from_dict(tabs)
+    check_choices(tabs)
     check_size(cfg)
     return cfg

@@ -1,6 +1,12 @@
 """The explorer's server: the application of :mod:`spatial_pendulum.explore.app`
 under uvicorn, on 127.0.0.1 only (the loopback interface: nothing outside this
-machine reaches it)."""
+machine reaches it), its runs in a pool of worker processes
+(:mod:`spatial_pendulum.explore.pool`).
+
+SIGTERM and SIGINT stop it at once, whatever the runs are doing: the signal kills
+every worker (the runs in flight are answered 503), uvicorn closes the connections
+(waiting at most :data:`GRACE` seconds for them) and the command exits as every
+command does on that signal (143 or 130)."""
 
 from __future__ import annotations
 
@@ -13,6 +19,10 @@ from spatial_pendulum.errors import ConfigError, MissingDependency
 
 HOST = "127.0.0.1"
 DEFAULT_PORT = 8765
+#: The longest wait for open connections once the server stops [s].
+GRACE = 2
+#: The most connections open at once (more get 503 from uvicorn).
+MAX_CONNECTIONS = 64
 
 
 def check_installed() -> None:
@@ -43,20 +53,51 @@ def listen(port: int) -> socket.socket:
     return sock
 
 
-def make_server(port: int = DEFAULT_PORT) -> tuple[Any, socket.socket, str]:
+def check_limits(time_limit: float, workers: int | None) -> None:
+    """``--time-limit`` is a number of seconds > 0, ``--workers`` an integer >= 1."""
+    import math
+
+    if not (isinstance(time_limit, int | float) and math.isfinite(time_limit)
+            and time_limit > 0):
+        raise ConfigError(f"--time-limit must be a number of seconds > 0, got {time_limit!r}")
+    if workers is not None and not (isinstance(workers, int) and workers >= 1):
+        raise ConfigError(f"--workers must be an integer >= 1, got {workers!r}")
+
+
+def make_server(port: int = DEFAULT_PORT, *, time_limit: float | None = None,
+                workers: int | None = None) -> tuple[Any, socket.socket, str]:
     """The uvicorn server of the explorer, its listening socket on 127.0.0.1:``port``
     and the page's address (run it with ``server.run(sockets=[sock])``; set
-    ``server.should_exit`` to stop it)."""
+    ``server.should_exit`` to stop it). Runs go to ``workers`` processes (default:
+    the cores), each stopped after ``time_limit`` seconds (default
+    :data:`spatial_pendulum.explore.pool.TIME_LIMIT`)."""
     check_installed()
     import uvicorn
 
     from spatial_pendulum.explore.app import create_app
+    from spatial_pendulum.explore.pool import TIME_LIMIT, Pool, cores
 
+    time_limit = TIME_LIMIT if time_limit is None else time_limit
+    check_limits(time_limit, workers)
     sock = listen(port)
     url = f"http://{HOST}:{sock.getsockname()[1]}/"
-    config = uvicorn.Config(create_app(), log_level="warning", lifespan="off",
-                            access_log=False)
-    return uvicorn.Server(config), sock, url
+    pool = Pool(cores() if workers is None else workers, time_limit)
+    config = uvicorn.Config(create_app(pool), log_level="warning", lifespan="on",
+                            access_log=False, timeout_graceful_shutdown=GRACE,
+                            limit_concurrency=MAX_CONNECTIONS)
+
+    class Server(uvicorn.Server):
+        """uvicorn's server, whose SIGTERM and SIGINT also kill the workers."""
+
+        pool: Any = None
+
+        def handle_exit(self, sig: int, frame: Any) -> None:
+            super().handle_exit(sig, frame)
+            self.pool.close()
+
+    server = Server(config)
+    server.pool = pool
+    return server, sock, url
 
 
 def open_page(url: str, announce: Callable[[str], None] = print) -> None:
@@ -73,14 +114,16 @@ def open_page(url: str, announce: Callable[[str], None] = print) -> None:
 
 
 def serve(port: int = DEFAULT_PORT, *, open_browser: bool = False,
-          announce: Callable[[str], None] = print) -> None:
+          announce: Callable[[str], None] = print, time_limit: float | None = None,
+          workers: int | None = None) -> None:
     """Serve the explorer on 127.0.0.1:``port`` until interrupted; ``announce``
     receives the line with the page's address once the socket listens."""
-    server, sock, url = make_server(port)
+    server, sock, url = make_server(port, time_limit=time_limit, workers=workers)
     announce(f"spatial-pendulum explorer on {url} (Ctrl-C stops it)")
     if open_browser:
         open_page(url, announce)
     try:
         server.run(sockets=[sock])
     finally:
+        server.pool.close()
         sock.close()

@@ -1,0 +1,93 @@
+"""The explorer's worker process: it runs forms, one at a time, for the pool of
+:mod:`spatial_pendulum.explore.pool`, which kills it when a run passes the time limit.
+
+The protocol, over one :class:`multiprocessing.connection.Connection`: the worker
+sends ``b"ready"`` once it is started, then for each message it receives (the form,
+JSON bytes) it sends one answer, ``b"<status>\\n"`` followed by the JSON body (the
+player's data, or ``{"error": ...}`` / ``{"failed": ...}``, one line). It ends when
+the connection closes. It ignores SIGINT (Ctrl-C in a terminal reaches the whole
+process group; the server stops its workers itself) and, on Linux, dies with its
+parent (``PR_SET_PDEATHSIG``), so that no run outlives a server killed outright.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import signal
+import sys
+from typing import Any
+
+#: What a worker imports before it says ready (the forkserver imports it once, for
+#: every worker it forks): the run and the player's data.
+PRELOAD = ("spatial_pendulum.explore.app", "spatial_pendulum.explore.form",
+           "spatial_pendulum.io.runs", "spatial_pendulum.viz.page")
+#: The answers' statuses: a run, bad input, a failed run, an error of the program.
+OK, BAD_INPUT, FAILED, INTERNAL = 200, 400, 422, 500
+
+
+def encode(data: Any) -> bytes:
+    """JSON as Starlette's JSONResponse writes it (no NaN: it is no JSON)."""
+    return json.dumps(data, ensure_ascii=False, allow_nan=False, indent=None,
+                      separators=(",", ":")).encode("utf-8")
+
+
+def one_line(exc: BaseException) -> str:
+    """A message on one line (as the command line prints it)."""
+    return " ".join(str(exc).split())
+
+
+def answer(payload: bytes) -> tuple[int, bytes]:
+    """The status and the JSON body of the answer to one form (JSON bytes)."""
+    from spatial_pendulum.errors import USER_ERRORS, RunFailed
+    from spatial_pendulum.explore.app import compute
+
+    try:
+        return OK, encode(compute(json.loads(payload)))
+    except RunFailed as exc:
+        return FAILED, encode({"failed": one_line(exc)})
+    except USER_ERRORS as exc:
+        return BAD_INPUT, encode({"error": one_line(exc)})
+    except Exception as exc:  # a bug: one line for the page, the type for the report
+        print(f"spatial-pendulum explore: worker: {type(exc).__name__}: {one_line(exc)}",
+              file=sys.stderr, flush=True)
+        return INTERNAL, encode({"error": f"internal error of the explorer "
+                                          f"({type(exc).__name__}): {one_line(exc)}"})
+
+
+def die_with_parent() -> None:
+    """On Linux, SIGKILL this process when its parent ends (prctl PR_SET_PDEATHSIG)."""
+    if not sys.platform.startswith("linux"):
+        return
+    import ctypes
+    import os
+
+    pr_set_pdeathsig = 1
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, signal.SIGKILL)
+    if os.getppid() == 1:  # the parent ended before the call
+        os._exit(1)
+
+
+def main(conn: Any) -> None:
+    """The worker's loop (the target of its process)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    die_with_parent()
+    from importlib import import_module
+
+    for name in PRELOAD:
+        import_module(name)
+    try:
+        conn.send_bytes(b"ready")
+    except OSError:  # the pool closed before it was ready
+        return
+    while True:
+        try:
+            payload = conn.recv_bytes()
+        except (EOFError, OSError):
+            return
+        status, body = answer(payload)
+        try:
+            conn.send_bytes(b"%d\n" % status + body)
+        except OSError:
+            return

@@ -1,0 +1,435 @@
+"""The explorer as a server on a shared machine (docs/animation.md, "Security and
+limits"): the real command (``python -m spatial_pendulum explore --port 0``) in a
+subprocess, asked over HTTP on 127.0.0.1 with http.client, as another page, another
+local user or a DNS-rebinding page would ask it.
+
+* only its own page is answered: a foreign Host (DNS rebinding) or Origin gets 403,
+  a POST that is not JSON 415, a body over the limit 413, without reading it (the
+  server's resident memory stays put);
+* no path from the form is opened: a torque table (with a secret file's path) is no
+  field of the form, and the answer holds neither the file's text nor anything read;
+* a nested or long JSON or field is one line (400), never a 500 or a traceback;
+* a run over the time limit (2 s here) is killed with its worker process (504), two
+  slow runs leave a quick third one its worker, and a run beyond the workers waits;
+* SIGTERM and SIGINT during a run: the server and its workers are gone in seconds.
+"""
+
+from __future__ import annotations
+
+import http.client
+import json
+import os
+import re
+import select
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("uvicorn")
+pytest.importorskip("starlette")
+
+from spatial_pendulum.explore.form import defaults
+
+TIME_LIMIT = 2.0
+
+
+class Server:
+    """The explorer's process and its port."""
+
+    def __init__(self, *args: str):
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "spatial_pendulum", "explore", "--port", "0", *args],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        ready, _, _ = select.select([self.proc.stdout], [], [], 90)
+        line = self.proc.stdout.readline() if ready else ""
+        m = re.fullmatch(r"spatial-pendulum explorer on http://127\.0\.0\.1:(\d+)/ "
+                         r"\(Ctrl-C stops it\)\n", line)
+        if not m:
+            self.stop()
+            pytest.fail(f"the explorer printed no address: {line!r} {self.proc.stderr.read()}")
+        self.port = int(m.group(1))
+
+    @property
+    def pid(self) -> int:
+        return self.proc.pid
+
+    def stop(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGTERM)
+            try:
+                self.proc.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        self.proc.stdout.close()
+        self.proc.stderr.close()
+
+
+@pytest.fixture(scope="module")
+def server():
+    s = Server("--time-limit", str(TIME_LIMIT), "--workers", "3")
+    try:
+        yield s
+    finally:
+        s.stop()
+
+
+def ask(port: int, method: str = "POST", path: str = "/api/run", body: bytes | None = None,
+        headers: dict[str, str] | None = None, host: str | None = None,
+        timeout: float = 30) -> tuple[int, bytes]:
+    """One request; ``host`` replaces the Host header that http.client writes."""
+    conn = http.client.HTTPConnection("127.0.0.1", port, timeout=timeout)
+    try:
+        conn.putrequest(method, path, skip_host=host is not None,
+                        skip_accept_encoding=True)
+        if host is not None:
+            conn.putheader("Host", host)
+        sent = {"Content-Type": "application/json"} if body is not None else {}
+        sent.update(headers or {})
+        if body is not None:
+            sent.setdefault("Content-Length", str(len(body)))
+        for key, value in sent.items():
+            conn.putheader(key, value)
+        conn.endheaders(body)
+        response = conn.getresponse()
+        return response.status, response.read()
+    finally:
+        conn.close()
+
+
+def post(port: int, form, **kw) -> tuple[int, dict]:
+    status, body = ask(port, body=json.dumps(form).encode(), **kw)
+    return status, json.loads(body)
+
+
+def one_line_error(status_body: tuple[int, bytes], status: int, key: str = "error") -> str:
+    """The message of a refusal: JSON, one key, one line, no traceback."""
+    got, body = status_body
+    assert got == status, body[:300]
+    answer = json.loads(body)
+    assert list(answer) == [key], answer
+    message = answer[key]
+    assert "\n" not in message and "Traceback" not in message and len(message) < 400
+    return message
+
+
+def quick_form() -> dict:
+    form = defaults()
+    form["solver"]["t_end"] = "1"
+    return form
+
+
+def slow_form() -> dict:
+    """1e7 steps of Gauss-8: about a minute, within the explorer's limits on steps."""
+    form = defaults()
+    form["solver"].update(method="gauss8", dt="1e-5", t_end="100", output_dt="1")
+    return form
+
+
+def rss_kib(pid: int) -> int:
+    status = Path(f"/proc/{pid}/status").read_text()
+    return int(re.search(r"VmRSS:\s+(\d+) kB", status).group(1))
+
+
+def descendants(pid: int) -> set[int]:
+    """The processes below ``pid`` (children, their children, ...), from /proc."""
+    parents: dict[int, int] = {}
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                stat = (entry / "stat").read_text()
+            except OSError:
+                continue
+            parents[int(entry.name)] = int(stat.rsplit(")", 1)[1].split()[1])
+    found, frontier = set(), {pid}
+    while frontier:
+        frontier = {p for p, parent in parents.items() if parent in frontier} - found
+        found |= frontier
+    return found
+
+
+def alive(pid: int) -> bool:
+    """A process that exists and is no zombie."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    return stat.rsplit(")", 1)[1].split()[0] != "Z"
+
+
+def cpu_ticks(pid: int) -> int:
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return 0
+    return int(fields[11]) + int(fields[12])
+
+
+def in_thread(fn, *args) -> tuple[threading.Thread, dict]:
+    """``fn(*args)`` in a thread; its result and end time land in the dict."""
+    out: dict = {}
+
+    def target():
+        try:
+            out["result"] = fn(*args)
+        except Exception as exc:  # the connection closed under it
+            out["result"] = exc
+        out["ended"] = time.monotonic()
+
+    thread = threading.Thread(target=target, daemon=True)
+    thread.start()
+    return thread, out
+
+
+# ------------------------------------------------------------------ the gate
+def test_the_page_itself_is_answered(server):
+    status, page = ask(server.port, "GET", "/")
+    assert status == 200 and b"spatial-pendulum explorer" in page
+    own = {"Origin": f"http://127.0.0.1:{server.port}"}
+    status, data = post(server.port, quick_form(), headers=own)
+    assert status == 200 and data["summary"]["samples"] == 101
+    status, data = post(server.port, quick_form(), host=f"localhost:{server.port}",
+                        headers={"Origin": f"http://localhost:{server.port}",
+                                 "Content-Type": "application/json; charset=utf-8"})
+    assert status == 200 and len(data["t"]) == 101
+
+
+def test_a_foreign_origin_or_host_is_refused(server):
+    port = server.port
+    body = json.dumps(quick_form()).encode()
+    for origin in ("http://evil.example", f"http://localhost:{port + 1}", "null",
+                   f"https://127.0.0.1:{port}"):
+        message = one_line_error(ask(port, body=body, headers={"Origin": origin}), 403)
+        assert message.startswith("the request's Origin must be "
+                                  f"http://127.0.0.1:{port} or http://localhost:{port}")
+        assert message.endswith(f"got {origin!r}")
+    # DNS rebinding: a name of the attacker's that resolves to 127.0.0.1
+    for host in ("evil.example", f"evil.example:{port}", f"127.0.0.1.evil.example:{port}",
+                 f"localhost:{port + 1}"):
+        for method, path, data in (("GET", "/api/defaults", None), ("GET", "/", None),
+                                   ("POST", "/api/run", body)):
+            message = one_line_error(ask(port, method, path, data, host=host), 403)
+            assert message == (f"the request's Host must be 127.0.0.1:{port} or "
+                               f"localhost:{port} (the explorer answers this machine's "
+                               f"pages only), got {host!r}")
+
+
+def test_a_post_must_be_json(server):
+    body = json.dumps(quick_form()).encode()
+    for ctype in ("text/plain", "application/x-www-form-urlencoded", "multipart/form-data"):
+        message = one_line_error(ask(server.port, body=body, headers={"Content-Type": ctype}),
+                                 415)
+        assert message == f"the request's Content-Type must be application/json, got {ctype!r}"
+
+
+def test_a_body_over_the_limit_is_refused_unread(server):
+    from spatial_pendulum.explore.guard import MAX_BODY
+
+    before = rss_kib(server.pid)
+    started = time.monotonic()
+    # a Content-Length of 1 GB: refused on the header, before a byte of the body
+    message = one_line_error(ask(server.port, body=b"{}",
+                                 headers={"Content-Length": str(10**9)}), 413)
+    assert message == (f"the request's body must be at most {MAX_BODY} bytes, got "
+                       f"Content-Length {10**9}")
+    # 64 MB chunked (no Content-Length): counted while read, refused once over
+    sock = socket.create_connection(("127.0.0.1", server.port), timeout=30)
+    sock.sendall(f"POST /api/run HTTP/1.1\r\nHost: 127.0.0.1:{server.port}\r\n"
+                 "Content-Type: application/json\r\nTransfer-Encoding: chunked\r\n\r\n"
+                 .encode())
+    chunk = b"%x\r\n" % (1 << 20) + b"[" * (1 << 20) + b"\r\n"
+    try:
+        for _ in range(64):
+            sock.sendall(chunk)
+    except OSError:  # the server answered and closed: what is expected
+        pass
+    answer = b""
+    while True:
+        try:
+            part = sock.recv(65536)
+        except OSError:
+            break
+        if not part:
+            break
+        answer += part
+    sock.close()
+    head, _, body = answer.partition(b"\r\n\r\n")
+    assert head.startswith(b"HTTP/1.1 413 "), answer[:300]
+    assert json.loads(body) == {"error": f"the request's body must be at most {MAX_BODY} "
+                                         "bytes, got more"}
+    assert time.monotonic() - started < 10
+    grown = rss_kib(server.pid) - before
+    assert grown < 16 * 1024, f"the server's memory grew by {grown} KiB"
+
+
+# ------------------------------------------------------------------ the form
+def test_no_file_path_is_taken_from_the_form(server, tmp_path):
+    secret = tmp_path / "secret.csv"
+    secret.write_text("db_user,hunter2-SECRET\n0,1\n")
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    for path in (secret, Path("/dev/zero"), fifo, tmp_path / "missing.csv"):
+        form = quick_form()
+        form["torque"] = {"kind": "table", "file": str(path)}
+        started = time.monotonic()
+        status, raw = ask(server.port, body=json.dumps(form).encode())
+        message = one_line_error((status, raw), 400)
+        assert time.monotonic() - started < 5
+        assert message == ("the explorer's form has no section 'torque'; its sections are "
+                           "body1, body2, model, initial, solver (torques, friction, "
+                           "control and their files need spatial-pendulum simulate)")
+        assert b"hunter2" not in raw and b"db_user" not in raw and str(path) not in message
+    # the keys of a section are the form's too: no Newton options, no step budget
+    for key, value in (("newton_rtol", "1e-300"), ("max_iter", "1000000000"),
+                       ("max_steps", "1e12")):
+        form = quick_form()
+        form["solver"].update(method="gauss8", dt="0.01")
+        form["solver"][key] = value
+        message = one_line_error(ask(server.port, body=json.dumps(form).encode()), 400)
+        assert message == (f"[solver] {key!r} is no field of the explorer's form; its fields "
+                           "of [solver] are method, t_end, dt, rtol, atol, output_dt")
+    form = quick_form()
+    form["solver"]["method"] = "vern9"
+    form["solver"].pop("dt")
+    message = one_line_error(ask(server.port, body=json.dumps(form).encode()), 400)
+    assert message == ("[solver] method: the explorer offers rk4, dop853, midpoint, gauss4, "
+                       "gauss6, gauss8, got 'vern9' (use spatial-pendulum simulate)")
+
+
+@pytest.mark.parametrize(("body", "expected"), [
+    (b"[" * 5000, "the request must be JSON (sections of fields, e.g. "
+                  '{"body1": {"mass": "1.0"}}): 2 levels deep, got 5000'),
+    (b'{"body1": {"mass": ' + b"9" * 5000 + b"}}",
+     '[body1] mass: the form sends text (a JSON string), got Infinity'),
+    (b'{"body1": {"mass": "' + b"9" * 5000 + b'"}}',
+     "[body1] mass: a field holds at most 200 characters, got 5000"),
+    (b'{"body2": {"inertia": "' + b"[" * 5000 + b"1" + b"]" * 5000 + b'"}}',
+     "[body2] inertia: a field holds at most 200 characters, got 10001"),
+    (json.dumps({**defaults(), "body1": {**defaults()["body1"], "mass": "[[[[[[1]]]]]]"}}
+                ).encode(),
+     "[body1] mass must be a number, got [[[[[[1]]]]]] (list); expressions are not evaluated"),
+    (b"\xff\xfe", 'the request must be JSON (sections of fields, e.g. {"body1": {"mass": '
+                  '"1.0"}}) in UTF-8, got byte 0xff at offset 0'),
+])
+def test_nested_or_long_input_is_one_line(server, body, expected):
+    started = time.monotonic()
+    assert one_line_error(ask(server.port, body=body), 400) == expected
+    assert time.monotonic() - started < 5
+
+
+# ------------------------------------------------------------------ the runs
+def test_a_run_over_the_time_limit_is_killed(server):
+    started = time.monotonic()
+    thread, out = in_thread(post, server.port, slow_form())
+    time.sleep(0.8)
+    ticks = {pid: cpu_ticks(pid) for pid in descendants(server.pid)}
+    time.sleep(0.6)
+    busy = max(ticks, key=lambda pid: cpu_ticks(pid) - ticks[pid])
+    thread.join(timeout=TIME_LIMIT + 8)
+    assert not thread.is_alive(), "no answer within the time limit and 8 s"
+    status, answer = out["result"]
+    assert status == 504
+    assert answer == {"failed": f"the run took more than the explorer's time limit of "
+                                f"{TIME_LIMIT:g} s and was stopped (shorten [solver] t_end, "
+                                "raise dt, or use spatial-pendulum simulate)"}
+    assert TIME_LIMIT <= out["ended"] - started < TIME_LIMIT + 4
+    deadline = time.monotonic() + 3
+    while alive(busy) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not alive(busy), f"the worker {busy} of the stopped run is still alive"
+    # the pool goes on: the next run gets a worker
+    status, data = post(server.port, quick_form())
+    assert status == 200 and data["summary"]["samples"] == 101
+
+
+def test_slow_runs_leave_a_quick_one_its_worker(server):
+    """Three workers: two slow runs and a quick one go side by side; a fourth run,
+    beyond the workers, waits for a worker to be free."""
+    started = time.monotonic()
+    slow = [in_thread(post, server.port, slow_form()) for _ in range(2)]
+    time.sleep(0.5)
+    status, data = post(server.port, quick_form())
+    quick_done = time.monotonic()
+    assert status == 200 and data["summary"]["samples"] == 101
+    assert quick_done - started < TIME_LIMIT, "the quick run waited for the slow ones"
+    assert all("ended" not in out for _, out in slow)
+    for thread, out in slow:
+        thread.join(timeout=TIME_LIMIT + 8)
+        assert out["result"][0] == 504
+    # three slow runs take every worker: a fourth waits until one is stopped
+    started = time.monotonic()
+    slow = [in_thread(post, server.port, slow_form()) for _ in range(3)]
+    time.sleep(0.5)
+    status, data = post(server.port, quick_form())
+    assert status == 200
+    assert time.monotonic() - started >= TIME_LIMIT, "a fourth run found a fourth worker"
+    for thread, out in slow:
+        thread.join(timeout=TIME_LIMIT + 8)
+        assert out["result"][0] == 504
+    assert len([p for p in descendants(server.pid) if alive(p)]) <= 3 + 3  # workers,
+    # their forkserver and multiprocessing's resource tracker (and a spare)
+
+
+# ------------------------------------------------------------------ stopping
+def grandchildren(pid: int) -> set[int]:
+    """The workers: the processes below the server's children (the forkserver's)."""
+    below = descendants(pid)
+    return {p for p in below if p not in descendants_1(pid)}
+
+
+def descendants_1(pid: int) -> set[int]:
+    return {p for p in descendants(pid) if _parent(p) == pid}
+
+
+def _parent(pid: int) -> int:
+    try:
+        return int(Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[1])
+    except OSError:
+        return 0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("sig", "code", "said", "phase"), [
+    (signal.SIGTERM, 128 + signal.SIGTERM, "stopped by SIGTERM; no output written", "run"),
+    (signal.SIGINT, 130, "interrupted; no output written", "run"),
+    (signal.SIGTERM, 128 + signal.SIGTERM, "stopped by SIGTERM; no output written", "start"),
+])
+def test_a_signal_stops_the_server_and_its_workers(sig, code, said, phase):
+    """During a run (a worker computing), or while the first workers start (the
+    forkserver still importing the package): the server exits at once."""
+    s = Server("--time-limit", "60", "--workers", "2")
+    try:
+        thread, out = in_thread(post, s.port, slow_form())
+        deadline = time.monotonic() + 30
+        if phase == "run":  # until a worker has computed for 0.3 s
+            while time.monotonic() < deadline and not any(
+                    cpu_ticks(p) > 30 for p in grandchildren(s.pid)):
+                time.sleep(0.1)
+            assert grandchildren(s.pid), "no worker process"
+        else:
+            time.sleep(0.3)
+        below = descendants(s.pid)
+        sent = time.monotonic()
+        s.proc.send_signal(sig)
+        assert s.proc.wait(timeout=10) == code
+        took = time.monotonic() - sent
+        assert took < 3, f"the server took {took:.1f} s to exit"
+        err = s.proc.stderr.read()
+        assert "Traceback" not in err and "ERROR" not in err, err
+        assert err.strip() == f"spatial-pendulum: {said}", err
+        deadline = time.monotonic() + 5
+        while any(alive(p) for p in descendants(s.pid) | below) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not any(alive(p) for p in below), "a process of the server outlived it"
+        thread.join(timeout=5)
+        result = out["result"]
+        assert isinstance(result, Exception) or result == (503, {
+            "error": "the explorer is stopping; the run was not finished"}), result
+    finally:
+        s.stop()
