@@ -54,6 +54,12 @@ def pytest_collection_modifyitems(config, items):
 #: CI installs every dependency the suite exercises (`make test`: the extras `all`,
 #: the group `dev`, Debian's chromium and pdflatex), so a skip there is a broken
 #: install or a test that silently stopped running.
+def made_by_installer(prefix: str = sys.prefix) -> bool:
+    """Whether tools/install.py made this venv from uv.lock (it always writes its record
+    of left-out extras there); the oldest-versions and the wheel's venvs are pip's."""
+    return (Path(prefix) / "spatial-pendulum-left-out.txt").is_file()
+
+
 def left_out_extras(prefix: str = sys.prefix) -> frozenset[str]:
     """The extras that tools/install.py left out of this venv (no wheel for this Python
     or platform), from the file it writes there; none where it did not install."""
@@ -71,6 +77,9 @@ EXPECTED_SKIPS: list[tuple[str, bool, str]] = [
     (r"'heyoka'", "heyoka" in left_out_extras(),
      "tools/install.py left the extra heyoka out: its locked release has no wheel for "
      "this Python or platform (the install said so in one line)"),
+    (r"not made from uv\.lock", not made_by_installer(),
+     "the oldest-versions venv (.ci/test-oldest) is pip's on purpose: its versions are "
+     "not the lock's"),
 ]
 _UNEXPECTED_SKIPS: list[tuple[str, str]] = []
 
