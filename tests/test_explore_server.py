@@ -74,7 +74,9 @@ class Server:
 @pytest.fixture(scope="module")
 def server():
     s = Server("--time-limit", str(TIME_LIMIT), "--workers", "3")
-    try:
+    try:  # a first run: the forkserver has imported the package and warmed its kernels
+        status, _ = post(s.port, quick_form(), timeout=120)
+        assert status == 200
         yield s
     finally:
         s.stop()
@@ -268,6 +270,48 @@ def test_a_body_over_the_limit_is_refused_unread(server):
     assert grown < 16 * 1024, f"the server's memory grew by {grown} KiB"
 
 
+def test_a_body_that_does_not_arrive_is_refused():
+    """The gate alone (no server): a body that stops coming gets 408 at its time,
+    one that comes whole passes."""
+    import asyncio
+
+    from spatial_pendulum.explore.guard import Guard
+
+    async def app(scope, receive, send):
+        more = True
+        while more:
+            more = (await receive()).get("more_body", False)
+        await send({"type": "http.response.start", "status": 200, "headers": []})
+        await send({"type": "http.response.body", "body": b"{}"})
+
+    def exchange(stalls: bool) -> list[dict]:
+        sent: list[dict] = []
+        parts = [{"type": "http.request", "body": b"{", "more_body": True},
+                 {"type": "http.request", "body": b"}", "more_body": False}]
+
+        async def receive():
+            if stalls and len(parts) == 1:
+                await asyncio.sleep(30)
+            return parts.pop(0)
+
+        async def send(message):
+            sent.append(message)
+
+        scope = {"type": "http", "method": "POST", "server": ("127.0.0.1", 8765),
+                 "headers": [(b"host", b"127.0.0.1:8765"),
+                             (b"content-type", b"application/json")]}
+        asyncio.run(asyncio.wait_for(Guard(app, body_seconds=0.3)(scope, receive, send), 5))
+        return sent
+
+    started = time.monotonic()
+    sent = exchange(stalls=True)
+    assert 0.3 <= time.monotonic() - started < 2
+    assert sent[0]["status"] == 408
+    assert json.loads(sent[1]["body"]) == {
+        "error": "the request's body must arrive within 0.3 s, got 1 bytes"}
+    assert exchange(stalls=False)[0]["status"] == 200
+
+
 # ------------------------------------------------------------------ the form
 def test_no_file_path_is_taken_from_the_form(server, tmp_path):
     secret = tmp_path / "secret.csv"
@@ -348,9 +392,14 @@ def test_a_run_over_the_time_limit_is_killed(server):
     assert status == 200 and data["summary"]["samples"] == 101
 
 
+@pytest.mark.slow
 def test_slow_runs_leave_a_quick_one_its_worker(server):
     """Three workers: two slow runs and a quick one go side by side; a fourth run,
     beyond the workers, waits for a worker to be free."""
+    primed = [in_thread(post, server.port, quick_form()) for _ in range(3)]  # 3 workers up
+    for thread, out in primed:
+        thread.join(timeout=60)
+        assert out["result"][0] == 200
     started = time.monotonic()
     slow = [in_thread(post, server.port, slow_form()) for _ in range(2)]
     time.sleep(0.5)

@@ -236,9 +236,10 @@ def tables(form: Any) -> dict[str, dict[str, Any]]:
 
 
 def check_choices(tabs: Mapping[str, Mapping[str, Any]]) -> None:
-    """A field with choices takes one of them (after :func:`from_dict`, which gives a
-    value that no file may hold its own message): ``vern9`` or ``taylor`` are the
-    command line's."""
+    """A field with choices takes one of them. Checked after
+    :func:`~spatial_pendulum.io.config.from_dict`, so that a value no file may hold
+    gets the file's message; a method that a file may name but the form does not
+    offer (``vern9``, ``taylor``) gets this one."""
     for f in FIELDS:
         value = tabs.get(f.section, {}).get(f.key)
         if f.choices and value is not None and value not in f.choices:

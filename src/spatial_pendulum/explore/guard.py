@@ -11,13 +11,16 @@ application comes from a page of this server, on this machine.
   type across origins only after a preflight, which nothing here answers.
 * A body may hold at most ``max_body`` bytes (413): a ``Content-Length`` over it is
   refused before anything is read, and a body without one (chunked) is counted
-  while it is read and refused once over, never read whole.
+  while it is read and refused once over, never read whole; a body that has not
+  come whole within ``body_seconds`` is refused (408), so that a client that sends
+  a byte a minute holds no connection for long.
 
 Every refusal is ``{"error": "..."}``, one line naming the header.
 """
 
 from __future__ import annotations
 
+import asyncio
 from collections.abc import Awaitable, Callable, MutableMapping
 from typing import Any
 
@@ -34,6 +37,8 @@ ASGIApp = Callable[[Scope, Receive, Send], Awaitable[None]]
 LOOPBACK_NAMES = ("127.0.0.1", "localhost")
 #: The largest body of a request [bytes]: the form is a few kB of text.
 MAX_BODY = 64 * 1024
+#: The longest time a request's body may take to arrive [s].
+BODY_SECONDS = 10.0
 
 
 class Refused(Exception):
@@ -100,9 +105,11 @@ def check_length(scope: Scope, limit: int) -> None:
 class Guard:
     """The gate around the explorer's application (see the module's docstring)."""
 
-    def __init__(self, app: ASGIApp, max_body: int = MAX_BODY):
+    def __init__(self, app: ASGIApp, max_body: int = MAX_BODY,
+                 body_seconds: float = BODY_SECONDS):
         self.app = app
         self.max_body = max_body
+        self.body_seconds = body_seconds
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http":
@@ -128,14 +135,25 @@ class Guard:
             await refuse(send, exc)
 
     def _counted(self, receive: Receive) -> Receive:
-        """``receive`` that raises :class:`Refused` (413) once the body passes the limit."""
+        """``receive`` that raises :class:`Refused` once the body passes the limit
+        (413) or its time (408); once the body is whole, ``receive`` itself."""
         received = 0
+        whole = False
+        deadline = asyncio.get_running_loop().time() + self.body_seconds
 
         async def counted() -> Message:
-            nonlocal received
-            message = await receive()
+            nonlocal received, whole
+            if whole:
+                return await receive()
+            try:
+                async with asyncio.timeout_at(deadline):
+                    message = await receive()
+            except TimeoutError:
+                raise Refused(408, f"the request's body must arrive within "
+                                   f"{self.body_seconds:g} s, got {received} bytes") from None
             if message["type"] == "http.request":
                 received += len(message.get("body", b""))
+                whole = not message.get("more_body", False)
                 if received > self.max_body:
                     raise Refused(413, f"the request's body must be at most {self.max_body} "
                                        f"bytes, got more")

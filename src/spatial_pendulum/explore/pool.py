@@ -4,7 +4,9 @@ after ``time_limit`` seconds by killing its worker (a thread could not be stoppe
 
 Workers are forked by multiprocessing's forkserver (``spawn`` where there is none),
 which imports the package once (:data:`spatial_pendulum.explore.worker.PRELOAD`), so
-that a worker killed at the time limit is replaced in milliseconds. They are started
+that a worker killed at the time limit is replaced in a fraction of a second; each
+worker runs every method once before it takes runs
+(:func:`spatial_pendulum.explore.worker.warm`), so that no run compiles. They are started
 when a run needs one and kept while they answer. Everything here runs in the
 server's event loop; nothing blocks it but the copy of an answer out of its pipe.
 :meth:`Pool.close` kills every worker at once: the server calls it on SIGTERM and
@@ -27,9 +29,10 @@ from spatial_pendulum.explore.worker import encode
 
 #: The default time limit of one run [s].
 TIME_LIMIT = 60.0
-#: The longest start of a worker [s] (the first one waits for the forkserver, which
-#: imports the package and may load numba's cache).
-START_LIMIT = 120.0
+#: The longest start of a worker [s] (the first ones wait for the forkserver, which
+#: imports the package and compiles the kernels of every method, or loads them from
+#: numba's cache: seconds, or minutes on a cold cache).
+START_LIMIT = 600.0
 
 
 def cores() -> int:
@@ -60,7 +63,12 @@ async def _readable(fd: int) -> None:
     """Until ``fd`` can be read (data, or end of file)."""
     loop = asyncio.get_running_loop()
     ready = loop.create_future()
-    loop.add_reader(fd, lambda: ready.done() or ready.set_result(None))
+
+    def wake() -> None:
+        if not ready.done():
+            ready.set_result(None)
+
+    loop.add_reader(fd, wake)
     try:
         await ready
     finally:

@@ -55,6 +55,26 @@ def answer(payload: bytes) -> tuple[int, bytes]:
                                           f"({type(exc).__name__}): {one_line(exc)}"})
 
 
+def warm() -> None:
+    """A run of 0.02 s of each method of the form, before the worker says ready: numba's
+    kernels compiled, or loaded from its cache, outside any run's time limit (a
+    compile stopped midway would never reach the cache, and every later run would
+    compile again). A failure is said on stderr and left to the runs to report."""
+    from spatial_pendulum.explore.app import compute
+    from spatial_pendulum.explore.form import METHOD_OPTIONS, defaults
+
+    for method, options in METHOD_OPTIONS.items():
+        form = defaults()
+        form["solver"].update(method=method, t_end="0.02", output_dt="0.01")
+        if "dt" in options:
+            form["solver"]["dt"] = "0.01"
+        try:
+            compute(form)
+        except Exception as exc:  # each run reports it on its own
+            print(f"spatial-pendulum explore: worker: warming {method} failed: "
+                  f"{type(exc).__name__}: {one_line(exc)}", file=sys.stderr, flush=True)
+
+
 def die_with_parent() -> None:
     """On Linux, SIGKILL this process when its parent ends (prctl PR_SET_PDEATHSIG)."""
     if not sys.platform.startswith("linux"):
@@ -77,6 +97,7 @@ def main(conn: Any) -> None:
 
     for name in PRELOAD:
         import_module(name)
+    warm()
     try:
         conn.send_bytes(b"ready")
     except OSError:  # the pool closed before it was ready
