@@ -488,9 +488,41 @@ def write_netcdf(path: str | os.PathLike[str], dataset: Any) -> None:
     HDF5 builds the file in memory and :func:`write_bytes` writes it: HDF5 never
     meets a failing disk. (Given the path, a full disk made HDF5's close fail,
     and h5netcdf closed the half-closed file again when it was collected, in
-    h5py: a segmentation fault, exit 139, after the command's message.)"""
+    h5py: a segmentation fault, exit 139, after the command's message.) An xarray
+    without in-memory NetCDF-4 (before 2025) writes to the path, after a check
+    that the disk has room for the data and a margin."""
     check_netcdf_backend()
-    write_bytes(path, dataset.to_netcdf(engine="h5netcdf"))
+    image = _netcdf_image(dataset)
+    if image is not None:
+        write_bytes(path, image)
+        return
+    p = Path(path)
+    need = int(dataset.nbytes) + _NETCDF_MARGIN_BYTES
+    st = os.statvfs(p.parent if str(p.parent) else ".")
+    if st.f_bavail * st.f_frsize < need:
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(p))
+    dataset.to_netcdf(p, engine="h5netcdf")
+
+
+#: Room beyond a dataset's bytes that HDF5's structures may take on the disk.
+_NETCDF_MARGIN_BYTES = 4 << 20
+
+
+def _netcdf_image(dataset: Any) -> memoryview | None:
+    """The NetCDF-4 file of ``dataset`` in memory, or None where xarray cannot make
+    one. Dask's scheduler is set to the synchronous one meanwhile: with a
+    ``distributed`` client as the default, xarray took a cluster lock named by
+    the in-memory target, which no lock can be named by (the data are in memory:
+    no scheduler is needed)."""
+    import dask
+
+    with dask.config.set(scheduler="synchronous"):
+        try:
+            return dataset.to_netcdf(engine="h5netcdf")
+        except ValueError as exc:
+            if "invalid engine" in str(exc):  # xarray < 2025: scipy's netCDF-3 only
+                return None
+            raise
 
 
 def write_csv(path: str | os.PathLike[str],
