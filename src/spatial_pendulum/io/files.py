@@ -62,6 +62,8 @@ def _kind(mode: int) -> str:
 
 
 def _size(n: int) -> str:
+    if n >= 2**30:
+        return f"{n} bytes ({n / 2**30:.3g} GiB)"
     return f"{n} bytes ({n / 2**20:.3g} MiB)" if n >= 2**20 else f"{n} bytes"
 
 

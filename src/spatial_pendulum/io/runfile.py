@@ -163,7 +163,7 @@ def _read_csv(p: Path, fh: IO[bytes]) -> tuple[dict[str, np.ndarray], str]:
         names = [n.strip() for n in header.strip().split(",")]
         _check_names(p, names)
         wanted = [names.index(n) for n in COLUMNS]
-        parts: list[list[np.ndarray]] = [[] for _ in COLUMNS]
+        columns = _Columns(len(COLUMNS), os.fstat(fh.fileno()).st_size)
         seen = False
         for lineno, text in _lines(p, fh, h):
             seen = seen or bool(text.strip())
@@ -180,9 +180,7 @@ def _read_csv(p: Path, fh: IO[bytes]) -> tuple[dict[str, np.ndarray], str]:
             if values.shape[1] != len(names):
                 raise ConfigError(f"run file {shown}: {values.shape[1]} values per row, "
                                   f"the header names {len(names)} columns")
-            for part, j in zip(parts, wanted, strict=True):
-                part.append(values[:, j].copy())
-            del values
+            columns.append(values[:, wanted], len(text))
     except UnicodeDecodeError:
         raise ConfigError(f"run file {shown} is not a text CSV file") from None
     except OSError as exc:
@@ -190,11 +188,38 @@ def _read_csv(p: Path, fh: IO[bytes]) -> tuple[dict[str, np.ndarray], str]:
                           f"{exc.strerror or exc}") from None
     if not seen:
         raise ConfigError(f"run file {shown} has a header but no samples")
-    data = {}
-    for name, part in zip(COLUMNS, parts, strict=True):  # one column's blocks at a time
-        data[name] = np.concatenate(part) if part else np.zeros(0)
-        part.clear()
-    return data, h.hexdigest()
+    return dict(zip(COLUMNS, columns.result(), strict=True)), h.hexdigest()
+
+
+class _Columns:
+    """Columns filled a block of rows at a time, in arrays sized from the file: the
+    rows it may hold, from the bytes per row seen so far, grown by half where more
+    came, and cut to the rows read at the end (in place: no second copy)."""
+
+    def __init__(self, n: int, file_bytes: int):
+        self._file_bytes = file_bytes
+        self._cols = [np.empty(0) for _ in range(n)]
+        self._rows = 0
+        self._text = 0
+
+    def append(self, block: np.ndarray, text_bytes: int) -> None:
+        m = block.shape[0]
+        self._text += text_bytes
+        need = self._rows + m
+        if need > self._cols[0].size:
+            per_row = max(1.0, self._text / need)
+            cap = max(need, int(self._file_bytes / per_row * 1.02) + 1024,
+                      int(self._cols[0].size * 1.5))
+            for c in self._cols:
+                c.resize(cap, refcheck=False)
+        for j, c in enumerate(self._cols):
+            c[self._rows:need] = block[:, j]
+        self._rows = need
+
+    def result(self) -> list[np.ndarray]:
+        for c in self._cols:
+            c.resize(self._rows, refcheck=False)
+        return self._cols
 
 
 def _first_bad_line(rest: str, names: list[str], start: int = 2) -> str:
@@ -235,10 +260,6 @@ def _read_netcdf(p: Path, fh: IO[bytes]
     except ImportError as exc:
         raise ConfigError(f"reading {str(p)!r} needs xarray, got ImportError: {exc}; "
                           "install it (pip install xarray h5netcdf)") from None
-    h = hashlib.sha256()
-    for block in blocks(fh, what="run file", name=repr(str(p)), limit=RUN_FILE_LIMIT):
-        h.update(block)
-    fh.seek(0)
     try:
         ds = xr.open_dataset(fh, engine="h5netcdf")
     except ImportError as exc:
@@ -271,6 +292,10 @@ def _read_netcdf(p: Path, fh: IO[bytes]
                 raise ConfigError(f"run file {str(p)!r}: variable {n!r} is not "
                                   "numeric") from None
         text = ds.attrs.get("metadata_json")
+    h = hashlib.sha256()  # the file's bytes, a block at a time, once it read as a run
+    fh.seek(0)
+    for block in blocks(fh, what="run file", name=repr(str(p)), limit=RUN_FILE_LIMIT):
+        h.update(block)
     embedded = None
     if text is not None:
         where = f"{p}:metadata_json"
