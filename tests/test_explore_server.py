@@ -37,6 +37,13 @@ pytest.importorskip("starlette")
 from spatial_pendulum.explore.form import defaults
 
 TIME_LIMIT = 2.0
+ERRORS_MD = Path(__file__).resolve().parents[1] / "docs" / "errors.md"
+
+
+def documented(message: str, port: int | None = None) -> None:
+    """docs/errors.md quotes ``message`` (its port as PORT)."""
+    quoted = message if port is None else message.replace(str(port), "PORT")
+    assert f"`{quoted}`" in ERRORS_MD.read_text(encoding="utf-8"), quoted
 
 
 class Server:
@@ -211,6 +218,8 @@ def test_a_foreign_origin_or_host_is_refused(server):
         assert message.startswith("the request's Origin must be "
                                   f"http://127.0.0.1:{port} or http://localhost:{port}")
         assert message.endswith(f"got {origin!r}")
+    documented(one_line_error(ask(port, body=body, headers={"Origin": "http://evil.example"}),
+                              403), port)
     # DNS rebinding: a name of the attacker's that resolves to 127.0.0.1
     for host in ("evil.example", f"evil.example:{port}", f"127.0.0.1.evil.example:{port}",
                  f"localhost:{port + 1}"):
@@ -220,6 +229,7 @@ def test_a_foreign_origin_or_host_is_refused(server):
             assert message == (f"the request's Host must be 127.0.0.1:{port} or "
                                f"localhost:{port} (the explorer answers this machine's "
                                f"pages only), got {host!r}")
+    documented(one_line_error(ask(port, "GET", "/", host="evil.example"), 403), port)
 
 
 def test_a_post_must_be_json(server):
@@ -228,6 +238,7 @@ def test_a_post_must_be_json(server):
         message = one_line_error(ask(server.port, body=body, headers={"Content-Type": ctype}),
                                  415)
         assert message == f"the request's Content-Type must be application/json, got {ctype!r}"
+    documented("the request's Content-Type must be application/json, got 'text/plain'")
 
 
 def test_a_body_over_the_limit_is_refused_unread(server):
@@ -240,6 +251,7 @@ def test_a_body_over_the_limit_is_refused_unread(server):
                                  headers={"Content-Length": str(10**9)}), 413)
     assert message == (f"the request's body must be at most {MAX_BODY} bytes, got "
                        f"Content-Length {10**9}")
+    documented(message)
     # 64 MB chunked (no Content-Length): counted while read, refused once over
     sock = socket.create_connection(("127.0.0.1", server.port), timeout=30)
     sock.sendall(f"POST /api/run HTTP/1.1\r\nHost: 127.0.0.1:{server.port}\r\n"
@@ -309,7 +321,22 @@ def test_a_body_that_does_not_arrive_is_refused():
     assert sent[0]["status"] == 408
     assert json.loads(sent[1]["body"]) == {
         "error": "the request's body must arrive within 0.3 s, got 1 bytes"}
+    documented("the request's body must arrive within 10 s, got 1 bytes")
     assert exchange(stalls=False)[0]["status"] == 200
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["--time-limit", "0"], "--time-limit must be a number of seconds > 0, got 0.0"),
+    (["--time-limit", "inf"], "--time-limit must be a number of seconds > 0, got inf"),
+    (["--workers", "0"], "--workers must be an integer >= 1, got 0"),
+])
+def test_the_limits_of_the_command_line(argv, message, capsys):
+    from spatial_pendulum.cli.main import EXIT_USAGE, main
+
+    assert main(["explore", "--port", "0", *argv]) == EXIT_USAGE
+    assert capsys.readouterr().err == f"spatial-pendulum: error: {message}\n"
+    if "0" in argv:
+        documented(message)
 
 
 # ------------------------------------------------------------------ the form
@@ -328,6 +355,7 @@ def test_no_file_path_is_taken_from_the_form(server, tmp_path):
         assert message == ("the explorer's form has no section 'torque'; its sections are "
                            "body1, body2, model, initial, solver (torques, friction, "
                            "control and their files need spatial-pendulum simulate)")
+        documented(message)
         assert b"hunter2" not in raw and b"db_user" not in raw and str(path) not in message
     # the keys of a section are the form's too: no Newton options, no step budget
     for key, value in (("newton_rtol", "1e-300"), ("max_iter", "1000000000"),
@@ -344,6 +372,7 @@ def test_no_file_path_is_taken_from_the_form(server, tmp_path):
     message = one_line_error(ask(server.port, body=json.dumps(form).encode()), 400)
     assert message == ("[solver] method: the explorer offers rk4, dop853, midpoint, gauss4, "
                        "gauss6, gauss8, got 'vern9' (use spatial-pendulum simulate)")
+    documented(message)
 
 
 @pytest.mark.parametrize(("body", "expected"), [
@@ -365,6 +394,8 @@ def test_nested_or_long_input_is_one_line(server, body, expected):
     started = time.monotonic()
     assert one_line_error(ask(server.port, body=body), 400) == expected
     assert time.monotonic() - started < 5
+    if expected.startswith(("the request", "[body1] mass: ")):
+        documented(expected)
 
 
 # ------------------------------------------------------------------ the runs
@@ -383,6 +414,7 @@ def test_a_run_over_the_time_limit_is_killed(server):
                                 f"{TIME_LIMIT:g} s and was stopped (shorten [solver] t_end, "
                                 "raise dt, or use spatial-pendulum simulate)"}
     assert TIME_LIMIT <= out["ended"] - started < TIME_LIMIT + 4
+    documented(answer["failed"])
     deadline = time.monotonic() + 3
     while alive(busy) and time.monotonic() < deadline:
         time.sleep(0.05)

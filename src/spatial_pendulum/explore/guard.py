@@ -90,14 +90,10 @@ def check_content_type(scope: Scope) -> None:
 
 
 def check_length(scope: Scope, limit: int) -> None:
-    """A Content-Length, where one came, is a number of at most ``limit`` bytes."""
-    sent = header(scope, b"content-length")
-    if sent is None:
-        return
-    if not (sent.strip().isdigit() and len(sent.strip()) <= 20):
-        raise Refused(400, f"the request's Content-Length must be a number of bytes, got "
-                           f"{shown(sent)}")
-    if int(sent) > limit:
+    """A Content-Length, where one came, is at most ``limit`` bytes (uvicorn's parser
+    has refused one that is no number)."""
+    sent = (header(scope, b"content-length") or "").strip()
+    if sent.isdigit() and int(sent) > limit:
         raise Refused(413, f"the request's body must be at most {limit} bytes, got "
                            f"Content-Length {int(sent)}")
 
