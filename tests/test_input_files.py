@@ -139,6 +139,29 @@ def test_a_file_larger_than_its_stat_is_cut_at_the_limit():
                                "64 bytes for a config file (it grew while it was read)")
 
 
+def test_a_permission_error_is_one_line(tmp_path, monkeypatch, capsys):
+    """Root reads any file, so the error is injected where every file is opened
+    (the real chmod 000 runs without root's capabilities in test_bad_inputs)."""
+    import errno
+
+    from spatial_pendulum.cli.main import main
+
+    path = tmp_path / "run.toml"
+    path.write_text(config_text())
+
+    def denied(p):
+        raise PermissionError(errno.EACCES, "Permission denied", str(p))
+
+    monkeypatch.setattr(files, "_open", denied)
+    with pytest.raises(ConfigError) as info:
+        load_config(path)
+    assert str(info.value) == f"config file {str(path)!r} cannot be read: permission denied"
+    assert main(["simulate", str(path), "--out", str(tmp_path / "run.csv")]) == 2
+    assert capsys.readouterr().err == (f"spatial-pendulum: error: config file {str(path)!r} "
+                                       "cannot be read: permission denied\n")
+    assert listing(tmp_path) == ["run.toml"]
+
+
 def test_the_hash_is_computed_in_blocks(tmp_path):
     import hashlib
 

@@ -78,6 +78,15 @@ def _shown(path: Path, name: str) -> str:
     return text
 
 
+def _open(path: Path) -> int:
+    """A read-only descriptor of ``path`` that no FIFO blocks and no terminal adopts.
+
+    The one place a path is opened for reading (tests inject errors here).
+    """
+    flags = os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_NOCTTY", 0)
+    return os.open(path, flags)
+
+
 def open_regular(path: str | os.PathLike[str], *, what: str, limit: int,
                  expected: str = "a regular file", name: str | None = None) -> IO[bytes]:
     """Open ``path`` for reading in binary, checked on its descriptor.
@@ -97,9 +106,8 @@ def open_regular(path: str | os.PathLike[str], *, what: str, limit: int,
     name = repr(str(p)) if name is None else name
     if "\0" in str(p):
         raise ConfigError(f"{what} name must not contain NUL bytes, got {name}")
-    flags = os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_NOCTTY", 0)
     try:
-        fd = os.open(p, flags)
+        fd = _open(p)
     except FileNotFoundError:
         raise ConfigError(f"{what} {name} does not exist") from None
     except PermissionError:
@@ -207,16 +215,12 @@ def _depth(value: Any) -> int:
     stack = [(value, 1)]
     while stack:
         v, d = stack.pop()
-        if isinstance(v, dict):
-            children = v.values()
-        elif isinstance(v, list):
-            children = v
-        else:
+        if not isinstance(v, dict | list):  # what json.loads makes: containers, scalars
             continue
         deepest = max(deepest, d)
         if d > JSON_DEPTH_LIMIT:
             break
-        stack.extend((c, d + 1) for c in children)
+        stack.extend((c, d + 1) for c in (v.values() if isinstance(v, dict) else v))
     return deepest
 
 
