@@ -213,7 +213,7 @@ def tables(form: Any) -> dict[str, dict[str, Any]]:
                                   f"form; its fields of [{section}] are "
                                   f"{', '.join(SECTIONS[section])}")
             if not isinstance(raw, str):
-                sent = json.dumps(raw)
+                sent = json.dumps(raw, default=repr)
                 raise ConfigError(f"[{section}] {key}: the form sends text (a JSON string), "
                                   f"got {sent if len(sent) <= 40 else sent[:40] + '...'}")
             raw = raw.strip()
