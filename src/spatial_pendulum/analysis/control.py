@@ -29,7 +29,9 @@ the run goes on from the event's state with the record in feedback mode
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
@@ -37,9 +39,10 @@ from typing import Any, Literal
 import numpy as np
 
 from spatial_pendulum.analysis.linear import Equilibrium, equilibria
-from spatial_pendulum.errors import ParameterError, SolverError
+from spatial_pendulum.errors import ParameterError, RunFailed, SolverError
 from spatial_pendulum.integrate import DOP853, Event, Integrator, Solver
-from spatial_pendulum.integrate.signatures import TERMINATED
+from spatial_pendulum.integrate.budget import FLOAT, Cost, intervals
+from spatial_pendulum.integrate.signatures import MAX_STEPS, TERMINATED
 from spatial_pendulum.model import _equations as _eq
 from spatial_pendulum.model import forces as F
 from spatial_pendulum.model.compiled import Model
@@ -252,7 +255,30 @@ def lqr(pl: Plant, q: Sequence[float] | np.ndarray, r: float | Sequence[float] |
     if Q.shape != (4, 4) or R.shape != (m, m):
         raise ParameterError(f"q must be 4 weights (or 4 x 4) and r {m} (or {m} x {m}), got "
                              f"shapes {Q.shape} and {R.shape}")
-    K, S, _ = control.lqr(pl.A, pl.B, Q, R)
+    if not (np.all(np.isfinite(Q)) and np.all(np.isfinite(R))):
+        raise ParameterError(f"q and r must be finite, got q = {Q.tolist()!r}, r = {R.tolist()!r}")
+    _, rank = pl.controllability()
+    if rank < 4:
+        raise ParameterError(
+            f"the plant linearised about (theta, phi) = ({pl.equilibrium.theta:.4g}, "
+            f"{pl.equilibrium.phi:.4g}) rad is not controllable from the "
+            f"torque on joint(s) {', '.join(str(k + 1) for k in pl.actuated)} "
+            f"(controllability rank {rank} of 4): no LQR stabilises it; change the geometry "
+            "(the pendulum's axis must let the arm's torque move the link)")
+    try:
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore", RuntimeWarning)  # scipy's, on the way to failing
+            K, S, _ = control.lqr(pl.A, pl.B, Q, R)
+    except (np.linalg.LinAlgError, ValueError, ArithmeticError) as exc:
+        raise ParameterError(
+            f"q = {np.diag(Q).tolist() if np.all(Q == np.diag(np.diag(Q))) else Q.tolist()!r} "
+            f"and r = {np.diag(R).tolist()!r} have no LQR solution (the Riccati equation: "
+            f"{' '.join(str(exc).split())}): choose weights of moderate ratios (the preset's: "
+            "q = [1, 10, 0.1, 0.1], r = 400)") from None
+    if not (np.all(np.isfinite(K)) and np.all(np.isfinite(S))):
+        raise ParameterError(f"q = {np.diag(Q).tolist()!r} and r = {np.diag(R).tolist()!r} "
+                             "give a gain K that is not finite: choose weights of moderate "
+                             "ratios (the preset's: q = [1, 10, 0.1, 0.1], r = 400)")
     K = np.atleast_2d(np.asarray(K, dtype=float))
     ev = np.linalg.eigvals(pl.A - pl.B @ K)
     ev = ev[np.lexsort((ev.imag, ev.real))]
@@ -341,9 +367,45 @@ def _run_pieces(pieces: list[tuple[Any, Any, np.ndarray]], forces: F.Forces
     return t, y, np.concatenate(us)
 
 
-def _grid(t0: float, t_end: float, output_dt: float) -> np.ndarray:
-    n = max(1, round((t_end - t0) / output_dt))
+#: Floats a sample of a controlled run holds: the time, the integrated state (6),
+#: the torques (2), the pendulum's state (4), work, dissipation and energy (3).
+_PER_SAMPLE = 16
+#: The step budget of an adaptive control run: at most this many steps a second of
+#: simulated time (at least MIN_STEPS). The preset's swing-up takes about 300 a
+#: second at rtol 1e-12; a bang-bang torque that chatters (an energy_gain or LQR
+#: weights far too large) would take 2.5e5 a second for hours: it fails instead in
+#: about a second of work (docs/control.md).
+STEPS_PER_SECOND = 10_000
+MIN_STEPS = 10_000
+
+
+def run_cost(t_span: float, output_dt: float, what: str = "control") -> Cost:
+    """The memory of a controlled run of ``t_span`` seconds sampled every
+    ``output_dt``: its samples x :data:`_PER_SAMPLE` floats (``spatial-pendulum
+    control`` checks it before any work; every run checks its own)."""
+    samples = intervals(t_span / output_dt) + 1
+    return Cost(what, "[control] t_end or [solver] output_dt",
+                f"{samples:.3g} samples ({t_span:.3g} s every {output_dt:.3g} s) x "
+                f"{_PER_SAMPLE} values of {FLOAT} bytes", nbytes=samples * _PER_SAMPLE * FLOAT)
+
+
+def _grid(t0: float, t_end: float, output_dt: float, what: str = "control") -> np.ndarray:
+    """The sample times of a run, refused (their memory) before they are made."""
+    run_cost(t_end - t0, output_dt, what).check()
+    n = intervals((t_end - t0) / output_dt)
+    assert isinstance(n, int)
     return t0 + (t_end - t0) * np.arange(n + 1) / n
+
+
+def _bounded(solver: Solver, t_span: float) -> Solver:
+    """``solver`` with its step budget ``max_steps`` cut to :data:`STEPS_PER_SECOND`
+    a second of ``t_span`` (fixed-step methods: their steps are known and checked)."""
+    if solver.fixed_step or not hasattr(solver, "max_steps"):
+        return solver
+    most = max(MIN_STEPS, math.ceil(STEPS_PER_SECOND * t_span))
+    if solver.max_steps <= most:  # type: ignore[attr-defined]
+        return solver
+    return dataclasses.replace(solver, max_steps=most)  # type: ignore[type-var]
 
 
 def _result(pieces, forces, switch_time=None, events=None) -> ControlledRun:
@@ -355,9 +417,17 @@ def _result(pieces, forces, switch_time=None, events=None) -> ControlledRun:
                          events=dict(events or {}))
 
 
-def _check(sol: Any, what: str) -> None:
-    if not sol.success:
-        raise SolverError(f"the {what} run failed: {sol.message}")
+def _check(sol: Any, what: str, run: Integrator) -> None:
+    """A failed run is :class:`RunFailed` (the command line's status 3), the step
+    budget's with what exhausts it."""
+    if sol.success:
+        return
+    text = f"the {what} run failed: {sol.message.rstrip('.')}"
+    if sol.status == MAX_STEPS:
+        text += (f" ({run.solver.max_steps} steps, at most {STEPS_PER_SECOND} a second of "  # type: ignore[attr-defined]
+                 "the run): the torque chatters, a bang-bang law; lower [control] "
+                 "energy_gain or the LQR's weights q / r")
+    raise RunFailed(text)
 
 
 def default_energy_gain(model: Model, limit: float | None, top: float = math.pi) -> float:
@@ -400,8 +470,8 @@ def simulate_lqr(ctrl: LQR, y0: Sequence[float], t_end: float, *,
         torques[k] = ctrl.torque(limit if k == 0 else None, k)
     forces = F.Forces(_friction_of(model), *torques)
     system = Model(model.params, forces).forced_system()
-    solver = solver or DOP853(rtol=1e-10, atol=1e-10)
-    grid = _grid(0.0, t_end, output_dt)
+    solver = _bounded(solver or DOP853(rtol=1e-10, atol=1e-10), t_end)
+    grid = _grid(0.0, t_end, output_dt, "the LQR run")
     run = Integrator(system, solver, [*y0, 0.0, 0.0], t_end, saveat=grid)
     events: dict[str, float] = {}
     if disturbance is not None:
@@ -417,7 +487,7 @@ def simulate_lqr(ctrl: LQR, y0: Sequence[float], t_end: float, *,
         events["disturbance"] = float(run.t)
     run.advance()
     sol = run.solution()
-    _check(sol, "LQR")
+    _check(sol, "LQR", run)
     return _result([(sol, system, grid)], forces, events=events)
 
 
@@ -438,8 +508,8 @@ def swing_up(ctrl: LQR, y0: Sequence[float], t_end: float, *, energy_gain: float
     torque = F.Torque.swing_up(k_e, tuple(ctrl.K[0]), tuple(eq.y), switch_angle, limit)
     forces = F.Forces(_friction_of(model), torque, F.Torque())
     system = Model(model.params, forces).forced_system()
-    solver = solver or DOP853(rtol=1e-10, atol=1e-10)
-    grid = _grid(0.0, t_end, output_dt)
+    solver = _bounded(solver or DOP853(rtol=1e-10, atol=1e-10), t_end)
+    grid = _grid(0.0, t_end, output_dt, "the swing-up")
     x0 = np.array([*y0, 0.0, 0.0], dtype=float)
     pieces = []
     switch: float | None
@@ -451,7 +521,7 @@ def swing_up(ctrl: LQR, y0: Sequence[float], t_end: float, *, energy_gain: float
                                        name="near the top")])
         run.advance()
         sol = run.solution()
-        _check(sol, "swing-up")
+        _check(sol, "swing-up", run)
         pieces.append((sol, system, grid))
         if sol.status != TERMINATED:
             return _result(pieces, forces, None)
@@ -464,6 +534,6 @@ def swing_up(ctrl: LQR, y0: Sequence[float], t_end: float, *, energy_gain: float
                       saveat=np.concatenate([[t_s], rest]))
     run2.advance()
     sol2 = run2.solution()
-    _check(sol2, "balance")
+    _check(sol2, "balance", run2)
     pieces.append((sol2, balance, rest))
     return _result(pieces, forces, switch)

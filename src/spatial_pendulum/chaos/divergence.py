@@ -29,6 +29,7 @@ from spatial_pendulum.chaos.lyapunov import (
 from spatial_pendulum.chaos.tangent import _check_system, pair_system
 from spatial_pendulum.errors import RunFailed
 from spatial_pendulum.integrate import Solver, SolverError, System, solve
+from spatial_pendulum.integrate.budget import FLOAT, Cost, intervals
 
 __all__ = ["Divergence", "divergence"]
 
@@ -110,9 +111,18 @@ def divergence(system: System, y0: Any, *, t_total: float, d0: float = 1e-9,
     dt_out = t_total / 1000 if output_dt is None else positive("output_dt", output_dt)
     if dt_out > t_total:
         raise SolverError(f"output_dt must be <= t_total = {t_total!r} s, got {dt_out!r}")
+    if d0 >= threshold:
+        raise SolverError(f"d0 must be < threshold = {threshold!r} (the separation that ends "
+                          f"predictability), got {d0!r}")
     n = system.n
+    m = intervals(t_total / dt_out)
+    # per sample: the time, both states (the kernel's rows and their copy), the
+    # difference, the separation and its log
+    per = 1 + 4 * n + n + 2
+    Cost("divergence", "output_dt (--output-dt)", f"{m + 1:.3g} samples ({t_total:.3g} s every "
+         f"{dt_out:.3g} s) x {per} values of {FLOAT} bytes", nbytes=(m + 1) * per * FLOAT).check()
+    assert isinstance(m, int)
     t0, y = after_transient(system, y0, t_transient, solver)
-    m = max(1, round(t_total / dt_out))
     grid = t0 + t_total * np.arange(m + 1) / m
     grid[-1] = t0 + t_total  # exactly t_end, whatever the rounding
     sol = solve(pair_system(system), solver, np.concatenate([y, perturbed(y, d0, direction)]),

@@ -79,6 +79,7 @@ from spatial_pendulum.chaos.tangent import (
 )
 from spatial_pendulum.errors import RunFailed
 from spatial_pendulum.integrate import DOP853, Integrator, Solver, SolverError, System, solve
+from spatial_pendulum.integrate.budget import FLOAT, Cost, intervals
 from spatial_pendulum.integrate.solvers import RTOL_MIN
 
 __all__ = ["DEFAULT_SOLVER", "LyapunovSpectrum", "lyapunov_spectrum", "max_lyapunov"]
@@ -167,10 +168,16 @@ def _failed(run: Integrator, what: str) -> RunFailed:
     return RunFailed(f"{what} failed: {run.message()}")
 
 
-def _times(t0: float, t_total: float, dt: float) -> np.ndarray:
-    """``m = round(t_total / dt)`` (>= 1) equal intervals ending on t0 + t_total."""
-    m = max(1, round(t_total / dt))
-    return t0 + t_total * np.arange(1, m + 1) / m
+def _times(t0: float, t_total: float, dt: float, name: str, per: int = 1) -> np.ndarray:
+    """``m = round(t_total / dt)`` (>= 1) equal intervals ending on t0 + t_total,
+    refused before they are made where their memory (``per`` + 1 floats an interval:
+    the times and what the loop keeps of each) or their number, the iterations of the
+    loop, exceeds the budget (:mod:`spatial_pendulum.integrate.budget`); ``name``
+    is the option (``"dt_orth"``, ``"dt_renorm"``)."""
+    m = intervals(t_total / dt)
+    Cost(name, f"{name} or t_total", f"{m:.3g} intervals of {dt:.3g} s over {t_total:.3g} s "
+         f"x {per + 1} values of {FLOAT} bytes", nbytes=m * (per + 1) * FLOAT, steps=m).check()
+    return t0 + t_total * np.arange(1, int(m) + 1) / m
 
 
 @dataclass(frozen=True, eq=False)
@@ -266,7 +273,7 @@ def benettin(system: System, y0: Any, *, t_total: float, t_transient: float, dt_
     run_solver, scale = tangent_run_solver(solver, n, ts.n, control_tangent)
     run = Integrator(ts, run_solver, tangent_state(y, scale * initial_vectors(n, k)),
                      t0 + t_total, t0=t0)
-    stops = _times(t0, t_total, dt_orth)
+    stops = _times(t0, t_total, dt_orth, "dt_orth", per=k)
     m = stops.size
     logs = np.empty((m, k))
     times = np.empty(m)
@@ -409,7 +416,7 @@ def max_lyapunov(system: System, y0: Any, *, t_total: float, d0: float = 1e-9,
     t0, y = after_transient(system, y0, t_transient, solver)
     run = Integrator(pair_system(system), solver, np.concatenate([y, perturbed(y, d0, direction)]),
                      t0 + t_total, t0=t0)
-    stops = _times(t0, t_total, dt_renorm)
+    stops = _times(t0, t_total, dt_renorm, "dt_renorm")
     total = 0.0
     for i in range(stops.size):
         last = i == stops.size - 1

@@ -37,6 +37,7 @@ import numpy as np
 
 from spatial_pendulum.errors import RunFailed, SolverError
 from spatial_pendulum.integrate import DOP853, EVENT_SIGNATURE, Event, Solver, System, solve
+from spatial_pendulum.integrate.budget import FLOAT, Cost
 from spatial_pendulum.model import compiled as _compiled
 from spatial_pendulum.model.compiled import Model
 from spatial_pendulum.model.params import PendulumParams
@@ -369,6 +370,20 @@ def hanging_kick(pendulum: Model | PendulumParams, energy: float) -> np.ndarray:
     return np.array([eq.theta, eq.phi, k / math.sqrt(a), k / math.sqrt(c)])
 
 
+#: Bytes an orbit's initial state costs while :func:`section_states` draws it: 4 draws
+#: of (theta, p_theta, kinetic energy) of 8 bytes, the state as a Python-held array
+#: (~130 bytes) and its row of the result (32).
+_BYTES_PER_ORBIT = 4 * 3 * FLOAT + 130 + 4 * FLOAT
+
+
+def orbits_cost(n: int) -> Cost:
+    """The memory of drawing ``n`` orbits' initial states (:data:`_BYTES_PER_ORBIT`
+    each) and the steps of integrating them: ``n`` runs, each at least one step."""
+    return Cost("poincare", "the number of orbits n (--orbits)",
+                f"{n:.3g} orbits x {_BYTES_PER_ORBIT} bytes", nbytes=n * _BYTES_PER_ORBIT,
+                steps=n)
+
+
 def section_states(pendulum: Model | PendulumParams, energy: float, n: int, *,
                    p_theta: float | None = None, phi: float = 0.0, direction: int = 1,
                    seed: int | None = 0) -> np.ndarray:
@@ -398,6 +413,7 @@ def section_states(pendulum: Model | PendulumParams, energy: float, n: int, *,
     params = _params(pendulum)
     if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
         raise ValueError(f"n must be an integer >= 1, got {n!r}")
+    orbits_cost(int(n)).check()
     if direction not in (-1, 1) or isinstance(direction, bool):
         raise ValueError(f"direction must be 1 or -1, got {direction!r}")
     energy = float(energy)

@@ -75,6 +75,9 @@ def parse_axis(option: str, text: str) -> tuple[str, Any]:
     if parts[0] == "energy" and min(start, stop) < 0:
         raise ConfigError(f"{option}: the energy above the hanging equilibrium must be "
                           f">= 0 J, got {text!r}")
+    from spatial_pendulum.chaos.maps import grid_cost
+
+    grid_cost(n, 1).check()  # one axis alone, before its values are made
     return parts[0], np.linspace(start, stop, n)
 
 
@@ -129,6 +132,9 @@ def run(args: argparse.Namespace) -> None:
     y_name, gy = parse_axis("--y", args.y)
     if x_name == y_name:
         raise ConfigError(f"--x and --y must vary two different things, got {x_name!r} twice")
+    from spatial_pendulum.chaos.maps import grid_cost
+
+    grid_cost(gx.size, gy.size).check()  # the whole grid, refused up front
     names = {x_name, y_name}
     if "energy" in names and names & set(_STATE):
         raise ConfigError("an energy axis sets the whole initial state; it cannot be combined "

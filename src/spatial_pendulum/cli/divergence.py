@@ -43,6 +43,7 @@ def run(args: argparse.Namespace) -> None:
     from spatial_pendulum.chaos import divergence
     from spatial_pendulum.cli._process import Stages
     from spatial_pendulum.cli.lyapunov import load_source, positive, solver_of, source_inputs
+    from spatial_pendulum.errors import ConfigError
     from spatial_pendulum.io.output import (
         Transaction,
         check_output_path,
@@ -57,6 +58,12 @@ def run(args: argparse.Namespace) -> None:
     fmt = figure_format(args.out)
     cfg = load_source(args)
     t_total = positive("--t-total", args.t_total)
+    d0, threshold = positive("--d0", args.d0), positive("--threshold", args.threshold)
+    if d0 >= threshold:
+        raise ConfigError(f"--d0 must be < --threshold = {threshold!r} (the separation that "
+                          f"ends predictability), got {d0!r}")
+    if args.output_dt is not None:
+        positive("--output-dt", args.output_dt)
     solver = solver_of(cfg, args, t_total)
     fig_path = check_output_path(args.out)
     json_path = check_output_path(args.json, name="--json") if args.json else None

@@ -85,7 +85,7 @@ def initial_states(model: Any, cfg: Any, args: argparse.Namespace) -> tuple[Any,
     import numpy as np
 
     from spatial_pendulum.chaos.poincare import section_states
-    from spatial_pendulum.errors import ConfigError
+    from spatial_pendulum.errors import ConfigError, SolverError
 
     energy = model.energy(cfg.y0) if args.energy is None else args.energy
     p_theta = p_theta_option(args.p_theta)
@@ -99,6 +99,8 @@ def initial_states(model: Any, cfg: Any, args: argparse.Namespace) -> tuple[Any,
         try:
             states += list(section_states(model, energy, drawn, p_theta=p_theta,
                                           seed=args.seed))
+        except SolverError:
+            raise  # the budget's refusal, which names the command and --orbits
         except ValueError as exc:
             raise ConfigError(f"poincare: {exc}") from None
     return np.array(states), float(energy), p_theta

@@ -17,6 +17,7 @@ from __future__ import annotations
 import importlib
 import math
 import numbers
+import sys
 from collections.abc import Sequence
 from typing import Any
 
@@ -35,6 +36,7 @@ from spatial_pendulum.integrate.signatures import (
     MAX_STEPS,
     MESSAGES,
     OK,
+    RAISED,
     RHS_SIGNATURE,
     TAYLOR_SIGNATURE,
     TERMINATED,
@@ -300,6 +302,8 @@ class Integrator:
         self._dstate = np.zeros(5)
         self.t = t0
         self.t_fail = math.nan
+        self._raised = ""
+        system.check_evaluation(t0, self._x)  # the user's functions, bounds-checked
         self._start()
         f = self._f if not isinstance(solver, ImplicitMidpoint | GaussLegendre) else self._s
         if not all_finite(f):
@@ -420,7 +424,9 @@ class Integrator:
             if self.window_full:
                 break  # the window is full: take() it first
             before = int(self.info[1])
-            self._call(bound, budget)
+            # at most one CHUNK a kernel call: Python runs its signal handlers
+            # (SIGTERM, Ctrl-C) between calls, so no run is deaf to them for long
+            self._guarded_call(bound, min(budget, CHUNK[type(self.solver)]))
             taken = int(self.info[1]) - before
             budget -= taken
             if self.status == BUFFER_FULL:
@@ -522,6 +528,36 @@ class Integrator:
             new[: old.shape[0]] = old
             setattr(self, name, new)
 
+    def _guarded_call(self, bound: float, budget: int) -> None:
+        """Call :meth:`_call`, catching an exception raised in a compiled function.
+
+        numba's C wrapper can only report one as "Exception ignored" (through
+        ``sys.unraisablehook``): the run then fails with :data:`RAISED` at the start
+        of the chunk it was raised in, its samples and events of that chunk dropped,
+        and the exception in the message.
+        """
+        caught: list[BaseException] = []
+        previous = sys.unraisablehook
+
+        def hook(unraisable: Any) -> None:
+            if unraisable.exc_value is not None and not caught:
+                caught.append(unraisable.exc_value)
+
+        x, t, k, events = self._x.copy(), self.t, self._k, int(self.info[4])
+        sys.unraisablehook = hook
+        try:
+            self._call(bound, budget)
+        finally:
+            sys.unraisablehook = previous
+        if caught:
+            exc = caught[0]
+            self.t_fail = self.t
+            self._x[:] = x
+            self.t, self._k = t, k
+            self.info[4] = events
+            self.info[0] = RAISED
+            self._raised = f"{type(exc).__name__}: {' '.join(str(exc).split())}"
+
     def _call(self, bound: float, budget: int) -> None:
         s = self.solver
         info = self.info
@@ -617,6 +653,9 @@ class Integrator:
         """Return the status in words (``MESSAGES``), with the time it happened at."""
         status = self.status
         text = MESSAGES[status]
+        if status == RAISED:
+            return (f"{text} ({self._raised}) between t = {self.t:.6g} s and "
+                    f"t = {self.t_fail:.6g} s.")
         if status == TERMINATED:
             text += f" at t = {self.t:.6g} s."
         elif status < 0:

@@ -61,6 +61,9 @@ NOT_CONVERGED = -4
 BAD_SIZE = -5
 #: The Newton matrix I - (h/2) J of an implicit midpoint step is singular.
 SINGULAR = -6
+#: A compiled function (the user's rhs, inputs, jac) raised a Python exception, which
+#: the kernel cannot see; the driver does (``Integrator``), between its calls.
+RAISED = -7
 
 MESSAGES = {
     OK: "The solver successfully reached the end of the integration interval.",
@@ -71,6 +74,7 @@ MESSAGES = {
     NOT_CONVERGED: "The Newton iteration of an implicit midpoint step did not converge",
     BAD_SIZE: "The kernel's arrays do not match the state size",
     SINGULAR: "The Newton matrix of an implicit midpoint step is singular (reduce dt)",
+    RAISED: "The right-hand side raised an exception",
 }
 
 #: ``info`` array of every kernel: status, accepted steps, evaluations of the field,

@@ -14,13 +14,22 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from spatial_pendulum.integrate.budget import MAX_STEPS
 from spatial_pendulum.integrate.errors import SolverError
 
 #: The smallest relative tolerance accepted: below 100 machine epsilons the error
 #: estimate is dominated by rounding (the bound SciPy uses too).
 RTOL_MIN = 100 * float(np.finfo(float).eps)
-#: Most steps of a fixed-step method (t_end / dt), far beyond any run that ends.
-MAX_STEPS_FIXED = 10**15
+#: Most steps of a fixed-step method (t_end / dt), far beyond any run that ends; the
+#: most ``max_steps`` of an adaptive one (:data:`~spatial_pendulum.integrate.budget.MAX_STEPS`).
+MAX_STEPS_FIXED = MAX_STEPS
+#: Most Newton iterations of an implicit step (``max_iter``): the iteration converges
+#: in a few or not at all, and every step may use them all.
+MAX_NEWTON_ITER = 1000
+#: The smallest nonzero relative Newton tolerance: about half the double's epsilon,
+#: below which the increment cannot shrink further (the iteration would only stop at
+#: ``max_iter``).
+NEWTON_RTOL_MIN = 1e-16
 
 
 def _show(value: Any) -> str:
@@ -52,6 +61,38 @@ def integer(name: str, value: Any, minimum: int) -> int:
     if value < minimum:
         raise SolverError(f"{name} must be >= {minimum}, got {_show(value)}")
     return int(value)
+
+
+def _check_newton(solver: Any) -> None:
+    """Check and set the Newton options of an implicit solver.
+
+    ``newton_rtol`` 0 or in [:data:`NEWTON_RTOL_MIN`, 1), ``newton_atol`` >= 0, not
+    both 0, and ``max_iter`` in [1, :data:`MAX_NEWTON_ITER`] (no unbounded iteration
+    reachable from input).
+    """
+    for key in ("newton_rtol", "newton_atol"):
+        v = real(key, getattr(solver, key))
+        if v < 0:
+            raise SolverError(f"{key} must be >= 0, got {v!r}")
+        object.__setattr__(solver, key, v)
+    if solver.newton_rtol == 0 and solver.newton_atol == 0:
+        raise SolverError("newton_rtol and newton_atol must not both be 0")
+    if 0 < solver.newton_rtol < NEWTON_RTOL_MIN or solver.newton_rtol >= 1:
+        raise SolverError(f"newton_rtol must be 0 or lie in [{NEWTON_RTOL_MIN:g}, 1) (below, "
+                          f"the iteration cannot converge), got {solver.newton_rtol!r}")
+    max_iter = integer("max_iter", solver.max_iter, 1)
+    if max_iter > MAX_NEWTON_ITER:
+        raise SolverError(f"max_iter must be <= {MAX_NEWTON_ITER} Newton iterations per step, "
+                          f"got {max_iter!r}")
+    object.__setattr__(solver, "max_iter", max_iter)
+
+
+def _max_steps(value: Any) -> int:
+    """``max_steps`` of an adaptive method: an integer in [1, :data:`MAX_STEPS`]."""
+    steps = integer("max_steps", value, 1)
+    if steps > MAX_STEPS:
+        raise SolverError(f"max_steps must be <= {MAX_STEPS:.0e}, got {steps!r}")
+    return steps
 
 
 @dataclass(frozen=True)
@@ -151,14 +192,7 @@ class ImplicitMidpoint(_FixedStep):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        for key in ("newton_rtol", "newton_atol"):
-            v = real(key, getattr(self, key))
-            if v < 0:
-                raise SolverError(f"{key} must be >= 0, got {v!r}")
-            object.__setattr__(self, key, v)
-        if self.newton_rtol == 0 and self.newton_atol == 0:
-            raise SolverError("newton_rtol and newton_atol must not both be 0")
-        object.__setattr__(self, "max_iter", integer("max_iter", self.max_iter, 1))
+        _check_newton(self)
 
 
 @dataclass(frozen=True)
@@ -186,14 +220,7 @@ class GaussLegendre(_FixedStep):
             raise SolverError("GaussLegendre is the base class: use Gauss4, Gauss6, Gauss8 "
                               "or GaussLegendre.of(stages, dt)")
         super().__post_init__()
-        for key in ("newton_rtol", "newton_atol"):
-            v = real(key, getattr(self, key))
-            if v < 0:
-                raise SolverError(f"{key} must be >= 0, got {v!r}")
-            object.__setattr__(self, key, v)
-        if self.newton_rtol == 0 and self.newton_atol == 0:
-            raise SolverError("newton_rtol and newton_atol must not both be 0")
-        object.__setattr__(self, "max_iter", integer("max_iter", self.max_iter, 1))
+        _check_newton(self)
 
     @staticmethod
     def of(stages: Any, dt: float, **options: Any) -> GaussLegendre:
@@ -255,7 +282,7 @@ class DOP853(Solver):
             raise SolverError(f"atol must be > 0, got {atol!r}")
         object.__setattr__(self, "rtol", rtol)
         object.__setattr__(self, "atol", atol)
-        object.__setattr__(self, "max_steps", integer("max_steps", self.max_steps, 1))
+        object.__setattr__(self, "max_steps", _max_steps(self.max_steps))
 
 
 #: The smallest relative tolerance Vern9 accepts. Its error estimate is one stage
@@ -289,7 +316,7 @@ class Vern9(Solver):
             raise SolverError(f"atol must be > 0, got {atol!r}")
         object.__setattr__(self, "rtol", rtol)
         object.__setattr__(self, "atol", atol)
-        object.__setattr__(self, "max_steps", integer("max_steps", self.max_steps, 1))
+        object.__setattr__(self, "max_steps", _max_steps(self.max_steps))
 
 
 #: The smallest tolerance the Taylor method accepts: its order grows as -ln(tol) / 2,
@@ -326,7 +353,7 @@ class Taylor(Solver):
             raise SolverError(f"atol must lie in [{RTOL_MIN_TAYLOR:.3g}, 1), got {atol!r}")
         object.__setattr__(self, "rtol", rtol)
         object.__setattr__(self, "atol", atol)
-        object.__setattr__(self, "max_steps", integer("max_steps", self.max_steps, 1))
+        object.__setattr__(self, "max_steps", _max_steps(self.max_steps))
 
     @property
     def taylor_order(self) -> int:

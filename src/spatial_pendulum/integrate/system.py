@@ -54,6 +54,36 @@ def compiled(name: str, fn: Any, signature: Any) -> Any:
 _CHECKED: dict[tuple[int, int], Any] = {}
 
 
+_BOUNDS_CHECKED: dict[tuple[int, int], tuple[Any, Any]] = {}
+
+
+def bounds_checked(name: str, fn: Any, signature: Any) -> Any:
+    """Return ``fn`` compiled once more with numba's ``boundscheck``, or None.
+
+    Compiled from its Python source (kept per function), for a first evaluation that
+    raises IndexError where the kernels' copy would write past an array; None for
+    the package's own functions (module ``spatial_pendulum.*``), which are generated
+    and tested. A function numba cannot compile so is refused in one line.
+    """
+    fn = fn.fn if isinstance(fn, Addressed) else fn
+    py = getattr(fn, "py_func", None)
+    if py is None or str(getattr(py, "__module__", "")).startswith("spatial_pendulum."):
+        return None
+    key = (id(fn), id(signature))
+    entry = _BOUNDS_CHECKED.get(key)
+    if entry is None:
+        options = {k: v for k, v in getattr(fn, "targetoptions", {}).items()
+                   if k in ("error_model", "fastmath")}
+        try:
+            checked = nb.njit(signature, boundscheck=True, **options)(py)
+        except Exception as exc:  # numba's errors are long and multi-line
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise SolverError(f"{name} must compile with numba's boundscheck for its first, "
+                              f"checked evaluation; it does not: {first}") from None
+        entry = _BOUNDS_CHECKED[key] = (fn, checked)  # holds fn: its id stays its own
+    return entry[1]
+
+
 def taylor_function(tc: Any) -> Any:
     """Return ``tc.fn`` compiled for the Taylor signature, or a one-line error.
 
@@ -195,6 +225,36 @@ class System:
     def with_p(self, p: Any) -> System:
         """Return the same system with another parameter vector."""
         return System(self.rhs, self.n, p, self.jac, self.inputs, self.name, self.taylor)
+
+    def check_evaluation(self, t: float, y: np.ndarray) -> None:
+        """Evaluate the user's functions once at (t, y), bounds-checked.
+
+        Each is compiled once more with numba's ``boundscheck``
+        (:func:`bounds_checked`): a read or write past an array (``out`` has n
+        components, ``p`` its own size) or any exception raised becomes one
+        :class:`SolverError` line instead of a corrupted heap or a traceback. The
+        package's own functions are not checked (their first evaluation costs
+        nothing more). What it cannot check stays the caller's: an rhs that writes
+        past ``out`` only at some other state.
+        """
+        n = self.n
+        p = np.array(self.p)
+        for name, fn, signature, shape in (("rhs", self.rhs, RHS_SIGNATURE, (n,)),
+                                           ("inputs", self.inputs, RHS_SIGNATURE, (n,)),
+                                           ("jac", self.jac, JAC_SIGNATURE, (n, n))):
+            checked = None if fn is None else bounds_checked(name, fn, signature)
+            if checked is None:
+                continue
+            try:
+                checked(float(t), np.array(y, dtype=np.float64), p.copy(), np.zeros(shape))
+            except Exception as exc:  # the user's function: anything it raises
+                text = " ".join(str(exc).split()) or "no message"
+                hint = (f" (it reads or writes past an array: y and out have {n} components, "
+                        f"p {p.size})" if isinstance(exc, IndexError) else "")
+                raise SolverError(
+                    f"{name} raised {type(exc).__name__}: {text}{hint}, at its first "
+                    f"evaluation (t = {float(t)!r}, y = {_describe(np.asarray(y).tolist())})"
+                ) from None
 
     def __call__(self, t: float, y: Any) -> np.ndarray:
         """dy/dt at one state (convenience; the kernels call the field directly)."""

@@ -18,6 +18,7 @@ import numpy as np
 
 from spatial_pendulum.errors import ParameterError, SolverError
 from spatial_pendulum.integrate import batch as _kernels
+from spatial_pendulum.integrate.budget import FLOAT, Cost
 from spatial_pendulum.integrate.signatures import (
     INFO_SIZE,
     JAC_SIGNATURE,
@@ -40,7 +41,7 @@ from spatial_pendulum.model.params import (
 from spatial_pendulum.simulation import cf
 from spatial_pendulum.simulation.simulate import sampling, solver_for
 
-__all__ = ["PATHS", "rk4_soa_plan", "simulate_batch"]
+__all__ = ["PATHS", "memory_cost", "rk4_soa_plan", "simulate_batch"]
 
 _N = len(STATE_NAMES)
 #: ``long_name`` of the per-trajectory variables.
@@ -219,25 +220,34 @@ def simulate_batch(
         ``trajectory`` (the :data:`~spatial_pendulum.model.params.BATCH_FIELDS`
         and ``inertia_model``) and the initial state (``initial_theta``...), with
         units. Attributes: the CF conventions and the solver settings
-        (``solver_method``...). Memory: n * samples * 6 * 8 bytes.
+        (``solver_method``...). Memory: about n * samples * 6 * 8 bytes
+        (:func:`memory_cost`, checked before any work against
+        :func:`~spatial_pendulum.integrate.budget.memory_limit`).
 
     Raises
     ------
     ParameterError, SolverError
         Bad input, in one line naming it; a trajectory whose equations are not
         finite at its initial state (which :func:`simulate` refuses) is refused
-        with its index.
+        with its index; a request whose memory or fixed steps exceed the limits of
+        :mod:`spatial_pendulum.integrate.budget` is refused with its estimate.
     """
     batch = _param_sets(params, inertia_model)
+    t_end, dt_out, grid = sampling(t_end, output_dt, t_eval)
+    solver = solver_for(method, t_end, dt=dt, rtol=rtol, atol=atol, max_steps=max_steps,
+                        **options)
+    steps = solver.steps(t_end) if solver.fixed_step else 0
+    rows = np.shape(initial_states) if isinstance(initial_states, np.ndarray) else ()
+    # refused before the states are copied and checked (gigabytes for 1e8 of them)
+    memory_cost(max(len(batch), rows[0] if len(rows) == 2 else 1), len(grid),
+                batch.matrix.shape[1], steps).check()
     y0 = _states(initial_states)
     n_p, n_y = len(batch), y0.shape[0]
     if n_p != n_y and n_p != 1 and n_y != 1:
         raise SolverError(f"initial_states must have one state per parameter set ({n_p}) or "
                           f"one, got {n_y} (or give one parameter set for all states)")
     n = max(n_p, n_y)
-    t_end, dt_out, grid = sampling(t_end, output_dt, t_eval)
-    solver = solver_for(method, t_end, dt=dt, rtol=rtol, atol=atol, max_steps=max_steps,
-                        **options)
+    memory_cost(n, len(grid), batch.matrix.shape[1], steps).check()
     threads = _workers(workers)
     t_out = np.ascontiguousarray(np.asarray(grid), dtype=np.float64)
     P = batch.matrix
@@ -330,6 +340,27 @@ def simulate_batch(
         Y[r, k_out[r]:] = np.nan
     return _dataset(batch, n, Y0, t_out, Y, E, Pt, info, njev, k_out, t_run, solver, t_end,
                     dt_out)
+
+
+#: Floats a trajectory holds whatever its samples: its parameters twice (the kernels'
+#: matrix, the coordinates), its initial state twice, ``info``, the sample count, the
+#: times reached and the per-trajectory variables of the Dataset.
+_PER_TRAJECTORY = 2 * _N + INFO_SIZE + 10
+
+
+def memory_cost(trajectories: int, samples: int, parameters: int, steps: int = 0) -> Cost:
+    """The cost of :func:`simulate_batch`: ``trajectories`` x (``samples`` x 6 values
+    (the state, energy, p_theta) + 2 x ``parameters`` + :data:`_PER_TRAJECTORY`) x 8
+    bytes, and ``trajectories`` x ``steps`` (a fixed-step method's; 0 for an adaptive
+    one, whose steps are not known before the run), in Python integers."""
+    n, S = int(trajectories), int(samples)
+    per = S * (_N + 2) + 2 * int(parameters) + _PER_TRAJECTORY
+    return Cost("simulate_batch", "the number of trajectories, output_dt or t_eval"
+                + (" or dt" if steps else ""),
+                f"{n:.3g} trajectories x {S:.4g} samples x {_N + 2} values (the state, energy, "
+                f"p_theta) of {FLOAT} bytes"
+                + (f" and {n * int(steps):.3g} steps" if steps else ""),
+                nbytes=n * per * FLOAT, steps=n * int(steps))
 
 
 #: Trajectories run by each path of ``method="rk4"``, by (path, equations): ``"soa"``

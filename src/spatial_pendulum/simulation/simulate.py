@@ -20,6 +20,7 @@ import numpy as np
 
 from spatial_pendulum.errors import SolverError
 from spatial_pendulum.integrate import SOLVERS, Integrator, make_solver
+from spatial_pendulum.integrate.budget import FLOAT, Cost
 from spatial_pendulum.integrate.integrator import CHUNK, _state, check_saveat
 from spatial_pendulum.integrate.solvers import RTOL_MIN, Solver, real
 from spatial_pendulum.integrate.times import UniformTimes
@@ -242,6 +243,7 @@ def simulate(
     plan = prepare(system, y0, t_end, method=method, dt=dt, rtol=rtol, atol=atol,
                    output_dt=output_dt, t_eval=t_eval, max_steps=max_steps, forces=forces,
                    **options)
+    plan.memory_cost().check()  # in memory: refused before any work where it cannot fit
     chunk = CHUNK[type(plan.solver)]
     bar = ProgressBar(progress, plan.t_end) if progress else None
     try:
@@ -310,6 +312,19 @@ class Plan:
         theta_dot, phi_dot).
         """
         return self.model.forced
+
+    def memory_cost(self) -> Cost:
+        """Return the memory of the run held in memory (:func:`simulate`).
+
+        Per sample: the time, the integrated state (4 numbers, 6 forced), the
+        pendulum's state, the energy and p_theta, and a forced run's 4 columns, of
+        8 bytes each.
+        """
+        samples = len(self.grid)
+        per = 1 + (6 if self.forced else 4) + 4 + 2 + (4 if self.forced else 0)
+        return Cost("simulate", "output_dt or t_eval",
+                    f"{samples:.4g} samples x {per} values of {FLOAT} bytes",
+                    nbytes=samples * per * FLOAT)
 
     def forced_columns(self, t: np.ndarray, y: np.ndarray) -> dict[str, Any]:
         """Return the forces, work, dissipation and applied torques of samples.

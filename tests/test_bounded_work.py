@@ -1,0 +1,355 @@
+"""Work bounded before it starts (issue 29): every request that allocates or loops by
+a user's numbers is refused up front with its estimate, in one line naming the
+parameter (:mod:`spatial_pendulum.integrate.budget`); no Newton iteration or step
+count without a bound is reachable from input; a long run ends on SIGTERM; a user's
+rhs that writes past ``out`` or raises gives a clear error or a failed Solution.
+
+The command-line cases run as separate processes (``python -m spatial_pendulum``), in
+the manner of tests/test_faults.py: an exit status, a crash or a signal is the
+process's."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numba
+import numpy as np
+import pytest
+
+from spatial_pendulum import integrate as I
+from spatial_pendulum.integrate import budget
+from spatial_pendulum.integrate.signatures import RAISED
+
+ROOT = Path(__file__).resolve().parents[1]
+FURUTA = ROOT / "examples" / "furuta_qube_servo2.toml"
+PAPER = ROOT / "examples" / "paper.toml"
+
+
+def cli(*args: object, timeout: float = 120) -> tuple[subprocess.CompletedProcess[str], float]:
+    started = time.monotonic()
+    proc = subprocess.run([sys.executable, "-m", "spatial_pendulum", *map(str, args)],
+                          capture_output=True, text=True, timeout=timeout, cwd=ROOT)
+    return proc, time.monotonic() - started
+
+
+def one_line(err: str) -> str:
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    return err.rstrip("\n")
+
+
+def furuta(folder: Path, replace: dict[str, str], *, append: str = "") -> Path:
+    """The QUBE-Servo 2 preset with whole lines replaced (by their key) and more added."""
+    lines = []
+    for line in FURUTA.read_text().splitlines():
+        key = line.split("=")[0].strip()
+        lines.append(replace.pop(key) if key in replace else line)
+    assert not replace, replace
+    path = folder / "control.toml"
+    path.write_text("\n".join(lines) + "\n" + append)
+    return path
+
+
+# ------------------------------------------------------------------ the budget
+def test_a_cost_at_the_limit_passes_and_one_byte_or_step_more_is_refused():
+    at = budget.Cost("f", "the number of things", "3 things", nbytes=1000, steps=50)
+    assert at.check(memory=1000, steps=50) is at
+    with pytest.raises(I.SolverError) as exc:
+        budget.Cost("f", "the number of things", "3 things", nbytes=1001).check(memory=1000)
+    assert str(exc.value) == ("f: 3 things need 1 kB; the limit is 1 kB: change the number "
+                              "of things")
+    with pytest.raises(I.SolverError) as exc:
+        budget.Cost("f", "dt", "51 steps", steps=51).check(steps=50)
+    assert str(exc.value) == "f: 51 steps take 51 steps; the limit is 50 steps: change dt"
+
+
+def test_the_default_memory_limit_is_half_the_physical_memory():
+    import os
+
+    phys = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    assert budget.physical_memory() == phys
+    assert budget.memory_limit() == int(phys * 0.5)
+    with pytest.raises(I.SolverError, match=r"the limit is .* \(0\.5 of this machine's "):
+        budget.Cost("f", "x", "many", nbytes=phys).check()
+
+
+# ------------------------------------------------------------- simulate_batch
+def test_the_batch_estimate_is_the_hand_computed_one():
+    from spatial_pendulum.simulation.batch import memory_cost
+
+    # per trajectory: 6 floats a sample, its 15 parameters twice, 4 + 4 + 5 + 10 more
+    cost = memory_cost(10**6, 10**4, 15, 0)
+    assert cost.nbytes == 10**6 * (10**4 * 6 + 2 * 15 + 2 * 4 + 5 + 10) * 8
+    assert cost.steps == 0
+    assert memory_cost(10, 11, 15, 1000).steps == 10 * 1000
+
+
+@pytest.mark.parametrize(("n", "samples", "shown"), [(10**6, 10**4 + 1, "480 GB"),
+                                                     (10**8, 1001, "4.85 TB")])
+def test_simulate_batch_refuses_a_request_beyond_memory_at_once(n, samples, shown,
+                                                                monkeypatch):
+    from spatial_pendulum import simulate_batch
+    from spatial_pendulum.io.cases import paper_config
+
+    monkeypatch.setattr(budget, "memory_limit", lambda: 64 * 10**9)
+    y0 = np.broadcast_to(np.array([0.0, 1.0, 0.0, 0.0]), (n, 4))  # no memory of its own
+    started = time.monotonic()
+    with pytest.raises(I.SolverError) as exc:
+        simulate_batch(paper_config().params, y0, 10.0, output_dt=10.0 / (samples - 1))
+    assert time.monotonic() - started < 2
+    assert str(exc.value).startswith(
+        f"simulate_batch: {n:.3g} trajectories x {samples:.4g} samples x 6 values (the state, "
+        f"energy, p_theta) of 8 bytes need {shown}; the limit is 64 GB")
+    assert str(exc.value).endswith("change the number of trajectories, output_dt or t_eval")
+
+
+def test_simulate_batch_at_exactly_its_estimate_runs_and_one_byte_less_refuses(monkeypatch):
+    from spatial_pendulum import simulate_batch
+    from spatial_pendulum.io.cases import paper_config
+    from spatial_pendulum.simulation.batch import memory_cost
+
+    params = paper_config().params
+    need = memory_cost(3, 11, len(params.vector)).nbytes
+    monkeypatch.setattr(budget, "memory_limit", lambda: need)
+    ds = simulate_batch(params, [[0.0, 1.0, 0.0, 0.0]] * 3, 1.0, output_dt=0.1)
+    assert ds.theta.shape == (3, 11)
+    monkeypatch.setattr(budget, "memory_limit", lambda: need - 1)
+    with pytest.raises(I.SolverError, match=r"^simulate_batch: 3 trajectories x 11 samples"):
+        simulate_batch(params, [[0.0, 1.0, 0.0, 0.0]] * 3, 1.0, output_dt=0.1)
+
+
+def test_simulate_refuses_samples_beyond_memory(monkeypatch):
+    from spatial_pendulum import simulate
+    from spatial_pendulum.io.cases import paper_config
+
+    monkeypatch.setattr(budget, "memory_limit", lambda: 8 * 10**5)
+    # 10001 samples x (t, 4 integrated, 4 state, energy, p_theta) = 11 floats
+    with pytest.raises(I.SolverError) as exc:
+        simulate(paper_config().params, [0.0, 1.0, 0.0, 0.0], 1.0, output_dt=1e-4)
+    assert str(exc.value).startswith("simulate: 1e+04 samples x 11 values of 8 bytes need "
+                                     "880 kB; the limit is 800 kB")
+    assert str(exc.value).endswith(": change output_dt or t_eval")
+
+
+# ------------------------------------------------------------------- Newton
+@pytest.mark.parametrize("cls", [I.Gauss8, I.ImplicitMidpoint])
+def test_newton_iterations_and_tolerances_are_bounded(cls):
+    assert cls(dt=0.1, max_iter=1000).max_iter == 1000
+    assert cls(dt=0.1, newton_rtol=1e-16).newton_rtol == 1e-16
+    with pytest.raises(I.SolverError, match=r"^max_iter must be <= 1000 Newton iterations "
+                                            r"per step, got 1001$"):
+        cls(dt=0.1, max_iter=1001)
+    with pytest.raises(I.SolverError, match=r"^max_iter must be <= 1000 .* got 1000000000$"):
+        cls(dt=0.1, max_iter=10**9)
+    with pytest.raises(I.SolverError, match=r"^newton_rtol must be 0 or lie in \[1e-16, 1\)"):
+        cls(dt=0.1, newton_rtol=1e-300, newton_atol=1e-300)
+
+
+def test_max_steps_of_an_adaptive_method_is_bounded():
+    assert I.DOP853(max_steps=10**15).max_steps == 10**15
+    with pytest.raises(I.SolverError, match=r"^max_steps must be <= 1e\+15, got 10{16}$"):
+        I.DOP853(max_steps=10**16)
+
+
+def test_a_gauss8_config_with_unreachable_newton_tolerances_is_refused(tmp_path):
+    path = tmp_path / "run.toml"
+    path.write_text(PAPER.read_text().split("[solver]")[0] + textwrap.dedent("""
+        [solver]
+        method = "gauss8"
+        dt = 0.01
+        t_end = 1.0
+        newton_rtol = 1e-300
+        newton_atol = 1e-300
+        max_iter = 1000000000
+        """))
+    proc, took = cli("simulate", path, "--out", tmp_path / "run.csv", "--quiet")
+    assert took < 60
+    assert proc.returncode == 2, proc.stderr
+    assert "newton_rtol must be 0 or lie in [1e-16, 1)" in one_line(proc.stderr)
+    assert not (tmp_path / "run.csv").exists()
+
+
+# ------------------------------------------------------------ the user's rhs
+_RHS_SCRIPT = textwrap.dedent("""
+    import numba
+    from spatial_pendulum.integrate import RK4, System, SolverError, solve
+
+    @numba.njit
+    def past_out(t, y, p, out):
+        out[0] = y[1]
+        out[1] = -y[0]
+        for i in range(2, 2000000):
+            out[i] = 1e300
+
+    try:
+        solve(System(past_out, 2), RK4(dt=0.01), [1.0, 0.0], 1.0)
+    except SolverError as exc:
+        print(exc)
+""")
+
+
+def test_an_rhs_that_writes_past_out_is_an_error_not_a_crash(tmp_path):
+    script = tmp_path / "rhs.py"
+    script.write_text(_RHS_SCRIPT)
+    proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 0, (proc.returncode, proc.stderr)  # -11: a segfault
+    assert proc.stdout.strip() == (
+        "rhs raised IndexError: index is out of bounds (it reads or writes past an array: "
+        "y and out have 2 components, p 0), at its first evaluation (t = 0.0, "
+        "y = [1.0, 0.0])")
+
+
+@numba.njit
+def _raises_late(t, y, p, out):
+    out[0] = y[1]
+    out[1] = -y[0]
+    if t > 0.5:
+        raise ValueError("no rate beyond t = 0.5")
+
+
+@numba.njit
+def _raises_at_once(t, y, p, out):
+    raise ZeroDivisionError("nothing to divide")
+
+
+@pytest.mark.parametrize("solver", [I.RK4(dt=0.01), I.DOP853()], ids=["rk4", "dop853"])
+def test_an_rhs_that_raises_gives_a_failed_solution_naming_the_exception(solver, capfd):
+    sol = I.solve(I.System(_raises_late, 2), solver, [1.0, 0.0], 1.0,
+                  saveat=np.linspace(0.0, 1.0, 11))
+    assert sol.success is False
+    assert sol.status == RAISED
+    assert "raised an exception (ValueError: no rate beyond t = 0.5)" in sol.message
+    assert "Exception ignored" not in capfd.readouterr().err
+    assert np.all(sol.t <= 0.5 + 1e-12)  # no sample from the chunk it was raised in
+
+
+def test_an_rhs_that_raises_at_its_first_evaluation_is_refused_in_one_line():
+    with pytest.raises(I.SolverError) as exc:
+        I.solve(I.System(_raises_at_once, 2), I.RK4(dt=0.1), [1.0, 0.0], 1.0)
+    assert str(exc.value) == ("rhs raised ZeroDivisionError: nothing to divide, at its first "
+                              "evaluation (t = 0.0, y = [1.0, 0.0])")
+
+
+# ------------------------------------------------------------------ analyses
+def test_max_lyapunov_refuses_a_dt_renorm_without_end():
+    from spatial_pendulum.chaos import max_lyapunov
+    from spatial_pendulum.io.cases import paper_config
+    from spatial_pendulum.model.compiled import Model
+
+    system = Model(paper_config().params).system()
+    started = time.monotonic()
+    with pytest.raises(I.SolverError) as exc:
+        max_lyapunov(system, [0.0, 1.0, 0.0, 0.0], t_total=10.0, dt_renorm=1e-300)
+    assert time.monotonic() - started < 5
+    assert str(exc.value).startswith("dt_renorm: 1e+301 intervals of 1e-300 s over 10 s")
+    assert str(exc.value).endswith("change dt_renorm or t_total")
+
+
+def test_the_chaos_estimates_are_the_hand_computed_ones():
+    from spatial_pendulum.chaos.maps import grid_cost
+    from spatial_pendulum.chaos.poincare import orbits_cost
+
+    assert grid_cost(10**5, 10**5, 3).nbytes == 10**10 * (180 + 32 + 44)
+    assert grid_cost(10**5, 10**5, 3).steps == 3 * 10**10
+    assert orbits_cost(10**9).nbytes == 10**9 * (4 * 3 * 8 + 130 + 32)
+
+
+@pytest.mark.parametrize(("args", "expected"), [
+    (("poincare", PAPER, "--out", "p.png", "--orbits", 10**9),
+     "spatial-pendulum: error: poincare: 1e+09 orbits x 258 bytes need 258 GB; the limit is "),
+    (("divergence", PAPER, "--out", "d.png", "--output-dt", 1e-300),
+     "spatial-pendulum: error: divergence: 3e+301 samples (30 s every 1e-300 s) x 23 values "
+     "of 8 bytes need "),
+    (("divergence", PAPER, "--out", "d.png", "--d0", 1e300),
+     "spatial-pendulum: error: --d0 must be < --threshold = 0.01 (the separation that ends "
+     "predictability), got 1e+300"),
+    (("chaos-map", PAPER, "--x", "theta:0:1:100000", "--y", "phi:0:1:100000", "--out", "m.nc"),
+     "spatial-pendulum: error: chaos-map: 1e+05 x 1e+05 = 1e+10 points x 256 bytes need "
+     "2.56 TB; the limit is "),
+    (("chaos-map", PAPER, "--x", "theta:0:1:10000000000", "--y", "phi:0:1:2", "--out", "m.nc"),
+     "spatial-pendulum: error: chaos-map: 1e+10 x 1 = 1e+10 points x 256 bytes need 2.56 TB; "),
+], ids=["poincare-orbits", "divergence-output-dt", "divergence-d0", "chaos-map-grid",
+        "chaos-map-axis"])
+def test_a_chaos_command_beyond_its_budget_is_refused_in_one_line(args, expected, tmp_path):
+    proc, took = cli(*[tmp_path / a if isinstance(a, str) and a.endswith((".png", ".nc"))
+                       else a for a in args])
+    assert proc.returncode == 2, proc.stderr
+    assert one_line(proc.stderr).startswith(expected)
+    assert took < 60
+    assert list(tmp_path.iterdir()) == []
+
+
+# ------------------------------------------------------------------- control
+def test_a_failed_control_run_is_a_failed_run():
+    from spatial_pendulum.analysis import control as C
+    from spatial_pendulum.errors import RunFailed
+    from spatial_pendulum.io.config import load_config
+    from spatial_pendulum.model.compiled import Model
+    from spatial_pendulum.model.forces import Forces
+
+    cfg = load_config(FURUTA)
+    ctrl = C.lqr(C.plant(Model(cfg.params, Forces(cfg.forces.friction))), [1, 10, .1, .1], 400)
+    with pytest.raises(RunFailed, match=r"^the swing-up run failed: The step budget max_steps "
+                                        r"was exhausted at t = .* \(1000 steps"):
+        C.swing_up(ctrl, [0.0, 0.05, 0.0, 0.0], 10.0, limit=0.05,
+                   solver=I.DOP853(rtol=1e-12, atol=1e-12, max_steps=1000))
+
+
+@pytest.mark.parametrize(("replace", "expected"), [
+    ({"t_end": "t_end = 1e12"},
+     "spatial-pendulum: error: control: 1e+15 samples (1e+12 s every 0.001 s) x 16 values of "
+     "8 bytes need 128 PB; the limit is "),
+    ({"q": "q = [1e300, 10.0, 0.1, 0.1]"},
+     "spatial-pendulum: error: q = [1e+300, 10.0, 0.1, 0.1] and r = [400.0] have no LQR "
+     "solution (the Riccati equation: "),
+    ({"r": "r = 1e-300"},
+     "spatial-pendulum: error: q = [1.0, 10.0, 0.1, 0.1] and r = [1e-300] have no LQR "
+     "solution (the Riccati equation: "),
+    ({"axis_angle": "axis_angle = 0.0"},
+     "spatial-pendulum: error: the plant linearised about (theta, phi) = "),
+], ids=["t_end", "q", "r", "uncontrollable"])
+def test_a_control_request_out_of_bounds_is_one_line(replace, expected, tmp_path):
+    cfg = furuta(tmp_path, replace)
+    proc, took = cli("control", cfg, "--out", tmp_path / "out", "--quiet")
+    assert took < 60
+    assert proc.returncode == 2, proc.stderr
+    assert one_line(proc.stderr).startswith(expected)
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.slow
+def test_a_chattering_swing_up_fails_fast_as_a_failed_run(tmp_path):
+    """energy_gain = 1e300: a bang-bang torque that chatters, 2.5e5 steps a second of
+    the run (it ran for more than 14 minutes); the step budget ends it."""
+    cfg = furuta(tmp_path, {"t_end": "t_end = 10.0\nenergy_gain = 1e300"})
+    proc, took = cli("control", cfg, "--out", tmp_path / "out", "--quiet")
+    assert proc.returncode == 3, proc.stderr
+    assert one_line(proc.stderr).startswith(
+        "spatial-pendulum: failed: the swing-up run failed: The step budget max_steps was "
+        "exhausted at t = ")
+    assert "lower [control] energy_gain" in proc.stderr
+    assert took < 90
+
+
+@pytest.mark.slow
+def test_sigterm_ends_a_long_control_run(tmp_path):
+    """A chattering swing-up of 1e4 s (a step budget of 1e8 steps: about half an hour)
+    ends within seconds of SIGTERM sent by pid (one kernel call took the whole run)."""
+    cfg = furuta(tmp_path, {"t_end": "t_end = 10000.0\nenergy_gain = 1e300",
+                            "output_dt": "output_dt = 0.1"})
+    proc = subprocess.Popen([sys.executable, "-m", "spatial_pendulum", "control", cfg, "--out",
+                             tmp_path / "out", "--quiet"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    time.sleep(20)  # imports, the design, the disturbance run: then the swing-up
+    assert proc.poll() is None, proc.communicate()
+    sent = time.monotonic()
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert time.monotonic() - sent < 5
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    assert one_line(err) == "spatial-pendulum: stopped by SIGTERM; no output written"
