@@ -271,10 +271,10 @@ def test_unreadable_file(tmp_path, monkeypatch):
     path = tmp_path / "run.toml"
     path.write_text(toml(), encoding="utf-8")
 
-    def denied(self):
-        raise PermissionError(errno.EACCES, "Permission denied", str(self))
+    def denied(path):
+        raise PermissionError(errno.EACCES, "Permission denied", str(path))
 
-    monkeypatch.setattr(Path, "read_bytes", denied)
+    monkeypatch.setattr("spatial_pendulum.io.files._open", denied)  # the one opener
     with pytest.raises(ConfigError) as info:
         load_config(path)
     assert str(info.value) == f"config file {str(path)!r} cannot be read: permission denied"

@@ -67,10 +67,10 @@ def test_unreadable_config(capsys, tmp_path, monkeypatch):
     cfg = tmp_path / "run.toml"
     cfg.write_text(GOOD, encoding="utf-8")
 
-    def denied(self):
-        raise PermissionError(errno.EACCES, "Permission denied", str(self))
+    def denied(path):
+        raise PermissionError(errno.EACCES, "Permission denied", str(path))
 
-    monkeypatch.setattr(Path, "read_bytes", denied)
+    monkeypatch.setattr("spatial_pendulum.io.files._open", denied)  # the one opener
     code, _, err = run_cli(capsys, "simulate", cfg, "--out", tmp_path / "run.csv")
     assert code == EXIT_USAGE
     assert_one_line_error(
