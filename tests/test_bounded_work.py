@@ -338,18 +338,24 @@ def test_a_chattering_swing_up_fails_fast_as_a_failed_run(tmp_path):
 
 @pytest.mark.slow
 def test_sigterm_ends_a_long_control_run(tmp_path):
-    """A chattering swing-up of 1e4 s (a step budget of 1e8 steps: about half an hour)
-    ends within seconds of SIGTERM sent by pid (one kernel call took the whole run)."""
-    cfg = furuta(tmp_path, {"t_end": "t_end = 10000.0\nenergy_gain = 1e300",
-                            "output_dt": "output_dt = 0.1"})
+    """A swing-up run of 1e6 s (the balance after the switch: minutes of DOP853 steps)
+    ends within seconds of SIGTERM sent by pid; one kernel call took the whole run,
+    deaf to the signal, before Integrator.advance called kernels a CHUNK at a time."""
+    cfg = furuta(tmp_path, {"t_end": "t_end = 1e6", "output_dt": "output_dt = 5.0"})
     proc = subprocess.Popen([sys.executable, "-m", "spatial_pendulum", "control", cfg, "--out",
                              tmp_path / "out", "--quiet"], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, cwd=ROOT)
-    time.sleep(20)  # imports, the design, the disturbance run: then the swing-up
-    assert proc.poll() is None, proc.communicate()
-    sent = time.monotonic()
-    proc.send_signal(signal.SIGTERM)
-    _, err = proc.communicate(timeout=60)
-    assert time.monotonic() - sent < 5
+    try:
+        time.sleep(20)  # imports, the design, the disturbance run: then the swing-up
+        assert proc.poll() is None, proc.communicate()
+        sent = time.monotonic()
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
+        assert time.monotonic() - sent < 10
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
     assert proc.returncode == 128 + signal.SIGTERM, err
     assert one_line(err) == "spatial-pendulum: stopped by SIGTERM; no output written"
+    assert not (tmp_path / "out").exists()

@@ -332,7 +332,7 @@ MESSAGES = [
     (["lyapunov", "--preset", "seed", "--method", "dop853", "--k", "7", "--t-total", "2"],
      "k (the number of tangent vectors) must be an integer in [1, n = 4], got 7"),
     (["divergence", "--preset", "seed", "--out", "d.png", "--d0", "0"],
-     "d0 must be a finite number > 0, got 0.0"),
+     "--d0 must be a finite number > 0, got 0.0"),
     (["poincare", "--preset", "tilted", "--out", "p.jpg"],
      "--out: the figure format follows the extension, one of .png, .pdf, .svg; got 'p.jpg'"),
     (["poincare", "--preset", "tilted", "--out", "p.png", "--data", "p.txt"],

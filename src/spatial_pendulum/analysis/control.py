@@ -405,7 +405,7 @@ def _bounded(solver: Solver, t_span: float) -> Solver:
     most = max(MIN_STEPS, math.ceil(STEPS_PER_SECOND * t_span))
     if solver.max_steps <= most:  # type: ignore[attr-defined]
         return solver
-    return dataclasses.replace(solver, max_steps=most)  # type: ignore[type-var]
+    return dataclasses.replace(solver, max_steps=most)  # type: ignore[call-arg]
 
 
 def _result(pieces, forces, switch_time=None, events=None) -> ControlledRun:

@@ -128,8 +128,16 @@ class System:
     rhs : compiled function
         ``rhs(t, y, p, out) -> None`` writing dy/dt into ``out``, compiled with
         ``numba.njit`` for :data:`~spatial_pendulum.integrate.RHS_SIGNATURE` (float64
-        t, contiguous float64 arrays y, p, out). It must not raise: compile it with
-        ``error_model="numpy"`` where it divides.
+        t, contiguous float64 arrays y, p, out). It should not raise: compile it with
+        ``error_model="numpy"`` where it divides. What the integration layer checks
+        (it cannot make numba safe): the first evaluation runs a copy compiled
+        with numba's ``boundscheck`` (:meth:`check_evaluation`), so a read or write
+        past an array, or an exception, there is a one-line :class:`SolverError`;
+        an exception raised later in a kernel fails the run (``Solution.success``
+        False, status ``RAISED``, the exception in the message). What remains the
+        caller's responsibility: an rhs that writes past ``out`` (or reads past
+        ``y``, ``p``) only at some later state, which the kernels' unchecked copy
+        does not see (memory corruption, as in any compiled code).
     n : int
         State size (>= 1). Every kernel checks the arrays it is given against it.
     p : array_like, optional

@@ -237,9 +237,9 @@ def simulate_batch(
     solver = solver_for(method, t_end, dt=dt, rtol=rtol, atol=atol, max_steps=max_steps,
                         **options)
     steps = solver.steps(t_end) if solver.fixed_step else 0
-    rows = np.shape(initial_states) if isinstance(initial_states, np.ndarray) else ()
+    given = np.shape(initial_states) if isinstance(initial_states, np.ndarray) else ()
     # refused before the states are copied and checked (gigabytes for 1e8 of them)
-    memory_cost(max(len(batch), rows[0] if len(rows) == 2 else 1), len(grid),
+    memory_cost(max(len(batch), given[0] if len(given) == 2 else 1), len(grid),
                 batch.matrix.shape[1], steps).check()
     y0 = _states(initial_states)
     n_p, n_y = len(batch), y0.shape[0]
