@@ -304,14 +304,16 @@ def test_a_failed_control_run_is_a_failed_run():
     ({"t_end": "t_end = 1e12"},
      "spatial-pendulum: error: control: 1e+15 samples (1e+12 s every 0.001 s) x 16 values of "
      "8 bytes need 128 PB; the limit is "),
-    ({"q": "q = [1e300, 10.0, 0.1, 0.1]"},
-     "spatial-pendulum: error: q = [1e+300, 10.0, 0.1, 0.1] and r = [400.0] have no LQR "
-     "solution (the Riccati equation: "),
-    ({"r": "r = 1e-300"},
-     "spatial-pendulum: error: q = [1.0, 10.0, 0.1, 0.1] and r = [1e-300] have no LQR "
-     "solution (the Riccati equation: "),
-    ({"axis_angle": "axis_angle = 0.0"},
-     "spatial-pendulum: error: the plant linearised about (theta, phi) = "),
+    pytest.param({"q": "q = [1e300, 10.0, 0.1, 0.1]"},
+                 "spatial-pendulum: error: q = [1e+300, 10.0, 0.1, 0.1] and r = [400.0] have "
+                 "no LQR solution (the Riccati equation: ", marks=pytest.mark.slow),
+    pytest.param({"r": "r = 1e-300"},
+                 "spatial-pendulum: error: q = [1.0, 10.0, 0.1, 0.1] and r = [1e-300] have "
+                 "no LQR solution (the Riccati equation: ", marks=pytest.mark.slow),
+    pytest.param({"axis_angle": "axis_angle = 0.0"},
+                 "spatial-pendulum: error: the plant linearised about (theta, phi) = (0, 0) rad "
+                 "is not controllable from the torque on joint(s) 1 (controllability rank 2 "
+                 "of 4)", marks=pytest.mark.slow),
 ], ids=["t_end", "q", "r", "uncontrollable"])
 def test_a_control_request_out_of_bounds_is_one_line(replace, expected, tmp_path):
     cfg = furuta(tmp_path, replace)
