@@ -235,6 +235,22 @@ def test_an_rhs_that_raises_at_its_first_evaluation_is_refused_in_one_line():
                               "evaluation (t = 0.0, y = [1.0, 0.0])")
 
 
+@numba.njit
+def _writes_past_out(t, y, p, out):
+    out[0] = y[1]
+    out[1] = -y[0]
+    out[2] = 1.0
+
+
+def test_the_chaos_indicators_check_the_users_rhs_too():
+    """max_lyapunov integrates the package's pair system built on the user's rhs: the
+    user's rhs still has its bounds-checked first evaluation."""
+    from spatial_pendulum.chaos import max_lyapunov
+
+    with pytest.raises(I.SolverError, match=r"^rhs raised IndexError: index is out of bounds"):
+        max_lyapunov(I.System(_writes_past_out, 2), [1.0, 0.0], t_total=1.0, dt_renorm=0.5)
+
+
 # ------------------------------------------------------------------ analyses
 def test_max_lyapunov_refuses_a_dt_renorm_without_end():
     from spatial_pendulum.chaos import max_lyapunov

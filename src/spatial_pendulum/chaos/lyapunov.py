@@ -155,9 +155,15 @@ def initial_state(y0: Any, n: int) -> np.ndarray:
 
 def after_transient(system: System, y0: Any, t_transient: float,
                     solver: Solver) -> tuple[float, np.ndarray]:
-    """(time, state) after the transient: ``y0`` itself when ``t_transient`` is 0."""
+    """(time, state) after the transient: ``y0`` itself when ``t_transient`` is 0.
+
+    Either way the user's functions of ``system`` have had their bounds-checked first
+    evaluation (``System.check_evaluation``; the pair and tangent systems built on
+    them are the package's, which the Integrator does not check)."""
     if t_transient == 0.0:
-        return 0.0, initial_state(y0, system.n)
+        y = initial_state(y0, system.n)
+        system.check_evaluation(0.0, y)
+        return 0.0, y
     sol = solve(system, solver, y0, t_transient)
     if not sol.success:
         raise RunFailed(f"the transient failed: {sol.message}")
