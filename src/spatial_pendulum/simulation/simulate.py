@@ -104,7 +104,9 @@ def _solver(method: Any, options: dict[str, Any]) -> tuple[Solver, Mapping[str, 
     """
     if isinstance(method, str):
         try:
-            return _cached_solver(method, tuple((k, type(v), v) for k, v in options.items()))
+            key: tuple[tuple[str, type, Any], ...] = tuple(
+                (k, type(v), v) for k, v in options.items())
+            return _cached_solver(method, key)
         except TypeError:  # an unhashable value: make_solver says what is wrong with it
             pass
     solver = make_solver(method, **options)
