@@ -49,6 +49,8 @@ class Source:
     inputs: Mapping[str, Any] | None
     title: str
     notes: tuple[str, ...] = ()
+    #: The SHA-256 (hex) of the run file's bytes, as read (None: a configuration).
+    sha256: str | None = None
 
 
 @dataclass(frozen=True)
@@ -129,7 +131,7 @@ def load_source(path: str | os.PathLike[str], *, progress: bool = False,
         check(float(t[0]), float(t[-1]))
         return Source(params, dict(run.data), str(p), inputs,
                       f"{p.name}: {run.samples} samples, t = {t[0]:g} to {t[-1]:g} s",
-                      run.notes)
+                      run.notes, run.sha256)
     raise ConfigError(f"{str(p)!r}: expected a run file (.csv or .nc, written by "
                       "spatial-pendulum simulate) or a configuration (.toml)")
 
@@ -144,16 +146,19 @@ def caption(source: Source) -> str:
 
 def figure_metadata(source: Source, settings: Mapping[str, Any]) -> dict[str, Any]:
     """The metadata of the outputs: the package version, the source, the run's
-    inputs and the animation's settings, with their hash."""
-    import hashlib
-
+    inputs and the animation's settings, with their hash. A run file's hash is the
+    one taken while it was read (:attr:`Source.sha256`); a configuration's is taken
+    here, a block at a time."""
+    from spatial_pendulum.io.files import sha256_file
     from spatial_pendulum.io.output import metadata
 
     inputs: dict[str, Any] = {"source": Path(source.origin).name,
                               "run_inputs": source.inputs, "animation": dict(settings)}
     p = Path(source.origin)
-    if p.is_file():
-        inputs["source_sha256"] = hashlib.sha256(p.read_bytes()).hexdigest()
+    if source.sha256 is not None:
+        inputs["source_sha256"] = source.sha256
+    elif p.is_file():
+        inputs["source_sha256"] = sha256_file(p, what="source file")
     return metadata(inputs)
 
 

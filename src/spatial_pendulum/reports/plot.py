@@ -5,7 +5,6 @@ caption, and write it atomically as PNG, PDF or SVG, chosen by the extension."""
 
 from __future__ import annotations
 
-import hashlib
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -45,10 +44,13 @@ def title(run: RunFile) -> str:
 
 def figure_metadata(run: RunFile) -> dict[str, Any]:
     """The metadata block of the figure: the run file (name and SHA-256 of its
-    bytes) and the inputs of the run, when known."""
+    bytes, as read: :attr:`RunFile.sha256 <spatial_pendulum.io.runfile.RunFile.sha256>`,
+    or the file hashed a block at a time for a RunFile built in code) and the inputs
+    of the run, when known."""
+    from spatial_pendulum.io.files import sha256_file
     from spatial_pendulum.io.output import metadata
 
-    digest = hashlib.sha256(run.path.read_bytes()).hexdigest()
+    digest = run.sha256 or sha256_file(run.path, what="run file")
     inputs: dict[str, Any] = {"run_file": run.path.name, "run_file_sha256": digest}
     extra = {}
     if run.metadata is not None:

@@ -8,6 +8,10 @@ phi_dot, energy, p_theta``), as :meth:`Trajectory.columns()
 <spatial_pendulum.simulation.trajectory.Trajectory.columns>` gives it or
 :func:`spatial_pendulum.io.runfile.read_run` reads it.
 
+A line of more points than the figure has pixel columns is drawn decimated
+(:mod:`~spatial_pendulum.viz.decimate`: the same picture from at most 4 points a
+column); shorter lines are drawn as they are.
+
 Conventions (``ax=None`` / ``fig=None``, Agg canvas, no pyplot):
 :mod:`~spatial_pendulum.viz.common`.
 """
@@ -30,6 +34,7 @@ from spatial_pendulum.viz.common import (
     panel_letters,
     unit_text,
 )
+from spatial_pendulum.viz.decimate import cell_segments, envelope
 
 #: Colours of the two joints (fixed: theta, mobile: phi).
 COLOURS = {"theta": "tab:blue", "phi": "tab:orange", "theta_dot": "tab:blue",
@@ -49,8 +54,9 @@ def plot_series(data: Mapping[str, np.ndarray], names: Sequence[str], *, ax: Any
     lines = []
     for name in names:
         joint = _JOINT.get(name.removesuffix("_dot"))
-        (line,) = ax.plot(t, np.asarray(data[name]), lw=1.0, color=COLOURS.get(name),
-                          label=f"{SYMBOLS[name]} ({joint})" if joint else SYMBOLS[name])
+        text = f"{SYMBOLS[name]} ({joint})" if joint else SYMBOLS[name]
+        (line,) = ax.plot(*envelope(t, np.asarray(data[name])), lw=1.0,
+                          color=COLOURS.get(name), label=text)
         lines.append(line)
     ax.set_xlabel(TIME_LABEL)
     ax.set_ylabel(label(names[0]) if ylabel is None else ylabel)
@@ -79,7 +85,8 @@ def plot_change(data: Mapping[str, np.ndarray], name: str, *, ax: Any = None) ->
     if -2 <= exponent <= 3:
         exponent = 0
     sym = SYMBOLS[name].strip("$")
-    (line,) = ax.plot(data["t"], change / 10.0**exponent, lw=1.0, color=_CHANGE_COLOURS[name],
+    t, drawn = envelope(np.asarray(data["t"]), change)
+    (line,) = ax.plot(t, drawn / 10.0**exponent, lw=1.0, color=_CHANGE_COLOURS[name],
                       label=f"max $|{sym}(t) - {sym}(0)|$ = {number(largest, 3)} {unit}, "
                       f"${sym}(0)$ = {number(float(x[0]))} {unit}")
     ax.set_xlabel(TIME_LABEL)
@@ -97,7 +104,7 @@ def plot_phase(data: Mapping[str, np.ndarray], x: str, y: str, *, ax: Any = None
     Returns the list of artists: the curve and the marker of the start."""
     ax = new_axes(ax, figsize=(5.0, 4.5))
     xs, ys = np.asarray(data[x]), np.asarray(data[y])
-    (curve,) = ax.plot(xs, ys, lw=0.8, color="0.25")
+    (curve,) = ax.plot(*cell_segments(xs, ys), lw=0.8, color="0.25")
     (start,) = ax.plot(xs[:1], ys[:1], ls="none", marker="o", ms=6, color="tab:red",
                        label="$t = 0$")
     ax.set_xlabel(label(x))
