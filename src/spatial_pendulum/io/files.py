@@ -33,10 +33,11 @@ from spatial_pendulum.errors import ConfigError
 #: some thousand times the largest of them in examples/ (a torque table of 16 MiB
 #: holds about 500 000 rows) and little enough to read whole into memory.
 TEXT_FILE_LIMIT = 16 * 2**20
-#: Bytes of a run file read by ``plot`` and ``animate``: the largest output that
-#: ``simulate`` writes without ``--allow-long`` (``io/runs.MAX_OUTPUT_BYTES``, 10 GB;
-#: tests/test_input_files.py checks that they agree). A CSV is read in blocks of
-#: rows, so memory follows the samples (8 bytes per value), not the text.
+#: Bytes of a run file read by ``plot`` and ``animate``, and the largest output that
+#: ``simulate`` writes without ``--allow-long`` (10 GB; ``io/runs.py`` imports it as
+#: ``MAX_OUTPUT_BYTES``): whatever simulate writes, plot and animate read. A CSV is
+#: read in blocks of rows, so memory follows the samples (8 bytes per value), not the
+#: text.
 RUN_FILE_LIMIT = 10 * 10**9
 #: Nesting of a JSON document (objects and arrays inside one another). The package's
 #: metadata nests 4 levels deep; Python's parser and everything that walks the
@@ -46,19 +47,17 @@ JSON_DEPTH_LIMIT = 64
 BLOCK_BYTES = 1 << 20
 
 
-def _kind(mode: int) -> str:
-    """What a file that is not a regular file is, in words."""
-    if stat.S_ISDIR(mode):
-        return "a folder"
-    if stat.S_ISFIFO(mode):
-        return "a FIFO (named pipe)"
-    if stat.S_ISCHR(mode):
-        return "a character device"
-    if stat.S_ISBLK(mode):
-        return "a block device"
-    if stat.S_ISSOCK(mode):
-        return "a socket"
-    return "not a regular file"
+#: What a file that is not a regular file is, in words, by the test of its mode:
+#: the one table of the input files here and the outputs of ``io/output.py``.
+KINDS = ((stat.S_ISLNK, "a symbolic link"), (stat.S_ISDIR, "a folder"),
+         (stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISCHR, "a character device"),
+         (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
+
+
+def kind(mode: int) -> str:
+    """What a file of ``st_mode`` ``mode`` that is not a regular file is, in words
+    (:data:`KINDS`; a symbolic link only where the mode is ``lstat``'s)."""
+    return next((word for test, word in KINDS if test(mode)), "not a regular file")
 
 
 def _size(n: int) -> str:
@@ -121,7 +120,7 @@ def open_regular(path: str | os.PathLike[str], *, what: str, limit: int,
     try:
         st = os.fstat(fd)
         if not stat.S_ISREG(st.st_mode):
-            raise ConfigError(f"{what} {_shown(p, name)} is {_kind(st.st_mode)}, expected "
+            raise ConfigError(f"{what} {_shown(p, name)} is {kind(st.st_mode)}, expected "
                               f"{expected}")
         if st.st_size > limit:
             raise ConfigError(f"{what} {name} is {_size(st.st_size)}, more than the limit "

@@ -22,6 +22,7 @@ if TYPE_CHECKING:
 
 from spatial_pendulum._version import __version__
 from spatial_pendulum.errors import ConfigError, RunFailed
+from spatial_pendulum.io.files import kind
 
 
 @dataclass(frozen=True)
@@ -56,16 +57,6 @@ def current_policy() -> Policy:
     return _POLICY.get()
 
 
-def _kind(st: os.stat_result) -> str:
-    mode = st.st_mode
-    for test, word in ((stat.S_ISLNK, "a symbolic link"), (stat.S_ISDIR, "a folder"),
-                       (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
-                       (stat.S_ISFIFO, "a named pipe"), (stat.S_ISSOCK, "a socket")):
-        if test(mode):
-            return word
-    return "not a regular file"
-
-
 def check_target(p: Path, *, force: bool, name: str, pol: Policy | None = None) -> None:
     """Refuse an output path that is not a regular file (symbolic links, dangling
     ones included, devices, pipes, folders: with ``force`` too), an existing file
@@ -78,7 +69,7 @@ def check_target(p: Path, *, force: bool, name: str, pol: Policy | None = None) 
     except OSError as exc:
         raise ConfigError(f"{name}: {str(p)!r} cannot be checked: {_reason(exc)}") from None
     if not stat.S_ISREG(st.st_mode):
-        raise ConfigError(f"{name}: {str(p)!r} is {_kind(st)}; outputs are written only as "
+        raise ConfigError(f"{name}: {str(p)!r} is {kind(st.st_mode)}; outputs are written only as "
                           "regular files (not replaced with --force either)")
     for inp in pol.inputs:
         with contextlib.suppress(OSError):

@@ -10,6 +10,7 @@ import numpy as np
 
 from spatial_pendulum.errors import RunFailed
 from spatial_pendulum.io.config import RunConfig
+from spatial_pendulum.io.files import RUN_FILE_LIMIT
 from spatial_pendulum.io.output import Transaction, metadata, write_json
 from spatial_pendulum.simulation.trajectory import FORCED_UNITS, STATE_NAMES, UNITS, Trajectory
 
@@ -53,7 +54,7 @@ STREAM_WINDOW = 1 << 16
 #: Limits above which the command line refuses a run unless told to go on
 #: (``--allow-long``): steps of a fixed-step method and bytes of output.
 MAX_STEPS = 10**10
-MAX_OUTPUT_BYTES = 10 * 10**9
+MAX_OUTPUT_BYTES = RUN_FILE_LIMIT  # what plot and animate read (io/files.py)
 #: Cost of one step [s] (docs/benchmarks.md: RK4 126 ns; the midpoint rule, with
 #: about four Newton iterations per step, ~0.75 us; the Gauss methods 4, 5.6 and 9.5
 #: times the midpoint rule's step in one run of benchmarks/symplectic.py) and bytes
