@@ -314,3 +314,35 @@ def test_a_full_disk_for_paper_names_the_figure(tmp_path):
         assert line.startswith(f"spatial-pendulum: failed: writing '{disk / 'paper'}/")
         assert line.endswith("failed: No space left on device; no output written")
         assert files(disk) == []  # the folder it made is gone too
+
+
+def test_a_netcdf_whose_close_failed_is_never_closed_again(tmp_path, monkeypatch):
+    """The disk filled after the check of the free space: the close of the NetCDF
+    fails. abort() does not close it again, nor does h5netcdf when the file is
+    garbage-collected (its __del__ is its close): a second close of an HDF5 file
+    whose flush failed crashes the process (exit 139). The failure is injected at
+    the one close call (a real disk that fills at that moment cannot be timed)."""
+    import h5netcdf
+
+    from spatial_pendulum.io.stream import NetcdfAppender
+
+    calls = []
+    real_close = h5netcdf.File.close
+
+    def failing_close(self):
+        calls.append(self)
+        if len(calls) == 1:
+            raise OSError(28, "No space left on device")
+        real_close(self)
+
+    writer = NetcdfAppender(tmp_path / "run.nc", ["t", "theta"], {"t": "s", "theta": "rad"})
+    writer.append({"t": np.arange(10.0), "theta": np.zeros(10)})
+    h5 = writer._f._h5file  # the h5py file under it, to see whether it was closed
+    monkeypatch.setattr(h5netcdf.File, "close", failing_close)
+    with pytest.raises(OSError, match="No space left"):
+        writer.close({"status": 0})
+    writer.abort()
+    assert len(calls) == 1
+    real_close(writer._f)  # what h5netcdf's __del__ runs at garbage collection
+    assert h5.id.valid  # not flushed nor closed a second time
+    h5.close()

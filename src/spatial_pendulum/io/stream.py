@@ -105,6 +105,7 @@ class NetcdfAppender:
                 v.attrs[key] = value
             self._vars[c] = v
         self.rows = 0
+        self._open = True  # False from the first call of close: never closed twice
 
     def append(self, data: Mapping[str, np.ndarray]) -> None:
         m = int(np.asarray(data[self.columns[0]]).size)
@@ -126,13 +127,27 @@ class NetcdfAppender:
             raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(self.path))
         for k, v in (attrs or {}).items():
             self._f.attrs[k] = v
-        self._f.close()
+        self._close()
 
     def abort(self) -> None:
+        """Close a file being thrown away, unless it was closed (or its close was
+        tried and failed: HDF5 crashes on a second close of a file whose flush
+        failed, as on a disk that filled after the check of :meth:`append`)."""
+        if self._open:
+            with contextlib.suppress(Exception):  # its own errors do not matter now
+                self._close()
+
+    def _close(self) -> None:
+        """The one close of the file, tried once whatever it raises. h5netcdf closes
+        a file again when it is garbage-collected (``__del__``) unless its close got
+        through; after a failed one that second flush of a broken HDF5 file crashes
+        the process (exit 139), so the file is marked closed for h5netcdf too."""
+        self._open = False
         try:
             self._f.close()
-        except Exception:  # the file is being thrown away: its own errors do not matter
-            pass
+        except BaseException:
+            self._f._closed = True  # h5netcdf's own flag: its __del__ then does nothing
+            raise
 
 
 def appender(fmt: str, path: Path, columns: Sequence[str], units: Mapping[str, str]) -> Any:
