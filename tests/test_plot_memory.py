@@ -6,8 +6,6 @@ of ``plot`` on a large CSV, in a subprocess."""
 from __future__ import annotations
 
 import hashlib
-import json
-import resource
 import subprocess
 import sys
 from pathlib import Path
@@ -156,3 +154,41 @@ def test_an_animation_source_has_the_hash_of_the_file_read(tmp_path):
     source = Source(None, {}, str(config), None, "title")  # type: ignore[arg-type]
     assert figure_metadata(source, {})["inputs"]["source_sha256"] == \
         hashlib.sha256(config.read_bytes()).hexdigest()
+
+
+# --- plot of a large run: peak memory ------------------------------------------------
+
+#: Rows of the large run and the bound of ``plot``'s peak resident memory on it. By
+#: ``/usr/bin/time -v python -m spatial_pendulum plot big.csv --out big.png`` on CSVs
+#: that :func:`_write_run` writes, before the decimation (and the hash of the whole
+#: file read again): 1.17 GB at 2e6 rows (5.67 GB at 1e7, about 560 bytes a row);
+#: after: 0.44 GB at 2e6 rows (0.87 GB at 1e7: about 330 MB of imports and 55 bytes
+#: a row, the columns read, 7 float64, and the reader's blocks). 0.75 GB lies between
+#: the two with room on either side (0.3 GB over what is measured now, 0.4 GB under
+#: what the full lines took).
+ROWS = 2_000_000
+PEAK_LIMIT_BYTES = 750 * 2**20
+
+#: Runs the command line in a child and prints the child's peak resident memory
+#: (ru_maxrss: kB on Linux), so that no other child of the test run is counted.
+_MEASURE = """
+import resource, subprocess, sys
+proc = subprocess.run([sys.executable, "-m", "spatial_pendulum", *sys.argv[1:]],
+                      capture_output=True, text=True)
+sys.stderr.write(proc.stderr)
+print(proc.returncode, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024)
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(sys.platform != "linux", reason="ru_maxrss is in kB on Linux")
+def test_plot_of_a_large_run_stays_within_its_memory_bound(tmp_path):
+    run = tmp_path / "big.csv"
+    _write_run(run, ROWS)
+    out = tmp_path / "big.png"
+    proc = subprocess.run([sys.executable, "-c", _MEASURE, "plot", str(run), "--out",
+                           str(out)], capture_output=True, text=True, timeout=300)
+    code, peak = map(int, proc.stdout.split())
+    assert code == 0, proc.stderr
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert peak < PEAK_LIMIT_BYTES, f"plot of {ROWS} rows peaked at {peak / 2**20:.0f} MiB"

@@ -32,6 +32,8 @@ COLUMNS = 4096
 #: Cells a side of a phase portrait's box: two a pixel of its axes (under 500 pixels
 #: a side in the figure of a run at 120 dpi).
 CELLS = 1024
+#: Points of a phase portrait gone through at a time.
+BLOCK = 1 << 20
 
 
 def envelope(x: np.ndarray, y: np.ndarray, columns: int = COLUMNS
@@ -41,26 +43,18 @@ def envelope(x: np.ndarray, y: np.ndarray, columns: int = COLUMNS
 
     Lines of at most ``4 * columns`` points are returned as they are (the same
     arrays), and so are lines with a value that is not finite. Every point kept is a
-    point of the line."""
+    point of the line. Nothing of the line's length is allocated but the result."""
     n = x.size
     if n <= 4 * columns or not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
         return x, y  # short, or not a run's numbers (a failed run's NaN): as it is
-    span = float(x[-1] - x[0])
-    col = np.minimum(((x - x[0]) * (columns / span)).astype(np.intp), columns - 1)
-    starts = np.flatnonzero(np.r_[True, col[1:] != col[:-1]])
-    ends = np.r_[starts[1:], n] - 1
-    lows = _arg_reduce(y, starts, np.minimum)
-    highs = _arg_reduce(y, starts, np.maximum)
-    keep = np.unique(np.concatenate((starts, lows, highs, ends)))
-    return x[keep], y[keep]
-
-
-def _arg_reduce(y: np.ndarray, starts: np.ndarray, ufunc: np.ufunc) -> np.ndarray:
-    """The index of the first value of each segment ``y[starts[i]:starts[i + 1]]``
-    that equals the segment's ``ufunc.reduce`` (its least or greatest)."""
-    best = np.repeat(ufunc.reduceat(y, starts), np.diff(np.r_[starts, y.size]))
-    at = np.where(y == best, np.arange(y.size), y.size)
-    return np.asarray(np.minimum.reduceat(at, starts))
+    edges = x[0] + (x[-1] - x[0]) * np.arange(1, columns) / columns
+    bounds = np.unique(np.r_[0, np.searchsorted(x, edges), n])  # x[a:b]: one column
+    keep: list[int] = []
+    for a, b in zip(bounds[:-1].tolist(), bounds[1:].tolist(), strict=True):
+        column = y[a:b]
+        keep += [a, a + int(column.argmin()), a + int(column.argmax()), b - 1]
+    at = np.unique(keep)
+    return x[at], y[at]
 
 
 def cell_segments(x: np.ndarray, y: np.ndarray, cells: int = CELLS,
@@ -70,28 +64,37 @@ def cell_segments(x: np.ndarray, y: np.ndarray, cells: int = CELLS,
     (``x0, x1, nan, ...``), in the curve's order.
 
     Curves of at most ``limit`` points are returned as they are (the same arrays),
-    and so are curves with a value that is not finite."""
+    and so are curves with a value that is not finite. The curve is gone through a
+    block of :data:`BLOCK` points at a time: memory follows the block and the
+    segments kept."""
     n = x.size
     if n <= limit or not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
         return x, y
-    cell = _cells(x, cells) * cells + _cells(y, cells)
-    pair = cell[:-1] * (cells * cells) + cell[1:]
-    moved = np.flatnonzero(cell[:-1] != cell[1:])
-    first = moved[np.sort(np.unique(pair[moved], return_index=True)[1])]
-    if first.size == 0:  # the whole curve in one cell: its two ends
-        first = np.array([0])
-        ends = np.array([0, n - 1])
-    else:
-        ends = np.stack((first, first + 1), axis=1).ravel()
-    xs = np.full((ends.size // 2, 3), np.nan)
-    ys = np.full((ends.size // 2, 3), np.nan)
-    xs[:, :2] = x[ends].reshape(-1, 2)
-    ys[:, :2] = y[ends].reshape(-1, 2)
+    box = (float(x.min()), float(x.max()), float(y.min()), float(y.max()))
+    seen = np.empty(0, dtype=np.int64)  # the pairs of cells joined so far, sorted
+    first: list[np.ndarray] = []
+    for a in range(0, n - 1, BLOCK):
+        b = min(a + BLOCK + 1, n)  # one point more: the segment to the next block
+        cell = _cells(x[a:b], box[0], box[1], cells) * cells + _cells(y[a:b], box[2],
+                                                                      box[3], cells)
+        moved = np.flatnonzero(cell[:-1] != cell[1:])
+        pair = cell[moved] * (cells * cells) + cell[moved + 1]
+        pair, at = np.unique(pair, return_index=True)
+        new = ~np.isin(pair, seen, assume_unique=True)
+        first.append(a + moved[at[new]])
+        seen = np.union1d(seen, pair[new])
+    starts = np.sort(np.concatenate(first))
+    if starts.size == 0:  # the whole curve in one cell: its two ends
+        return np.array([x[0], x[-1], np.nan]), np.array([y[0], y[-1], np.nan])
+    xs = np.full((starts.size, 3), np.nan)
+    ys = np.full((starts.size, 3), np.nan)
+    xs[:, 0], xs[:, 1] = x[starts], x[starts + 1]
+    ys[:, 0], ys[:, 1] = y[starts], y[starts + 1]
     return xs.ravel(), ys.ravel()
 
 
-def _cells(v: np.ndarray, cells: int) -> np.ndarray:
-    lo, hi = float(v.min()), float(v.max())
+def _cells(v: np.ndarray, lo: float, hi: float, cells: int) -> np.ndarray:
+    """The cell (0 to ``cells - 1``) of each value of ``v`` in ``[lo, hi]``."""
     if hi <= lo:
-        return np.zeros(v.size, dtype=np.intp)
-    return np.minimum(((v - lo) * (cells / (hi - lo))).astype(np.intp), cells - 1)
+        return np.zeros(v.size, dtype=np.int64)
+    return np.minimum(((v - lo) * (cells / (hi - lo))).astype(np.int64), cells - 1)

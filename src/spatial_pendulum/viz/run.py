@@ -78,15 +78,14 @@ def plot_change(data: Mapping[str, np.ndarray], name: str, *, ax: Any = None) ->
 
     ax = new_axes(ax)
     x = np.asarray(data[name])
-    change = x - x[0]
-    largest = float(np.max(np.abs(change)))
+    largest = float(max(x.max() - x[0], x[0] - x.min()))  # max |x - x[0]|, no copy of x
     unit = unit_text(UNITS[name])
     exponent = int(np.floor(np.log10(largest))) if largest > 0 else 0
     if -2 <= exponent <= 3:
         exponent = 0
     sym = SYMBOLS[name].strip("$")
-    t, drawn = envelope(np.asarray(data["t"]), change)
-    (line,) = ax.plot(t, drawn / 10.0**exponent, lw=1.0, color=_CHANGE_COLOURS[name],
+    t, drawn = envelope(np.asarray(data["t"]), x)  # the extremes of x are the change's
+    (line,) = ax.plot(t, (drawn - x[0]) / 10.0**exponent, lw=1.0, color=_CHANGE_COLOURS[name],
                       label=f"max $|{sym}(t) - {sym}(0)|$ = {number(largest, 3)} {unit}, "
                       f"${sym}(0)$ = {number(float(x[0]))} {unit}")
     ax.set_xlabel(TIME_LABEL)
