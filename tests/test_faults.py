@@ -346,3 +346,30 @@ def test_a_netcdf_whose_close_failed_is_never_closed_again(tmp_path, monkeypatch
     real_close(writer._f)  # what h5netcdf's __del__ runs at garbage collection
     assert h5.id.valid  # not flushed nor closed a second time
     h5.close()
+
+
+#: simulate, with the check of the free space told there is room: the disk fills
+#: after the check, as when another program fills it meanwhile.
+_RACE = """
+import sys
+from spatial_pendulum.io import stream
+stream._free_bytes = lambda folder: 1 << 40
+from spatial_pendulum.cli.main import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+@pytest.mark.xfail(strict=True, reason="the process crashes as it exits (139), after every "
+                   "Python object of the file is gone (HDF5's own teardown of the file "
+                   "whose close failed; os._exit does not crash); sweep avoids HDF5 on disk")
+def test_a_disk_that_fills_after_the_check_is_one_line(tmp_path):
+    """A real full disk met inside HDF5: 1e4 samples into a 256 kB tmpfs, the
+    free-space check passed over. abort() no longer closes the file twice (the
+    test above), but the process still ends in a crash at exit."""
+    cfg = config(tmp_path, t_end=10.0, output_dt=1e-3)
+    with tmpfs(tmp_path / "small", "256k") as disk:
+        proc = subprocess.run([sys.executable, "-c", _RACE, "simulate", str(cfg), "--out",
+                               str(disk / "run.nc"), "--quiet"],
+                              capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 3, proc.returncode
+        assert files(disk) == []
