@@ -28,3 +28,19 @@ def test_failed_transaction_keeps_an_existing_folder(tmp_path):
         tx.path(tmp_path / "a.csv").write_text("1")
         raise RuntimeError
     assert [p.name for p in tmp_path.iterdir()] == ["keep.txt"]
+
+
+def test_an_output_that_is_a_fifo_is_named_as_an_input_would_be(tmp_path):
+    """The kinds of file are one table (io/files.py) for inputs and outputs."""
+    import os
+
+    from spatial_pendulum.errors import ConfigError
+    from spatial_pendulum.io.output import check_target
+
+    fifo = tmp_path / "run.csv"
+    os.mkfifo(fifo)
+    with pytest.raises(ConfigError) as info:
+        check_target(fifo, force=True, name="--out")
+    assert str(info.value) == (f"--out: {str(fifo)!r} is a FIFO (named pipe); outputs are "
+                               "written only as regular files (not replaced with --force "
+                               "either)")
