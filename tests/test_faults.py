@@ -11,6 +11,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -324,6 +325,7 @@ def test_a_netcdf_whose_close_failed_is_never_closed_again(tmp_path, monkeypatch
     the one close call (a real disk that fills at that moment cannot be timed)."""
     import h5netcdf
 
+    from spatial_pendulum.io import stream
     from spatial_pendulum.io.stream import NetcdfAppender
 
     calls = []
@@ -339,8 +341,13 @@ def test_a_netcdf_whose_close_failed_is_never_closed_again(tmp_path, monkeypatch
     writer.append({"t": np.arange(10.0), "theta": np.zeros(10)})
     h5 = writer._f._h5file  # the h5py file under it, to see whether it was closed
     monkeypatch.setattr(h5netcdf.File, "close", failing_close)
+    # this process's record of a failed close, a throw-away one (cli.main.main would end
+    # the test process at once after any later in-process command otherwise)
+    monkeypatch.setattr(stream, "_HDF5_BROKEN", threading.Event())
+    assert not stream.hdf5_broken()
     with pytest.raises(OSError, match="No space left"):
         writer.close({"status": 0})
+    assert stream.hdf5_broken()  # what tells cli.main to skip the crashing teardown
     writer.abort()
     assert len(calls) == 1
     real_close(writer._f)  # what h5netcdf's __del__ runs at garbage collection
@@ -359,17 +366,19 @@ sys.exit(main(sys.argv[1:]))
 """
 
 
-@pytest.mark.xfail(strict=True, reason="the process crashes as it exits (139), after every "
-                   "Python object of the file is gone (HDF5's own teardown of the file "
-                   "whose close failed; os._exit does not crash); sweep avoids HDF5 on disk")
 def test_a_disk_that_fills_after_the_check_is_one_line(tmp_path):
     """A real full disk met inside HDF5: 1e4 samples into a 256 kB tmpfs, the
-    free-space check passed over. abort() no longer closes the file twice (the
-    test above), but the process still ends in a crash at exit."""
+    free-space check passed over. abort() does not close the file twice (the test
+    above), and the command ends without the interpreter's teardown, in which HDF5's
+    own teardown of the file whose close failed would crash it (exit 139 before)."""
     cfg = config(tmp_path, t_end=10.0, output_dt=1e-3)
     with tmpfs(tmp_path / "small", "256k") as disk:
         proc = subprocess.run([sys.executable, "-c", _RACE, "simulate", str(cfg), "--out",
                                str(disk / "run.nc"), "--quiet"],
                               capture_output=True, text=True, timeout=300)
-        assert proc.returncode == 3, proc.returncode
+        assert proc.returncode == 3, (proc.returncode, proc.stderr[-2000:])
         assert files(disk) == []
+        # the last line is the command's (h5py prints its own dealloc reports before it)
+        assert proc.stderr.rstrip("\n").splitlines()[-1] == (
+            f"spatial-pendulum: failed: writing {str(disk / 'run.nc')!r} failed: No space "
+            "left on device; no output written")

@@ -14,6 +14,8 @@ exits with status 3.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
 import sys
 from collections.abc import Sequence
 from importlib import import_module
@@ -73,7 +75,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     from spatial_pendulum.cli._process import guarded_streams
 
     with guarded_streams():
-        return _main(list(sys.argv[1:] if argv is None else argv))
+        code = _main(list(sys.argv[1:] if argv is None else argv))
+    _end_if_hdf5_broken(code)
+    return code
+
+
+def _end_if_hdf5_broken(code: int) -> None:
+    """End the process now, without the interpreter's teardown, where an HDF5 file's
+    close failed (a disk that filled inside HDF5): the library's teardown of that file
+    would crash the process (exit 139) after the one-line message and the clean-up."""
+    stream = sys.modules.get("spatial_pendulum.io.stream")
+    if stream is not None and stream.hdf5_broken():
+        for out in (sys.stdout, sys.stderr):
+            with contextlib.suppress(Exception):
+                out.flush()
+        os._exit(code)
 
 
 def _main(argv: list[str]) -> int:

@@ -16,6 +16,8 @@ from __future__ import annotations
 import contextlib
 import errno
 import os
+import re
+import threading
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -31,6 +33,18 @@ def _named(exc: OSError, path: Path) -> OSError:
     if exc.filename:
         return exc
     return OSError(exc.errno, exc.strerror or str(exc), str(path))
+
+
+def _hdf5_error(exc: OSError, path: Path) -> OSError:
+    """HDF5's error as the system error it carries in its text (``errno = 28``, a
+    many-line report), naming the file; the report on one line where it names none."""
+    if exc.errno:  # h5py's: the errno with HDF5's whole report as its text
+        return OSError(exc.errno, os.strerror(exc.errno), str(path))
+    found = re.search(r"errno = (\d+)", str(exc))
+    if found:
+        code = int(found.group(1))
+        return OSError(code, os.strerror(code), str(path))
+    return OSError(errno.EIO, " ".join(str(exc).split()), str(path))
 
 
 def _free_bytes(folder: Path) -> int:
@@ -112,9 +126,12 @@ class NetcdfAppender:
         need = m * 8 * len(self.columns) + NETCDF_MARGIN_BYTES
         if _free_bytes(self.path.parent) < need:
             raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(self.path))
-        self._f.resize_dimension("t", self.rows + m)
-        for c in self.columns:
-            self._vars[c][self.rows:self.rows + m] = np.asarray(data[c], dtype=np.float64)
+        try:
+            self._f.resize_dimension("t", self.rows + m)
+            for c in self.columns:
+                self._vars[c][self.rows:self.rows + m] = np.asarray(data[c], dtype=np.float64)
+        except OSError as exc:  # the disk filled after the check (HDF5 writes a chunk)
+            raise _hdf5_error(exc, self.path) from exc
         self.rows += m
 
     def keep_rows(self, rows: int) -> None:
@@ -127,7 +144,10 @@ class NetcdfAppender:
             raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(self.path))
         for k, v in (attrs or {}).items():
             self._f.attrs[k] = v
-        self._close()
+        try:
+            self._close()
+        except OSError as exc:
+            raise _hdf5_error(exc, self.path) from exc
 
     def abort(self) -> None:
         """Close a file being thrown away, unless it was closed (or its close was
@@ -147,7 +167,20 @@ class NetcdfAppender:
             self._f.close()
         except BaseException:
             self._f._closed = True  # h5netcdf's own flag: its __del__ then does nothing
+            _HDF5_BROKEN.set()
             raise
+
+
+#: Set once an HDF5 file's close failed: the library's own teardown of that file at the
+#: interpreter's exit then crashes the process (exit 139, with no Python object of the
+#: file left), so the command line ends such a process without that teardown
+#: (:func:`hdf5_broken`, ``cli.main.main``).
+_HDF5_BROKEN = threading.Event()
+
+
+def hdf5_broken() -> bool:
+    """Whether an HDF5 file's close failed in this process (see ``_HDF5_BROKEN``)."""
+    return _HDF5_BROKEN.is_set()
 
 
 def appender(fmt: str, path: Path, columns: Sequence[str], units: Mapping[str, str]) -> Any:
