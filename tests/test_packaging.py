@@ -63,7 +63,8 @@ def test_development_tools_are_dependency_groups_not_extras():
     extras = PYPROJECT["project"]["optional-dependencies"]
     assert not {"test", "lint"} & set(extras)
     makefile = (ROOT / "Makefile").read_text(encoding="utf-8")
-    assert "--group dev" in makefile and "'pip>=25.1'" in makefile
+    # make installs the group from the lock (tools/install.py: uv sync --group dev)
+    assert "tools/install.py --venv $(VENV) --group dev" in makefile
 
 
 def test_every_core_dependency_has_a_lower_bound_for_test_oldest():
