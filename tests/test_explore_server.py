@@ -514,3 +514,49 @@ def test_a_signal_stops_the_server_and_its_workers(sig, code, said, phase):
             "error": "the explorer is stopping; the run was not finished"}), result
     finally:
         s.stop()
+
+
+@pytest.mark.slow  # waits out the header limit (5 s)
+def test_silent_connections_are_closed_and_cannot_hold_the_server(server):
+    """More silent connections than the server takes at once (MAX_CONNECTIONS): at
+    first a request is turned away (uvicorn's 503), and after HEADER_TIMEOUT each
+    silent connection has been closed by the server (its socket reads the end) and a
+    request is served again."""
+    from spatial_pendulum.explore.server import HEADER_TIMEOUT, MAX_CONNECTIONS
+
+    silent = [socket.create_connection(("127.0.0.1", server.port), timeout=5)
+              for _ in range(MAX_CONNECTIONS + 8)]
+    try:
+        time.sleep(0.5)  # every one accepted by the server's loop
+        assert ask(server.port, "GET", "/api/defaults")[0] == 503
+        time.sleep(HEADER_TIMEOUT + 1.0)
+        for sock in silent:
+            sock.settimeout(2)
+            assert sock.recv(1) == b""  # closed by the server, not by us
+        assert ask(server.port, "GET", "/api/defaults")[0] == 200
+    finally:
+        for sock in silent:
+            sock.close()
+
+
+@pytest.mark.slow  # waits out the header limit (5 s)
+def test_headers_sent_slowly_are_served_in_time_and_dropped_past_it(server):
+    """Half a request's headers, then the rest 1 s later: served. Half, then nothing
+    (a slow-headers client): closed by the server once HEADER_TIMEOUT has passed."""
+    from spatial_pendulum.explore.server import HEADER_TIMEOUT
+
+    head = f"GET /api/defaults HTTP/1.1\r\nHost: 127.0.0.1:{server.port}\r\n".encode()
+    with socket.create_connection(("127.0.0.1", server.port), timeout=10) as timely, \
+            socket.create_connection(("127.0.0.1", server.port), timeout=10) as slow:
+        timely.sendall(head)
+        slow.sendall(head)
+        time.sleep(1.0)
+        timely.sendall(b"Connection: close\r\n\r\n")
+        answer = b""
+        while chunk := timely.recv(65536):
+            answer += chunk
+        assert answer.startswith(b"HTTP/1.1 200 ")
+        start = time.monotonic()
+        slow.settimeout(HEADER_TIMEOUT + 3)
+        assert slow.recv(1) == b""  # the server closed it
+        assert HEADER_TIMEOUT - 1.5 < time.monotonic() - start + 1.0 < HEADER_TIMEOUT + 2

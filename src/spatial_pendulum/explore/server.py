@@ -23,6 +23,31 @@ DEFAULT_PORT = 8765
 GRACE = 2
 #: The most connections open at once (more get 503 from uvicorn).
 MAX_CONNECTIONS = 64
+#: The longest a new connection may take to send a request's headers [s]: one that
+#: is silent or slower is closed, so that idle connections cannot hold the
+#: :data:`MAX_CONNECTIONS` (after a response, uvicorn's keep-alive limit closes it).
+HEADER_TIMEOUT = 5.0
+
+
+def protocol() -> type:
+    """uvicorn's h11 protocol, with :data:`HEADER_TIMEOUT` on a new connection's first
+    request (uvicorn has no limit there: a silent connection stays open for ever)."""
+    from uvicorn.protocols.http.h11_impl import H11Protocol
+
+    class HeaderTimeout(H11Protocol):
+        def connection_made(self, transport: Any) -> None:
+            super().connection_made(transport)
+            self._header_timer = self.loop.call_later(HEADER_TIMEOUT, self._drop_silent)
+
+        def _drop_silent(self) -> None:
+            if self.cycle is None:  # no request's headers arrived in time
+                self.transport.close()
+
+        def connection_lost(self, exc: Exception | None) -> None:
+            self._header_timer.cancel()
+            super().connection_lost(exc)
+
+    return HeaderTimeout
 
 
 def check_installed() -> None:
@@ -84,7 +109,7 @@ def make_server(port: int = DEFAULT_PORT, *, time_limit: float | None = None,
     pool = Pool(cores() if workers is None else workers, time_limit)
     config = uvicorn.Config(create_app(pool), log_level="warning", lifespan="on",
                             access_log=False, timeout_graceful_shutdown=GRACE,
-                            limit_concurrency=MAX_CONNECTIONS)
+                            limit_concurrency=MAX_CONNECTIONS, http=protocol())
 
     class Server(uvicorn.Server):
         """uvicorn's server, whose SIGTERM and SIGINT also kill the workers."""
