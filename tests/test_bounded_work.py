@@ -10,11 +10,17 @@ process's."""
 
 from __future__ import annotations
 
+import math
+import os
+import resource
 import signal
 import subprocess
 import sys
 import textwrap
+import threading
 import time
+import tracemalloc
+import types
 from pathlib import Path
 
 import numba
@@ -67,14 +73,111 @@ def test_a_cost_at_the_limit_passes_and_one_byte_or_step_more_is_refused():
     assert str(exc.value) == "f: 51 steps take 51 steps; the limit is 50 steps: change dt"
 
 
-def test_the_default_memory_limit_is_half_the_physical_memory():
-    import os
+@pytest.mark.parametrize("field", ["nbytes", "steps"])
+@pytest.mark.parametrize(("value", "refused"), [
+    (1000, False), (1001, True), (math.inf, True), (math.nan, True), (-1, True),
+    (-math.inf, True)], ids=["limit", "one-past", "inf", "nan", "negative", "-inf"])
+def test_a_cost_that_is_not_a_finite_number_within_the_limit_is_refused(field, value, refused):
+    cost = budget.Cost("f", "x", "some things", **{field: value})
+    if not refused:
+        assert cost.check(memory=1000, steps=1000) is cost
+        return
+    with pytest.raises(I.SolverError) as exc:
+        cost.check(memory=1000, steps=1000)
+    text = str(exc.value)
+    assert "\n" not in text and text.startswith("f: some things ") and text.endswith(": change x")
+    if not value >= 0:  # NaN, negative: no estimate
+        unit = "bytes" if field == "nbytes" else "steps"
+        assert text == f"f: some things have no estimate of their {unit} (got {value!r}): change x"
+    elif field == "nbytes":
+        assert "need" in text and "the limit is 1 kB" in text
+    else:
+        assert "steps; the limit is 1e+03 steps" in text
 
+
+def test_intervals_refuses_nan_and_negative_ratios():
+    assert budget.intervals(0.2) == 1
+    assert budget.intervals(2.5e6) == 2500000
+    assert budget.intervals(math.inf) == math.inf  # the Cost then refuses it
+    for ratio in (math.nan, -1.0, -math.inf):
+        with pytest.raises(I.SolverError, match=r"^the number of intervals must be a number "
+                                                r">= 0, got (nan|-1\.0|-inf)$"):
+            budget.intervals(ratio)
+
+
+def test_the_default_memory_limit_is_half_the_least_of_memory_cgroup_and_rlimit(monkeypatch,
+                                                                                  tmp_path):
     phys = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
     assert budget.physical_memory() == phys
-    assert budget.memory_limit() == int(phys * 0.5)
+    soft = resource.getrlimit(resource.RLIMIT_AS)[0]
+    bounds = [phys] + ([soft] if soft != resource.RLIM_INFINITY else [])
+    if budget.cgroup_memory() is not None:
+        bounds.append(budget.cgroup_memory())
+    assert budget.memory_limit() == int(min(bounds) * 0.5)
+    # a cgroup's memory.max: a number bounds it, "max" does not
+    limit = tmp_path / "memory.max"
+    limit.write_text("1000000\n")
+    assert budget.cgroup_memory(str(limit)) == 10**6
+    limit.write_text("max\n")
+    assert budget.cgroup_memory(str(limit)) is None
+    assert budget.cgroup_memory(str(tmp_path / "none")) is None
+    limit.write_text("2000000\n")
+    monkeypatch.setattr(budget, "CGROUP_MEMORY_MAX", str(limit))
+    monkeypatch.setattr(budget, "cgroup_memory", lambda path=str(limit): 2 * 10**6)
+    assert budget.memory_limit() == 10**6
+    with pytest.raises(I.SolverError) as exc:
+        budget.Cost("f", "x", "many", nbytes=10**6 + 1).check()
+    assert str(exc.value) == ("f: many need 1 MB; the limit is 1 MB (0.5 of the 2 MB of memory "
+                              "this process may use: its cgroup's memory.max): change x")
+    monkeypatch.setattr(budget, "cgroup_memory", lambda path=None: None)
     with pytest.raises(I.SolverError, match=r"the limit is .* \(0\.5 of this machine's "):
         budget.Cost("f", "x", "many", nbytes=phys).check()
+
+
+_RLIMIT_SCRIPT = textwrap.dedent("""
+    import sys
+    import numpy as np
+    from spatial_pendulum import simulate_batch
+    from spatial_pendulum.integrate import SolverError, budget
+    from spatial_pendulum.io.cases import paper_config
+    from spatial_pendulum.simulation.batch import memory_cost
+
+    params = paper_config().params
+    n = int(sys.argv[1])
+    print(memory_cost(n, 1001, len(params.vector)).nbytes, budget.memory_limit(), flush=True)
+    y0 = np.broadcast_to(np.array([0.0, 1.0, 0.0, 0.0]), (n, 4))
+    try:
+        simulate_batch(params, y0, 1.0, output_dt=1e-3)
+    except SolverError as exc:
+        print(exc)
+""")
+
+
+def test_a_request_within_physical_memory_but_beyond_rlimit_as_is_refused(tmp_path):
+    """Under a soft RLIMIT_AS of 6 GB the limit is 3 GB; a request of 4.85 GB (below
+    half of the physical memory, the old limit) is refused in one line, not a
+    MemoryError."""
+    rlimit = 6 * 10**9
+    n = 100_000  # x 1001 samples x (6 values + ...) x 8 bytes: 4.85 GB
+    if budget.physical_memory() * 0.5 <= 4.9e9:
+        pytest.skip("the request must lie below half of this machine's memory")
+    script = tmp_path / "rlimit.py"
+    script.write_text(_RLIMIT_SCRIPT)
+    hard = resource.getrlimit(resource.RLIMIT_AS)[1]
+
+    def lower() -> None:
+        resource.setrlimit(resource.RLIMIT_AS, (rlimit, hard))
+
+    proc = subprocess.run([sys.executable, str(script), str(n)], capture_output=True,
+                          text=True, timeout=300, preexec_fn=lower, cwd=ROOT)
+    assert proc.returncode == 0, (proc.returncode, proc.stderr)
+    numbers, message = proc.stdout.splitlines()
+    need, limit = numbers.split()
+    assert int(limit) == rlimit // 2 < int(need) < budget.physical_memory() * 0.5
+    assert message == ("simulate_batch: 1e+05 trajectories x 1001 samples x 6 values (the "
+                       "state, energy, p_theta) of 8 bytes need 4.85 GB; the limit is 3 GB (0.5 "
+                       "of the 6 GB of memory this process may use: its RLIMIT_AS): change "
+                       "the number of trajectories, output_dt or t_eval")
 
 
 # ------------------------------------------------------------- simulate_batch

@@ -7,8 +7,9 @@ from the user's numbers with Python's integers and floats, which do not overflow
 and calls :meth:`Cost.check`, which refuses it in one line naming the parameter and
 the estimate where it exceeds:
 
-* :func:`memory_limit`: :data:`MEMORY_FRACTION` of this machine's physical memory
-  (``os.sysconf``);
+* :func:`memory_limit`: :data:`MEMORY_FRACTION` of the memory this process may use
+  (:func:`available_memory`: the least of the physical memory, ``os.sysconf``, the
+  cgroup v2 ``memory.max`` and the soft ``RLIMIT_AS``);
 * :data:`MAX_STEPS`: steps of a request (a fixed-step run's t_end / dt, summed over
   trajectories, the iterations of an analysis's loop).
 
@@ -22,6 +23,11 @@ import math
 import os
 from dataclasses import dataclass
 
+try:
+    import resource
+except ImportError:  # pragma: no cover - Windows
+    resource = None  # type: ignore[assignment]
+
 from spatial_pendulum.integrate.errors import SolverError
 
 #: The fraction of physical memory one request may hold.
@@ -33,6 +39,8 @@ MAX_STEPS = 10**15
 FLOAT = 8
 #: Assumed where the system does not say (os.sysconf unavailable).
 _FALLBACK_MEMORY = 8 * 10**9
+#: This process's cgroup v2 memory limit ("max" where there is none).
+CGROUP_MEMORY_MAX = "/sys/fs/cgroup/memory.max"
 
 
 def physical_memory() -> int:
@@ -44,9 +52,61 @@ def physical_memory() -> int:
     return pages * size if pages > 0 and size > 0 else _FALLBACK_MEMORY
 
 
+def cgroup_memory(path: str = CGROUP_MEMORY_MAX) -> int | None:
+    """The cgroup v2 memory limit [bytes] of this process, None where there is none
+    (no such file, ``"max"``, or not a number); the file is read bounded (64 bytes:
+    it holds one number)."""
+    try:
+        with open(path, "rb") as f:
+            text = f.read(64)
+    except OSError:
+        return None
+    try:
+        value = int(text.strip())
+    except ValueError:
+        return None
+    return value if value > 0 else None
+
+
+def address_space_limit() -> int | None:
+    """The soft ``RLIMIT_AS`` [bytes] of this process, None where it is unlimited."""
+    if resource is None:  # pragma: no cover - Windows
+        return None
+    try:
+        soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    except (ValueError, OSError):  # pragma: no cover
+        return None
+    return soft if soft != resource.RLIM_INFINITY and soft > 0 else None
+
+
+def available_memory() -> tuple[int, str]:
+    """The memory this process may use [bytes] and where the bound comes from: the
+    least of the physical memory, the cgroup v2 ``memory.max`` and the soft
+    ``RLIMIT_AS``."""
+    found = [(physical_memory(), "physical")]
+    cgroup = cgroup_memory()
+    if cgroup is not None:
+        found.append((cgroup, "cgroup"))
+    rlimit = address_space_limit()
+    if rlimit is not None:
+        found.append((rlimit, "RLIMIT_AS"))
+    return min(found, key=lambda f: f[0])
+
+
 def memory_limit() -> int:
-    """The bytes one request may hold: :data:`MEMORY_FRACTION` of physical memory."""
-    return int(physical_memory() * MEMORY_FRACTION)
+    """The bytes one request may hold: :data:`MEMORY_FRACTION` of
+    :func:`available_memory`."""
+    return int(available_memory()[0] * MEMORY_FRACTION)
+
+
+def _whose() -> str:
+    """Where the default limit comes from, in words: ``" (0.5 of this machine's 8 GB
+    of memory)"``."""
+    nbytes, source = available_memory()
+    if source == "physical":
+        return f" ({MEMORY_FRACTION:g} of this machine's {size(nbytes)} of memory)"
+    where = "its cgroup's memory.max" if source == "cgroup" else "its RLIMIT_AS"
+    return f" ({MEMORY_FRACTION:g} of the {size(nbytes)} of memory this process may use: {where})"
 
 
 def size(nbytes: float) -> str:
@@ -62,7 +122,9 @@ def intervals(ratio: float) -> int | float:
     """The number of intervals ``round(ratio)`` (at least 1) of a ratio of the user's
     numbers (``t_total / output_dt``): an int, or the float itself beyond 2**62 (a
     count no loop reaches, kept a float so the estimate needs no huge integer and
-    never overflows)."""
+    never overflows); a ratio that is NaN or negative is refused in one line."""
+    if not ratio >= 0:
+        raise SolverError(f"the number of intervals must be a number >= 0, got {ratio!r}")
     return max(1, round(ratio)) if ratio < 2.0**62 else ratio
 
 
@@ -84,17 +146,22 @@ class Cost:
 
     def check(self, memory: int | None = None, steps: int | float | None = None) -> Cost:
         """Return the cost if it is within the limits (default :func:`memory_limit`
-        and :data:`MAX_STEPS`), else raise :class:`SolverError` in one line."""
+        and :data:`MAX_STEPS`), else raise :class:`SolverError` in one line: an
+        estimate that is NaN or negative (a bug in its terms) is refused too, and so is
+        an infinite one (more than any limit)."""
         mem = memory_limit() if memory is None else memory
-        whose = (f" ({MEMORY_FRACTION:g} of this machine's {size(physical_memory())} of memory)"
-                 if memory is None else "")
         most = MAX_STEPS if steps is None else steps
-        if self.nbytes > mem:
+        for value, unit in ((self.nbytes, "bytes"), (self.steps, "steps")):
+            if not value >= 0:  # NaN or negative: no estimate at all
+                raise SolverError(f"{self.what}: {self.detail} have no estimate of their "
+                                  f"{unit} (got {value!r}): change {self.parameter}")
+        if not self.nbytes <= mem:
+            whose = _whose() if memory is None else ""
             shown = size(self.nbytes) if math.isfinite(self.nbytes) else "more than any machine has"
             raise SolverError(
                 f"{self.what}: {self.detail} need {shown}; the limit is {size(mem)}{whose}: "
                 f"change {self.parameter}")
-        if self.steps > most:
+        if not self.steps <= most:
             shown = f"{self.steps:.3g}" if math.isfinite(self.steps) else "more than 1e+308"
             raise SolverError(
                 f"{self.what}: {self.detail} take {shown} steps; the limit is {most:.3g} "
