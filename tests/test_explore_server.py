@@ -560,3 +560,75 @@ def test_headers_sent_slowly_are_served_in_time_and_dropped_past_it(server):
         slow.settimeout(HEADER_TIMEOUT + 3)
         assert slow.recv(1) == b""  # the server closed it
         assert HEADER_TIMEOUT - 1.5 < time.monotonic() - start + 1.0 < HEADER_TIMEOUT + 2
+
+
+def read_response(sock: socket.socket) -> tuple[bytes, bytes]:
+    """One response read off a keep-alive connection: its head and its body (by its
+    Content-Length), nothing past it."""
+    data = b""
+    while b"\r\n\r\n" not in data:
+        chunk = sock.recv(65536)
+        assert chunk, f"the server closed the connection mid-response: {data[:300]!r}"
+        data += chunk
+    head, _, body = data.partition(b"\r\n\r\n")
+    length = int(re.search(rb"(?im)^content-length: *(\d+)\r?$", head).group(1))
+    while len(body) < length:
+        chunk = sock.recv(65536)
+        assert chunk, "the server closed the connection mid-body"
+        body += chunk
+    assert len(body) == length, "more than one response came"
+    return head, body
+
+
+@pytest.mark.slow  # waits out the header limit (5 s) twice
+@pytest.mark.parametrize("trickle", [False, True])
+def test_a_next_request_on_a_kept_alive_connection_must_send_its_headers_in_time(
+        server, trickle):
+    """One request answered on a keep-alive connection, a second one answered on it
+    too (its headers whole at once), then half of a third request's headers and
+    nothing more, or a byte every 0.5 s (a slow-headers client): the server closes
+    the connection HEADER_TIMEOUT after that request's first byte (its socket reads
+    the end), where uvicorn alone waits for ever (the first byte stops its
+    keep-alive timer)."""
+    from spatial_pendulum.explore.server import HEADER_TIMEOUT
+
+    request = f"GET /api/defaults HTTP/1.1\r\nHost: 127.0.0.1:{server.port}\r\n\r\n".encode()
+    with socket.create_connection(("127.0.0.1", server.port), timeout=10) as sock:
+        for _ in range(2):  # kept alive, the next headers within the limit: served
+            sock.sendall(request)
+            head, body = read_response(sock)
+            assert head.startswith(b"HTTP/1.1 200 ") and b"connection: close" not in head
+            assert "fields" in json.loads(body)
+        half = request[:len(request) // 2]
+        start = time.monotonic()
+        if trickle:  # valid headers (a header's value growing), one byte at a time
+            slow = request[:-2] + b"X-Pad: " + b"a" * 100
+            sock.setblocking(False)
+            closed = None
+            for byte in slow:
+                try:
+                    sock.sendall(bytes([byte]))
+                    got = sock.recv(1)
+                    assert got == b"", f"the server answered the trickle: {got!r}"
+                    closed = time.monotonic()
+                    break
+                except BlockingIOError:  # nothing to read yet: still open
+                    pass
+                except OSError:  # reset: closed by the server
+                    closed = time.monotonic()
+                    break
+                if time.monotonic() - start > HEADER_TIMEOUT + 2:
+                    break
+                time.sleep(0.5)
+            assert closed is not None, "the server let the headers trickle on"
+            took = closed - start
+        else:
+            sock.sendall(half)
+            sock.settimeout(HEADER_TIMEOUT + 2)
+            try:
+                got = sock.recv(1)
+            except TimeoutError:
+                got = None
+            took = time.monotonic() - start
+            assert got == b"", f"the server left the half-sent headers open {took:.1f} s"
+        assert HEADER_TIMEOUT - 0.5 < took < HEADER_TIMEOUT + 2, took

@@ -23,28 +23,59 @@ DEFAULT_PORT = 8765
 GRACE = 2
 #: The most connections open at once (more get 503 from uvicorn).
 MAX_CONNECTIONS = 64
-#: The longest a new connection may take to send a request's headers [s]: one that
-#: is silent or slower is closed, so that idle connections cannot hold the
-#: :data:`MAX_CONNECTIONS` (after a response, uvicorn's keep-alive limit closes it).
+#: The longest a connection may take to send a request's headers [s], timed from
+#: its opening (the first request) or from the first byte of a next request after a
+#: response (a keep-alive connection): one that is silent or slower is closed, so
+#: that idle or slow-headers connections cannot hold the :data:`MAX_CONNECTIONS`
+#: (a connection silent after a response is closed by uvicorn's keep-alive limit).
 HEADER_TIMEOUT = 5.0
 
 
 def protocol() -> type:
-    """uvicorn's h11 protocol, with :data:`HEADER_TIMEOUT` on a new connection's first
-    request (uvicorn has no limit there: a silent connection stays open for ever)."""
+    """uvicorn's h11 protocol, with :data:`HEADER_TIMEOUT` on every request's headers
+    (uvicorn has no limit there: a silent new connection stays open for ever, and on
+    a keep-alive connection the first byte of a next request stops its keep-alive
+    timer, after which the rest of the headers may trickle for ever)."""
     from uvicorn.protocols.http.h11_impl import H11Protocol
 
     class HeaderTimeout(H11Protocol):
         def connection_made(self, transport: Any) -> None:
             super().connection_made(transport)
             self._header_timer = self.loop.call_later(HEADER_TIMEOUT, self._drop_silent)
+            # the timer of a next request's headers and the cycle it was armed after
+            self._next_timer: Any = None
+            self._next_after: Any = None
 
         def _drop_silent(self) -> None:
             if self.cycle is None:  # no request's headers arrived in time
                 self.transport.close()
 
+        def data_received(self, data: bytes) -> None:
+            cycle = self.cycle
+            if (cycle is not None and cycle.response_complete
+                    and self._next_after is not cycle):
+                # the first bytes after a response: a next request's headers begin
+                self._cancel_next()
+                self._next_after = cycle
+                self._next_timer = self.loop.call_later(
+                    HEADER_TIMEOUT, self._drop_slow_next, cycle)
+            super().data_received(data)
+            if self._next_timer is not None and self.cycle is not self._next_after:
+                self._cancel_next()  # its headers came whole: a new cycle runs
+
+        def _drop_slow_next(self, after: Any) -> None:
+            self._next_timer = None
+            if self.cycle is after and not self.transport.is_closing():
+                self.transport.close()  # the next request's headers did not come whole
+
+        def _cancel_next(self) -> None:
+            if self._next_timer is not None:
+                self._next_timer.cancel()
+                self._next_timer = None
+
         def connection_lost(self, exc: Exception | None) -> None:
             self._header_timer.cancel()
+            self._cancel_next()
             super().connection_lost(exc)
 
     return HeaderTimeout
