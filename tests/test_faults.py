@@ -355,6 +355,19 @@ def test_a_netcdf_whose_close_failed_is_never_closed_again(tmp_path, monkeypatch
     h5.close()
 
 
+def test_a_caller_of_main_keeps_its_process_after_a_failed_hdf5_close(monkeypatch, capsys):
+    """The teardown-skipping end is for the command run as the process (main() without
+    arguments): a program or test calling main(argv) gets its exit status back."""
+    from spatial_pendulum.cli.main import main
+    from spatial_pendulum.io import stream
+
+    broken = threading.Event()
+    broken.set()
+    monkeypatch.setattr(stream, "_HDF5_BROKEN", broken)
+    assert main(["--version"]) == 0  # still here: os._exit was not called
+    assert capsys.readouterr().out.startswith("spatial-pendulum ")
+
+
 #: simulate, with the check of the free space told there is room: the disk fills
 #: after the check, as when another program fills it meanwhile.
 _RACE = """
@@ -362,7 +375,7 @@ import sys
 from spatial_pendulum.io import stream
 stream._free_bytes = lambda folder: 1 << 40
 from spatial_pendulum.cli.main import main
-sys.exit(main(sys.argv[1:]))
+sys.exit(main())  # as the script does: the process's own command
 """
 
 

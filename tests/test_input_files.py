@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import resource
 import subprocess
 import sys
@@ -520,3 +521,63 @@ def test_reading_1e7_rows_stays_near_the_samples_size(tmp_path):
                           cwd=tmp_path)
     assert out == str(rows)
     assert peak < 1.2e9, f"peak RSS {peak / 1e9:.2f} GB"
+
+
+# ------------------------------------------------- what a name is, before it is opened
+@pytest.mark.parametrize("kind", ["fifo", "link-to-zero", "folder"])
+def test_a_name_that_is_no_regular_file_is_refused_before_it_is_opened(tmp_path, kind,
+                                                                      monkeypatch):
+    """Opening a device can act (a tape rewinds, a watchdog arms): the name is looked
+    at with stat first and the file is never opened (the one opener is not called)."""
+    path = make_kind(tmp_path, "x.toml", kind)
+    opened = []
+    monkeypatch.setattr(files, "_open", lambda p: opened.append(p) or os.open(p, os.O_RDONLY))
+    with pytest.raises(ConfigError, match=r"^config file .* is (a|an) .*, expected a TOML file"):
+        load_config(path)
+    assert opened == []
+    regular = tmp_path / "run.toml"
+    regular.write_text("[body1]\nmass = 1.0\n")
+    with pytest.raises(ConfigError):  # a regular file is opened (and read, and checked)
+        load_config(regular)
+    assert opened == [regular]
+
+
+# ----------------------------------------------- a NetCDF declaring more than it holds
+def _declared_netcdf(path: Path, rows: int) -> None:
+    """A NetCDF-4 run of a few kB that declares ``rows`` samples (fill values, no data
+    written): h5netcdf's own file, as `simulate` writes one, but never filled."""
+    import h5netcdf
+
+    with h5netcdf.File(path, "w") as f:
+        f.dimensions = {"t": rows}
+        for c in COLUMNS:
+            f.create_variable(c, ("t",), "f8", chunks=(min(rows, 1 << 16),), fillvalue=0.0)
+
+
+def test_a_netcdf_declaring_1e10_samples_is_refused_before_it_is_decoded(tmp_path):
+    path = tmp_path / "big.nc"
+    _declared_netcdf(path, 10**10)
+    assert path.stat().st_size < 100_000  # the file's size bounds nothing
+    proc = cli("plot", path, "--out", tmp_path / "f.png", cwd=tmp_path, timeout=60)
+    assert proc.returncode == 2, proc.stderr
+    head = (f"spatial-pendulum: error: run file {str(path)!r}: 10000000000 samples x "
+            f"{len(COLUMNS)} columns x 2 copies of 8 bytes need 1.12 TB; the limit is ")
+    tail = ": change the run file (a shorter run, or a larger output_dt)\n"
+    assert re.fullmatch(re.escape(head) + r"[^\n]+" + re.escape(tail), proc.stderr), \
+        proc.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["big.nc"]
+
+
+def test_a_netcdf_within_the_memory_limit_is_read(tmp_path):
+    """A NetCDF of 1000 samples, written in full: read whole."""
+    import h5netcdf
+
+    path = tmp_path / "small.nc"
+    with h5netcdf.File(path, "w") as f:
+        f.dimensions = {"t": 1000}
+        for c in COLUMNS:
+            f.create_variable(c, ("t",), "f8", data=np.arange(1000.0) if c == "t"
+                              else np.zeros(1000))
+    run = read_run(path)
+    assert run.samples == 1000
+    np.testing.assert_array_equal(run.data["t"], np.arange(1000.0))

@@ -76,14 +76,17 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     with guarded_streams():
         code = _main(list(sys.argv[1:] if argv is None else argv))
-    _end_if_hdf5_broken(code)
+    if argv is None:  # the process's own command (the script, python -m), not a caller's
+        _end_if_hdf5_broken(code)
     return code
 
 
 def _end_if_hdf5_broken(code: int) -> None:
     """End the process now, without the interpreter's teardown, where an HDF5 file's
     close failed (a disk that filled inside HDF5): the library's teardown of that file
-    would crash the process (exit 139) after the one-line message and the clean-up."""
+    would crash the process (exit 139) after the one-line message and the clean-up.
+    Only for the command run as the process (``main()`` without arguments): a program
+    or test that calls ``main(argv)`` keeps its process (and HDF5's teardown)."""
     stream = sys.modules.get("spatial_pendulum.io.stream")
     if stream is not None and stream.hdf5_broken():
         for out in (sys.stdout, sys.stderr):

@@ -105,6 +105,13 @@ def open_regular(path: str | os.PathLike[str], *, what: str, limit: int,
     name = repr(str(p)) if name is None else name
     if "\0" in str(p):
         raise ConfigError(f"{what} name must not contain NUL bytes, got {name}")
+    try:  # what the name is, before it is opened: opening a device can act (a tape rewinds)
+        st_name = os.stat(p)
+    except OSError:
+        st_name = None  # the open below says why (missing, permission, a loop of links)
+    if st_name is not None and not stat.S_ISREG(st_name.st_mode):
+        raise ConfigError(f"{what} {_shown(p, name)} is {kind(st_name.st_mode)}, expected "
+                          f"{expected}")
     try:
         fd = _open(p)
     except FileNotFoundError:

@@ -29,7 +29,8 @@ from typing import IO, Any
 
 import numpy as np
 
-from spatial_pendulum.errors import ConfigError
+from spatial_pendulum.errors import ConfigError, SolverError
+from spatial_pendulum.integrate.budget import Cost
 from spatial_pendulum.io.files import (
     RUN_FILE_LIMIT,
     TEXT_FILE_LIMIT,
@@ -251,6 +252,27 @@ def _check_names(p: Path, names: list[str]) -> None:
                           "simulate)")
 
 
+def _declared_rows(fh: IO[bytes]) -> int:
+    """The samples a NetCDF-4 file declares (its dimension ``t``; 0 without one), read
+    from its header by h5netcdf, nothing decoded; ``fh`` left at its start."""
+    import h5netcdf
+
+    with h5netcdf.File(fh, "r") as f:
+        dim = f.dimensions.get("t")
+        rows = 0 if dim is None else int(dim.size)
+    fh.seek(0)
+    return rows
+
+
+def _decoded_cost(p: Path, rows: int) -> Cost:
+    """What decoding a NetCDF run of ``rows`` samples holds in memory: each column as
+    xarray decodes it and its contiguous float64 copy (a file of a few kB may declare
+    1e10 samples, its values the fill value: the file's size bounds nothing)."""
+    return Cost(f"run file {str(p)!r}", "the run file (a shorter run, or a larger output_dt)",
+                f"{rows} samples x {len(COLUMNS)} columns x 2 copies of 8 bytes",
+                nbytes=rows * len(COLUMNS) * 2 * 8)
+
+
 def _read_netcdf(p: Path, fh: IO[bytes]
                  ) -> tuple[dict[str, np.ndarray], tuple[Mapping[str, Any], str] | None, str]:
     """The columns of a run's NetCDF, read from the open file ``fh``, its embedded
@@ -261,6 +283,8 @@ def _read_netcdf(p: Path, fh: IO[bytes]
         raise ConfigError(f"reading {str(p)!r} needs xarray, got ImportError: {exc}; "
                           "install it (pip install xarray h5netcdf)") from None
     try:
+        rows = _declared_rows(fh)  # before xarray, which loads the coordinate t whole
+        _decoded_cost(p, rows).check()
         ds = xr.open_dataset(fh, engine="h5netcdf")
     except ImportError as exc:
         raise ConfigError(f"reading {str(p)!r} needs h5netcdf, got ImportError: {exc}; "
@@ -270,6 +294,8 @@ def _read_netcdf(p: Path, fh: IO[bytes]
             raise ConfigError(f"run file {str(p)!r} cannot be read: "
                               f"{exc.strerror or exc}") from None
         raise ConfigError(f"run file {str(p)!r} is not a NetCDF-4 file") from None
+    except SolverError:  # the declared samples past the memory limit: said as such
+        raise
     except Exception as exc:  # xarray/h5netcdf raise many kinds on a broken file
         raise ConfigError(f"run file {str(p)!r} is not a readable NetCDF-4 file "
                           f"({type(exc).__name__})") from None
