@@ -328,7 +328,7 @@ def test_a_body_that_does_not_arrive_is_refused():
 @pytest.mark.parametrize(("argv", "message"), [
     (["--time-limit", "0"], "--time-limit must be a number of seconds > 0, got 0.0"),
     (["--time-limit", "inf"], "--time-limit must be a number of seconds > 0, got inf"),
-    (["--workers", "0"], "--workers must be an integer >= 1, got 0"),
+    (["--workers", "0"], "--workers must be an integer in 1..64, got 0"),
 ])
 def test_the_limits_of_the_command_line(argv, message, capsys):
     from spatial_pendulum.cli.main import EXIT_USAGE, main
@@ -337,6 +337,39 @@ def test_the_limits_of_the_command_line(argv, message, capsys):
     assert capsys.readouterr().err == f"spatial-pendulum: error: {message}\n"
     if "0" in argv:
         documented(message)
+
+
+def test_workers_are_bounded_at_max_workers():
+    """--workers is checked at its bound and one past it (before a process is forked:
+    the check is the first thing the server does)."""
+    from spatial_pendulum.errors import ConfigError
+    from spatial_pendulum.explore.server import MAX_CONNECTIONS, MAX_WORKERS, check_limits
+
+    assert MAX_WORKERS == MAX_CONNECTIONS  # no more runs are ever busy at once
+    check_limits(1.0, 1)
+    check_limits(1.0, MAX_WORKERS)
+    for workers in (0, MAX_WORKERS + 1, 100_000, True, 2.0):
+        with pytest.raises(ConfigError) as info:
+            check_limits(1.0, workers)
+        assert str(info.value) == (f"--workers must be an integer in 1..{MAX_WORKERS}, "
+                                   f"got {workers!r}")
+
+
+def test_too_many_workers_on_the_command_line_exit_2():
+    """The real command with --workers MAX_WORKERS + 1: exit 2 with the one line, and
+    no server (no address printed on stdout)."""
+    from spatial_pendulum.explore.server import MAX_WORKERS
+
+    started = time.monotonic()
+    done = subprocess.run([sys.executable, "-m", "spatial_pendulum", "explore", "--port",
+                           "0", "--workers", str(MAX_WORKERS + 1)],
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2, done.stderr
+    message = f"--workers must be an integer in 1..{MAX_WORKERS}, got {MAX_WORKERS + 1}"
+    assert done.stderr == f"spatial-pendulum: error: {message}\n"
+    assert done.stdout == ""
+    assert time.monotonic() - started < 30
+    documented(message)
 
 
 # ------------------------------------------------------------------ the form

@@ -66,8 +66,9 @@ def compute(form: Any) -> dict[str, Any]:
 
 def create_app(pool: Any = None) -> Any:
     """The Starlette application of the explorer, its runs in ``pool`` (a
-    :class:`spatial_pendulum.explore.pool.Pool`; by default one worker per core and
-    the default time limit); the pool is ``app.state.pool``."""
+    :class:`spatial_pendulum.explore.pool.Pool`; by default one worker per core, at
+    most :data:`spatial_pendulum.explore.server.MAX_WORKERS`, and the default time
+    limit); the pool is ``app.state.pool``."""
     import asyncio
     import contextlib
 
@@ -82,10 +83,11 @@ def create_app(pool: Any = None) -> Any:
     from spatial_pendulum.explore.guard import Guard
     from spatial_pendulum.explore.page import page
     from spatial_pendulum.explore.pool import Pool, cores
+    from spatial_pendulum.explore.server import MAX_WORKERS
     from spatial_pendulum.explore.worker import one_line
 
     html = page()
-    pool = Pool(cores()) if pool is None else pool
+    pool = Pool(min(cores(), MAX_WORKERS)) if pool is None else pool
 
     async def index(request: Request) -> HTMLResponse:
         return HTMLResponse(html)

@@ -23,6 +23,10 @@ DEFAULT_PORT = 8765
 GRACE = 2
 #: The most connections open at once (more get 503 from uvicorn).
 MAX_CONNECTIONS = 64
+#: The most worker processes (``--workers``, and the default of the cores): each run
+#: holds a connection, so no more than :data:`MAX_CONNECTIONS` runs are ever busy at
+#: once, and a larger number would only fork idle processes.
+MAX_WORKERS = MAX_CONNECTIONS
 #: The longest a connection may take to send a request's headers [s], timed from
 #: its opening (the first request) or from the first byte of a next request after a
 #: response (a keep-alive connection): one that is silent or slower is closed, so
@@ -110,14 +114,16 @@ def listen(port: int) -> socket.socket:
 
 
 def check_limits(time_limit: float, workers: int | None) -> None:
-    """``--time-limit`` is a number of seconds > 0, ``--workers`` an integer >= 1."""
+    """``--time-limit`` is a number of seconds > 0, ``--workers`` an integer in
+    1..:data:`MAX_WORKERS`."""
     import math
 
     if not (isinstance(time_limit, int | float) and math.isfinite(time_limit)
             and time_limit > 0):
         raise ConfigError(f"--time-limit must be a number of seconds > 0, got {time_limit!r}")
-    if workers is not None and not (isinstance(workers, int) and workers >= 1):
-        raise ConfigError(f"--workers must be an integer >= 1, got {workers!r}")
+    if workers is not None and not (isinstance(workers, int) and not isinstance(workers, bool)
+                                    and 1 <= workers <= MAX_WORKERS):
+        raise ConfigError(f"--workers must be an integer in 1..{MAX_WORKERS}, got {workers!r}")
 
 
 def make_server(port: int = DEFAULT_PORT, *, time_limit: float | None = None,
@@ -125,7 +131,7 @@ def make_server(port: int = DEFAULT_PORT, *, time_limit: float | None = None,
     """The uvicorn server of the explorer, its listening socket on 127.0.0.1:``port``
     and the page's address (run it with ``server.run(sockets=[sock])``; set
     ``server.should_exit`` to stop it). Runs go to ``workers`` processes (default:
-    the cores), each stopped after ``time_limit`` seconds (default
+    the cores, at most :data:`MAX_WORKERS`), each stopped after ``time_limit`` seconds (default
     :data:`spatial_pendulum.explore.pool.TIME_LIMIT`)."""
     check_installed()
     import uvicorn
@@ -137,7 +143,7 @@ def make_server(port: int = DEFAULT_PORT, *, time_limit: float | None = None,
     check_limits(time_limit, workers)
     sock = listen(port)
     url = f"http://{HOST}:{sock.getsockname()[1]}/"
-    pool = Pool(cores() if workers is None else workers, time_limit)
+    pool = Pool(min(cores(), MAX_WORKERS) if workers is None else workers, time_limit)
     config = uvicorn.Config(create_app(pool), log_level="warning", lifespan="on",
                             access_log=False, timeout_graceful_shutdown=GRACE,
                             limit_concurrency=MAX_CONNECTIONS, http=protocol())
