@@ -282,6 +282,102 @@ def test_a_body_over_the_limit_is_refused_unread(server):
     assert grown < 16 * 1024, f"the server's memory grew by {grown} KiB"
 
 
+def padded(form: dict, size: int) -> bytes:
+    """The JSON of ``form``, spaces after it (JSON's whitespace) up to ``size`` bytes."""
+    body = json.dumps(form).encode()
+    assert len(body) < size
+    return body + b" " * (size - len(body))
+
+
+def post_chunked(port: int, body: bytes, parts: int = 4) -> tuple[int, bytes]:
+    """``body`` posted in ``parts`` chunks (no Content-Length), on a raw socket."""
+    step = -(-len(body) // parts)
+    chunks = b"".join(b"%x\r\n" % len(body[i:i + step]) + body[i:i + step] + b"\r\n"
+                      for i in range(0, len(body), step))
+    with socket.create_connection(("127.0.0.1", port), timeout=30) as sock:
+        sock.sendall(f"POST /api/run HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\n"
+                     "Content-Type: application/json\r\nTransfer-Encoding: chunked\r\n"
+                     "Connection: close\r\n\r\n".encode() + chunks + b"0\r\n\r\n")
+        answer = b""
+        while part := sock.recv(65536):
+            answer += part
+    head, _, rest = answer.partition(b"\r\n\r\n")
+    status = int(head.split(b" ", 2)[1])
+    if b"transfer-encoding: chunked" in head.lower():  # the answer's own chunks
+        out = b""
+        while True:
+            size, _, rest = rest.partition(b"\r\n")
+            if int(size, 16) == 0:
+                break
+            out, rest = out + rest[:int(size, 16)], rest[int(size, 16) + 2:]
+        rest = out
+    return status, rest
+
+
+def test_a_body_of_max_body_bytes_passes_and_one_more_is_refused(server):
+    """MAX_BODY bytes (a form, then spaces) pass the gate and run, by Content-Length
+    and chunked; MAX_BODY + 1 bytes get 413 either way (the header's message, or the
+    count's)."""
+    from spatial_pendulum.explore.guard import MAX_BODY
+
+    at, past = padded(quick_form(), MAX_BODY), padded(quick_form(), MAX_BODY + 1)
+    status, raw = ask(server.port, body=at)
+    assert status == 200 and json.loads(raw)["summary"]["samples"] == 101
+    assert one_line_error(ask(server.port, body=past), 413) == (
+        f"the request's body must be at most {MAX_BODY} bytes, got Content-Length "
+        f"{MAX_BODY + 1}")
+    status, raw = post_chunked(server.port, at)
+    assert status == 200 and json.loads(raw)["summary"]["samples"] == 101
+    assert one_line_error(post_chunked(server.port, past), 413) == (
+        f"the request's body must be at most {MAX_BODY} bytes, got more")
+
+
+def test_a_field_of_max_field_chars_is_read_and_one_more_is_refused(server):
+    """A field of exactly MAX_FIELD_CHARS characters is read (the run's mass is its
+    value); one more character: 400 naming the field."""
+    from spatial_pendulum.explore.form import MAX_FIELD_CHARS
+
+    form = quick_form()
+    form["body1"]["mass"] = "2." + "0" * (MAX_FIELD_CHARS - 2)
+    assert len(form["body1"]["mass"]) == MAX_FIELD_CHARS
+    status, data = post(server.port, form)
+    assert status == 200 and data["inputs"]["body1"]["mass"] == 2.0
+    form["body1"]["mass"] += "0"
+    message = one_line_error(ask(server.port, body=json.dumps(form).encode()), 400)
+    assert message == (f"[body1] mass: a field holds at most {MAX_FIELD_CHARS} "
+                       f"characters, got {MAX_FIELD_CHARS + 1}")
+
+
+def test_json_of_max_json_depth_is_decoded_and_one_level_more_is_refused(server):
+    """read_form decodes JSON exactly MAX_JSON_DEPTH deep and refuses one level more
+    before decoding it; through the server, the form (sections of fields: that depth)
+    runs, and a field sent as an array (one level more) gets the depth's line."""
+    from spatial_pendulum.errors import ConfigError
+    from spatial_pendulum.explore.form import MAX_JSON_DEPTH, json_depth, read_form
+
+    nested = "[" * MAX_JSON_DEPTH + "]" * MAX_JSON_DEPTH
+    assert json_depth(nested) == MAX_JSON_DEPTH
+    assert read_form(nested.encode()) == json.loads(nested)
+    deeper = "[" + nested + "]"
+    with pytest.raises(ConfigError) as info:
+        read_form(deeper.encode())
+    expected = ('the request must be JSON (sections of fields, e.g. {"body1": {"mass": '
+                '"1.0"}}): ' f'{MAX_JSON_DEPTH} levels deep, got {MAX_JSON_DEPTH + 1}')
+    assert str(info.value) == expected
+    # brackets inside a field's text are text, not depth
+    form = quick_form()
+    form["body2"]["inertia"] = "[[0.05, 0.08, 0.08]]"
+    assert json_depth(json.dumps(form)) == MAX_JSON_DEPTH
+    assert one_line_error(ask(server.port, body=json.dumps(form).encode()), 400) == (
+        "[body2] inertia must be a list of 3 numbers [Jx, Jy, Jz], got [[0.05, 0.08, 0.08]]")
+    form = quick_form()
+    assert json_depth(json.dumps(form)) == MAX_JSON_DEPTH
+    assert post(server.port, form)[0] == 200
+    form["body1"]["mass"] = ["1.0"]
+    assert json_depth(json.dumps(form)) == MAX_JSON_DEPTH + 1
+    assert one_line_error(ask(server.port, body=json.dumps(form).encode()), 400) == expected
+
+
 def test_a_body_that_does_not_arrive_is_refused():
     """The gate alone (no server): a body that stops coming gets 408 at its time,
     one that comes whole passes."""
