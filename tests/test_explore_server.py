@@ -93,6 +93,15 @@ def ask(port: int, method: str = "POST", path: str = "/api/run", body: bytes | N
         headers: dict[str, str] | None = None, host: str | None = None,
         timeout: float = 30) -> tuple[int, bytes]:
     """One request; ``host`` replaces the Host header that http.client writes."""
+    status, _, answer = exchange(port, method, path, body, headers, host, timeout)
+    return status, answer
+
+
+def exchange(port: int, method: str = "POST", path: str = "/api/run",
+             body: bytes | None = None, headers: dict[str, str] | None = None,
+             host: str | None = None, timeout: float = 30
+             ) -> tuple[int, http.client.HTTPMessage, bytes]:
+    """:func:`ask`, with the response's headers."""
     conn = http.client.HTTPConnection("127.0.0.1", port, timeout=timeout)
     try:
         conn.putrequest(method, path, skip_host=host is not None,
@@ -107,7 +116,7 @@ def ask(port: int, method: str = "POST", path: str = "/api/run", body: bytes | N
             conn.putheader(key, value)
         conn.endheaders(body)
         response = conn.getresponse()
-        return response.status, response.read()
+        return response.status, response.headers, response.read()
     finally:
         conn.close()
 
@@ -230,6 +239,33 @@ def test_a_foreign_origin_or_host_is_refused(server):
                                f"localhost:{port} (the explorer answers this machine's "
                                f"pages only), got {host!r}")
     documented(one_line_error(ask(port, "GET", "/", host="evil.example"), 403), port)
+
+
+def test_the_page_cannot_be_framed_and_no_answer_sniffed(server):
+    """The page says no frame may show it (CSP frame-ancestors and X-Frame-Options,
+    for the browsers without CSP); every answer, the page, JSON and the refusals,
+    says nosniff."""
+    port = server.port
+    status, head, page = exchange(port, "GET", "/")
+    assert status == 200 and page.startswith(b"<!DOCTYPE html>")
+    assert head.get_all("Content-Security-Policy") == ["frame-ancestors 'none'"]
+    assert head.get_all("X-Frame-Options") == ["DENY"]
+    assert head.get_all("X-Content-Type-Options") == ["nosniff"]
+    body = json.dumps(quick_form()).encode()
+    answers = [
+        (200, exchange(port, "GET", "/api/defaults")),
+        (200, exchange(port, body=body)),
+        (400, exchange(port, body=b"not json")),
+        (403, exchange(port, "GET", "/", host="evil.example")),
+        (403, exchange(port, body=body, headers={"Origin": "http://evil.example"})),
+        (404, exchange(port, "GET", "/missing")),
+        (405, exchange(port, "GET", "/api/run")),
+        (413, exchange(port, body=b"{}", headers={"Content-Length": str(10**9)})),
+        (415, exchange(port, body=body, headers={"Content-Type": "text/plain"})),
+    ]
+    for status, (got, head, answer) in answers:
+        assert got == status, answer[:200]
+        assert head.get_all("X-Content-Type-Options") == ["nosniff"], status
 
 
 def test_a_post_must_be_json(server):
@@ -657,7 +693,8 @@ def test_silent_connections_are_closed_and_cannot_hold_the_server(server):
               for _ in range(MAX_CONNECTIONS + 8)]
     try:
         time.sleep(0.5)  # every one accepted by the server's loop
-        assert ask(server.port, "GET", "/api/defaults")[0] == 503
+        status, head, _ = exchange(server.port, "GET", "/api/defaults")
+        assert status == 503 and head.get_all("X-Content-Type-Options") == ["nosniff"]
         time.sleep(HEADER_TIMEOUT + 1.0)
         for sock in silent:
             sock.settimeout(2)

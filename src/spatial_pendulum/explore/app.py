@@ -2,7 +2,8 @@
 
 Routes:
 
-* ``GET /``: the page (:func:`spatial_pendulum.explore.page.page`), self-contained;
+* ``GET /``: the page (:func:`spatial_pendulum.explore.page.page`), self-contained,
+  never in another site's frame (:data:`PAGE_HEADERS`);
 * ``GET /api/defaults``: the form's fields and their initial text;
 * ``POST /api/run``: the form's text as JSON (sections of fields); the answer is the
   player's data (:func:`spatial_pendulum.viz.page.player_data`) with the run's
@@ -24,6 +25,13 @@ import json
 from typing import Any
 
 from spatial_pendulum.errors import RunFailed
+
+#: Headers of the page's responses: no other site's page may show it in a frame
+#: (clickjacking: a run started by a click meant for the other page);
+#: ``X-Content-Type-Options`` is on every response (the server's
+#: :data:`spatial_pendulum.explore.server.RESPONSE_HEADERS`).
+PAGE_HEADERS = {"Content-Security-Policy": "frame-ancestors 'none'",
+                "X-Frame-Options": "DENY"}
 
 
 def plots() -> list[dict[str, Any]]:
@@ -90,7 +98,7 @@ def create_app(pool: Any = None) -> Any:
     pool = Pool(min(cores(), MAX_WORKERS)) if pool is None else pool
 
     async def index(request: Request) -> HTMLResponse:
-        return HTMLResponse(html)
+        return HTMLResponse(html, headers=PAGE_HEADERS)
 
     async def form_defaults(request: Request) -> JSONResponse:
         fields = [{"section": f.section, "key": f.key, "label": f.label, "unit": f.unit,

@@ -33,6 +33,9 @@ MAX_WORKERS = MAX_CONNECTIONS
 #: that idle or slow-headers connections cannot hold the :data:`MAX_CONNECTIONS`
 #: (a connection silent after a response is closed by uvicorn's keep-alive limit).
 HEADER_TIMEOUT = 5.0
+#: Headers of every response the server writes (the application's, its refusals and
+#: uvicorn's own 500 and 503): no browser reads a JSON answer as another type.
+RESPONSE_HEADERS = (("X-Content-Type-Options", "nosniff"),)
 
 
 def protocol() -> type:
@@ -146,7 +149,8 @@ def make_server(port: int = DEFAULT_PORT, *, time_limit: float | None = None,
     pool = Pool(min(cores(), MAX_WORKERS) if workers is None else workers, time_limit)
     config = uvicorn.Config(create_app(pool), log_level="warning", lifespan="on",
                             access_log=False, timeout_graceful_shutdown=GRACE,
-                            limit_concurrency=MAX_CONNECTIONS, http=protocol())
+                            limit_concurrency=MAX_CONNECTIONS, http=protocol(),
+                            headers=list(RESPONSE_HEADERS))
 
     class Server(uvicorn.Server):
         """uvicorn's server, whose SIGTERM and SIGINT also kill the workers."""
