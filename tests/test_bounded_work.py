@@ -191,6 +191,32 @@ def test_the_batch_estimate_is_the_hand_computed_one():
     assert memory_cost(10, 11, 15, 1000).steps == 10 * 1000
 
 
+def test_the_batch_estimate_is_within_a_stated_factor_of_the_measured_peak():
+    """The estimate against what simulate_batch really allocates (tracemalloc's peak;
+    numpy traces its allocations), for 2000 trajectories x 2001 samples. Measured here
+    (numpy 2, xarray): the estimate is 0.996 of the peak (193.6 MB measured, 192.9 MB
+    estimated: the output's 6 values a sample dominate, the rest is the per-trajectory
+    terms and Python's small objects). The bounds leave room for other versions'
+    overheads, but a 10x (or even 1.3x) underestimate or a 2x overestimate fails."""
+    from spatial_pendulum import simulate_batch
+    from spatial_pendulum.io.cases import paper_config
+    from spatial_pendulum.simulation.batch import memory_cost
+
+    params = paper_config().params
+    y0 = np.tile([0.0, 1.0, 0.0, 0.0], (2000, 1))
+    simulate_batch(params, y0[:2], 2.0, output_dt=1e-3)  # compiled before it is traced
+    tracemalloc.start()
+    try:
+        ds = simulate_batch(params, y0, 2.0, output_dt=1e-3)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert ds.theta.shape == (2000, 2001)
+    estimate = memory_cost(2000, 2001, len(params.vector)).nbytes
+    assert peak > 1.5e8  # the output itself was traced: 2000 x 2001 x 6 x 8 bytes
+    assert 0.9 * peak <= estimate <= 1.5 * peak, (estimate, peak)
+
+
 @pytest.mark.parametrize(("n", "samples", "shown"), [(10**6, 10**4 + 1, "480 GB"),
                                                      (10**8, 1001, "4.85 TB")])
 def test_simulate_batch_refuses_a_request_beyond_memory_at_once(n, samples, shown,
@@ -339,6 +365,155 @@ def test_an_rhs_that_raises_at_its_first_evaluation_is_refused_in_one_line():
 
 
 @numba.njit
+def _raises_at_03(t, y, p, out):
+    out[0] = y[1]
+    out[1] = -y[0]
+    if t > 0.3:
+        raise ValueError("thread one: no rate beyond t = 0.3")
+
+
+@numba.njit
+def _raises_at_07(t, y, p, out):
+    out[0] = y[1]
+    out[1] = -y[0]
+    if t > 0.7:
+        raise RuntimeError("thread two: no rate beyond t = 0.7")
+
+
+@numba.njit
+def _harmonic(t, y, p, out):
+    out[0] = y[1]
+    out[1] = -y[0]
+
+
+def _fake_unraisable(message: str) -> types.SimpleNamespace:
+    return types.SimpleNamespace(exc_type=RuntimeError, exc_value=RuntimeError(message),
+                                 exc_traceback=None, err_msg=None, object=None)
+
+
+def _around_first_call(monkeypatch, before, after=lambda: None) -> None:
+    """Integrator._call runs ``before()`` and ``after()`` around its first call in each
+    thread: inside the guarded kernel call (its collector set), around the kernel."""
+    from spatial_pendulum.integrate.integrator import Integrator
+
+    real = Integrator._call
+    first = threading.local()
+
+    def call(self, bound, budget):
+        if getattr(first, "done", False):
+            return real(self, bound, budget)
+        first.done = True
+        before()
+        try:
+            return real(self, bound, budget)
+        finally:
+            after()
+
+    monkeypatch.setattr(Integrator, "_call", call)
+
+
+def _installed_hook_records(monkeypatch) -> list:
+    """A recording ``sys.unraisablehook`` as the one installed before the package's
+    (restored afterwards, with the hook the package forwards to)."""
+    from spatial_pendulum.integrate import integrator
+
+    seen: list = []
+    monkeypatch.setattr(integrator, "_previous_hook", getattr(integrator, "_previous_hook", None),
+                        raising=False)
+    monkeypatch.setattr(sys, "unraisablehook", seen.append)
+    return seen
+
+
+def test_runs_in_two_threads_each_fail_with_their_own_exception(monkeypatch):
+    """Both threads are inside their guarded kernel calls at once, in an order forced
+    by events: thread one enters first, then thread two, then thread one's kernel runs
+    (and raises) while thread two waits inside its call, then thread two's. A hook
+    swapped per call (the old way) handed thread one's exception to thread two, lost
+    thread two's to the hook installed before, and left a stale hook installed."""
+    from spatial_pendulum.integrate import integrator
+
+    for rhs in (_raises_at_03, _raises_at_07):  # compiled (and checked) in one thread first
+        I.solve(I.System(rhs, 2), I.RK4(dt=0.01), [1.0, 0.0], 0.1)
+    seen = _installed_hook_records(monkeypatch)
+    one_inside, two_inside, one_done = (threading.Event() for _ in range(3))
+
+    def before():
+        if threading.current_thread().name == "one":
+            one_inside.set()
+            assert two_inside.wait(60)
+        else:
+            two_inside.set()
+            assert one_done.wait(60)
+
+    def after():
+        if threading.current_thread().name == "one":
+            one_done.set()
+
+    _around_first_call(monkeypatch, before, after)
+    results: dict = {}
+
+    def run(rhs):
+        # no saveat: the whole run is one kernel chunk, inside the window
+        results[threading.current_thread().name] = I.solve(I.System(rhs, 2), I.RK4(dt=0.01),
+                                                           [1.0, 0.0], 1.0)
+
+    one = threading.Thread(target=run, args=(_raises_at_03,), name="one")
+    two = threading.Thread(target=run, args=(_raises_at_07,), name="two")
+    one.start()
+    assert one_inside.wait(60)
+    two.start()
+    for t in (one, two):
+        t.join(120)
+    one, two = results["one"], results["two"]
+    assert one.success is False and one.status == RAISED
+    assert "(ValueError: thread one: no rate beyond t = 0.3)" in one.message
+    assert "RuntimeError" not in one.message
+    assert two.success is False and two.status == RAISED
+    assert "(RuntimeError: thread two: no rate beyond t = 0.7)" in two.message
+    assert "ValueError" not in two.message
+    assert seen == []  # neither exception leaked to the hook installed before
+    # the hook left installed is the package's one, which forwards to that hook
+    assert sys.unraisablehook is integrator._unraisable
+    fake = _fake_unraisable("after the runs")
+    sys.unraisablehook(fake)
+    assert seen == [fake]
+
+
+class _RaisesWhenCollected:
+    def __del__(self):
+        raise OSError("another thread's __del__")
+
+
+def test_an_unraisable_of_another_thread_during_a_run_is_not_the_runs(monkeypatch):
+    """While this thread is inside its guarded kernel call, another thread drops an
+    object whose __del__ raises: that exception goes to the hook installed before,
+    and the run succeeds."""
+    from spatial_pendulum.integrate import integrator
+
+    I.solve(I.System(_harmonic, 2), I.RK4(dt=0.01), [1.0, 0.0], 0.1)  # compiled first
+    seen = _installed_hook_records(monkeypatch)
+
+    def elsewhere():
+        def drop():
+            obj = _RaisesWhenCollected()
+            del obj  # its __del__ runs here, in this other thread
+
+        other = threading.Thread(target=drop)
+        other.start()
+        other.join(60)
+
+    _around_first_call(monkeypatch, elsewhere)
+    sol = I.solve(I.System(_harmonic, 2), I.RK4(dt=0.01), [1.0, 0.0], 1.0)
+    assert sol.success is True, sol.message
+    assert [type(u.exc_value) for u in seen] == [OSError]
+    assert str(seen[0].exc_value) == "another thread's __del__"
+    assert sys.unraisablehook is integrator._unraisable
+    fake = _fake_unraisable("after the run")
+    sys.unraisablehook(fake)
+    assert seen[-1] is fake
+
+
+@numba.njit
 def _writes_past_out(t, y, p, out):
     out[0] = y[1]
     out[1] = -y[0]
@@ -376,6 +551,32 @@ def test_the_chaos_estimates_are_the_hand_computed_ones():
     assert grid_cost(10**5, 10**5, 3).nbytes == 10**10 * (180 + 32 + 44)
     assert grid_cost(10**5, 10**5, 3).steps == 3 * 10**10
     assert orbits_cost(10**9).nbytes == 10**9 * (4 * 3 * 8 + 130 + 32)
+
+
+_DT_ORTH_REFUSED = ("chaos-map: inf intervals of 1e-300 s over 1e+10 s a point take more "
+                    "than 1e+308 steps; the limit is 1e+15 steps: change dt_orth (--dt-orth) "
+                    "or t_total (--t-total)")
+
+
+def test_a_chaos_map_with_intervals_beyond_any_count_is_refused_in_one_line(tmp_path):
+    """t_total / dt_orth = inf (it overflowed round() with an OverflowError traceback,
+    exit 1): counted by budget.intervals, as lyapunov_spectrum counts them."""
+    from spatial_pendulum.chaos import chaos_map
+
+    with pytest.raises(I.SolverError) as exc:
+        chaos_map(lambda x, y: None, [0.1, 0.2], [0.0, 0.1], t_total=1e10, dt_orth=1e-300,
+                  solver=I.DOP853(), workers=1)
+    assert str(exc.value) == _DT_ORTH_REFUSED
+    from spatial_pendulum.chaos.maps import grid_cost
+
+    assert grid_cost(2, 3, math.inf).steps == math.inf  # a float count, no int() of it
+    assert grid_cost(2, 3, 10**6).steps == 6 * 10**6
+    proc, _ = cli("chaos-map", "--preset", "seed", "--method", "dop853", "--x",
+                  "phi:0.1:0.2:2", "--y", "theta:0:0.1:2", "--t-total", "1e10", "--dt-orth",
+                  "1e-300", "--out", tmp_path / "m.nc")
+    assert proc.returncode == 2, proc.stderr
+    assert one_line(proc.stderr) == f"spatial-pendulum: error: {_DT_ORTH_REFUSED}"
+    assert list(tmp_path.iterdir()) == []
 
 
 @pytest.mark.parametrize(("args", "expected"), [

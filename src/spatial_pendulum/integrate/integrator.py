@@ -18,7 +18,8 @@ import importlib
 import math
 import numbers
 import sys
-from collections.abc import Sequence
+import threading
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -174,6 +175,47 @@ def check_saveat(saveat: Any, t0: float, t_end: float, name: str = "saveat") -> 
             f"got [{float(grid[0])!r} .. {float(grid[-1])!r}]"
         )
     return grid
+
+
+#: The collector of the guarded kernel call this thread is in (``caught``: a list),
+#: absent or None outside one (:meth:`Integrator._guarded_call`).
+_collector = threading.local()
+_hook_lock = threading.Lock()
+#: The hook :func:`_unraisable` replaced, which gets every unraisable exception that
+#: is not a guarded call's.
+_previous_hook: Callable[[Any], object] | None = None
+
+
+def _unraisable(unraisable: Any) -> None:
+    """Hand an unraisable exception to its guarded call, else to the previous hook.
+
+    ``sys.unraisablehook`` of this process (from the first guarded call on): an
+    exception raised in this thread inside a guarded kernel call goes to that call's
+    collector (the first one only); anything else to the hook it replaced.
+    """
+    caught = getattr(_collector, "caught", None)
+    if caught is not None and unraisable.exc_value is not None:
+        if not caught:
+            caught.append(unraisable.exc_value)
+        return
+    previous = _previous_hook
+    (previous if previous is not None else sys.__unraisablehook__)(unraisable)
+
+
+def _install_unraisable_hook() -> None:
+    """Make :func:`_unraisable` ``sys.unraisablehook``, remembering the one it replaces.
+
+    Under a lock, once (again only where something has replaced it since, which it
+    then forwards to).
+    """
+    global _previous_hook
+    if sys.unraisablehook is _unraisable:
+        return
+    with _hook_lock:
+        current = sys.unraisablehook
+        if current is not _unraisable:
+            _previous_hook = current
+            sys.unraisablehook = _unraisable
 
 
 class Integrator:
@@ -534,21 +576,20 @@ class Integrator:
         numba's C wrapper can only report one as "Exception ignored" (through
         ``sys.unraisablehook``): the run then fails with :data:`RAISED` at the start
         of the chunk it was raised in, its samples and events of that chunk dropped,
-        and the exception in the message.
+        and the exception in the message. The hook is :func:`_unraisable`, installed
+        once for the process (:func:`_install_unraisable_hook`); it hands an
+        exception to this call's collector only where it is raised in this thread
+        during this call, so runs in other threads keep theirs.
         """
+        _install_unraisable_hook()
         caught: list[BaseException] = []
-        previous = sys.unraisablehook
-
-        def hook(unraisable: Any) -> None:
-            if unraisable.exc_value is not None and not caught:
-                caught.append(unraisable.exc_value)
-
+        outer = getattr(_collector, "caught", None)
         x, t, k, events = self._x.copy(), self.t, self._k, int(self.info[4])
-        sys.unraisablehook = hook
+        _collector.caught = caught
         try:
             self._call(bound, budget)
         finally:
-            sys.unraisablehook = previous
+            _collector.caught = outer
         if caught:
             exc = caught[0]
             self.t_fail = self.t
