@@ -589,6 +589,82 @@ def test_a_run_over_the_time_limit_is_killed(server):
     assert status == 200 and data["summary"]["samples"] == 101
 
 
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
+def test_a_worker_killed_from_outside_is_reported_with_its_signal(server, sig):
+    """A worker killed by another process mid-run (here SIGKILL or SIGTERM): the
+    run's answer is 500 naming that signal (the worker's own status, read before
+    the pool kills it: never "exit code None", nor the pool's own SIGKILL), and the
+    next run gets a worker."""
+    thread, out = in_thread(post, server.port, slow_form())
+    deadline = time.monotonic() + TIME_LIMIT / 2
+    ticks = {pid: cpu_ticks(pid) for pid in grandchildren(server.pid)}
+    busy = None
+    while busy is None and time.monotonic() < deadline:  # the worker that computes
+        time.sleep(0.1)
+        grown = {pid: cpu_ticks(pid) - ticks.get(pid, cpu_ticks(pid))
+                 for pid in grandchildren(server.pid)}
+        busy = next((pid for pid, n in grown.items() if n >= 5), None)
+    assert busy is not None, "no worker computed the run"
+    os.kill(busy, sig)
+    thread.join(timeout=TIME_LIMIT + 8)
+    status, answer = out["result"]
+    assert (status, answer) == (500, {
+        "failed": f"the run's worker process ended without an answer (killed by "
+                  f"{signal.Signals(sig).name})"})
+    if sig == signal.SIGKILL:
+        documented(answer["failed"])
+    status, data = post(server.port, quick_form())
+    assert status == 200 and data["summary"]["samples"] == 101
+
+
+def test_the_message_of_a_worker_gone_names_its_status_when_known():
+    """pool.ended: a signal by its name, an exit code as a number, and no status
+    said when none is known; _Worker.exit_code waits on the process's sentinel for
+    the status (an unjoined process: the status comes a moment after its pipe)."""
+    import asyncio
+    from types import SimpleNamespace
+
+    from spatial_pendulum.explore.pool import _Worker, ended
+
+    said = "the run's worker process ended without an answer"
+    assert ended(None) == said
+    assert ended(-signal.SIGKILL) == f"{said} (killed by SIGKILL)"
+    assert ended(3) == f"{said} (exit code 3)"
+    assert ended(-200) == f"{said} (killed by signal 200)"
+
+    class Ending:
+        """A process whose status is known once its sentinel is readable."""
+
+        def __init__(self, after: float | None):
+            self.sentinel, self._w = os.pipe()
+            self.code: int | None = None
+            if after is not None:
+                threading.Timer(after, self.end).start()
+
+        def end(self) -> None:
+            self.code = -signal.SIGTERM
+            os.close(self._w)
+
+        @property
+        def exitcode(self) -> int | None:
+            ready, _, _ = select.select([self.sentinel], [], [], 0)
+            return self.code if ready else None
+
+    ending, running = Ending(after=0.3), Ending(after=None)
+    try:
+        assert ending.exitcode is None  # what the pool read before: None
+        started = time.monotonic()
+        code = asyncio.run(_Worker.exit_code(SimpleNamespace(process=ending)))
+        assert code == -signal.SIGTERM and 0.2 < time.monotonic() - started < 1
+        started = time.monotonic()
+        code = asyncio.run(_Worker.exit_code(SimpleNamespace(process=running), wait=0.2))
+        assert code is None and 0.15 < time.monotonic() - started < 1
+    finally:
+        for p in (ending, running):
+            os.close(p.sentinel)
+        os.close(running._w)
+
+
 @pytest.mark.slow
 def test_slow_runs_leave_a_quick_one_its_worker(server):
     """Three workers: two slow runs and a quick one go side by side; a fourth run,

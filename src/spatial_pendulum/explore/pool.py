@@ -33,6 +33,9 @@ TIME_LIMIT = 60.0
 #: imports the package and compiles the kernels of every method, or loads them from
 #: numba's cache: seconds, or minutes on a cold cache).
 START_LIMIT = 600.0
+#: The longest wait for the exit status of a worker whose pipe has closed [s] (it is
+#: ending; the status comes in a moment).
+EXIT_WAIT = 1.0
 
 
 def cores() -> int:
@@ -53,6 +56,23 @@ class Answer:
 def error(status: int, message: str, key: str = "error") -> Answer:
     """``{key: message}`` with ``status``."""
     return Answer(status, encode({key: message}))
+
+
+def ended(code: int | None) -> str:
+    """The message of a worker that ended without an answer, with its exit status:
+    ``code`` (multiprocessing's ``exitcode``: ``-N`` for signal ``N``), or None when
+    none is known (it is not said: never "exit code None")."""
+    import signal
+
+    said = "the run's worker process ended without an answer"
+    if code is None:
+        return said
+    if code < 0:
+        try:
+            return f"{said} (killed by {signal.Signals(-code).name})"
+        except ValueError:
+            return f"{said} (killed by signal {-code})"
+    return f"{said} (exit code {code})"
 
 
 class _Gone(Exception):
@@ -135,6 +155,15 @@ class _Worker:
 
     def alive(self) -> bool:
         return self.process.is_alive()
+
+    async def exit_code(self, wait: float = EXIT_WAIT) -> int | None:
+        """The process's exit status, waiting at most ``wait`` seconds for it to end
+        (on its sentinel, in the loop: nothing blocks); None if it has not."""
+        if self.process.exitcode is None:
+            with contextlib.suppress(TimeoutError, OSError, ValueError):
+                async with asyncio.timeout(wait):
+                    await _readable(self.process.sentinel)
+        return self.process.exitcode
 
     def kill(self) -> None:
         """SIGKILL the process (safe in a signal handler, and twice): a run waiting
@@ -246,12 +275,13 @@ class Pool:
                               f"{self.time_limit:g} s and was stopped (shorten [solver] t_end, "
                               "raise dt, or use spatial-pendulum simulate)", key="failed")
         except _Gone:
-            self._drop(w)
+            try:  # its status, read before it is killed here (-9 would be ours)
+                code = None if self.closed else await w.exit_code()
+            finally:
+                self._drop(w)
             if self.closed:
                 return _stopping()
-            code = w.process.exitcode
-            return error(500, "the run's worker process ended without an answer "
-                              f"(exit code {code})", key="failed")
+            return error(500, ended(code), key="failed")
         except BaseException:  # cancelled: the worker's state is unknown
             self._drop(w)
             raise
