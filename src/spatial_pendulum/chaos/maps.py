@@ -38,7 +38,7 @@ from spatial_pendulum.chaos.lyapunov import (
 from spatial_pendulum.chaos.tangent import _check_system
 from spatial_pendulum.errors import RunFailed
 from spatial_pendulum.integrate import Solver, SolverError, System
-from spatial_pendulum.integrate.budget import FLOAT, Cost
+from spatial_pendulum.integrate.budget import FLOAT, Cost, intervals
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -95,15 +95,17 @@ def _chunk(build: Callable[[Any, Any], Any], points: list[tuple[int, int, Any, A
 _BYTES_PER_POINT = 180 + 4 * FLOAT + 44
 
 
-def grid_cost(nx: int, ny: int, intervals: int = 1) -> Cost:
+def grid_cost(nx: int, ny: int, intervals: int | float = 1) -> Cost:
     """The cost of a map of ``nx`` x ``ny`` points: :data:`_BYTES_PER_POINT` bytes a
-    point, and ``intervals`` orthonormalisation intervals (t_total / dt_orth) a
-    point as its steps (each at least one step), in Python integers."""
+    point, and ``intervals`` orthonormalisation intervals (t_total / dt_orth, from
+    :func:`~spatial_pendulum.integrate.budget.intervals`: an int, or a float beyond
+    2**62, inf included) a point as its steps (each at least one step), in Python
+    integers where they are ints."""
     points = int(nx) * int(ny)
     return Cost("chaos-map", "the grid (N of --x and --y, grid_x and grid_y)",
                 f"{int(nx):.3g} x {int(ny):.3g} = {points:.3g} points x {_BYTES_PER_POINT} bytes"
                 + (f" and {intervals:.3g} intervals each" if intervals > 1 else ""),
-                nbytes=points * _BYTES_PER_POINT, steps=points * int(intervals))
+                nbytes=points * _BYTES_PER_POINT, steps=points * intervals)
 
 
 def _grid(name: str, values: Any) -> np.ndarray:
@@ -180,7 +182,11 @@ def chaos_map(build: Callable[[Any, Any], tuple[System, Any]], grid_x: Sequence[
                           f"{x_name!r}, {y_name!r}")
     solver = solver_or_default(solver)
     t_total, t_transient, dt_orth = check_times(t_total, t_transient, dt_orth, solver)
-    grid_cost(gx.size, gy.size, max(1, round(t_total / dt_orth))).check()
+    m = intervals(t_total / dt_orth)  # as lyapunov_spectrum counts them: one source
+    Cost("chaos-map", "dt_orth (--dt-orth) or t_total (--t-total)",
+         f"{m:.3g} intervals of {dt_orth:.3g} s over {t_total:.3g} s a point",
+         steps=m).check()
+    grid_cost(gx.size, gy.size, m).check()
     options = {"t_total": t_total, "t_transient": t_transient, "dt_orth": dt_orth,
                "solver": solver}
     context = _context(mp_context) if workers != 1 else None

@@ -137,7 +137,13 @@ class System:
         False, status ``RAISED``, the exception in the message). What remains the
         caller's responsibility: an rhs that writes past ``out`` (or reads past
         ``y``, ``p``) only at some later state, which the kernels' unchecked copy
-        does not see (memory corruption, as in any compiled code).
+        does not see (memory corruption, as in any compiled code). Nor does the
+        bounds-checked first evaluation cover: the ``numba.njit`` helper functions
+        the rhs calls, which keep their own compilation (unchecked unless compiled
+        with ``boundscheck=True``), so a write past ``out`` inside a helper is not
+        seen; and an environment with ``NUMBA_BOUNDSCHECK=0``, which overrides
+        numba's ``boundscheck`` everywhere and so turns the check off (an
+        exception raised at the first evaluation is still a :class:`SolverError`).
     n : int
         State size (>= 1). Every kernel checks the arrays it is given against it.
     p : array_like, optional
