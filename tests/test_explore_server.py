@@ -8,9 +8,14 @@ local user or a DNS-rebinding page would ask it.
   server's resident memory stays put);
 * no path from the form is opened: a torque table (with a secret file's path) is no
   field of the form, and the answer holds neither the file's text nor anything read;
-* a nested or long JSON or field is one line (400), never a 500 or a traceback;
+* a nested or long JSON or field is one line (400), never a 500 or a traceback; each
+  limit (body, field, depth, --workers) is taken at its bound and refused one past;
+* the page may not be framed, no answer sniffed; a request's headers (the first on a
+  connection, or a next one on a kept-alive connection) that do not come whole in
+  time close the connection;
 * a run over the time limit (2 s here) is killed with its worker process (504), two
   slow runs leave a quick third one its worker, and a run beyond the workers waits;
+  a worker killed from outside is reported with its signal (500);
 * SIGTERM and SIGINT during a run: the server and its workers are gone in seconds.
 """
 
