@@ -28,7 +28,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="stop a run after this many seconds (default 60; its worker "
                    "process is killed and the page told)")
     p.add_argument("--workers", type=int, default=None, metavar="N",
-                   help="runs at once, each in a worker process (default: the cores)")
+                   help="runs at once, each in a worker process: 1..64 (default: the "
+                   "cores, at most 64)")
     p.set_defaults(func=run)
 
 
