@@ -510,17 +510,27 @@ def _peak_rss(code: str, *args: str, cwd: Path) -> tuple[float, str]:
 
 @pytest.mark.slow
 def test_reading_1e7_rows_stays_near_the_samples_size(tmp_path):
-    """The 1e7 x 7 samples take 560 MB as float64; the interpreter with numpy about 250
-    MB. Read whole and parsed by np.loadtxt (before), the same run peaked at 3.6 GB
-    in ``plot``; read in blocks into columns sized from the file, under 1.2 GB."""
+    """The 1e7 x 7 samples take 560 MB as float64. Read whole and parsed by np.loadtxt
+    (before), the reading alone allocated 2.3 GB at its peak; read in blocks into
+    columns sized from the file, the peak is the columns, a block of text and its
+    parse. Measured as the allocations' peak (tracemalloc, which numpy reports its
+    arrays to) in a fresh process: the resident size of the same run varied from 0.8
+    to 3 GB with the machine's state (huge pages), the allocations do not."""
     rows = 10_000_000
     path = tmp_path / "run.csv"
     _big_csv(path, rows)
-    peak, out = _peak_rss("from spatial_pendulum.io.runfile import read_run\n"
-                          "r = read_run(sys.argv[1]); print(r.samples)", str(path),
+    _rss, out = _peak_rss("import tracemalloc\n"
+                          "from spatial_pendulum.io.runfile import read_run\n"
+                          "tracemalloc.start()\n"
+                          "r = read_run(sys.argv[1]); print(r.samples)\n"
+                          "print(tracemalloc.get_traced_memory()[1] // 1024)", str(path),
                           cwd=tmp_path)
-    assert out == str(rows)
-    assert peak < 1.2e9, f"peak RSS {peak / 1e9:.2f} GB"
+    samples, traced = out.split()
+    assert samples == str(rows)
+    columns = rows * len(COLUMNS) * 8
+    # the columns (sized from the file's bytes per row: at most 1.02x the rows plus the
+    # growth of an underestimate) and one block's text and parse: under 1.5x the columns
+    assert columns <= int(traced) * 1024 < 1.5 * columns, f"{int(traced) / 1e6:.0f} MB"
 
 
 # ------------------------------------------------- what a name is, before it is opened
