@@ -54,9 +54,11 @@ def uv() -> Path:
 def test_this_venv_holds_exactly_the_locked_versions(uv):
     """Every package uv.lock has for this Python (the extras not left out, the group dev)
     is installed at the locked version, read from the installed metadata."""
-    from packaging.requirements import Requirement
-
     import conftest
+
+    if not conftest.made_by_installer():
+        pytest.skip("this venv was not made from uv.lock by tools/install.py")
+    from packaging.requirements import Requirement
 
     spec = tomllib.loads((ROOT / "pyproject.toml").read_text())
     extras = [e for e in spec["project"]["optional-dependencies"]
