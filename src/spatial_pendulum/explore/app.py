@@ -24,8 +24,6 @@ from __future__ import annotations
 import json
 from typing import Any
 
-from spatial_pendulum.errors import RunFailed
-
 #: Headers of the page's responses: no other site's page may show it in a frame
 #: (clickjacking: a run started by a click meant for the other page);
 #: ``X-Content-Type-Options`` is on every response (the server's
@@ -34,48 +32,10 @@ PAGE_HEADERS = {"Content-Security-Policy": "frame-ancestors 'none'",
                 "X-Frame-Options": "DENY"}
 
 
-def plots() -> list[dict[str, Any]]:
-    """The explorer's plots: the rates against t (the views of the paper's Figs. 4
-    and 5), the angles, the phase portraits (phi, phi_dot) and (theta_dot,
-    phi_dot), and the energy error."""
-    from spatial_pendulum.viz.common import RATE_TITLES
-    from spatial_pendulum.viz.page import plot_spec
-
-    return [
-        plot_spec("theta_dot", f"Fig. 4 view: {RATE_TITLES['theta_dot']}", "t", ["theta_dot"]),
-        plot_spec("phi_dot", f"Fig. 5 view: {RATE_TITLES['phi_dot']}", "t", ["phi_dot"]),
-        plot_spec("angles", "joint angles", "t", ["theta", "phi"]),
-        plot_spec("phase", "phase portrait (φ, dφ/dt)", "phi", ["phi_dot"]),
-        plot_spec("phase_rates", "phase portrait (dθ/dt, dφ/dt)", "theta_dot", ["phi_dot"]),
-        plot_spec("energy_error", "energy error", "t", ["energy_error"]),
-    ]
-
-
-def compute(form: Any) -> dict[str, Any]:
-    """Run the form's configuration and return the player's data, with the run's
-    ``summary`` and ``inputs``. Raises the package's errors (bad input,
-    :class:`RunFailed`)."""
-    from spatial_pendulum.explore.form import config_from_form
-    from spatial_pendulum.io.runs import run_config
-    from spatial_pendulum.viz.page import plain_caption, player_data
-
-    cfg = config_from_form(form)
-    traj = run_config(cfg)
-    if not traj.success:
-        raise RunFailed(f"{traj.message[:1].lower()}{traj.message[1:].rstrip('.')}")
-    inputs = cfg.inputs()
-    text = plain_caption(inputs)
-    title = f"{traj.t.size} samples, t = {traj.t[0]:g} to {traj.t[-1]:g} s"
-    data = player_data(cfg.params, traj.columns(), title=title, caption=text, plots=plots())
-    data["summary"] = traj.summary()
-    data["inputs"] = inputs
-    return data
-
-
 def create_app(pool: Any = None) -> Any:
     """The Starlette application of the explorer, its runs in ``pool`` (a
     :class:`spatial_pendulum.explore.pool.Pool`; by default one worker per core, at
-    most :data:`spatial_pendulum.explore.server.MAX_WORKERS`, and the default time
+    most :data:`spatial_pendulum.explore.pool.MAX_WORKERS`, and the default time
     limit); the pool is ``app.state.pool``."""
     import asyncio
     import contextlib
@@ -90,12 +50,11 @@ def create_app(pool: Any = None) -> Any:
     from spatial_pendulum.explore.form import FIELDS, config_from_form, defaults, read_form
     from spatial_pendulum.explore.guard import Guard
     from spatial_pendulum.explore.page import page
-    from spatial_pendulum.explore.pool import Pool, cores
-    from spatial_pendulum.explore.server import MAX_WORKERS
+    from spatial_pendulum.explore.pool import Pool, default_workers
     from spatial_pendulum.explore.worker import one_line
 
     html = page()
-    pool = Pool(min(cores(), MAX_WORKERS)) if pool is None else pool
+    pool = Pool(default_workers()) if pool is None else pool
 
     async def index(request: Request) -> HTMLResponse:
         return HTMLResponse(html, headers=PAGE_HEADERS)

@@ -38,11 +38,22 @@ START_LIMIT = 600.0
 EXIT_WAIT = 1.0
 
 
+#: The most worker processes (``--workers``, and the default of the cores): each run
+#: holds a connection of the server, which takes this many at once
+#: (``server.MAX_CONNECTIONS``), so a larger number would only fork idle processes.
+MAX_WORKERS = 64
+
+
 def cores() -> int:
     """The cores this process may run on."""
     with contextlib.suppress(AttributeError, OSError):
         return len(os.sched_getaffinity(0))
     return os.cpu_count() or 1
+
+
+def default_workers() -> int:
+    """The workers of a pool whose size nobody gave: the cores, at most MAX_WORKERS."""
+    return min(cores(), MAX_WORKERS)
 
 
 @dataclass(frozen=True)

@@ -16,17 +16,15 @@ from collections.abc import Callable
 from typing import Any
 
 from spatial_pendulum.errors import ConfigError, MissingDependency
+from spatial_pendulum.explore.pool import MAX_WORKERS
 
 HOST = "127.0.0.1"
 DEFAULT_PORT = 8765
 #: The longest wait for open connections once the server stops [s].
 GRACE = 2
-#: The most connections open at once (more get 503 from uvicorn).
-MAX_CONNECTIONS = 64
-#: The most worker processes (``--workers``, and the default of the cores): each run
-#: holds a connection, so no more than :data:`MAX_CONNECTIONS` runs are ever busy at
-#: once, and a larger number would only fork idle processes.
-MAX_WORKERS = MAX_CONNECTIONS
+#: The most connections open at once (more get 503 from uvicorn): one for each of
+#: the most workers a pool may have (``pool.MAX_WORKERS``, re-exported here).
+MAX_CONNECTIONS = MAX_WORKERS
 #: The longest a connection may take to send a request's headers [s], timed from
 #: its opening (the first request) or from the first byte of a next request after a
 #: response (a keep-alive connection): one that is silent or slower is closed, so
@@ -140,13 +138,13 @@ def make_server(port: int = DEFAULT_PORT, *, time_limit: float | None = None,
     import uvicorn
 
     from spatial_pendulum.explore.app import create_app
-    from spatial_pendulum.explore.pool import TIME_LIMIT, Pool, cores
+    from spatial_pendulum.explore.pool import TIME_LIMIT, Pool, default_workers
 
     time_limit = TIME_LIMIT if time_limit is None else time_limit
     check_limits(time_limit, workers)
     sock = listen(port)
     url = f"http://{HOST}:{sock.getsockname()[1]}/"
-    pool = Pool(min(cores(), MAX_WORKERS) if workers is None else workers, time_limit)
+    pool = Pool(default_workers() if workers is None else workers, time_limit)
     config = uvicorn.Config(create_app(pool), log_level="warning", lifespan="on",
                             access_log=False, timeout_graceful_shutdown=GRACE,
                             limit_concurrency=MAX_CONNECTIONS, http=protocol(),

@@ -20,7 +20,7 @@ from typing import Any
 
 #: What a worker imports before it says ready (the forkserver imports it once, for
 #: every worker it forks): the run and the player's data.
-PRELOAD = ("spatial_pendulum.explore.app", "spatial_pendulum.explore.form",
+PRELOAD = ("spatial_pendulum.explore.worker", "spatial_pendulum.explore.form",
            "spatial_pendulum.io.runs", "spatial_pendulum.viz.page")
 #: The answers' statuses: a run, bad input, a failed run, an error of the program.
 OK, BAD_INPUT, FAILED, INTERNAL = 200, 400, 422, 500
@@ -37,10 +37,48 @@ def one_line(exc: BaseException) -> str:
     return " ".join(str(exc).split())
 
 
+def plots() -> list[dict[str, Any]]:
+    """The explorer's plots: the rates against t (the views of the paper's Figs. 4
+    and 5), the angles, the phase portraits (phi, phi_dot) and (theta_dot,
+    phi_dot), and the energy error."""
+    from spatial_pendulum.viz.common import RATE_TITLES
+    from spatial_pendulum.viz.page import plot_spec
+
+    return [
+        plot_spec("theta_dot", f"Fig. 4 view: {RATE_TITLES['theta_dot']}", "t", ["theta_dot"]),
+        plot_spec("phi_dot", f"Fig. 5 view: {RATE_TITLES['phi_dot']}", "t", ["phi_dot"]),
+        plot_spec("angles", "joint angles", "t", ["theta", "phi"]),
+        plot_spec("phase", "phase portrait (φ, dφ/dt)", "phi", ["phi_dot"]),
+        plot_spec("phase_rates", "phase portrait (dθ/dt, dφ/dt)", "theta_dot", ["phi_dot"]),
+        plot_spec("energy_error", "energy error", "t", ["energy_error"]),
+    ]
+
+
+def compute(form: Any) -> dict[str, Any]:
+    """Run the form's configuration and return the player's data, with the run's
+    ``summary`` and ``inputs``. Raises the package's errors (bad input,
+    :class:`RunFailed`)."""
+    from spatial_pendulum.errors import RunFailed
+    from spatial_pendulum.explore.form import config_from_form
+    from spatial_pendulum.io.runs import run_config
+    from spatial_pendulum.viz.page import plain_caption, player_data
+
+    cfg = config_from_form(form)
+    traj = run_config(cfg)
+    if not traj.success:
+        raise RunFailed(f"{traj.message[:1].lower()}{traj.message[1:].rstrip('.')}")
+    inputs = cfg.inputs()
+    text = plain_caption(inputs)
+    title = f"{traj.t.size} samples, t = {traj.t[0]:g} to {traj.t[-1]:g} s"
+    data = player_data(cfg.params, traj.columns(), title=title, caption=text, plots=plots())
+    data["summary"] = traj.summary()
+    data["inputs"] = inputs
+    return data
+
+
 def answer(payload: bytes) -> tuple[int, bytes]:
     """The status and the JSON body of the answer to one form (JSON bytes)."""
     from spatial_pendulum.errors import USER_ERRORS, RunFailed
-    from spatial_pendulum.explore.app import compute
 
     try:
         return OK, encode(compute(json.loads(payload)))
@@ -60,7 +98,6 @@ def warm() -> None:
     kernels compiled, or loaded from its cache, outside any run's time limit (a
     compile stopped midway would never reach the cache, and every later run would
     compile again). A failure is said on stderr and left to the runs to report."""
-    from spatial_pendulum.explore.app import compute
     from spatial_pendulum.explore.form import METHOD_OPTIONS, defaults
 
     for method, options in METHOD_OPTIONS.items():
