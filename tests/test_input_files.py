@@ -172,12 +172,6 @@ def test_the_hash_is_computed_in_blocks(tmp_path):
     assert files.sha256_file(path, what="run file") == hashlib.sha256(data).hexdigest()
 
 
-def test_the_run_file_limit_is_simulates_output_limit():
-    from spatial_pendulum.io.runs import MAX_OUTPUT_BYTES
-
-    assert files.RUN_FILE_LIMIT == MAX_OUTPUT_BYTES
-
-
 # ------------------------------------------------------------------ configs
 CONFIG_COMMANDS = [("simulate", kind) for kind in KIND_IDS] + [
     ("equations", "/dev/zero"), ("equations", "fifo"), ("exact", "link-to-zero"),

@@ -379,6 +379,11 @@ STEPS_PER_SECOND = 10_000
 MIN_STEPS = 10_000
 
 
+#: The sample interval of a controlled run where none is given [s] (the one default
+#: of the functions below, the control study's and the command's).
+OUTPUT_DT = 1e-3
+
+
 def run_cost(t_span: float, output_dt: float, what: str = "control") -> Cost:
     """The memory of a controlled run of ``t_span`` seconds sampled every
     ``output_dt``: its samples x :data:`_PER_SAMPLE` floats (``spatial-pendulum
@@ -456,7 +461,7 @@ def default_energy_gain(model: Model, limit: float | None, top: float = math.pi)
 
 def simulate_lqr(ctrl: LQR, y0: Sequence[float], t_end: float, *,
                  limit: float | None = None, disturbance: tuple[float, Sequence[float]] | None
-                 = None, solver: Solver | None = None, output_dt: float = 1e-3
+                 = None, solver: Solver | None = None, output_dt: float = OUTPUT_DT
                  ) -> ControlledRun:
     """The closed loop of ``ctrl`` (joint 1's row of K, saturated at ``limit``) on
     the nonlinear pendulum with the plant model's friction, from ``y0``; with
@@ -493,7 +498,7 @@ def simulate_lqr(ctrl: LQR, y0: Sequence[float], t_end: float, *,
 
 def swing_up(ctrl: LQR, y0: Sequence[float], t_end: float, *, energy_gain: float | None = None,
              switch_angle: float = math.radians(20.0), limit: float | None = None,
-             solver: Solver | None = None, output_dt: float = 1e-3) -> ControlledRun:
+             solver: Solver | None = None, output_dt: float = OUTPUT_DT) -> ControlledRun:
     """Swing the pendulum up from ``y0`` with the energy law on joint 1 (saturated at
     ``limit``) and hand over to the LQR ``ctrl`` of the inverted equilibrium where
     the pendulum enters the cone |phi - pi| < ``switch_angle`` (a terminal event of

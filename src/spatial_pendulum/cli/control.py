@@ -70,15 +70,10 @@ def _table(r: dict[str, Any]) -> str:
 
 
 def run(args: argparse.Namespace) -> None:
-    from spatial_pendulum.analysis.control import run_cost
-    from spatial_pendulum.io.config import control_settings, load_config
+    from spatial_pendulum.io.config import load_config
     from spatial_pendulum.reports.control import output_paths, write_study
 
     cfg = load_config(args.config)
-    settings = control_settings(cfg)
-    # the swing-up's samples, refused before the design and the first run
-    run_cost(float(settings["t_end"]), float(cfg.solver.get("output_dt", 1e-3)),
-             "control").check()
     files = output_paths(args.out, args.json, force=args.force, fmt=args.format)
     report = write_study(cfg, files, args.format)
     if not args.quiet:

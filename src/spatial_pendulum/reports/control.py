@@ -58,6 +58,10 @@ def design(cfg: Any) -> dict[str, Any]:
     from spatial_pendulum.model.forces import Forces
 
     settings = control_settings(cfg)
+    t_end = float(settings["t_end"])
+    output_dt = float(cfg.solver.get("output_dt", C.OUTPUT_DT))
+    # the swing-up's samples, refused before the design and the disturbance's run
+    C.run_cost(t_end, output_dt, "control").check()
     forces = cfg.forces if cfg.forces is not None else Forces()
     limit = forces.torque1.limit
     model = Model(cfg.params, Forces(forces.friction))
@@ -65,8 +69,6 @@ def design(cfg: Any) -> dict[str, Any]:
     A_fd, B_fd = C.finite_difference_plant(plant)
     _, rank = plant.controllability()
     ctrl = C.lqr(plant, settings["q"], settings["r"])
-    t_end = float(settings["t_end"])
-    output_dt = float(cfg.solver.get("output_dt", 1e-3))
     solver = _solver(cfg, t_end)
     eq = plant.equilibrium
     kick = float(settings["disturbance"])
