@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import numbers
-from dataclasses import MISSING, dataclass, fields
+from dataclasses import MISSING, dataclass, fields, replace
 from typing import Any, ClassVar
 
 import numpy as np
@@ -115,6 +115,20 @@ class Solver:
     stepping: ClassVar[str] = ""
     #: What ``nfev`` of a run counts, for summaries.
     evaluations: ClassVar[str] = "rhs evaluations"
+    #: The method's name in captions and legends.
+    label: ClassVar[str] = ""
+    #: Colour and marker of the method in figures (matplotlib's).
+    style: ClassVar[tuple[str, str]] = ("k", ".")
+    #: The cost of one step of the pendulum [s], measured (docs/benchmarks.md;
+    #: benchmarks/symplectic.py for the implicit methods), for the runaway limit of a
+    #: long run (``io.runs.check_budget``) and its message.
+    seconds_per_step: ClassVar[float] = 0.0
+    #: The error estimate is the root-mean-square norm of its components scaled by
+    #: ``atol + rtol |y_i|``: tangent vectors carried at a tiny norm are then invisible
+    #: to it, and a tangent run with tolerances scaled by sqrt(n / size) takes the steps
+    #: of the plain run (``chaos.lyapunov.tangent_run_solver``). The solver then
+    #: offers :meth:`with_tolerance_scale`.
+    rms_error_norm: ClassVar[bool] = False
 
     def options(self) -> dict[str, Any]:
         """Return the options as plain data (for metadata)."""
@@ -124,6 +138,19 @@ class Solver:
     def option_names(cls) -> tuple[str, ...]:
         """Return the names of the options, the dataclass fields."""
         return tuple(f.name for f in fields(cls))
+
+    @classmethod
+    def describe(cls) -> str:
+        """Return one line on the method: its label, order and stepping."""
+        order = f"order {cls.order}" if cls.order else "variable order"
+        return f"{cls.label} ({order}, {cls.stepping})"
+
+    def with_tolerance_scale(self, factor: float) -> Solver:
+        """Return this solver with both tolerances multiplied by ``factor``.
+
+        Only a method with :attr:`rms_error_norm` has tolerances to scale.
+        """
+        raise SolverError(f"method {self.name!r} has no error estimate to scale")
 
     def check_span(self, t_span: float) -> None:
         """Check what depends on the length of the run (nothing for adaptive methods)."""
@@ -170,6 +197,9 @@ class RK4(_FixedStep):
 
     name: ClassVar[str] = "rk4"
     order: ClassVar[int] = 4
+    label: ClassVar[str] = "RK4"
+    style: ClassVar[tuple[str, str]] = ("C0", "o")
+    seconds_per_step: ClassVar[float] = 1.3e-7  # 126 ns (docs/benchmarks.md)
 
 
 @dataclass(frozen=True)
@@ -187,6 +217,9 @@ class ImplicitMidpoint(_FixedStep):
     max_iter: int = 50
     name: ClassVar[str] = "midpoint"
     order: ClassVar[int] = 2
+    label: ClassVar[str] = "implicit midpoint"
+    style: ClassVar[tuple[str, str]] = ("C2", "D")
+    seconds_per_step: ClassVar[float] = 7.5e-7  # about four Newton iterations a step
     needs_jac: ClassVar[bool] = True
     symplectic: ClassVar[bool] = True
 
@@ -239,6 +272,9 @@ class Gauss4(GaussLegendre):
     name: ClassVar[str] = "gauss4"
     order: ClassVar[int] = 4
     stages: ClassVar[int] = 2
+    label: ClassVar[str] = "Gauss4"
+    style: ClassVar[tuple[str, str]] = ("C8", "h")
+    seconds_per_step: ClassVar[float] = 3e-6  # 4 midpoint steps (benchmarks/symplectic.py)
 
 
 @dataclass(frozen=True)
@@ -248,6 +284,9 @@ class Gauss6(GaussLegendre):
     name: ClassVar[str] = "gauss6"
     order: ClassVar[int] = 6
     stages: ClassVar[int] = 3
+    label: ClassVar[str] = "Gauss6"
+    style: ClassVar[tuple[str, str]] = ("C9", "X")
+    seconds_per_step: ClassVar[float] = 4.2e-6  # 5.6 midpoint steps
 
 
 @dataclass(frozen=True)
@@ -257,6 +296,9 @@ class Gauss8(GaussLegendre):
     name: ClassVar[str] = "gauss8"
     order: ClassVar[int] = 8
     stages: ClassVar[int] = 4
+    label: ClassVar[str] = "Gauss8"
+    style: ClassVar[tuple[str, str]] = ("k", "d")
+    seconds_per_step: ClassVar[float] = 7e-6  # 9.5 midpoint steps
 
 
 @dataclass(frozen=True)
@@ -272,6 +314,10 @@ class DOP853(Solver):
     name: ClassVar[str] = "dop853"
     order: ClassVar[int] = 8
     stepping: ClassVar[str] = "it chooses its steps"
+    label: ClassVar[str] = "DOP853"
+    style: ClassVar[tuple[str, str]] = ("C1", "s")
+    seconds_per_step: ClassVar[float] = 4e-7  # estimate: 12 evaluations of ~30 ns
+    rms_error_norm: ClassVar[bool] = True
 
     def __post_init__(self) -> None:
         rtol = real("rtol", self.rtol)
@@ -283,6 +329,10 @@ class DOP853(Solver):
         object.__setattr__(self, "rtol", rtol)
         object.__setattr__(self, "atol", atol)
         object.__setattr__(self, "max_steps", _max_steps(self.max_steps))
+
+    def with_tolerance_scale(self, factor: float) -> DOP853:
+        """Both tolerances times ``factor`` (rtol kept >= :data:`RTOL_MIN`)."""
+        return replace(self, rtol=max(RTOL_MIN, self.rtol * factor), atol=self.atol * factor)
 
 
 #: The smallest relative tolerance Vern9 accepts. Its error estimate is one stage
@@ -306,6 +356,9 @@ class Vern9(Solver):
     name: ClassVar[str] = "vern9"
     order: ClassVar[int] = 9
     stepping: ClassVar[str] = "it chooses its steps"
+    label: ClassVar[str] = "Vern9"
+    style: ClassVar[tuple[str, str]] = ("C7", "P")
+    seconds_per_step: ClassVar[float] = 5e-7  # estimate: 16 evaluations of ~30 ns
 
     def __post_init__(self) -> None:
         rtol = real("rtol", self.rtol)
@@ -342,6 +395,9 @@ class Taylor(Solver):
     name: ClassVar[str] = "taylor"
     order: ClassVar[int] = 0  # not fixed: the instance's is taylor_order
     stepping: ClassVar[str] = "it chooses its steps"
+    label: ClassVar[str] = "Taylor"
+    style: ClassVar[tuple[str, str]] = ("tab:olive", "p")
+    seconds_per_step: ClassVar[float] = 1e-6  # estimate: one coefficient call, order ~12
     evaluations: ClassVar[str] = "evaluations (Taylor coefficients a step, the rhs at the start)"
 
     def __post_init__(self) -> None:
