@@ -232,6 +232,15 @@ class System:
             return self.rhs
         return _with_inputs(self.rhs, self.inputs)
 
+    def jac_function(self) -> Any:
+        """Return the compiled Jacobian the implicit methods use: ``jac``, or an automatic one.
+
+        The system's ``jac`` where it has one; otherwise the Jacobian of its
+        :attr:`field` made automatically (:mod:`spatial_pendulum.integrate.autojac`),
+        compiled once per field and kept. Both have :data:`JAC_SIGNATURE`.
+        """
+        return self.jac
+
     def field_address(self) -> Addressed:
         """Return the :attr:`field` as an :class:`Addressed` function, for the kernels."""
         return addressed(self.field, RHS_SIGNATURE)
