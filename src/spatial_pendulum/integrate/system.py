@@ -150,9 +150,10 @@ class System:
         Parameter vector passed to every function (a read-only copy is kept).
     jac : compiled function, optional
         ``jac(t, y, p, out)`` writing the (n, n) Jacobian df/dy
-        (:data:`~spatial_pendulum.integrate.JAC_SIGNATURE`); needed by the implicit
-        midpoint rule. With ``inputs`` it is the Jacobian of ``rhs`` alone (the
-        Newton matrix may be approximate).
+        (:data:`~spatial_pendulum.integrate.JAC_SIGNATURE`), for the Newton
+        iteration of the implicit methods (the midpoint rule, the Gauss methods);
+        without it they use an automatic one (:meth:`jac_function`). With ``inputs``
+        it is the Jacobian of ``rhs`` alone (the Newton matrix may be approximate).
     inputs : compiled function, optional
         Generalised forces, torques, feedback: ``inputs(t, y, p, out)`` with the RHS
         signature, called inside the kernel at every stage right after ``rhs`` with
@@ -237,9 +238,20 @@ class System:
 
         The system's ``jac`` where it has one; otherwise the Jacobian of its
         :attr:`field` made automatically (:mod:`spatial_pendulum.integrate.autojac`),
-        compiled once per field and kept. Both have :data:`JAC_SIGNATURE`.
+        compiled once per field and kept (shared by every system with the same field,
+        :meth:`with_p` too). Both have :data:`JAC_SIGNATURE`.
+
+        The automatic one is central differences with the step eps^(1/3) max(|y_j|, 1),
+        a relative error of about 4e-11 (the module's docstring derives it); it
+        differentiates the whole field, ``inputs`` included. Each of its calls makes
+        2 n evaluations of the field, which a kernel counts as one Jacobian evaluation
+        (``njev``), not in ``nfev``.
         """
-        return self.jac
+        if self.jac is not None:
+            return self.jac
+        from spatial_pendulum.integrate.autojac import jacobian
+
+        return jacobian(self.field)
 
     def field_address(self) -> Addressed:
         """Return the :attr:`field` as an :class:`Addressed` function, for the kernels."""
