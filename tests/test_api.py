@@ -41,3 +41,20 @@ def test_trajectory_settings_are_read_only(seed_params):
     assert run.settings["dt"] == 0.01
     with pytest.raises(TypeError):
         run.settings["dt"] = 1.0  # type: ignore[index]
+
+
+def test_every_error_of_the_package_is_a_spatial_pendulum_error(seed_params):
+    """SolverError, the integration layer's own, is one too (it was a bare ValueError
+    subclass: ``except SpatialPendulumError`` missed every bad step or tolerance)."""
+    from spatial_pendulum import errors
+    from spatial_pendulum.integrate import errors as integrate_errors
+
+    assert errors.SolverError is integrate_errors.SolverError is spatial_pendulum.SolverError
+    assert errors.SpatialPendulumError is integrate_errors.SpatialPendulumError
+    for cls in (errors.SolverError, errors.ParameterError, errors.ConfigError,
+                errors.MissingDependency, errors.RunFailed):
+        assert issubclass(cls, errors.SpatialPendulumError), cls
+    assert issubclass(errors.SolverError, ValueError)  # as before
+    with pytest.raises(errors.SpatialPendulumError, match="t_end must be > 0"):
+        spatial_pendulum.simulate(seed_params, [0, 1, 0, 0], -1.0)
+    assert errors.USER_ERRORS == (errors.SpatialPendulumError,)

@@ -8,10 +8,11 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from spatial_pendulum.integrate.errors import SolverError as _IntegrateSolverError
+from spatial_pendulum.integrate.errors import SpatialPendulumError as _Base
 
-
-class SpatialPendulumError(Exception):
-    """Base class of the package's own errors."""
+#: Base class of the package's own errors, defined in the integration layer (the
+#: lowest that raises any) so that :data:`SolverError` is one too.
+SpatialPendulumError = _Base
 
 
 class ParameterError(SpatialPendulumError, ValueError):
@@ -36,8 +37,9 @@ class MissingDependency(SpatialPendulumError, ImportError):
 
 
 #: Invalid solver settings (step, tolerances, time span, initial state): the
-#: integration layer's own exception (it knows nothing of the package above it), one
-#: of the errors :data:`USER_ERRORS` that the command line reports as bad input.
+#: integration layer's own exception (it knows nothing of the package above it), a
+#: :class:`SpatialPendulumError` and a ``ValueError``, one of the errors
+#: :data:`USER_ERRORS` that the command line reports as bad input.
 SolverError = _IntegrateSolverError
 
 
@@ -49,4 +51,4 @@ class RunFailed(SpatialPendulumError):
 
 
 #: Every exception that means bad input (exit status 2 on the command line).
-USER_ERRORS: tuple[type[Exception], ...] = (SpatialPendulumError, SolverError)
+USER_ERRORS: tuple[type[Exception], ...] = (SpatialPendulumError,)
