@@ -13,6 +13,15 @@ import numpy as np
 from spatial_pendulum.integrate.signatures import OK, TERMINATED
 
 
+def succeeded(status: int | None) -> bool:
+    """Whether a run that ended with ``status`` succeeded: it reached its end (0) or a
+    terminal event stopped it (1), as ``success`` of SciPy's ``solve_ivp``
+    (status >= 0). The one definition of :attr:`Solution.success`,
+    ``Trajectory.success`` and ``Stream.success``; None (not run yet) is no success.
+    """
+    return status in (OK, TERMINATED)
+
+
 @dataclass(frozen=True)
 class Solution:
     """Samples, final state, counts and events of one run (arrays read-only).
@@ -56,5 +65,5 @@ class Solution:
 
     @property
     def success(self) -> bool:
-        """True when the run reached t_end or a terminal event."""
-        return self.status in (OK, TERMINATED)
+        """True when the run reached t_end or a terminal event (:func:`succeeded`)."""
+        return succeeded(self.status)

@@ -529,8 +529,10 @@ class Stream:
 
     @property
     def success(self) -> bool:
-        """Whether the run reached its end (``status`` 0)."""
-        return self.status == 0
+        """Whether the run reached t_end or a terminal event (``Trajectory.success``)."""
+        from spatial_pendulum.integrate.solution import succeeded
+
+        return succeeded(self.status)
 
 
 def stream(plan: Plan, *, window: int = 1 << 16,

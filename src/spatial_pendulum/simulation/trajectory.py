@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from spatial_pendulum.integrate.solution import succeeded
 from spatial_pendulum.model import _equations
 from spatial_pendulum.model.params import PendulumParams
 
@@ -47,7 +48,8 @@ class Trajectory:
     energy, p_theta : ndarray, shape (n,)
         Total energy [J] and p_theta = dT/d(theta_dot) [kg m^2/s] at every sample.
     status : int
-        0 success; -1 the state became non-finite; -2 step size underflow;
+        0 the run reached t_end; 1 a terminal event stopped it (both a success,
+        :attr:`success`); -1 the state became non-finite; -2 step size underflow;
         -3 step budget exhausted. On failure the samples stop at the last finite
         one before the failure, never NaN-filled.
     message : str
@@ -103,8 +105,10 @@ class Trajectory:
 
     @property
     def success(self) -> bool:
-        """Whether the run reached its end (``status`` 0)."""
-        return self.status == 0
+        """Whether the run reached t_end or a terminal event stopped it (``status`` 0
+        or 1, as :attr:`Solution.success <spatial_pendulum.integrate.Solution.success>`
+        and SciPy's ``solve_ivp``)."""
+        return succeeded(self.status)
 
     @property
     def theta(self) -> np.ndarray:
