@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 
 from spatial_pendulum.errors import ConfigError, ParameterError, RunFailed, SolverError
+from spatial_pendulum.integrate import RK4
 from spatial_pendulum.io import output
 from spatial_pendulum.io.config import from_dict, load_config
 from spatial_pendulum.model.forces import Forces, Friction, Torque
@@ -392,6 +393,13 @@ LIBRARY_CASES = [
      "give either t_eval or output_dt, not both"),
     ("max-steps", lambda: simulate(rods(), (0, 1, 0, 0), 1.0, max_steps=0), SolverError,
      "max_steps must be >= 1, got 0"),
+    ("solver-and-dt", lambda: simulate(rods(), (0, 1, 0, 0), 1.0, solver=RK4(dt=0.01),
+                                       dt=0.001), SolverError,
+     "give either solver or method and its options, not both: got solver=RK4(dt=0.01) and "
+     "dt=0.001 (the solver carries its method and options)"),
+    ("solver-str", lambda: simulate(rods(), (0, 1, 0, 0), 1.0, solver="rk4"), SolverError,
+     "solver must be a solver of integrate.SOLVERS (RK4, DOP853, ImplicitMidpoint, Gauss4, "
+     "Gauss6, Gauss8, Vern9, Taylor), got 'rk4' of type str"),
     ("forced-midpoint-api",
      lambda: simulate(rods(), (0, 1, 0, 0), 1.0, method="midpoint", dt=0.01,
                       forces=Forces(Friction(b1=0.1))), SolverError,

@@ -13,6 +13,7 @@ import pytest
 
 import spatial_pendulum as sp
 from spatial_pendulum.errors import ParameterError, SolverError
+from spatial_pendulum.integrate import SOLVERS
 from spatial_pendulum.model.params import BATCH_FIELDS, ParamsBatch, PendulumParams
 from spatial_pendulum.simulation.batch import simulate_batch
 
@@ -211,3 +212,31 @@ def test_methods_without_a_batch_kernel_run_one_by_one():
             run = sp.simulate(p, STATES[i], 0.5, method=method, output_dt=0.05, **opts)
             assert_same_run(ds, i, run)
         assert ds.attrs["solver_method"] == method
+
+
+@pytest.mark.parametrize("name", list(SOLVERS))
+def test_a_solver_object_gives_the_bits_of_its_method_name(name):
+    """simulate_batch(solver=SOLVERS[name](**options)) is simulate_batch(method=name,
+    **options), Dataset for Dataset, and each trajectory simulate's with the object."""
+    cls = SOLVERS[name]
+    opts = {"dt": 0.01} if cls.fixed_step else {"rtol": 1e-9, "atol": 1e-9}
+    params = [_seed(), _tilted()]
+    by_name = simulate_batch(params, STATES[:2], 0.5, method=name, output_dt=0.05, **opts)
+    by_object = simulate_batch(params, STATES[:2], 0.5, solver=cls(**opts), output_dt=0.05)
+    assert by_object.identical(by_name)
+    assert by_object.attrs["solver_method"] == name
+    for i, p in enumerate(params):
+        assert_same_run(by_object, i, sp.simulate(p, STATES[i], 0.5, solver=cls(**opts),
+                                                  output_dt=0.05))
+
+
+def test_a_solver_object_with_options_is_simulate_s_one_line():
+    from spatial_pendulum.integrate import DOP853
+
+    for given in ({"method": "dop853"}, {"rtol": 1e-9}, {"max_steps": 10}):
+        with pytest.raises(SolverError, match="give either solver or method") as batch_err:
+            simulate_batch(_seed(), STATES[0], 1.0, solver=DOP853(), **given)
+        with pytest.raises(SolverError) as single_err:
+            sp.simulate(_seed(), STATES[0], 1.0, solver=DOP853(), **given)
+        assert str(batch_err.value) == str(single_err.value)
+        assert "\n" not in str(batch_err.value)

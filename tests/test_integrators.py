@@ -7,6 +7,8 @@ import pytest
 import kernel_calls as KC
 from helpers import SEED_Y0
 from spatial_pendulum import simulate
+from spatial_pendulum.errors import SolverError
+from spatial_pendulum.integrate import RK4, SOLVERS
 from spatial_pendulum.integrate import signatures as K
 from spatial_pendulum.model.compiled import Model
 
@@ -205,3 +207,67 @@ def test_trajectory_to_xarray(seed_params):
     assert ds.attrs["status"] == 0
     drift = np.max(np.abs(run.energy - run.energy[0]))
     assert ds.attrs["energy_drift"] == run.energy_drift == drift
+
+
+# ------------------------------------------------------------------ solver= objects
+
+
+def _solver_options(cls):
+    """Options of every method, away from its defaults where it has them."""
+    return {"dt": 0.01} if cls.fixed_step else {"rtol": 1e-9, "atol": 1e-9}
+
+
+@pytest.mark.parametrize("name", list(SOLVERS))
+def test_a_solver_object_gives_the_bits_of_its_method_name(seed_params, name):
+    """simulate(solver=SOLVERS[name](**options)) is simulate(method=name, **options):
+    samples, invariants, counts, settings and message, bit for bit."""
+    opts = _solver_options(SOLVERS[name])
+    by_name = simulate(seed_params, Y_ASYM, 0.5, method=name, output_dt=0.05, **opts)
+    by_object = simulate(seed_params, Y_ASYM, 0.5, solver=SOLVERS[name](**opts),
+                         output_dt=0.05)
+    assert by_name.success and by_object.method == name
+    for field in ("t", "y", "energy", "p_theta"):
+        assert np.array_equal(getattr(by_object, field), getattr(by_name, field)), field
+    assert dict(by_object.settings) == dict(by_name.settings)
+    assert all(by_object.settings[k] == v for k, v in opts.items())
+    assert dict(by_object.stats) == dict(by_name.stats)
+    assert by_object.message == by_name.message and by_object.status == by_name.status
+
+
+@pytest.mark.parametrize("given", [
+    {"method": "rk4"}, {"method": "dop853"}, {"dt": 0.01}, {"rtol": 1e-9}, {"atol": 1e-9},
+    {"max_steps": 100}, {"newton_rtol": 1e-12}, {"method": "rk4", "dt": 0.001},
+])
+def test_a_solver_object_with_a_method_or_options_is_one_line(seed_params, given):
+    """Both ways at once is ambiguous, even where they agree: refused, naming each."""
+    with pytest.raises(SolverError, match="give either solver or method and its options, "
+                                          "not both") as info:
+        simulate(seed_params, Y_ASYM, 0.5, solver=RK4(dt=0.01), **given)
+    text = str(info.value)
+    assert "\n" not in text and "solver=RK4(dt=0.01)" in text
+    for key, value in given.items():
+        assert f"{key}={value!r}" in text
+
+
+def test_a_solver_object_with_options_given_as_none_is_accepted(seed_params):
+    """None is "not given" (the API's rule for options), so it does not conflict."""
+    run = simulate(seed_params, Y_ASYM, 0.5, solver=RK4(dt=0.01), method=None, dt=None,
+                   rtol=None, atol=None, max_steps=None)
+    assert run.settings["dt"] == 0.01 and run.method == "rk4"
+
+
+@pytest.mark.parametrize("bad", ["rk4", RK4, 3])
+def test_a_solver_that_is_no_registered_solver_object_is_refused(seed_params, bad):
+    with pytest.raises(SolverError, match=r"solver must be a solver of integrate\.SOLVERS "
+                                          r"\(RK4, DOP853, .*\), got ") as info:
+        simulate(seed_params, Y_ASYM, 0.5, solver=bad)
+    assert "\n" not in str(info.value)
+
+
+def test_a_solver_object_is_checked_against_the_span(seed_params):
+    """The span checks of the name's path apply to the object (solver_for's)."""
+    with pytest.raises(SolverError) as by_object:
+        simulate(seed_params, Y_ASYM, 0.5, solver=RK4(dt=2.0))
+    with pytest.raises(SolverError) as by_name:
+        simulate(seed_params, Y_ASYM, 0.5, method="rk4", dt=2.0)
+    assert str(by_object.value) == str(by_name.value)

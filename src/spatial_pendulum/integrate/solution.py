@@ -14,10 +14,12 @@ from spatial_pendulum.integrate.signatures import OK, TERMINATED
 
 
 def succeeded(status: int | None) -> bool:
-    """Whether a run that ended with ``status`` succeeded: it reached its end (0) or a
-    terminal event stopped it (1), as ``success`` of SciPy's ``solve_ivp``
-    (status >= 0). The one definition of :attr:`Solution.success`,
-    ``Trajectory.success`` and ``Stream.success``; None (not run yet) is no success.
+    """Return whether a run that ended with ``status`` succeeded.
+
+    It reached its end (0) or a terminal event stopped it (1), as ``success`` of
+    SciPy's ``solve_ivp`` (status >= 0). The one definition of
+    :attr:`Solution.success`, ``Trajectory.success`` and ``Stream.success``; None
+    (not run yet) is no success.
     """
     return status in (OK, TERMINATED)
 

@@ -169,7 +169,7 @@ def simulate_batch(
     initial_states: Sequence[float] | Sequence[Sequence[float]] | np.ndarray,
     t_end: float,
     *,
-    method: str = "dop853",
+    method: str | None = None,
     dt: float | None = None,
     rtol: float | None = None,
     atol: float | None = None,
@@ -178,6 +178,7 @@ def simulate_batch(
     t_eval: Sequence[float] | np.ndarray | None = None,
     inertia_model: str | None = None,
     workers: int | None = None,
+    solver: Any = None,
     **options: Any,
 ) -> Any:
     """Integrate many runs of the pendulum from t = 0 to ``t_end``, in parallel.
@@ -207,6 +208,11 @@ def simulate_batch(
         Run every parameter set under this inertia model (default: each its own).
     workers : int, optional
         Threads (default: numba's, all cores).
+    solver : Solver, optional
+        The method and its options as one object instead of ``method``, ``dt``,
+        ``rtol``, ``atol``, ``max_steps`` and ``**options``, as
+        :func:`~spatial_pendulum.simulation.simulate.simulate` takes it (giving both
+        is an error); the same bits as the method's name with the same options.
 
     Returns
     -------
@@ -234,8 +240,8 @@ def simulate_batch(
     """
     batch = _param_sets(params, inertia_model)
     t_end, dt_out, grid = sampling(t_end, output_dt, t_eval)
-    solver = solver_for(method, t_end, dt=dt, rtol=rtol, atol=atol, max_steps=max_steps,
-                        **options)
+    solver = solver_for(method, t_end, solver=solver, dt=dt, rtol=rtol, atol=atol,
+                        max_steps=max_steps, **options)
     steps = solver.steps(t_end) if solver.fixed_step else 0
     given = np.shape(initial_states) if isinstance(initial_states, np.ndarray) else ()
     # refused before the states are copied and checked (gigabytes for 1e8 of them)
@@ -261,8 +267,7 @@ def simulate_batch(
     njev: Any = np.zeros(n, dtype=np.int64)
     if solver.name not in _BATCH_METHODS:  # a method without a batch kernel: one by one
         texts = _one_by_one(batch, n_p == n, Y0, t_end, Y, info, k_out, t_run,
-                            method=method, dt=dt, rtol=rtol, atol=atol, max_steps=max_steps,
-                            output_dt=output_dt, t_eval=t_eval, **options)
+                            solver=solver, output_dt=output_dt, t_eval=t_eval)
         E = np.empty((n, S))
         Pt = np.empty((n, S))
         _kernels.invariants_batch(addressed(energy, SCALAR_SIGNATURE),

@@ -29,8 +29,9 @@ from spatial_pendulum.model.forces import Forces
 from spatial_pendulum.model.params import PendulumParams
 from spatial_pendulum.simulation.trajectory import Trajectory
 
-__all__ = ["METHODS", "RTOL_MIN", "Chunk", "Plan", "ProgressBar", "Stream", "output_grid",
-           "prepare", "sampling", "simulate", "solver_for", "stream"]
+__all__ = ["DEFAULT_METHOD", "METHODS", "RTOL_MIN", "Chunk", "Plan", "ProgressBar", "Stream",
+           "output_grid", "prepare", "resolve_solver", "sampling", "simulate", "solver_for",
+           "stream"]
 
 METHODS = tuple(SOLVERS)
 DEFAULT_SAMPLES = 1000
@@ -84,15 +85,55 @@ def sampling(t_end: Any, output_dt: Any = None, t_eval: Any = None, *,
     return t_end, dt_out, (UniformTimes(0.0, dt_out, t_end) if grid else None)
 
 
-def solver_for(method: Any, t_end: float, **options: Any) -> Solver:
+def solver_for(method: Any, t_end: float, *, solver: Any = None, **options: Any) -> Solver:
     """Return the solver of ``method`` with ``options``, checked against [0, t_end].
 
-    An option given as None takes its default: the one rule for the API, configs
-    and the commands.
+    Or ``solver`` itself, a solver object given instead of them
+    (:func:`resolve_solver`). An option given as None takes its default: the one rule
+    for the API, configs and the commands.
     """
-    solver, _ = _solver(method, options)
-    solver.check_span(t_end)
-    return solver
+    chosen, _ = resolve_solver(method, solver, options)
+    chosen.check_span(t_end)
+    return chosen
+
+
+#: The method of :func:`simulate` and ``simulate_batch`` when neither ``method`` nor
+#: ``solver`` is given.
+DEFAULT_METHOD = "dop853"
+
+
+def resolve_solver(method: Any, solver: Any, options: Mapping[str, Any]
+                   ) -> tuple[Solver, Mapping[str, Any]]:
+    """Return the solver of a run and its options.
+
+    The one place where the API's method names and solver objects meet
+    (:func:`simulate`, :func:`prepare`, ``simulate_batch``, :func:`solver_for`).
+    Either ``solver``, an instance of a class of
+    :data:`~spatial_pendulum.integrate.SOLVERS` (as :func:`~spatial_pendulum.integrate.solve`
+    and the chaos functions take it), or ``make_solver(method, **options)`` (method
+    default :data:`DEFAULT_METHOD`; made once per method and options). A solver
+    given with a method or any option not None is a one-line :class:`SolverError`
+    naming them: the object carries its method and options. Both ways give equal
+    solvers, so the same bits.
+    """
+    if solver is None:
+        return _solver(DEFAULT_METHOD if method is None else method, dict(options))
+    given = [(k, v) for k, v in (("method", method), *options.items()) if v is not None]
+    if given:
+        both = ", ".join(f"{k}={_short(v)}" for k, v in given)
+        raise SolverError(f"give either solver or method and its options, not both: got "
+                          f"solver={_short(solver)} and {both} (the solver carries its "
+                          "method and options)")
+    if not isinstance(solver, Solver) or SOLVERS.get(solver.name) is not type(solver):
+        raise SolverError(f"solver must be a solver of integrate.SOLVERS "
+                          f"({', '.join(c.__name__ for c in SOLVERS.values())}), got "
+                          f"{_short(solver)} of type {type(solver).__name__}")
+    return solver, MappingProxyType(solver.options())
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
 
 
 def _solver(method: Any, options: dict[str, Any]) -> tuple[Solver, Mapping[str, Any]]:
@@ -170,7 +211,7 @@ def simulate(
     y0: Sequence[float] | np.ndarray,
     t_end: float,
     *,
-    method: str = "dop853",
+    method: str | None = None,
     dt: float | None = None,
     rtol: float | None = None,
     atol: float | None = None,
@@ -179,6 +220,7 @@ def simulate(
     max_steps: int | None = None,
     progress: bool = False,
     forces: Forces | None = None,
+    solver: Solver | None = None,
     **options: Any,
 ) -> Trajectory:
     """Integrate the pendulum from ``y0`` at t = 0 to ``t_end``.
@@ -194,7 +236,8 @@ def simulate(
     t_end : float
         Final time > 0 [s].
     method : {"dop853", "rk4", "midpoint", "gauss4", "gauss6", "gauss8", "vern9", "taylor"}
-        A name of :data:`spatial_pendulum.integrate.SOLVERS`.
+        A name of :data:`spatial_pendulum.integrate.SOLVERS` (default ``"dop853"``;
+        or give ``solver``).
         ``"rk4"``: classical Runge-Kutta with fixed step ``dt`` (the paper's method;
         if t_end/dt is not an integer the step is shortened uniformly to
         t_end / ceil(t_end/dt), recorded in ``settings["dt_used"]``).
@@ -230,6 +273,13 @@ def simulate(
         Friction and torques on the joints (:mod:`spatial_pendulum.model.forces`)
         for a ``system`` given without them. The midpoint rule refuses them (its
         canonical form holds only for the free pendulum).
+    solver : Solver, optional
+        The method and its options as one object, an instance of a class of
+        :data:`~spatial_pendulum.integrate.SOLVERS` (``integrate.RK4(dt=1e-3)``), as
+        :func:`~spatial_pendulum.integrate.solve` and the chaos functions take it,
+        instead of ``method``, ``dt``, ``rtol``, ``atol``, ``max_steps`` and
+        ``**options`` (giving both is an error); the same bits as the method's name
+        with the same options.
 
     Returns
     -------
@@ -244,7 +294,7 @@ def simulate(
     """
     plan = prepare(system, y0, t_end, method=method, dt=dt, rtol=rtol, atol=atol,
                    output_dt=output_dt, t_eval=t_eval, max_steps=max_steps, forces=forces,
-                   **options)
+                   solver=solver, **options)
     plan.memory_cost().check()  # in memory: refused before any work where it cannot fit
     chunk = CHUNK[type(plan.solver)]
     bar = ProgressBar(progress, plan.t_end) if progress else None
@@ -429,7 +479,7 @@ def prepare(
     y0: Sequence[float] | np.ndarray,
     t_end: float,
     *,
-    method: str = "dop853",
+    method: str | None = None,
     dt: float | None = None,
     rtol: float | None = None,
     atol: float | None = None,
@@ -437,6 +487,7 @@ def prepare(
     t_eval: Sequence[float] | np.ndarray | None = None,
     max_steps: int | None = None,
     forces: Forces | None = None,
+    solver: Solver | None = None,
     **options: Any,
 ) -> Plan:
     """Check everything a run needs, as :func:`simulate` takes it; start nothing."""
@@ -453,8 +504,8 @@ def prepare(
                                    "state y0")) from None
     t_end, dt_out, grid = sampling(t_end, output_dt, t_eval)
     assert grid is not None
-    solver, solver_options = _solver(method, {"dt": dt, "rtol": rtol, "atol": atol,
-                                              "max_steps": max_steps, **options})
+    solver, solver_options = resolve_solver(method, solver, {
+        "dt": dt, "rtol": rtol, "atol": atol, "max_steps": max_steps, **options})
     solver.check_span(t_end)  # as solver_for
     if model.forced and solver.symplectic:
         raise SolverError(FORCED_SYMPLECTIC.format(method=solver.name))

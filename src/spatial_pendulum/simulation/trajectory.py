@@ -105,9 +105,11 @@ class Trajectory:
 
     @property
     def success(self) -> bool:
-        """Whether the run reached t_end or a terminal event stopped it (``status`` 0
-        or 1, as :attr:`Solution.success <spatial_pendulum.integrate.Solution.success>`
-        and SciPy's ``solve_ivp``)."""
+        """Whether the run reached t_end or a terminal event stopped it.
+
+        ``status`` 0 or 1, as :attr:`Solution.success
+        <spatial_pendulum.integrate.Solution.success>` and SciPy's ``solve_ivp``.
+        """
         return succeeded(self.status)
 
     @property
