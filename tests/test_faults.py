@@ -289,6 +289,45 @@ def test_a_runaway_run_is_refused_up_front_with_its_estimate(tmp_path):
     assert files(tmp_path) == ["run.toml"]
 
 
+@pytest.mark.parametrize("method", ["rk4", "midpoint", "gauss4", "gauss6", "gauss8"])
+def test_the_runaway_estimate_is_the_solvers_declared_cost(method, monkeypatch):
+    """The cost per step in the message is the solver's ``seconds_per_step``, read
+    from its class at the check (changed there, the message follows), for every
+    fixed-step method; the list above is checked against SOLVERS."""
+    from spatial_pendulum.errors import ConfigError
+    from spatial_pendulum.integrate import SOLVERS
+    from spatial_pendulum.io.runs import check_budget
+    from spatial_pendulum.model.params import PendulumParams
+    from spatial_pendulum.simulation.simulate import prepare
+
+    params = PendulumParams.uniform_rods(mass1=1, length1=1, mass2=1, length2=1)
+    plan = prepare(params, [0.0, 1.0, 0.0, 0.0], 100.0, method=method, dt=1e-9, output_dt=1.0)
+    declared = SOLVERS[method].seconds_per_step
+    assert declared > 0
+    with pytest.raises(ConfigError) as exc:
+        check_budget(plan, "csv")
+    assert f"1e+11 {method} steps, about " in str(exc.value)
+    assert f" at {declared * 1e9:.3g} ns per step (measured)" in str(exc.value)
+    monkeypatch.setattr(SOLVERS[method], "seconds_per_step", 2.5e-3)
+    with pytest.raises(ConfigError, match=r"about 2\.89e\+03 days at 2\.5e\+06 ns per step "
+                                          r"\(measured\), more than the limit of 1e\+10 steps "
+                                          r"\(289 days\)"):
+        check_budget(plan, "csv")
+    monkeypatch.setattr(SOLVERS[method], "seconds_per_step", 0.0)  # none declared
+    with pytest.raises(ConfigError) as exc:
+        check_budget(plan, "csv")
+    assert str(exc.value) == (f"the run takes 1e+11 {method} steps, more than the limit of "
+                              "1e+10 steps: raise [solver] dt, or pass --allow-long to run "
+                              "it anyway")
+
+
+def test_the_runaway_estimate_covers_every_fixed_step_method():
+    from spatial_pendulum.integrate import SOLVERS
+
+    fixed = [name for name, cls in SOLVERS.items() if cls.fixed_step]
+    assert fixed == ["rk4", "midpoint", "gauss4", "gauss6", "gauss8"]  # the list above
+
+
 def test_allow_long_lifts_the_limits(tmp_path, monkeypatch, capsys):
     """With the limits lowered in-process: refused without --allow-long (output size
     too: 101 samples x 150 bytes > 1 kB), run with it."""

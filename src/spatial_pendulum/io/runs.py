@@ -55,12 +55,9 @@ STREAM_WINDOW = 1 << 16
 #: (``--allow-long``): steps of a fixed-step method and bytes of output.
 MAX_STEPS = 10**10
 MAX_OUTPUT_BYTES = RUN_FILE_LIMIT  # what plot and animate read (io/files.py)
-#: Cost of one step [s] (docs/benchmarks.md: RK4 126 ns; the midpoint rule, with
-#: about four Newton iterations per step, ~0.75 us; the Gauss methods 4, 5.6 and 9.5
-#: times the midpoint rule's step in one run of benchmarks/symplectic.py) and bytes
-#: per sample written: 7 columns of ~20 characters (CSV), 7 float64 (NetCDF).
-SECONDS_PER_STEP = {"rk4": 1.3e-7, "midpoint": 7.5e-7, "gauss4": 3e-6, "gauss6": 4.2e-6,
-                    "gauss8": 7e-6}
+#: Bytes per sample written: 7 columns of ~20 characters (CSV), 7 float64 (NetCDF).
+#: The cost of one step is the solver's own declaration
+#: (:attr:`~spatial_pendulum.integrate.solvers.Solver.seconds_per_step`).
 BYTES_PER_SAMPLE = {"csv": 150, "netcdf": 56}
 
 
@@ -87,11 +84,13 @@ def check_budget(plan: Any, fmt: str) -> None:
     if plan.solver.fixed_step:
         steps = plan.solver.steps(plan.t_end)
         if steps > MAX_STEPS:
-            per = SECONDS_PER_STEP[plan.solver.name]
+            per = plan.solver.seconds_per_step
+            cost = (f", about {_duration(steps * per)} at {per * 1e9:.3g} ns per step "
+                    f"(measured)" if per > 0 else "")
+            limit = f" ({_duration(MAX_STEPS * per)})" if per > 0 else ""
             raise ConfigError(
-                f"the run takes {steps:.3g} {plan.solver.name} steps, about "
-                f"{_duration(steps * per)} at {per * 1e9:.3g} ns per step (measured), more "
-                f"than the limit of {MAX_STEPS:.0e} steps ({_duration(MAX_STEPS * per)}): "
+                f"the run takes {steps:.3g} {plan.solver.name} steps{cost}, more "
+                f"than the limit of {MAX_STEPS:.0e} steps{limit}: "
                 "raise [solver] dt, or pass --allow-long to run it anyway")
 
 
