@@ -79,6 +79,54 @@ def test_costs_are_recorded(study):
     assert all(p.extra["newton_iterations"] >= p.nsteps for p in mid)
 
 
+def test_every_registered_solver_is_in_the_study(study):
+    """The study runs every solver of SOLVERS (no list of its own), on its own grid
+    (StudySettings.grid) or, for one the settings do not name, the generic one."""
+    from spatial_pendulum.integrate import SOLVERS
+
+    ours = [p.integrator for p in study.points if p.integrator in SOLVERS]
+    assert list(dict.fromkeys(ours)) == list(SOLVERS)
+    for name in SOLVERS:
+        assert {p.value for p in study.points if p.integrator == name} <= set(TINY.grid(name))
+    assert {p.value for p in study.points if p.integrator == "gauss4"} == {5e-2}
+
+
+def test_the_grid_of_a_method_without_settings_of_its_own(monkeypatch):
+    from dataclasses import dataclass
+    from typing import ClassVar
+
+    from spatial_pendulum.integrate import SOLVERS, solvers
+
+    @dataclass(frozen=True)
+    class Heun(solvers.RK4):
+        name: ClassVar[str] = "heun"
+
+    @dataclass(frozen=True)
+    class Adaptive(solvers.DOP853):
+        name: ClassVar[str] = "adaptive"
+
+    monkeypatch.setitem(SOLVERS, "heun", Heun)
+    monkeypatch.setitem(SOLVERS, "adaptive", Adaptive)
+    settings = accuracy.StudySettings(fixed_step_dts=(0.5,), adaptive_tols=(1e-3,))
+    assert settings.grid("heun") == (0.5,) and settings.grid("adaptive") == (1e-3,)
+    assert settings.grid("rk4") == settings.rk4_dts and settings.grid("taylor") == \
+        settings.taylor_tols
+
+
+def test_figures_take_each_solvers_declared_style(monkeypatch):
+    from spatial_pendulum.integrate import SOLVERS
+    from spatial_pendulum.viz.accuracy import OTHER_STYLE, REFERENCE_STYLE, style
+
+    for name, cls in SOLVERS.items():
+        assert style(name) == cls.style
+    assert len({cls.style for cls in SOLVERS.values()} | set(REFERENCE_STYLE.values())) == \
+        len(SOLVERS) + len(REFERENCE_STYLE)  # every integrator its own colour and marker
+    monkeypatch.setattr(SOLVERS["vern9"], "style", ("C5", "x"))
+    assert style("vern9") == ("C5", "x")
+    assert style("scipy-Radau") == REFERENCE_STYLE["scipy-Radau"]
+    assert style("unknown") == OTHER_STYLE
+
+
 def test_long_run_energy_midpoint_bounded_rk4_drifts(study):
     runs = {r.integrator: r for r in study.energy_runs}
     assert set(runs) == {"rk4", "dop853", "midpoint", "gauss6"}

@@ -205,6 +205,31 @@ def test_caption_names_the_parameters(runs):
     assert r"RK4, d$t$ = $10^{-4}$ s" in rk4 and "eq. 7" in rk4
 
 
+@pytest.mark.parametrize("method", ["rk4", "dop853", "midpoint", "gauss4", "gauss6",
+                                    "gauss8", "vern9", "taylor"])
+def test_caption_names_the_method_by_its_solvers_label(method, monkeypatch):
+    """The caption's method is the ``label`` its solver declares (changed there, the
+    caption follows); a method no solver has is shown by its name."""
+    from spatial_pendulum.integrate import SOLVERS
+    from spatial_pendulum.viz.common import caption_text, run_caption
+
+    label = SOLVERS[method].label
+    assert label
+    assert caption_text(run_caption({"solver": {"method": method}})) == label
+    monkeypatch.setattr(SOLVERS[method], "label", "Some Label")
+    assert caption_text(run_caption({"solver": {"method": method}})) == "Some Label"
+
+
+def test_caption_of_an_unregistered_method_is_its_name():
+    from spatial_pendulum.integrate import SOLVERS
+    from spatial_pendulum.viz.common import caption_text, run_caption
+
+    assert list(SOLVERS) == ["rk4", "dop853", "midpoint", "gauss4", "gauss6", "gauss8",
+                             "vern9", "taylor"]  # the list of the test above
+    assert caption_text(run_caption({"solver": {"method": "heun", "dt": 0.5}})) == \
+        "heun, d$t$ = 0.5 s"
+
+
 def test_caption_without_metadata(runs, tmp_path):
     from spatial_pendulum.reports.plot import caption
 

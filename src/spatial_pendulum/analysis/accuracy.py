@@ -3,8 +3,9 @@
 For one configuration every integrator runs from y0 to t_end at several steps or
 tolerances; its error is measured against the exact state at t_end from
 :mod:`spatial_pendulum.analysis.exact` (reduction to quadratures), and its cost as wall
-time and right-hand-side evaluations. The project's compiled integrators (RK4,
-DOP853, Vern9, implicit midpoint, Gauss-Legendre of orders 4, 6, 8) run beside
+time and right-hand-side evaluations. The project's compiled integrators (every
+solver of :data:`~spatial_pendulum.integrate.SOLVERS`, on the grid of
+:meth:`StudySettings.grid`) run beside
 SciPy's ``solve_ivp`` (DOP853, Radau, LSODA, with the compiled rhs and Jacobian
 wrapped for Python) and heyoka's Taylor
 integrator (built from the same generated equations), in the same process, so
@@ -78,11 +79,28 @@ class StudySettings:
     radau_tols: tuple[float, ...] = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10)
     scipy_methods: tuple[str, ...] = SCIPY_METHODS
     heyoka_tols: tuple[float, ...] = (1e-4, 1e-6, 1e-8, 1e-10, 1e-12, 1e-14, 1e-16)
+    #: The grid of a registered solver without a field of its own above.
+    fixed_step_dts: tuple[float, ...] = (2e-2, 1e-2, 5e-3, 2e-3, 1e-3)
+    adaptive_tols: tuple[float, ...] = (1e-6, 1e-8, 1e-10, 1e-12)
     repeats: int = 5
     long_periods: int = 1000
     long_steps_per_period: int = 100
     long_dop853_rtol: float = 1e-9
     long_samples_per_period: int = 32
+
+
+    def grid(self, method: str) -> tuple[float, ...]:
+        """The steps [s] of the fixed-step solver ``method`` of
+        :data:`~spatial_pendulum.integrate.SOLVERS`, or the tolerances (rtol = atol) of
+        an adaptive one: its own field ``<method>_dts`` or ``<method>_tols`` where the
+        settings have one, else :attr:`fixed_step_dts` or :attr:`adaptive_tols`."""
+        from spatial_pendulum.integrate import SOLVERS
+
+        fixed = SOLVERS[method].fixed_step
+        own = getattr(self, f"{method}_{'dts' if fixed else 'tols'}", None)
+        if own is not None:
+            return tuple(own)
+        return self.fixed_step_dts if fixed else self.adaptive_tols
 
 
 DEFAULT_SETTINGS = StudySettings()
@@ -266,14 +284,8 @@ def work_precision(system: Model | PendulumParams, y0: Sequence[float] | np.ndar
             points.append(Point(method, f"{name}={v:g}", v, _error(run.y[-1], ref, omega), wall,
                                 run.nfev, run.nsteps, extra))
 
-    ours("rk4", settings.rk4_dts)
-    ours("dop853", settings.dop853_tols)
-    ours("vern9", settings.vern9_tols)
-    ours("taylor", settings.taylor_tols)
-    ours("midpoint", settings.midpoint_dts)
-    ours("gauss4", settings.gauss4_dts)
-    ours("gauss6", settings.gauss6_dts)
-    ours("gauss8", settings.gauss8_dts)
+    for method in SOLVERS:
+        ours(method, settings.grid(method))
     points += _scipy_points(model, y0a, t_end, ref, omega, settings, say)
     points += _heyoka_points(model.params, y0a, t_end, ref, omega, settings, say)
     energy_runs = long_run_energy(model, y0a, o, settings=settings, progress=say)

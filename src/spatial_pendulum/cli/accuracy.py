@@ -10,9 +10,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "accuracy",
         help="work-precision diagram of every integrator against the exact solution",
-        description="Integrate CONFIG's initial state to its t_end with RK4, DOP853, Vern9, "
-        "the implicit midpoint rule and the Gauss-Legendre methods gauss4, gauss6, gauss8 at "
-        "several steps and tolerances, and with SciPy's solve_ivp "
+        description="Integrate CONFIG's initial state to its t_end with every method of "
+        "the package (RK4, DOP853, Vern9, Taylor, the implicit midpoint rule, the "
+        "Gauss-Legendre methods...) at several steps and tolerances, and with SciPy's "
+        "solve_ivp "
         "(DOP853, Radau, LSODA) and heyoka's Taylor integrator in the same run; measure the "
         "error at t_end against the exact solution (tilt = 0 only), the wall time and the "
         "right-hand-side evaluations. Also integrate 1000 periods with RK4, DOP853, the "

@@ -14,12 +14,24 @@ import numpy as np
 from spatial_pendulum.analysis.accuracy import EnergyRun, Study, energy_envelope
 from spatial_pendulum.viz.common import new_figure
 
-#: Colour and marker of each integrator.
-STYLE = {"rk4": ("C0", "o"), "dop853": ("C1", "s"), "midpoint": ("C2", "D"),
-         "scipy-DOP853": ("C3", "^"), "scipy-Radau": ("C4", "v"), "scipy-LSODA": ("C5", "<"),
-         "heyoka": ("C6", "*"), "vern9": ("C7", "P"), "gauss4": ("C8", "h"),
-         "gauss6": ("C9", "X"), "gauss8": ("k", "d"), "taylor": ("tab:olive", "p")}
+#: Colour and marker of the external references of the study, which are not solvers
+#: of :data:`~spatial_pendulum.integrate.SOLVERS` (each of those declares its own
+#: :attr:`~spatial_pendulum.integrate.solvers.Solver.style`).
+REFERENCE_STYLE = {"scipy-DOP853": ("C3", "^"), "scipy-Radau": ("C4", "v"),
+                   "scipy-LSODA": ("C5", "<"), "heyoka": ("C6", "*")}
+#: Colour and marker of an integrator that is neither.
+OTHER_STYLE = ("k", ".")
 _FLOOR = 1e-17  # errors shown at this level where they are exactly 0 (log scale)
+
+
+def style(integrator: str) -> tuple[str, str]:
+    """Colour and marker of ``integrator``: the ``style`` its solver declares, that of
+    an external reference (:data:`REFERENCE_STYLE`), else :data:`OTHER_STYLE`."""
+    from spatial_pendulum.integrate.solvers import SOLVERS
+
+    if integrator in SOLVERS:
+        return SOLVERS[integrator].style
+    return REFERENCE_STYLE.get(integrator, OTHER_STYLE)
 
 
 def plot_work_precision(study: Study, fig: Any = None) -> Any:
@@ -34,7 +46,7 @@ def plot_work_precision(study: Study, fig: Any = None) -> Any:
     ax_t, ax_n = fig.subplots(1, 2, sharey=True)
     for name in dict.fromkeys(p.integrator for p in study.points):
         pts = sorted((p for p in study.points if p.integrator == name), key=lambda p: p.wall_time)
-        color, marker = STYLE.get(name, ("k", "."))
+        color, marker = style(name)
         err = [max(p.error, _FLOOR) for p in pts]
         ax_t.loglog([p.wall_time for p in pts], err, marker=marker, color=color, label=name)
         with_n = [(p.nfev, max(p.error, _FLOOR)) for p in pts if p.nfev is not None]
@@ -64,7 +76,7 @@ def plot_energy(runs: Sequence[EnergyRun], fig: Any = None) -> Any:
     fig = new_figure((8.0, 4.6)) if fig is None else fig
     ax = fig.subplots()
     for r in runs:
-        color, _ = STYLE.get(r.integrator, ("k", "."))
+        color, _ = style(r.integrator)
         k, env = energy_envelope(r)
         ax.semilogy(k, np.maximum(env, _FLOOR), color=color, lw=1.2,
                     label=f"{r.integrator} ({r.setting}; {r.nfev:.3g} rhs evaluations, "

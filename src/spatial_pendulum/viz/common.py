@@ -117,9 +117,16 @@ def angle(value: float, unit: str = "rad") -> str:
 #: The inertia models in a caption.
 INERTIA_MODELS = {"paper": r"inertia paper (eq. 7: $J_{x2} = J_{y2} = 0$)",
                   "full": "inertia full"}
-#: The names of the integration methods in a caption.
-METHODS = {"rk4": "RK4", "dop853": "DOP853", "midpoint": "implicit midpoint", "vern9": "Vern9",
-           "taylor": "Taylor"}
+
+
+def method_label(name: Any) -> str:
+    """The caption's name of the method ``name`` of a run's metadata: the ``label``
+    its solver declares in :data:`~spatial_pendulum.integrate.SOLVERS`, or the name
+    itself, as text, for a method that is not registered."""
+    from spatial_pendulum.integrate.solvers import SOLVERS
+
+    cls = SOLVERS.get(name) if isinstance(name, str) else None
+    return cls.label if cls is not None and cls.label else str(name)
 
 
 def run_caption(inputs: Mapping[str, Any], *, inertia: bool = True) -> list[str]:
@@ -159,7 +166,7 @@ def run_caption(inputs: Mapping[str, Any], *, inertia: bool = True) -> list[str]
         parts.append(", ".join(geometry))
     solver = inputs.get("solver") or {}
     if "method" in solver:
-        method = [METHODS.get(solver["method"], str(solver["method"]))]
+        method = [method_label(solver["method"])]
         if "dt" in solver:
             method.append(f"d$t$ = {number(solver['dt'])} s")
         for tol in ("rtol", "atol"):
