@@ -403,10 +403,11 @@ STATE = ("theta", "phi", "theta_dot", "phi_dot")
 
 def final_states(ds: Any) -> np.ndarray:
     """(n, 4): the last sample of every trajectory of a ``simulate_batch`` Dataset."""
+    last = {"t" if "t" in ds.dims else "time": -1}  # "time" before issue 23
     if "y" in ds.data_vars:
-        y = ds["y"].isel(time=-1)
+        y = ds["y"].isel(last)
         return np.asarray(y.transpose("trajectory", ...).values, dtype=np.float64)
-    return np.stack([np.asarray(ds[name].isel(time=-1).values) for name in STATE], axis=1)
+    return np.stack([np.asarray(ds[name].isel(last).values) for name in STATE], axis=1)
 
 
 def set_threads(k: int) -> None:
@@ -979,7 +980,7 @@ def bench_memory(cfg: dict[str, Any], sim_batch: Callable[..., Any] | None,
                           capture_output=True, text=True)
     check(proc, "memory subprocess")
     run = json.loads(proc.stdout.strip().splitlines()[-1])
-    samples = run["sizes"].get("time", steps + 1)
+    samples = run["sizes"].get("t", run["sizes"].get("time", steps + 1))
     predicted = n * samples * 6 * 8
     increase = run["peak"] - run["rss_before"]
     return {

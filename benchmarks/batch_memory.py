@@ -25,7 +25,7 @@ n, samples = {n}, {samples}
 if n:
     y0 = np.zeros((n, 4)); y0[:, 1] = np.linspace(0.1, 3.0, n)
     ds = sp.simulate_batch(p, y0, 1.0, method="rk4", dt=1e-3, output_dt=1.0 / (samples - 1))
-    assert ds.sizes["time"] == samples and int((ds.status != 0).sum()) == 0
+    assert ds.sizes["t"] == samples and int((ds.status != 0).sum()) == 0
 import resource
 print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
 """

@@ -55,7 +55,7 @@ def assert_same_run(ds, i, run):
     """Trajectory i of the Dataset is ``run`` (a Trajectory), bit for bit, NaN after its
     last sample where it failed."""
     k = run.t.size
-    assert np.array_equal(ds.time.values[:k], run.t)
+    assert np.array_equal(ds["t"].values[:k], run.t)
     for j, name in enumerate(sp.simulation.trajectory.STATE_NAMES):
         assert np.array_equal(ds[name].values[i, :k], run.y[:, j], equal_nan=True), name
         assert np.isnan(ds[name].values[i, k:]).all()
@@ -75,7 +75,7 @@ def test_each_trajectory_is_simulate_to_the_bit(method, asym_params):
     ok_opts, bad_state, bad_opts = METHODS[method]
     params = [_seed(), _tilted(), asym_params, _tilted()]
     ds = simulate_batch(params, STATES, T_END, method=method, output_dt=OUT_DT, **ok_opts)
-    assert ds.sizes == {"trajectory": 4, "time": round(T_END / OUT_DT) + 1}
+    assert ds.sizes == {"trajectory": 4, "t": round(T_END / OUT_DT) + 1}
     for i, (p, y0) in enumerate(zip(params, STATES, strict=True)):
         run = sp.simulate(p, y0, T_END, method=method, output_dt=OUT_DT, **ok_opts)
         assert run.status == 0
@@ -120,12 +120,18 @@ def test_params_batch_input_and_workers(asym_params):
 def test_dataset_layout():
     params = [_seed(), _tilted()]
     ds = simulate_batch(params, STATES[:2], 0.5, method="rk4", dt=0.01, output_dt=0.1)
-    assert dict(ds.sizes) == {"trajectory": 2, "time": 6}
+    assert dict(ds.sizes) == {"trajectory": 2, "t": 6}
     assert set(ds.data_vars) == {"theta", "phi", "theta_dot", "phi_dot", "energy", "p_theta",
                                  "status", "message", "nfev", "nsteps", "nrejected",
                                  "t_final"}
-    assert ds.theta.dims == ("trajectory", "time") and ds.status.dims == ("trajectory",)
-    assert ds.time.attrs["units"] == "s" and ds.theta.attrs["units"] == "rad"
+    assert ds.theta.dims == ("trajectory", "t") and ds.status.dims == ("trajectory",)
+    assert ds["t"].attrs["units"] == "s" and ds.theta.attrs["units"] == "rad"
+    # the time has the name, dimension and CF attributes of Trajectory.to_xarray's
+    one = sp.simulate(params[0], STATES[0], 0.5, method="rk4", dt=0.01,
+                      output_dt=0.1).to_xarray()
+    assert one.theta.dims == ("t",) and ds.theta.isel(trajectory=0).dims == one.theta.dims
+    assert ds["t"].attrs == one["t"].attrs and ds["t"].attrs["standard_name"] == "time"
+    assert np.array_equal(ds["t"].values, one["t"].values)
     assert ds.phi_dot.attrs["units"] == "rad/s" and ds.energy.attrs["units"] == "J"
     for name in BATCH_FIELDS:
         assert ds[name].dims == ("trajectory",)

@@ -73,7 +73,7 @@ def test_fast_path_is_simulate_to_the_bit(name, monkeypatch):
         run = sp.simulate(p, y0, T_END, method="rk4", dt=DT, output_dt=OUT_DT)
         assert (run.status < 0) == (i == len(STATES) - 1), run.message
         k = run.t.size
-        assert np.array_equal(ds.time.values[:k], run.t)
+        assert np.array_equal(ds["t"].values[:k], run.t)
         for j, comp in enumerate(sp.simulation.trajectory.STATE_NAMES):
             assert np.array_equal(ds[comp].values[i, :k], run.y[:, j]), comp
             assert np.isnan(ds[comp].values[i, k:]).all()

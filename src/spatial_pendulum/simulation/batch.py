@@ -3,7 +3,7 @@
 Ensembles over initial states and parameter sets, run by the kernels of
 :mod:`spatial_pendulum.integrate.batch` on all cores, each run identical to the bit
 to :func:`~spatial_pendulum.simulation.simulate.simulate` on it alone, returned as
-one labelled :class:`xarray.Dataset` with dimensions (trajectory, time).
+one labelled :class:`xarray.Dataset` with dimensions (trajectory, t).
 """
 
 from __future__ import annotations
@@ -217,12 +217,14 @@ def simulate_batch(
     Returns
     -------
     xarray.Dataset
-        Dimensions (trajectory, time). Data variables: the state components
+        Dimensions (trajectory, t), ``t`` the time as in
+        :meth:`~spatial_pendulum.simulation.trajectory.Trajectory.to_xarray` and the
+        NetCDF run files. Data variables: the state components
         (``theta``, ``phi``, ``theta_dot``, ``phi_dot``), ``energy`` and ``p_theta``
-        on (trajectory, time); ``status``, ``message``, ``nfev``, ``nsteps``,
+        on (trajectory, t); ``status``, ``message``, ``nfev``, ``nsteps``,
         ``nrejected`` and ``t_final`` per trajectory. A failed trajectory keeps its
         samples up to the failure, NaN after, and says why in ``message``.
-        Coordinates: ``time`` [s], ``trajectory`` (0 .. n-1), every parameter on
+        Coordinates: ``t`` [s], ``trajectory`` (0 .. n-1), every parameter on
         ``trajectory`` (the :data:`~spatial_pendulum.model.params.BATCH_FIELDS`
         and ``inertia_model``) and the initial state (``initial_theta``...), with
         units. Attributes: the CF conventions and the solver settings
@@ -497,7 +499,7 @@ def _dataset(batch: ParamsBatch, n: int, Y0: np.ndarray, t_out: np.ndarray, Y: n
 
     from spatial_pendulum.simulation.trajectory import UNITS
 
-    dims = ("trajectory", "time")
+    dims = ("trajectory", "t")  # the name of Trajectory.to_xarray and the run files
     data: dict[str, Any] = {}
     for j, name in enumerate(STATE_NAMES):
         data[name] = (dims, Y[:, :, j], cf.variable_attrs(name, UNITS[name]))
@@ -518,7 +520,7 @@ def _dataset(batch: ParamsBatch, n: int, Y0: np.ndarray, t_out: np.ndarray, Y: n
         data[name] = ("trajectory", values, var_attrs)
     coords: dict[str, Any] = {
         "trajectory": ("trajectory", np.arange(n), {"long_name": "index of the run"}),
-        "time": ("time", t_out, cf.variable_attrs("t", UNITS["t"])),
+        "t": ("t", t_out, cf.variable_attrs("t", UNITS["t"])),
     }
     cols = batch.columns
     pick = (slice(None) if len(batch) == n else np.zeros(n, dtype=np.int64))
