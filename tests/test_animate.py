@@ -378,6 +378,45 @@ def test_form_limits():
         config_from_form(form)
 
 
+def test_the_form_offers_every_solver_with_its_own_options():
+    """The method field's choices are SOLVERS (no list of the form's own); each
+    method gets the form's options its solver takes (a fixed step dt, or the
+    tolerances), the others dropped."""
+    from spatial_pendulum.explore.form import FIELDS, METHOD_OPTIONS, SOLVER_OPTIONS, tables
+    from spatial_pendulum.integrate import SOLVERS
+
+    (method,) = [f for f in FIELDS if f.name == "solver.method"]
+    assert method.choices == tuple(SOLVERS)
+    assert tuple(METHOD_OPTIONS) == tuple(SOLVERS)
+    for name, cls in SOLVERS.items():
+        expected = ("dt",) if cls.fixed_step else ("rtol", "atol")
+        assert METHOD_OPTIONS[name] == expected, name
+        sent = {"method": name, **{k: "0.001" for k in SOLVER_OPTIONS}}
+        assert set(tables({"solver": sent})["solver"]) == {"method", *expected}
+
+
+@pytest.mark.parametrize("method", ["rk4", "dop853", "midpoint", "gauss4", "gauss6",
+                                    "gauss8", "vern9", "taylor"])
+def test_the_explorer_runs_every_method(method):
+    """The run of a form (the worker's ``compute``) with each method: the run of
+    that method, captioned with its solver's label; the parametrisation is SOLVERS
+    (checked)."""
+    from spatial_pendulum.explore.form import defaults
+    from spatial_pendulum.explore.worker import compute
+    from spatial_pendulum.integrate import SOLVERS
+
+    assert list(SOLVERS) == ["rk4", "dop853", "midpoint", "gauss4", "gauss6", "gauss8",
+                             "vern9", "taylor"]
+    form = defaults()
+    form["solver"].update(method=method, t_end="0.5", output_dt="0.01", dt="0.01")
+    data = compute(form)
+    assert data["inputs"]["solver"]["method"] == method
+    assert data["summary"]["samples"] == 51 and len(data["t"]) == 51
+    parts = data["caption"].split("; ")
+    (shown,) = [p for p in parts if p.startswith(SOLVERS[method].label + ", ")]
+    assert ("dt = 0.01 s" in shown) == SOLVERS[method].fixed_step
+
+
 @pytest.fixture(scope="module")
 def explorer():
     """The explorer's server on a free port of 127.0.0.1, in a thread."""
@@ -424,6 +463,11 @@ def test_endpoint(explorer):
     assert not re.search(rb"""(src|href)\s*=\s*["']?(https?:)?//""", page)
     status, spec = request(explorer + "api/defaults")
     assert json.loads(spec)["values"] == defaults()
+    from spatial_pendulum.explore.form import METHOD_OPTIONS, SOLVER_OPTIONS
+
+    # the page hides the options a method does not take by these (explorer.js)
+    assert json.loads(spec)["method_options"] == {k: list(v) for k, v in METHOD_OPTIONS.items()}
+    assert json.loads(spec)["solver_options"] == list(SOLVER_OPTIONS)
     form = defaults()
     form["solver"]["t_end"] = "2"
     status, data = post(explorer, form)

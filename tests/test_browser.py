@@ -271,6 +271,20 @@ def test_the_explorer_runs_what_the_form_says(browser, explorer_url):
     page.fill("#sp-f-model-tilt", "30")
     run_form(page)
     assert "p_θ range (not conserved)" in page.inner_text("#sp-invariants")
+    # every method of SOLVERS is offered, each showing only the options it takes
+    from spatial_pendulum.integrate import SOLVERS
+
+    offered = page.eval_on_selector_all("#sp-f-solver-method option",
+                                        "os => os.map(o => o.value)")
+    assert offered == list(SOLVERS)
+    page.select_option("#sp-f-solver-method", "vern9")
+    assert page.is_hidden("#sp-f-solver-dt-row")
+    assert page.is_visible("#sp-f-solver-rtol-row") and page.is_visible("#sp-f-solver-atol-row")
+    run_form(page)
+    assert page.inner_text("#sp-message").startswith("ran 301 samples (vern9) in ")
+    page.select_option("#sp-f-solver-method", "gauss6")
+    assert page.is_visible("#sp-f-solver-dt-row") and page.is_hidden("#sp-f-solver-rtol-row")
+    page.select_option("#sp-f-solver-method", "rk4")
     # a bad value: the command line's message, on one line
     page.fill("#sp-f-body1-mass", "pi/3")
     run_form(page, "error")

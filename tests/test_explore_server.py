@@ -536,12 +536,13 @@ def test_no_file_path_is_taken_from_the_form(server, tmp_path):
         message = one_line_error(ask(server.port, body=json.dumps(form).encode()), 400)
         assert message == (f"[solver] {key!r} is no field of the explorer's form; its fields "
                            "of [solver] are method, t_end, dt, rtol, atol, output_dt")
-    form = quick_form()
-    form["solver"]["method"] = "vern9"
+    form = quick_form()  # every method a file may name is the form's: no other
+    form["solver"]["method"] = "euler"
     form["solver"].pop("dt")
     message = one_line_error(ask(server.port, body=json.dumps(form).encode()), 400)
-    assert message == ("[solver] method: the explorer offers rk4, dop853, midpoint, gauss4, "
-                       "gauss6, gauss8, got 'vern9' (use spatial-pendulum simulate)")
+    from spatial_pendulum.integrate import SOLVERS
+
+    assert message == (f"[solver] method must be one of {', '.join(SOLVERS)}, got 'euler'")
     documented(message)
 
 

@@ -47,7 +47,14 @@ def create_app(pool: Any = None) -> Any:
     from starlette.routing import Route
 
     from spatial_pendulum.errors import USER_ERRORS
-    from spatial_pendulum.explore.form import FIELDS, config_from_form, defaults, read_form
+    from spatial_pendulum.explore.form import (
+        FIELDS,
+        METHOD_OPTIONS,
+        SOLVER_OPTIONS,
+        config_from_form,
+        defaults,
+        read_form,
+    )
     from spatial_pendulum.explore.guard import Guard
     from spatial_pendulum.explore.page import page
     from spatial_pendulum.explore.pool import Pool, default_workers
@@ -63,7 +70,9 @@ def create_app(pool: Any = None) -> Any:
         fields = [{"section": f.section, "key": f.key, "label": f.label, "unit": f.unit,
                    "slider": f.slider, "choices": list(f.choices), "hint": f.hint}
                   for f in FIELDS]
-        return JSONResponse({"fields": fields, "values": defaults()})
+        return JSONResponse({"fields": fields, "values": defaults(),
+                             "method_options": {k: list(v) for k, v in METHOD_OPTIONS.items()},
+                             "solver_options": list(SOLVER_OPTIONS)})
 
     async def run(request: Request) -> Response:
         try:

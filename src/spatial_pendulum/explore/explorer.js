@@ -7,8 +7,8 @@
 
   var SECTIONS = {body1: "rod 1 (the arm)", body2: "rod 2 (the pendulum)", model: "model",
                   initial: "initial state", solver: "solver"};
-  var METHOD_OPTIONS = {rk4: ["dt"], midpoint: ["dt"], dop853: ["rtol", "atol"],
-                        gauss4: ["dt"], gauss6: ["dt"], gauss8: ["dt"]};
+  /* the options each method takes: /api/defaults sends them (form.METHOD_OPTIONS) */
+  var METHOD_OPTIONS = {}, SOLVER_OPTIONS = [];
   var rows = [], defaults = null, player = null;
 
   function $(id) { return document.getElementById(id); }
@@ -34,6 +34,8 @@
     var box = $("sp-fields"), section = null, group = null;
     box.innerHTML = "";
     rows = [];
+    METHOD_OPTIONS = spec.method_options || {};
+    SOLVER_OPTIONS = spec.solver_options || [];
     spec.fields.forEach(function (f) {
       if (f.section !== section) {
         section = f.section;
@@ -70,7 +72,7 @@
     var method = $("sp-f-solver-method").value;
     rows.forEach(function (r) {
       var k = r.field.key;
-      if (r.field.section === "solver" && (k === "dt" || k === "rtol" || k === "atol")) {
+      if (r.field.section === "solver" && SOLVER_OPTIONS.indexOf(k) >= 0) {
         r.row.hidden = (METHOD_OPTIONS[method] || []).indexOf(k) < 0;
       }
     });

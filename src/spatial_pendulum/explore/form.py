@@ -25,13 +25,14 @@ from types import MappingProxyType
 from typing import Any
 
 from spatial_pendulum.errors import ConfigError
+from spatial_pendulum.integrate.solvers import SOLVERS
 from spatial_pendulum.io.config import RunConfig
 
 #: The explorer's own limits on a run (the command line has larger ones): samples
 #: on the page and steps of a fixed-step method, so that a run answers in seconds.
 MAX_SAMPLES = 200_001
 MAX_FIXED_STEPS = 20_000_000
-#: The longest run of the adaptive method [s] (its steps are unknown up front).
+#: The longest run of an adaptive method [s] (its steps are unknown up front).
 MAX_T_END_ADAPTIVE = 1000.0
 #: The longest text of one field (a number, or the three moments of rod 2), checked
 #: before it is parsed: TOML's reader recurses into nested arrays and turns digits
@@ -78,21 +79,24 @@ FIELDS: tuple[Field, ...] = (
     Field("initial", "phi", "φ₀", "rad", (-3.2, 3.2, 0.01)),
     Field("initial", "theta_dot", "dθ/dt₀", "rad/s", (-10.0, 10.0, 0.05)),
     Field("initial", "phi_dot", "dφ/dt₀", "rad/s", (-10.0, 10.0, 0.05)),
-    Field("solver", "method", "method",
-          choices=("rk4", "dop853", "midpoint", "gauss4", "gauss6", "gauss8")),
+    Field("solver", "method", "method", choices=tuple(SOLVERS)),
     Field("solver", "t_end", "duration t_end", "s", (0.5, 60.0, 0.5)),
-    Field("solver", "dt", "step dt (rk4, midpoint, gauss)", "s"),
-    Field("solver", "rtol", "rtol (dop853)", hint="1e-10"),
-    Field("solver", "atol", "atol (dop853)", hint="1e-12"),
+    Field("solver", "dt", "step dt (fixed-step methods)", "s"),
+    Field("solver", "rtol", "rtol (adaptive methods)", hint="1e-10"),
+    Field("solver", "atol", "atol (adaptive methods)", hint="1e-12"),
     Field("solver", "output_dt", "output every", "s", hint="t_end / 1000"),
 )
 #: The keys of each section of the form, in its order (what :func:`tables` accepts).
 SECTIONS: Mapping[str, tuple[str, ...]] = MappingProxyType({
     section: tuple(f.key for f in FIELDS if f.section == section)
     for section in dict.fromkeys(f.section for f in FIELDS)})
-#: The solver options that only some methods take (the form sends only those).
-METHOD_OPTIONS = {"rk4": ("dt",), "midpoint": ("dt",), "dop853": ("rtol", "atol"),
-                  "gauss4": ("dt",), "gauss6": ("dt",), "gauss8": ("dt",)}
+#: The form's solver options that only some methods take.
+SOLVER_OPTIONS = ("dt", "rtol", "atol")
+#: Those each method of :data:`~spatial_pendulum.integrate.SOLVERS` takes (its
+#: solver's options): the form sends only those, the page shows only those.
+METHOD_OPTIONS: Mapping[str, tuple[str, ...]] = MappingProxyType({
+    name: tuple(k for k in SOLVER_OPTIONS if k in cls.option_names())
+    for name, cls in SOLVERS.items()})
 
 
 def defaults() -> dict[str, dict[str, str]]:
@@ -228,18 +232,16 @@ def tables(form: Any) -> dict[str, dict[str, Any]]:
     solver = out.get("solver", {})
     method = solver.get("method")
     if isinstance(method, str) and method in METHOD_OPTIONS:
-        for options in METHOD_OPTIONS.values():
-            for key in options:
-                if key not in METHOD_OPTIONS[method]:
-                    solver.pop(key, None)
+        for key in SOLVER_OPTIONS:
+            if key not in METHOD_OPTIONS[method]:
+                solver.pop(key, None)
     return out
 
 
 def check_choices(tabs: Mapping[str, Mapping[str, Any]]) -> None:
     """A field with choices takes one of them. Checked after
     :func:`~spatial_pendulum.io.config.from_dict`, so that a value no file may hold
-    gets the file's message; a method that a file may name but the form does not
-    offer (``vern9``, ``taylor``) gets this one."""
+    gets the file's message (the form offers every method a file may name)."""
     for f in FIELDS:
         value = tabs.get(f.section, {}).get(f.key)
         if f.choices and value is not None and value not in f.choices:
