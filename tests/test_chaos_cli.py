@@ -326,9 +326,6 @@ MESSAGES = [
     (["lyapunov", "--preset", "seed", "--method", "dop853", "--dt", "0.1"],
      "dt is not used by method 'dop853' (it chooses its steps); its options are rtol, atol, "
      "max_steps"),
-    (["lyapunov", "MIDPOINT", "--t-total", "1"],
-     "method 'midpoint' needs a Jacobian of the tangent system, which it has not: use rk4 "
-     "or dop853"),
     (["lyapunov", "--preset", "seed", "--method", "dop853", "--k", "7", "--t-total", "2"],
      "k (the number of tangent vectors) must be an integer in [1, n = 4], got 7"),
     (["divergence", "--preset", "seed", "--out", "d.png", "--d0", "0"],

@@ -95,9 +95,8 @@ def test_tangent_field_is_compiled_once_and_takes_any_p():
 
 
 def test_bad_inputs_are_refused():
-    no_jac = I.System(lorenz, 3, [SIGMA, RHO, BETA])
-    with pytest.raises(SolverError, match="Jacobian"):
-        lyapunov_spectrum(no_jac, LORENZ_Y0, t_total=1.0)
+    # a system without jac, and the implicit methods, are no longer refused: the
+    # automatic Jacobian (tests/test_autojac.py)
     forced = I.System(SEED_SYSTEM.rhs, 4, SEED_SYSTEM.p, jac=SEED_SYSTEM.jac, inputs=push)
     with pytest.raises(SolverError, match="inputs"):
         tangent_system(forced)
@@ -107,8 +106,6 @@ def test_bad_inputs_are_refused():
         lyapunov_spectrum(LORENZ, LORENZ_Y0, t_total=1.0, dt_orth=2.0)
     with pytest.raises(SolverError, match="dt_orth must be >= the solver's step"):
         lyapunov_spectrum(LORENZ, LORENZ_Y0, t_total=1.0, dt_orth=1e-3, solver=I.RK4(dt=0.01))
-    with pytest.raises(SolverError, match="midpoint"):
-        lyapunov_spectrum(LORENZ, LORENZ_Y0, t_total=1.0, solver=I.ImplicitMidpoint(dt=0.01))
     with pytest.raises(SolverError, match="t_total"):
         max_lyapunov(LORENZ, LORENZ_Y0, t_total=-1.0)
     with pytest.raises(SolverError, match="d0 must lie"):

@@ -13,11 +13,15 @@ ChaosTools.jl's ``lyapunov``: a trajectory and one started ``d0`` from it, resca
 (:data:`DEFAULT_SOLVER`): adaptive, so it needs no time scale of the system (a fixed
 step good for the pendulum, whose periods are about 2 s, would be far too coarse for
 a stiffer user system or far too fine for a slower one), and accurate well beyond the
-statistical error of any finite-time exponent. Any solver without a Jacobian of its
-own (RK4, DOP853) may be given; RK4's ``dt`` must then resolve the fastest time scale
-and the most negative exponent (``dt |lambda_min| << 1``; the pendulum: ``dt = 1e-3``
-s, where ``dt`` times its fastest joint rates, 25 rad/s with both rods released
-horizontal, is 0.025).
+statistical error of any finite-time exponent. Any solver of the integration layer
+may be given: the implicit ones (the midpoint rule, the Gauss methods) take the
+automatic Jacobian of the tangent system for their Newton iteration
+(:mod:`~spatial_pendulum.chaos.tangent`). A fixed step ``dt`` must resolve the
+fastest time scale and the most negative exponent (``dt |lambda_min| << 1``; the
+pendulum: ``dt = 1e-3`` s, where ``dt`` times its fastest joint rates, 25 rad/s with
+both rods released horizontal, is 0.025). The implicit methods' tangent vectors are
+the exact linearisation of their computed trajectory too (as for the explicit steps
+below), to within the Newton tolerance.
 
 **Steps chosen by the trajectory.** An explicit Runge-Kutta step applied to (y, Q)
 gives for Q exactly the derivative of the step's map y_n -> y_n+1 applied to Q (the
@@ -104,10 +108,8 @@ def solver_or_default(solver: Any) -> Solver:
     if solver is None:
         return DEFAULT_SOLVER
     if not isinstance(solver, Solver):
-        raise SolverError(f"solver must be a Solver (RK4, DOP853), got {type(solver).__name__}")
-    if solver.needs_jac:
-        raise SolverError(f"method {solver.name!r} needs a Jacobian of the tangent system, "
-                          "which it has not: use rk4 or dop853")
+        raise SolverError(f"solver must be a Solver (RK4, DOP853, ...), got "
+                          f"{type(solver).__name__}")
     return solver
 
 
@@ -317,7 +319,9 @@ def lyapunov_spectrum(system: System, y0: Any, *, t_total: float, t_transient: f
     Parameters
     ----------
     system : integrate.System
-        Any system with a Jacobian and no inputs (a user's own ODE too).
+        Any system (a user's own ODE too): with its ``jac`` and no inputs, or without
+        ``jac``, with the automatic Jacobian of its field (:func:`~spatial_pendulum.
+        chaos.tangent.tangent_system`).
     y0 : array_like, shape (n,)
     t_total : float
         Averaging time [s], after the transient.
@@ -326,7 +330,8 @@ def lyapunov_spectrum(system: System, y0: Any, *, t_total: float, t_transient: f
     dt_orth : float
         Time between two QR steps [s], default 1 (module docstring).
     solver : Solver, optional
-        RK4 or DOP853; default :data:`DEFAULT_SOLVER`.
+        Any solver (RK4, DOP853, the implicit methods, ...); default
+        :data:`DEFAULT_SOLVER`.
     k : int, optional
         Number of exponents, 1 to n (default n).
     n_batches : int
@@ -338,7 +343,7 @@ def lyapunov_spectrum(system: System, y0: Any, *, t_total: float, t_transient: f
     Raises
     ------
     SolverError
-        Bad input (no Jacobian, inputs, bad times or k).
+        Bad input (a ``jac`` with inputs, bad times or k).
     RunFailed
         The integration failed (a non-finite state), or the tangent vectors became
         degenerate.

@@ -1,5 +1,5 @@
-"""Tangent (variational) dynamics of any :class:`~spatial_pendulum.integrate.System`
-with a Jacobian, and the pair of nearby trajectories of the two-trajectory methods.
+"""Tangent (variational) dynamics of any :class:`~spatial_pendulum.integrate.System`,
+and the pair of nearby trajectories of the two-trajectory methods.
 
 :func:`tangent_system` is the system of the state ``x = (y, Q)``: the ``n`` components
 of ``y`` followed by the ``n x k`` matrix ``Q`` of ``k`` tangent vectors (its columns),
@@ -12,6 +12,17 @@ the two compiled functions (the way :func:`spatial_pendulum.integrate.system.
 _with_inputs` composes ``rhs`` and ``inputs``) and kept in memory, so every solver of
 the integration layer runs it at the speed of a plain field of size ``n + n k``: one
 evaluation of ``f`` and one of ``J`` per stage, and the ``n^2 k`` products of ``J Q``.
+
+``J`` is :meth:`System.jac_function() <spatial_pendulum.integrate.System.jac_function>`:
+the system's ``jac`` where it has one (then ``f`` is its ``rhs``, and a system with
+inputs is refused: its ``jac`` is that of ``rhs`` alone), otherwise the automatic
+Jacobian of its whole field, inputs included
+(:mod:`spatial_pendulum.integrate.autojac`: central differences, relative error
+about 4e-11, 2 n evaluations of the field per evaluation of ``J``), with ``f`` the
+field. The tangent system itself has no ``jac``: the implicit methods (the midpoint
+rule, the Gauss methods) take the automatic Jacobian of the tangent field for their
+Newton iteration (its error changes their convergence only, not the converged
+steps), so every solver of the integration layer runs it.
 
 :func:`pair_system` is the system of two copies ``(y, y')`` of the same state, both
 advanced by ``f`` on the *same* steps: the difference of two trajectories then carries
@@ -90,11 +101,7 @@ def _check_system(system: Any, what: str) -> System:
     if not isinstance(system, System):
         raise SolverError(f"system must be an integrate.System, got {type(system).__name__}")
     if what == "tangent":
-        if system.jac is None:
-            raise SolverError(
-                f"the tangent dynamics need the Jacobian of {system.name or 'the system'}: "
-                "give System(..., jac=...)")
-        if not system.conservative:
+        if system.jac is not None and not system.conservative:
             # System.jac is the Jacobian of rhs alone: J Q would miss the inputs' part
             raise SolverError(
                 f"the tangent dynamics need the Jacobian of the whole field, but "
@@ -118,17 +125,19 @@ def tangent_system(system: System, k: int | None = None) -> System:
     Parameters
     ----------
     system : integrate.System
-        Any system with a Jacobian (``jac``) and no inputs.
+        Any system: with its ``jac`` (and then no inputs), or without, with the
+        automatic Jacobian of its field (module docstring).
     k : int, optional
         Number of tangent vectors, 1 to n (default n: the full spectrum).
 
     Returns
     -------
     integrate.System
-        ``rhs = (f(t, y), J(t, y) Q)`` with the system's parameter vector, no Jacobian
-        (it runs on RK4 and DOP853). Build its state with :func:`tangent_state` and
-        read it with :func:`split_tangent`. The compiled field is shared by every
-        system with the same ``rhs``, ``jac``, ``n`` and ``k`` (different ``p`` too).
+        ``rhs = (f(t, y), J(t, y) Q)`` with the system's parameter vector, no ``jac``
+        (the implicit methods take its automatic one, :meth:`System.jac_function`).
+        Build its state with :func:`tangent_state` and read it with
+        :func:`split_tangent`. The compiled field is shared by every system with the
+        same ``rhs``, ``jac``, ``n`` and ``k`` (different ``p`` too).
 
     >>> import numba, numpy as np
     >>> from spatial_pendulum import integrate as I
@@ -145,7 +154,10 @@ def tangent_system(system: System, k: int | None = None) -> System:
     system = _check_system(system, "tangent")
     n = system.n
     k = tangent_k(n, k)
-    field = _tangent_field(system.rhs, system.jac, n, k)
+    if system.jac is not None:
+        field = _tangent_field(system.rhs, system.jac, n, k)
+    else:  # the automatic Jacobian is that of the whole field, inputs included
+        field = _tangent_field(system.field, system.jac_function(), n, k)
     return System(field, n + n * k, system.p,
                   name=f"tangent dynamics ({k} vector{'s' if k > 1 else ''}) of "
                        f"{system.name or 'a system'}")
