@@ -129,6 +129,11 @@ class Solver:
     #: of the plain run (``chaos.lyapunov.tangent_run_solver``). The solver then
     #: offers :meth:`with_tolerance_scale`.
     rms_error_norm: ClassVar[bool] = False
+    #: The kernel of :mod:`spatial_pendulum.integrate.batch` that runs many runs of the
+    #: method at once, each with the bits of its run alone (``simulate_batch``); ""
+    #: for none: ``simulate_batch`` then runs it trajectory by trajectory. A subclass
+    #: that changes the method declares its own.
+    batch_kernel: ClassVar[str] = ""
 
     def options(self) -> dict[str, Any]:
         """Return the options as plain data (for metadata)."""
@@ -200,6 +205,7 @@ class RK4(_FixedStep):
     label: ClassVar[str] = "RK4"
     style: ClassVar[tuple[str, str]] = ("C0", "o")
     seconds_per_step: ClassVar[float] = 1.3e-7  # 126 ns (docs/benchmarks.md)
+    batch_kernel: ClassVar[str] = "rk4_batch"
 
 
 @dataclass(frozen=True)
@@ -220,6 +226,7 @@ class ImplicitMidpoint(_FixedStep):
     label: ClassVar[str] = "implicit midpoint"
     style: ClassVar[tuple[str, str]] = ("C2", "D")
     seconds_per_step: ClassVar[float] = 7.5e-7  # about four Newton iterations a step
+    batch_kernel: ClassVar[str] = "midpoint_batch"
     needs_jac: ClassVar[bool] = True
     symplectic: ClassVar[bool] = True
 
@@ -318,6 +325,7 @@ class DOP853(Solver):
     style: ClassVar[tuple[str, str]] = ("C1", "s")
     seconds_per_step: ClassVar[float] = 4e-7  # estimate: 12 evaluations of ~30 ns
     rms_error_norm: ClassVar[bool] = True
+    batch_kernel: ClassVar[str] = "dop853_batch"
 
     def __post_init__(self) -> None:
         rtol = real("rtol", self.rtol)
