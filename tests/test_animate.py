@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from spatial_pendulum.cli.main import EXIT_USAGE, main
-from spatial_pendulum.errors import ConfigError
+from spatial_pendulum.errors import ConfigError, ParameterError
 from spatial_pendulum.model.compiled import Model
 from spatial_pendulum.model.params import PendulumParams
 from spatial_pendulum.viz.animate import Animation, frame_times
@@ -123,8 +123,102 @@ def test_frame_times():
     assert frame_times(0.0, 10.0, fps=10, speed=2).size == 51
     np.testing.assert_allclose(frame_times(0.0, 1.0, fps=4, speed=0.5)[:3], [0, 0.125, 0.25],
                                rtol=0, atol=1e-15)  # dyadic steps: exact measured
-    with pytest.raises(ValueError, match="fps"):
+    with pytest.raises(ConfigError, match="fps must be a finite number > 0"):
         frame_times(0, 1, fps=0)
+
+
+def _animation(**kw):
+    """An Animation of a still 'run' (two samples, 1 s), with ``kw`` replacing its
+    arguments (params, t, columns and the keywords)."""
+    t, cols = still((0.0, 1.0, 0.0, 0.0))
+    if "t" in kw:  # columns of its length (t is checked first)
+        t = kw.pop("t")
+        cols = {k: np.full(np.size(t), v[0]) for k, v in cols.items()}
+    args = {"params": rods(), "t": t, "columns": cols, "fps": 4, "trace": 0.0,
+            "size": (16, 16), **kw}
+    return Animation(args.pop("params"), args.pop("t"), args.pop("columns"), **args)
+
+
+#: Arguments of Animation at their bound (accepted), each with one just past it
+#: (refused: the error and the start of its one line).
+ANIMATION_BOUNDS = [
+    ({"fps": 5e-324}, {"fps": 0.0}, ConfigError,
+     "fps must be a finite number > 0 (frames per second), got 0.0"),
+    ({"fps": 4}, {"fps": math.inf}, ConfigError, "fps must be a finite number > 0"),
+    ({"speed": 1.7976931348623157e308}, {"speed": -5e-324}, ConfigError,
+     "speed must be a finite number > 0 (simulated seconds per second), got -5e-324"),
+    ({"trace": 0.0}, {"trace": -5e-324}, ConfigError,
+     "trace must be a finite number >= 0 (seconds of the tip's path), got -5e-324"),
+    ({"trace": 1.0}, {"trace": "1"}, ConfigError, "trace must be a finite number >= 0"),
+    ({"size": (16, 16)}, {"size": (15, 16)}, ConfigError,
+     "size must be (width, height) in pixels, two integers from 16 to 4096, got (15, 16)"),
+    ({"size": (16, 16)}, {"size": (16, 15)}, ConfigError, "size must be (width, height)"),
+    ({"size": (4096, 16)}, {"size": (4097, 16)}, ConfigError,
+     "size must be (width, height) in pixels, two integers from 16 to 4096, got (4097, 16)"),
+    ({"size": (640, 480)}, {"size": (640.0, 480)}, ConfigError,
+     "size must be (width, height) in pixels"),
+    ({"size": (640, 480)}, {"size": 640}, ConfigError, "size must be (width, height)"),
+    ({"t": np.array([0.0])}, {"t": np.array([])}, ConfigError,
+     "t must be a non-empty 1-d array of finite times [s] that do not decrease, got "
+     "shape (0,)"),
+    ({"t": np.array([0.0, 0.0])}, {"t": np.array([0.0, -5e-324])}, ConfigError,
+     "t must be a non-empty 1-d array of finite times [s] that do not decrease, got "
+     "t[1] = -5e-324 after 0.0"),
+    ({"t": np.array([0.0, 1.0])}, {"t": np.array([0.0, math.nan])}, ConfigError,
+     "t must be a non-empty 1-d array of finite times [s] that do not decrease, got "
+     "t[1] = nan"),
+    ({"t": np.array([0.0, 1.0])}, {"t": np.zeros((2, 1))}, ConfigError,
+     "t must be a non-empty 1-d array of finite times [s] that do not decrease, got "
+     "shape (2, 1)"),
+    ({"camera": None}, {"camera": "top"}, ConfigError,
+     "camera must be a Camera or None, got str"),
+    ({"title": None}, {"title": 3}, ConfigError, "title must be a str or None, got int"),
+    ({"params": rods()}, {"params": {"mass1": 1.0}}, ParameterError,
+     "params must be a PendulumParams, got dict"),
+]
+
+
+@pytest.mark.parametrize(("ok", "past", "error", "message"), ANIMATION_BOUNDS,
+                         ids=[next(iter(c[1])) + str(i) for i, c in
+                              enumerate(ANIMATION_BOUNDS)])
+def test_animation_refuses_each_argument_one_past_its_bound(ok, past, error, message):
+    """The package's errors, in one line naming the argument, what was expected and
+    what came (were ValueError, TypeError or KeyError, some with no line at all)."""
+    assert _animation(**ok).frames >= 1
+    with pytest.raises(error) as info:
+        _animation(**past)
+    text = str(info.value)
+    assert type(info.value) is error and text.startswith(message), text
+    assert "\n" not in text
+
+
+@pytest.mark.parametrize("kw", [{"speed": 5e-324}, {"fps": 1.7976931348623157e308}])
+def test_animation_refuses_more_frames_than_memory_holds(kw):
+    """2**53 frames of a 1 s run: the budget's one line before any array (was a
+    MemoryError of 64 PiB in frame_times)."""
+    from spatial_pendulum.errors import SolverError
+    from spatial_pendulum.viz.animate import FRAME_VALUES
+
+    with pytest.raises(SolverError, match=rf"^Animation: 9\.007e\+15 frames x "
+                                          rf"{FRAME_VALUES} values of 8 bytes need .* change "
+                                          r"fps or speed$"):
+        _animation(**kw)
+
+
+def test_animation_refuses_columns_it_cannot_draw():
+    t, cols = still((0.0, 1.0, 0.0, 0.0))
+    assert _animation(columns=cols).frames == 5
+    with pytest.raises(ConfigError, match=r"^columns must be a mapping holding theta, phi, "
+                                          r"theta_dot, phi_dot, energy, got no 'energy'"):
+        _animation(columns={k: v for k, v in cols.items() if k != "energy"})
+    with pytest.raises(ConfigError, match=r"^columns\['phi'\] must have the shape of t, "
+                                          r"\(2,\), got \(3,\)$"):
+        _animation(columns={**cols, "phi": np.zeros(3)})
+    with pytest.raises(ConfigError, match=r"^columns\['theta'\] must be an array of "
+                                          r"numbers, got \['a', 'b'\]$"):
+        _animation(columns={**cols, "theta": ["a", "b"]})
+    with pytest.raises(ConfigError, match="^columns must be a mapping holding"):
+        _animation(columns=[1, 2])
 
 
 # ------------------------------------------------------------------------ frames

@@ -13,11 +13,14 @@ or a page is :mod:`spatial_pendulum.reports.animation`'s job.
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Iterator, Mapping
 from typing import Any
 
 import numpy as np
 
+from spatial_pendulum.errors import ConfigError, ParameterError
+from spatial_pendulum.integrate.budget import FLOAT, Cost
 from spatial_pendulum.model._equations import STATE
 from spatial_pendulum.model.params import PendulumParams
 from spatial_pendulum.viz.scene import (
@@ -39,6 +42,12 @@ SIZE = (640, 480)
 #: Resolution at which the frames are drawn (only the sizes of lines and text in
 #: points depend on it: a frame is exactly SIZE pixels).
 FRAME_DPI = 100
+#: The least and the most pixels of a frame's width and of its height.
+SIZE_LIMITS = (16, 4096)
+#: Floats an :class:`Animation` holds per frame: its time, the resampled columns,
+#: the state, the energy error and the scene's points (5 x 3), with a margin for
+#: the temporaries of the kinematics.
+FRAME_VALUES = 48
 
 
 #: The largest count :func:`frame_count` gives (a count beyond is given as this).
@@ -49,10 +58,9 @@ def frame_count(t0: float, t1: float, *, fps: float = FPS, speed: float = SPEED)
     """How many frames :func:`frame_times` gives, ``floor((t1 - t0) fps / speed) + 1``,
     computed without an array (to be checked against a limit before anything is
     allocated); at most :data:`FRAME_COUNT_CAP`."""
-    if not (fps > 0 and math.isfinite(fps)):
-        raise ValueError(f"fps must be a positive number, got {fps!r}")
-    if not (speed > 0 and math.isfinite(speed)):
-        raise ValueError(f"speed must be a positive number, got {speed!r}")
+    fps = _number("fps", fps, "a finite number > 0 (frames per second)", positive=True)
+    speed = _number("speed", speed, "a finite number > 0 (simulated seconds per second)",
+                    positive=True)
     step = speed / fps
     span = (t1 - t0) / step * (1 + 1e-12) if step > 0 else math.inf  # a last frame on t1
     return min(math.floor(min(span, float(FRAME_COUNT_CAP))), FRAME_COUNT_CAP - 1) + 1
@@ -64,7 +72,83 @@ def frame_times(t0: float, t1: float, *, fps: float = FPS, speed: float = SPEED
     frame every ``speed / fps`` seconds of the run, from ``t0``, the last at or
     before ``t1`` (:func:`frame_count` frames)."""
     n = frame_count(t0, t1, fps=fps, speed=speed)
+    if n == 1:  # the step may overflow (fps 5e-324): inf * 0 is no frame time
+        return np.array([float(t0)])
     return t0 + (speed / fps) * np.arange(n)
+
+
+def _number(name: str, value: Any, expected: str, *, positive: bool) -> float:
+    """``value`` as a float, finite and > 0 (``positive``) or >= 0, else a one-line
+    :class:`ConfigError` naming ``name``; a bool is no number."""
+    ok = isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
+    v = float(value) if ok else math.nan
+    if not (math.isfinite(v) and (v > 0 if positive else v >= 0)):
+        raise ConfigError(f"{name} must be {expected}, got {_show(value)}")
+    return v
+
+
+def _show(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _times(t: Any) -> np.ndarray:
+    """The run's times as a 1-d float array, finite and not decreasing."""
+    expected = "a non-empty 1-d array of finite times [s] that do not decrease"
+    try:
+        arr = np.asarray(t, dtype=np.float64)
+    except (TypeError, ValueError, OverflowError):
+        raise ConfigError(f"t must be {expected}, got {_show(t)}") from None
+    if arr.ndim != 1 or arr.size < 1:
+        raise ConfigError(f"t must be {expected}, got shape {arr.shape}")
+    bad = np.flatnonzero(~np.isfinite(arr))
+    if bad.size:
+        raise ConfigError(f"t must be {expected}, got t[{bad[0]}] = {float(arr[bad[0]])!r}")
+    down = np.flatnonzero(np.diff(arr) < 0)
+    if down.size:
+        i = int(down[0]) + 1
+        raise ConfigError(f"t must be {expected}, got t[{i}] = {float(arr[i])!r} after "
+                          f"{float(arr[i - 1])!r}")
+    return arr
+
+
+def _columns(columns: Any, n: int) -> dict[str, np.ndarray]:
+    """The state columns and the energy, each a float array of the times' shape."""
+    names = (*STATE, "energy")
+    expected = f"a mapping holding {', '.join(names)}"
+    if not isinstance(columns, Mapping):
+        raise ConfigError(f"columns must be {expected}, got {type(columns).__name__}")
+    missing = [name for name in names if name not in columns]
+    if missing:
+        raise ConfigError(f"columns must be {expected}, got no {missing[0]!r} (keys "
+                          f"{_show(list(columns))})")
+    out = {}
+    for name in names:
+        try:
+            col = np.asarray(columns[name], dtype=np.float64)
+        except (TypeError, ValueError, OverflowError):
+            raise ConfigError(f"columns[{name!r}] must be an array of numbers, got "
+                              f"{_show(columns[name])}") from None
+        if col.shape != (n,):
+            raise ConfigError(f"columns[{name!r}] must have the shape of t, ({n},), got "
+                              f"{col.shape}")
+        out[name] = col
+    return out
+
+
+def _size(size: Any) -> tuple[int, int]:
+    """(width, height): two integers in :data:`SIZE_LIMITS` pixels."""
+    lo, hi = SIZE_LIMITS
+    expected = f"(width, height) in pixels, two integers from {lo} to {hi}"
+    try:
+        width, height = size
+    except (TypeError, ValueError):
+        raise ConfigError(f"size must be {expected}, got {_show(size)}") from None
+    for v in (width, height):
+        if isinstance(v, bool | np.bool_) or not isinstance(v, numbers.Integral) \
+                or not lo <= int(v) <= hi:
+            raise ConfigError(f"size must be {expected}, got {_show(size)}")
+    return int(width), int(height)
 
 
 def resample(t: np.ndarray, columns: Mapping[str, np.ndarray], times: np.ndarray
@@ -105,6 +189,20 @@ class Animation:
     ``times`` are the frames' simulated times; :meth:`frame` returns frame ``i``
     as an array (height, width, 3) of uint8; :meth:`pixel` says where a point of
     the fixed frame appears in a frame.
+
+    Raises
+    ------
+    ParameterError
+        ``params`` is not a :class:`PendulumParams`.
+    ConfigError
+        Any other argument out of its range (``t`` empty, not finite or
+        decreasing; a column missing or of another length than ``t``; ``fps`` or
+        ``speed`` not > 0; ``trace`` < 0; ``size`` outside :data:`SIZE_LIMITS`),
+        in one line naming it, what was expected and what came.
+    SolverError
+        More frames than memory holds (``fps`` / ``speed`` over the run's span,
+        :data:`FRAME_VALUES` floats a frame, against
+        :func:`~spatial_pendulum.integrate.budget.memory_limit`), the budget's line.
     """
 
     def __init__(self, params: PendulumParams, t: Any, columns: Mapping[str, Any], *,
@@ -115,21 +213,26 @@ class Animation:
 
         from spatial_pendulum.viz.common import new_figure
 
-        t = np.asarray(t, dtype=np.float64)
-        if t.ndim != 1 or t.size < 1:
-            raise ValueError("t must be a non-empty 1-d array")
-        width, height = (int(v) for v in size)
-        if width < 16 or height < 16:
-            raise ValueError(f"size must be at least 16 x 16 pixels, got {width} x {height}")
-        if not (trace >= 0 and math.isfinite(trace)):
-            raise ValueError(f"trace must be a number >= 0, got {trace!r}")
+        if not isinstance(params, PendulumParams):
+            raise ParameterError(f"params must be a PendulumParams, got "
+                                 f"{type(params).__name__}")
+        t = _times(t)
+        cols = _columns(columns, t.size)
+        width, height = _size(size)
+        trace = _number("trace", trace, "a finite number >= 0 (seconds of the tip's path)",
+                        positive=False)
+        if camera is not None and not isinstance(camera, Camera):
+            raise ConfigError(f"camera must be a Camera or None, got {type(camera).__name__}")
+        if title is not None and not isinstance(title, str):
+            raise ConfigError(f"title must be a str or None, got {type(title).__name__}")
+        n = frame_count(float(t[0]), float(t[-1]), fps=fps, speed=speed)
+        Cost("Animation", "fps or speed", f"{n:.4g} frames x {FRAME_VALUES} values of "
+             f"{FLOAT} bytes", nbytes=n * FRAME_VALUES * FLOAT).check()
         self.params = params
         self.size = (width, height)
-        self.fps, self.speed, self.trace = float(fps), float(speed), float(trace)
-        self.camera = camera or Camera()
         self.times = frame_times(float(t[0]), float(t[-1]), fps=fps, speed=speed)
-        cols = {name: np.asarray(columns[name], dtype=np.float64)
-                for name in (*STATE, "energy")}
+        self.fps, self.speed, self.trace = float(fps), float(speed), trace
+        self.camera = camera or Camera()
         frames = resample(t, cols, self.times)
         self.energy_error = frames["energy"] - cols["energy"][0]
         self.scene: Scene = scene(params, self.times, states(frames))
