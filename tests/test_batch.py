@@ -202,22 +202,71 @@ def test_rates_too_large_refused_with_the_index():
         sp.simulate(_seed(), states[1], 1.0, method="rk4", dt=0.1)
 
 
-def test_methods_without_a_batch_kernel_run_one_by_one():
-    """Every other method of SOLVERS (Gauss-Legendre, Vern9...) runs through simulate's
-    own plan trajectory by trajectory: the same bits, the same layout."""
-    from spatial_pendulum.integrate import SOLVERS
-    from spatial_pendulum.simulation.batch import _BATCH_METHODS
+@pytest.mark.parametrize("method", list(SOLVERS))
+def test_every_method_is_simulate_to_the_bit_on_the_path_it_declares(method, monkeypatch):
+    """Every method of SOLVERS: each trajectory is simulate's, bit for bit. One whose
+    solver declares a ``batch_kernel`` runs on that kernel's driver (never one by
+    one); any other through simulate's own plan, trajectory by trajectory."""
+    from spatial_pendulum.simulation import batch as batch_module
 
-    others = [m for m in SOLVERS if m not in _BATCH_METHODS]
-    assert others, "no method without a batch kernel to test"
-    for method in others:
-        opts = {"dt": 0.01} if SOLVERS[method].fixed_step else {}
-        ds = simulate_batch([_seed(), _tilted()], STATES[:2], 0.5, method=method,
-                            output_dt=0.05, **opts)
-        for i, p in enumerate([_seed(), _tilted()]):
-            run = sp.simulate(p, STATES[i], 0.5, method=method, output_dt=0.05, **opts)
-            assert_same_run(ds, i, run)
-        assert ds.attrs["solver_method"] == method
+    cls = SOLVERS[method]
+    calls = []
+
+    def spy(name, fn):
+        def wrapped(*args, **kwargs):
+            calls.append(name)
+            return fn(*args, **kwargs)
+        return wrapped
+
+    for kernel, driver in list(batch_module._DRIVERS.items()):
+        monkeypatch.setitem(batch_module._DRIVERS, kernel, spy(kernel, driver))
+    monkeypatch.setattr(batch_module, "_one_by_one", spy("one by one",
+                                                         batch_module._one_by_one))
+    opts = {"dt": 0.01} if cls.fixed_step else {}
+    params = [_seed(), _tilted(), _tilted()]
+    ds = simulate_batch(params, STATES[:3], 0.5, method=method, output_dt=0.05, **opts)
+    assert set(calls) == {cls.batch_kernel or "one by one"}
+    for i, p in enumerate(params):
+        run = sp.simulate(p, STATES[i], 0.5, method=method, output_dt=0.05, **opts)
+        assert run.status == 0
+        assert_same_run(ds, i, run)
+    assert ds.attrs["solver_method"] == method
+
+
+def test_every_declared_batch_kernel_has_a_driver():
+    """What a solver declares is a kernel of integrate.batch that simulate_batch
+    drives; the methods without one are the ones run one by one."""
+    from spatial_pendulum.integrate import batch as kernels
+    from spatial_pendulum.simulation.batch import _DRIVERS
+
+    declared = {name: cls.batch_kernel for name, cls in SOLVERS.items() if cls.batch_kernel}
+    assert declared == {"rk4": "rk4_batch", "dop853": "dop853_batch",
+                        "midpoint": "midpoint_batch"}
+    assert set(declared.values()) == set(_DRIVERS)
+    for kernel in _DRIVERS:
+        assert callable(getattr(kernels, kernel))
+
+
+@pytest.mark.parametrize("method", ["rk4", "dop853", "midpoint"])
+def test_a_method_whose_kernel_is_withdrawn_runs_one_by_one_with_the_same_bits(method,
+                                                                              monkeypatch):
+    """The declaration decides the path: with ``batch_kernel`` "" the same method runs
+    trajectory by trajectory, and the Dataset is the kernel's, value for value."""
+    from spatial_pendulum.simulation import batch as batch_module
+
+    opts = {"dt": 0.01} if SOLVERS[method].fixed_step else {}
+    params = [_seed(), _tilted()]
+    kernel = simulate_batch(params, STATES[:2], 0.5, method=method, output_dt=0.05, **opts)
+    calls = []
+    one_by_one = batch_module._one_by_one
+    monkeypatch.setattr(batch_module, "_one_by_one",
+                        lambda *a, **k: calls.append(1) or one_by_one(*a, **k))
+    monkeypatch.setattr(SOLVERS[method], "batch_kernel", "")
+    alone = simulate_batch(params, STATES[:2], 0.5, method=method, output_dt=0.05, **opts)
+    assert calls == [1]
+    for name in ("theta", "phi", "theta_dot", "phi_dot", "energy", "p_theta", "status",
+                 "message", "nfev", "nsteps", "nrejected", "t_final"):
+        assert np.array_equal(alone[name].values, kernel[name].values), name
 
 
 @pytest.mark.parametrize("name", list(SOLVERS))

@@ -201,9 +201,12 @@ def simulate_batch(
         Final time > 0 [s].
     method, dt, rtol, atol, max_steps, output_dt, t_eval, **options
         As :func:`~spatial_pendulum.simulation.simulate.simulate` (same defaults,
-        same checks): ``"dop853"`` (rtol, atol 1e-10), ``"rk4"`` and ``"midpoint"``
-        with a fixed step ``dt``; output every ``output_dt`` (default t_end / 1000)
-        or at ``t_eval``, the same times for every trajectory.
+        same checks): any method of :data:`~spatial_pendulum.integrate.SOLVERS`.
+        One whose solver declares a ``batch_kernel`` (RK4, DOP853, the midpoint
+        rule) runs on that compiled kernel, in parallel; any other trajectory by
+        trajectory, through :func:`simulate`'s own plan (the same bits either way).
+        Output every ``output_dt`` (default t_end / 1000) or at ``t_eval``, the
+        same times for every trajectory.
     inertia_model : {"full", "paper"}, optional
         Run every parameter set under this inertia model (default: each its own).
     workers : int, optional
@@ -267,7 +270,8 @@ def simulate_batch(
     k_out = np.zeros(n, dtype=np.int64)
     t_run = np.zeros((n, 2))
     njev: Any = np.zeros(n, dtype=np.int64)
-    if solver.name not in _BATCH_METHODS:  # a method without a batch kernel: one by one
+    driver = _DRIVERS.get(solver.batch_kernel)
+    if driver is None:  # a method without a batch kernel: one by one
         texts = _one_by_one(batch, n_p == n, Y0, t_end, Y, info, k_out, t_run,
                             solver=solver, output_dt=output_dt, t_eval=t_eval)
         E = np.empty((n, S))
@@ -289,41 +293,10 @@ def simulate_batch(
     # dynamic scheduling in small chunks of trajectories: adaptive runs differ in cost
     previous_chunk = numba.set_parallel_chunksize(max(1, n // (16 * numba.get_num_threads())))
     try:
-        if solver.name == "midpoint":
-            from spatial_pendulum.model import canonical
-
-            stats = np.zeros((n, 3), dtype=np.int64)
-            h = t_end / solver.steps(t_end)
-            src = batch if n_p == n else _broadcast_batch(batch, n)
-            for field, rows in _groups(src):  # the canonical field of simulate's choice
-                c_rhs, c_jac = canonical.FUNCTIONS[_equations_name(field)]
-                _kernels.midpoint_batch(
-                    addressed(c_rhs, RHS_SIGNATURE), addressed(c_jac, JAC_SIGNATURE),
-                    addressed(canonical.to_canonical, RHS_SIGNATURE),
-                    addressed(canonical.to_state, RHS_SIGNATURE), evfn, rows, Y0, P_full, h,
-                    solver.steps(t_end), solver.newton_rtol, solver.newton_atol,  # type: ignore[attr-defined]
-                    solver.max_iter, t_out, Y, info, stats, k_out, t_run)  # type: ignore[attr-defined]
-            njev = stats[:, 0] * canonical.JAC_RHS_CALLS
-        else:
-            src = batch if n_p == n else _broadcast_batch(batch, n)
-            for field, rows in _groups(src):
-                fa = addressed(field, RHS_SIGNATURE)
-                if solver.name == "rk4":
-                    steps = solver.steps(t_end)
-                    h = t_end / steps
-                    kernel, m_out = rk4_soa_plan(field, t_out, h, steps)
-                    if kernel is None or m_out is None:
-                        PATHS["address", _equations_name(field)] += rows.size
-                        _kernels.rk4_batch(fa, evfn, rows, Y0, P_full, h, steps, t_out, Y,
-                                           info, k_out, t_run)
-                    else:
-                        PATHS["soa", _equations_name(field)] += rows.size
-                        _rk4_soa(kernel, fa, evfn, rows, Y0, P_full, h, steps, t_out,
-                                 m_out, Y, info, k_out, t_run)
-                else:
-                    _kernels.dop853_batch(fa, evfn, rows, Y0, P_full, t_end, solver.rtol,  # type: ignore[attr-defined]
-                                          solver.atol, solver.max_steps, t_out, Y, info,  # type: ignore[attr-defined]
-                                          k_out, t_run)
+        src = batch if n_p == n else _broadcast_batch(batch, n)
+        for field, rows in _groups(src):
+            driver(solver, field, evfn, rows, Y0, P_full, t_end, t_out, Y, info, k_out, t_run,
+                   njev)
         status = info[:, 0]
         bad_start = np.flatnonzero(status == _kernels.BAD_START)
         if bad_start.size:
@@ -437,10 +410,62 @@ def _rk4_soa(kernel: Any, fa: Any, evfn: Any, rows: np.ndarray, Y0: np.ndarray,
                            Y, info, k_out, t_run)
 
 
-#: The methods with a batch kernel (:mod:`spatial_pendulum.integrate.batch`); every
-#: other method of :data:`~spatial_pendulum.integrate.SOLVERS` runs trajectory by
-#: trajectory through :func:`~spatial_pendulum.simulation.simulate.prepare`.
-_BATCH_METHODS = ("rk4", "dop853", "midpoint")
+def _rk4_driver(solver: Any, field: Any, evfn: Any, rows: np.ndarray, Y0: np.ndarray,
+                P: np.ndarray, t_end: float, t_out: np.ndarray, Y: np.ndarray,
+                info: np.ndarray, k_out: np.ndarray, t_run: np.ndarray,
+                njev: np.ndarray) -> None:
+    """The runs ``rows`` of ``field`` by RK4: the SoA lanes where they serve
+    (:func:`rk4_soa_plan`), else :func:`~spatial_pendulum.integrate.batch.rk4_batch`."""
+    fa = addressed(field, RHS_SIGNATURE)
+    steps = solver.steps(t_end)
+    h = t_end / steps
+    kernel, m_out = rk4_soa_plan(field, t_out, h, steps)
+    if kernel is None or m_out is None:
+        PATHS["address", _equations_name(field)] += rows.size
+        _kernels.rk4_batch(fa, evfn, rows, Y0, P, h, steps, t_out, Y, info, k_out, t_run)
+    else:
+        PATHS["soa", _equations_name(field)] += rows.size
+        _rk4_soa(kernel, fa, evfn, rows, Y0, P, h, steps, t_out, m_out, Y, info, k_out, t_run)
+
+
+def _dop853_driver(solver: Any, field: Any, evfn: Any, rows: np.ndarray, Y0: np.ndarray,
+                   P: np.ndarray, t_end: float, t_out: np.ndarray, Y: np.ndarray,
+                   info: np.ndarray, k_out: np.ndarray, t_run: np.ndarray,
+                   njev: np.ndarray) -> None:
+    """The runs ``rows`` of ``field`` by :func:`~spatial_pendulum.integrate.batch.dop853_batch`."""
+    _kernels.dop853_batch(addressed(field, RHS_SIGNATURE), evfn, rows, Y0, P, t_end,
+                          solver.rtol, solver.atol, solver.max_steps, t_out, Y, info,
+                          k_out, t_run)
+
+
+def _midpoint_driver(solver: Any, field: Any, evfn: Any, rows: np.ndarray, Y0: np.ndarray,
+                     P: np.ndarray, t_end: float, t_out: np.ndarray, Y: np.ndarray,
+                     info: np.ndarray, k_out: np.ndarray, t_run: np.ndarray,
+                     njev: np.ndarray) -> None:
+    """The runs ``rows`` of ``field`` by
+    :func:`~spatial_pendulum.integrate.batch.midpoint_batch`, in the canonical
+    coordinates of ``field``'s equations (simulate's choice); their Jacobian
+    evaluations into ``njev``."""
+    from spatial_pendulum.model import canonical
+
+    stats = np.zeros((Y0.shape[0], 3), dtype=np.int64)
+    steps = solver.steps(t_end)
+    c_rhs, c_jac = canonical.FUNCTIONS[_equations_name(field)]
+    _kernels.midpoint_batch(
+        addressed(c_rhs, RHS_SIGNATURE), addressed(c_jac, JAC_SIGNATURE),
+        addressed(canonical.to_canonical, RHS_SIGNATURE),
+        addressed(canonical.to_state, RHS_SIGNATURE), evfn, rows, Y0, P, t_end / steps,
+        steps, solver.newton_rtol, solver.newton_atol, solver.max_iter, t_out, Y, info,
+        stats, k_out, t_run)
+    njev[rows] = stats[rows, 0] * canonical.JAC_RHS_CALLS
+
+
+#: How :func:`simulate_batch` drives each kernel of
+#: :mod:`spatial_pendulum.integrate.batch`, by the name a solver declares as its
+#: ``batch_kernel``; a method that declares none runs trajectory by trajectory
+#: through :func:`~spatial_pendulum.simulation.simulate.prepare`.
+_DRIVERS = {"rk4_batch": _rk4_driver, "dop853_batch": _dop853_driver,
+            "midpoint_batch": _midpoint_driver}
 
 
 def _one_by_one(batch: ParamsBatch, per_set: bool, Y0: np.ndarray, t_end: float,
