@@ -97,6 +97,70 @@ def test_coulomb_friction_linearises_to_its_slope_at_rest(asym_params):
         np.testing.assert_allclose(pl.B, B_fd, rtol=1e-8, atol=0)
 
 
+#: plant's arguments at their bound (accepted) and one past it (refused, with the
+#: start of its one line): the package's ParameterError, never TypeError or
+#: ValueError (int(0.5) named joint 0; int("a") and a bare 0 were Python's errors).
+PLANT_BOUNDS = [
+    ({"actuated": (1,)}, {"actuated": (2,)},
+     "actuated must be a sequence naming joints 0 (theta) and/or 1 (phi), each once, "
+     "got (2,)"),
+    ({"actuated": (0,)}, {"actuated": (-1,)}, "actuated must be a sequence naming joints"),
+    ({"actuated": (0, 1)}, {"actuated": (0, 1, 1)},
+     "actuated must be a sequence naming joints 0 (theta) and/or 1 (phi), each once, "
+     "got (0, 1, 1)"),
+    ({"actuated": [1]}, {"actuated": []}, "actuated must be a sequence naming joints"),
+    ({"actuated": (np.int64(0),)}, {"actuated": (0.0,)},
+     "actuated must be a sequence naming joints 0 (theta) and/or 1 (phi), each once, "
+     "got (0.0,)"),
+    ({"actuated": np.array([0, 1])}, {"actuated": np.array([0.5])},
+     "actuated must be a sequence naming joints"),
+    ({"actuated": (0,)}, {"actuated": (True,)}, "actuated must be a sequence naming joints"),
+    ({"actuated": (0,)}, {"actuated": 0},
+     "actuated must be a sequence naming joints 0 (theta) and/or 1 (phi), each once, got 0"),
+    ({"actuated": (0,)}, {"actuated": "0"}, "actuated must be a sequence naming joints"),
+    ({"eq": "hanging"}, {"eq": "Hanging"},
+     "eq must be an Equilibrium, \"inverted\" or \"hanging\", got 'Hanging'"),
+    ({"eq": "inverted"}, {"eq": (0.0, math.pi)},
+     "eq must be an Equilibrium, \"inverted\" or \"hanging\", got (0.0, 3.14159"),
+    ({"eq": "inverted"}, {"eq": np.array([0.0, math.pi])},
+     "eq must be an Equilibrium, \"inverted\" or \"hanging\", got array("),
+    ({"system": "model"}, {"system": {"g": 9.81}},
+     "system must be a Model or PendulumParams, got dict"),
+]
+
+
+@pytest.mark.parametrize(("ok", "past", "message"), PLANT_BOUNDS,
+                         ids=[f"{next(iter(c[1]))}{i}" for i, c in enumerate(PLANT_BOUNDS)])
+def test_plant_refuses_each_argument_one_past_its_bound(qube, ok, past, message):
+    from spatial_pendulum.errors import ParameterError
+
+    _, model = qube
+    args = {"system": model, "eq": "inverted", "actuated": (0,)}
+    good = {**args, **ok}
+    if good["system"] == "model":
+        good["system"] = model.params  # PendulumParams: the other accepted kind
+    pl = C.plant(good.pop("system"), **good)
+    assert pl.B.shape == (4, len(pl.actuated))
+    with pytest.raises(ParameterError) as info:
+        C.plant(**{**args, **past})
+    text = str(info.value)
+    assert type(info.value) is ParameterError and text.startswith(message), text
+    assert "\n" not in text
+
+
+def test_plant_refuses_a_state_that_is_no_equilibrium_in_one_line(qube):
+    """An Equilibrium at a state of rest that is none: the SolverError of linearize."""
+    from spatial_pendulum.analysis.linear import Equilibrium
+    from spatial_pendulum.errors import SolverError
+
+    _, model = qube
+    assert C.plant(model, Equilibrium(0.0, math.pi, 0.0)).equilibrium.phi == math.pi
+    with pytest.raises(SolverError, match=r"^\(theta, phi\) = \(0\.0, 1\.0\) rad is not "
+                                          r"an equilibrium: the accelerations at rest are "
+                                          r"\[[^\n]*\] rad/s\^2$"):
+        C.plant(model, Equilibrium(0.0, 1.0, 0.0))
+
+
 def test_controllability_and_the_state_space_object(qube):
     import control
 

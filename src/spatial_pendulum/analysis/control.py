@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -64,7 +65,8 @@ def _model(system: Model | PendulumParams) -> Model:
         return system
     if isinstance(system, PendulumParams):
         return Model(system)
-    raise TypeError(f"system must be a Model or PendulumParams, got {type(system).__name__}")
+    raise ParameterError(f"system must be a Model or PendulumParams, got "
+                         f"{type(system).__name__}")
 
 
 def _wrap(a: float) -> float:
@@ -146,15 +148,19 @@ def plant(system: Model | PendulumParams, eq: Equilibrium | Which = "inverted",
     """Linearise about ``eq`` (an Equilibrium, or "inverted" / "hanging") with the
     torques of the ``actuated`` joints as inputs (default: joint 1, theta, alone),
     from the generated equations: the free Jacobian, the friction's damping of the
-    model's forces and the mass matrix."""
+    model's forces and the mass matrix.
+
+    A ``system``, ``eq`` or ``actuated`` of another kind is a one-line
+    :class:`ParameterError` naming it, what was expected and what came; a state
+    ``eq`` that is no equilibrium is a :class:`SolverError`, as in
+    :func:`~spatial_pendulum.analysis.linear.linearize`."""
     model = _model(system)
+    if not (isinstance(eq, Equilibrium) or (isinstance(eq, str)
+                                            and eq in ("inverted", "hanging"))):
+        raise ParameterError(f'eq must be an Equilibrium, "inverted" or "hanging", got '
+                             f"{_short(eq)}")
     e = equilibrium(model, eq) if isinstance(eq, str) else eq
-    if not isinstance(e, Equilibrium):
-        raise TypeError(f"eq must be an Equilibrium or 'inverted'/'hanging', got {eq!r}")
-    act = tuple(int(k) for k in actuated)
-    if not act or any(k not in (0, 1) for k in act) or len(set(act)) != len(act):
-        raise ParameterError(f"actuated must name joints 0 (theta) and/or 1 (phi), got "
-                             f"{list(actuated)!r}")
+    act = _actuated(actuated)
     y = e.y
     acc = model.acceleration(y)[2:]
     scale = max(model.params.g, 1.0) / min(model.params.body1.length,
@@ -172,6 +178,26 @@ def plant(system: Model | PendulumParams, eq: Equilibrium | Which = "inverted",
     for j, k in enumerate(act):
         B[2:, j] = Minv[:, k]
     return Plant(e, A, B, act, model)
+
+
+def _actuated(actuated: Any) -> tuple[int, ...]:
+    """The joints of :func:`plant`'s inputs: 0 (theta), 1 (phi) or both, each once, as
+    integers (a bool, a float or a string is none: ``int(0.5)`` named joint 0)."""
+    expected = "a sequence naming joints 0 (theta) and/or 1 (phi), each once"
+    if isinstance(actuated, str | bytes) or not isinstance(actuated, Sequence | np.ndarray):
+        raise ParameterError(f"actuated must be {expected}, got {_short(actuated)}")
+    items = list(actuated.tolist() if isinstance(actuated, np.ndarray) else actuated)
+    ok = bool(items) and all(
+        isinstance(k, numbers.Integral) and not isinstance(k, bool | np.bool_)
+        and int(k) in (0, 1) for k in items) and len({int(k) for k in items}) == len(items)
+    if not ok:
+        raise ParameterError(f"actuated must be {expected}, got {_short(actuated)}")
+    return tuple(int(k) for k in items)
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def finite_difference_plant(pl: Plant, step: float = FD_STEP) -> tuple[np.ndarray, np.ndarray]:
