@@ -235,6 +235,109 @@ initial.theta = [0.5, 2.0]
             assert ds["lambda_max"].values[i] == want
 
 
+#: Every method of SOLVERS (checked against it below), with its options in a sweep.
+METHODS = {"rk4": "dt = 1e-2", "dop853": "rtol = 1e-9\natol = 1e-9",
+           "midpoint": "dt = 1e-2", "gauss4": "dt = 1e-2", "gauss6": "dt = 2e-2",
+           "gauss8": "dt = 5e-2", "vern9": "rtol = 1e-9\natol = 1e-9",
+           "taylor": "rtol = 1e-9\natol = 1e-9"}
+
+
+def test_the_sweep_methods_are_every_solver():
+    from spatial_pendulum.integrate import SOLVERS
+
+    assert list(METHODS) == list(SOLVERS)
+    import spatial_pendulum.io.sweep as sweep_module
+
+    assert not hasattr(sweep_module, "SWEEP_METHODS")  # no list of the sweep's own
+
+
+@pytest.mark.parametrize("method", list(METHODS))
+def test_every_method_sweeps_each_point_as_simulate(method, tmp_path, capsys):
+    """A sweep file with each method of SOLVERS runs through the command line, and
+    every point is ``simulate`` of its configuration, bit for bit."""
+    sweep = write(tmp_path / "m.toml", f"""\
+preset = "seed"
+[solver]
+method = "{method}"
+{METHODS[method]}
+t_end = 0.5
+output_dt = 0.05
+[sweep]
+record = ["final_state", "energy_drift", "max_abs_phi"]
+[sweep.vary]
+initial.phi = [0.3, 1.2]
+model.tilt = [0.0, 20.0]
+""")
+    code, _, err = run(capsys, "sweep", sweep, "--out", tmp_path / "o", "--quiet")
+    assert code == 0, err
+    defn = load_sweep(sweep)
+    assert defn.config.solver["method"] == method
+    with xr.open_dataset(tmp_path / "o" / "sweep.nc", engine="h5netcdf") as ds:
+        for i in range(4):
+            cfg = defn.point_config(i)
+            tr = simulate(cfg.params, cfg.y0, **cfg.simulate_kwargs())
+            assert tr.status == 0
+            got = [ds[f"{k}_final"].values[i] for k in ("theta", "phi", "theta_dot", "phi_dot")]
+            assert np.array_equal(np.array(got), tr.y[-1])
+            assert ds["max_abs_phi"].values[i] == np.max(np.abs(tr.y[:, 1]))
+            assert ds["energy_drift"].values[i] == np.max(np.abs(tr.energy - tr.energy[0]))
+            assert ds["status"].values[i] == 0
+
+
+@pytest.mark.parametrize("method", list(METHODS))
+def test_lyapunov_with_every_method_or_the_integrators_own_refusal(method, tmp_path, capsys):
+    """Record 'lyapunov' integrates two trajectories as one system with no Jacobian
+    or Taylor coefficients of its own: a method the integrator takes it with gives
+    ``max_lyapunov`` of each point; one it refuses is refused before anything runs,
+    in one line that quotes the integrator's own reason (no list of names)."""
+    from spatial_pendulum.chaos import max_lyapunov
+    from spatial_pendulum.chaos.tangent import pair_system
+    from spatial_pendulum.errors import SolverError
+    from spatial_pendulum.integrate import Integrator
+    from spatial_pendulum.simulation.simulate import solver_for
+
+    sweep = write(tmp_path / "l.toml", f"""\
+preset = "double-physical"
+[solver]
+method = "{method}"
+{METHODS[method]}
+t_end = 2.0
+[sweep]
+record = ["lyapunov"]
+lyapunov = {{d0 = 1e-8, dt_renorm = 0.5}}
+[sweep.vary]
+initial.theta = [0.5, 2.0]
+""")
+    defn = load_sweep(sweep)
+    cfg = defn.config
+    options = {k: v for k, v in cfg.solver.items() if k not in ("method", "t_end")}
+    solver = solver_for(method, 2.0, **options)
+    try:
+        Integrator(pair_system(cfg.model().system()), solver,
+                   np.concatenate([cfg.y0, cfg.y0]), 2.0)
+        refusal = None
+    except SolverError as exc:
+        refusal = str(exc)
+    code, _, err = run(capsys, "sweep", sweep, "--out", tmp_path / "o", "--quiet")
+    if refusal is not None:
+        assert (code, err) == (2, "spatial-pendulum: error: record 'lyapunov' integrates two "
+                                  f"nearby trajectories, which method {method!r} cannot: "
+                                  f"{refusal}\n")
+        assert not (tmp_path / "o").exists()
+        if method == "taylor":  # the catalogue quotes it
+            assert f"`{err.split('error: ', 1)[1].strip()}`" in \
+                (ROOT / "docs" / "errors.md").read_text(encoding="utf-8")
+        return
+    assert code == 0, err
+    with xr.open_dataset(tmp_path / "o" / "sweep.nc", engine="h5netcdf") as ds:
+        for i in range(2):
+            point = defn.point_config(i)
+            want = max_lyapunov(point.model().system(), point.y0, t_total=2.0, d0=1e-8,
+                                dt_renorm=0.5, solver=solver)
+            assert ds["lambda_max"].values[i] == want
+            assert math.isfinite(want)
+
+
 def test_allow_large_runs_more_points_than_max_points(tmp_path, capsys):
     text = GRID.replace('record = ["final_state", "energy_drift", "max_abs_phi", "period"]',
                         'record = ["max_abs_phi"]\nmax_points = 5')
@@ -341,9 +444,9 @@ BAD = [
      "the point body1.mass = -1: body1.mass must be > 0 kg, got -1.0"),
     (BASE + '[sweep]\n', "[sweep] needs a table vary: the keys to vary, e.g. [sweep.vary] "
      "initial.phi = {start = 0.1, stop = 1.5, num = 50}"),
-    ('preset = "seed"\n[solver]\nmethod = "vern9"\n[sweep]\n' + VARY,
-     "[solver] method must be one of rk4, dop853, midpoint in a sweep (the batch "
-     "integrator's methods), got 'vern9'"),
+    ('preset = "seed"\n[solver]\nmethod = "euler"\n[sweep]\n' + VARY,
+     "the base case: [solver] method must be one of rk4, dop853, midpoint, gauss4, gauss6, "
+     "gauss8, vern9, taylor, got 'euler'"),
     ('preset = "sed"\n[sweep]\n' + VARY,
      "unknown preset 'sed'; did you mean 'seed'? presets: seed, double-mathematical, "
      "double-physical, tilted"),

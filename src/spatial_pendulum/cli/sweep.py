@@ -47,6 +47,7 @@ def run(args: argparse.Namespace) -> None:
     from spatial_pendulum.io.sweep import load_sweep
     from spatial_pendulum.reports.sweep import (
         FORMATS,
+        check_method,
         check_points,
         connect,
         run_sweep,
@@ -67,6 +68,7 @@ def run(args: argparse.Namespace) -> None:
                      force=args.force)
     check_netcdf_backend()
     check_points(defn, defn.values())  # every parameter set, before anything runs
+    check_method(defn)  # what the method cannot integrate of the records
     client = connect(args.scheduler, args.connect_timeout) if args.scheduler else None
     try:
         result = run_sweep(defn, scheduler=client, workers=args.workers,

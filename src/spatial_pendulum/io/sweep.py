@@ -84,8 +84,6 @@ VARIABLES: Mapping[str, Mapping[str, str]] = {
     "initial": {"theta": "rad", "phi": "rad", "theta_dot": "rad/s", "phi_dot": "rad/s"},
 }
 GRID_KEYS = ("start", "stop", "num")
-#: The methods of :func:`~spatial_pendulum.simulation.batch.simulate_batch`'s kernels.
-SWEEP_METHODS = ("rk4", "dop853", "midpoint")
 UNIFORM_KEYS = ("low", "high")
 NORMAL_KEYS = ("mean", "std")
 #: A normal range's draws are taken to lie within this many std of its mean.
@@ -401,13 +399,9 @@ def _sweep(data: dict[str, Any], text: str, source: str, base_dir: Path,
     if n > max_points and not allow_large:
         raise ConfigError(f"the sweep has {n} points, more than [sweep] max_points = "
                           f"{max_points}; raise max_points or pass --allow-large")
-    method = config.solver["method"]
-    if method not in SWEEP_METHODS:
-        raise ConfigError(f"[solver] method must be one of {', '.join(SWEEP_METHODS)} in a "
-                          f"sweep (the batch integrator's methods), got {method!r}")
-    if method == "midpoint" and "lyapunov" in record:
-        raise ConfigError("record 'lyapunov' needs method rk4 or dop853 (the two "
-                          "trajectories of the exponent), got method 'midpoint'")
+    # every method of SOLVERS (config checked the name): simulate_batch runs each;
+    # whether it can integrate record 'lyapunov''s two trajectories is asked of the
+    # integrator itself before the run (reports.sweep.check_method)
     _check_renorm(config, lyap, record)
     _check_points(defn)
     return defn

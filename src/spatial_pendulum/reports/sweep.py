@@ -207,6 +207,43 @@ def check_points(defn: SweepDefinition, values: np.ndarray) -> None:
         params_batch(pay, _columns(pay, values[a:a + step], a), a)
 
 
+def check_method(defn: SweepDefinition) -> None:
+    """Refuse, in one line and before anything runs, a method that cannot integrate
+    what the sweep records. Every method of
+    :data:`~spatial_pendulum.integrate.SOLVERS` runs the trajectories
+    (:func:`simulate_batch`); record ``lyapunov`` integrates two nearby trajectories
+    as one system without a Jacobian or Taylor coefficients of its own
+    (:func:`~spatial_pendulum.chaos.tangent.pair_system`), which the integrator is
+    asked to take with the sweep's solver, on the base case: what it refuses (its
+    own one line) is refused here, whatever the method's name."""
+    if "lyapunov" not in defn.record:
+        return
+    from spatial_pendulum.chaos.tangent import pair_system
+    from spatial_pendulum.errors import SolverError
+    from spatial_pendulum.integrate import Integrator
+    from spatial_pendulum.model.compiled import Model
+
+    solver = _lyapunov_solver(payload(defn)["solver"])
+    y0 = np.asarray(defn.config.y0, dtype=np.float64)
+    try:
+        Integrator(pair_system(Model(defn.config.params).system()), solver,
+                   np.concatenate([y0, y0]), float(defn.config.solver["t_end"]))
+    except SolverError as exc:
+        raise ConfigError(f"record 'lyapunov' integrates two nearby trajectories, which "
+                          f"method {solver.name!r} cannot: {exc}") from None
+
+
+def _lyapunov_solver(solver: Mapping[str, Any]) -> Any:
+    """The solver of record ``lyapunov``: the sweep's method and options."""
+    from spatial_pendulum.simulation.simulate import solver_for
+
+    kw = dict(solver)
+    t_end = kw.pop("t_end")
+    kw.pop("output_dt", None)
+    kw.pop("t_eval", None)
+    return solver_for(kw.pop("method"), t_end, **kw)
+
+
 # ------------------------------------------------------------------- one chunk
 def run_chunk(pay: Mapping[str, Any], start: int, values: np.ndarray,
               workers: int | None = None) -> dict[str, np.ndarray]:
@@ -292,14 +329,9 @@ def _lyapunov(params: list[Any], y0: np.ndarray, solver: Mapping[str, Any],
     from spatial_pendulum.chaos.lyapunov import max_lyapunov
     from spatial_pendulum.errors import RunFailed
     from spatial_pendulum.model.compiled import Model
-    from spatial_pendulum.simulation.simulate import solver_for
 
-    kw = dict(solver)
-    t_end = kw.pop("t_end")
-    kw.pop("output_dt", None)
-    kw.pop("t_eval", None)
-    method = kw.pop("method")
-    sol = solver_for(method, t_end, **kw)
+    t_end = solver["t_end"]
+    sol = _lyapunov_solver(solver)
     lam = np.full(len(params), np.nan)
     stat = np.zeros(len(params), dtype=np.int32)
     for i, p in enumerate(params):
@@ -555,6 +587,7 @@ def to_dataset(defn: SweepDefinition, values: np.ndarray,
 def run_sweep(defn: SweepDefinition, *, scheduler: Any = None, workers: int | None = None,
               progress: bool = False) -> SweepResult:
     """Run every point (on ``scheduler``, a connected client, if given)."""
+    check_method(defn)
     t0 = time.perf_counter()
     values = defn.values()
     n = values.shape[0]
