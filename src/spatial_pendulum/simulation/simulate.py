@@ -33,18 +33,19 @@ __all__ = ["DEFAULT_METHOD", "METHODS", "RTOL_MIN", "Chunk", "Plan", "ProgressBa
            "output_grid", "prepare", "resolve_solver", "sampling", "simulate", "solver_for",
            "stream"]
 
+#: The method names: the keys of the registry :data:`~spatial_pendulum.integrate.SOLVERS`
+#: when this module was imported (the registry itself is the one list).
 METHODS = tuple(SOLVERS)
 DEFAULT_SAMPLES = 1000
 #: Most output samples of one run (t_end / output_dt): 1e8 samples take 6.4 GB.
 MAX_SAMPLES = 10**8
 _PROGRESS_AFTER_S = 1.0  # show a bar once a run has taken this long and is not done
 _STATE_SHAPE = f"{len(STATE_NAMES)} numbers ({', '.join(STATE_NAMES)})"
-#: The one-line refusal of a symplectic method (midpoint, gauss4/6/8) for a forced
+#: The one-line refusal of a symplectic method (``Solver.symplectic``) for a forced
 #: pendulum: ``FORCED_SYMPLECTIC.format(method=name)``.
 FORCED_SYMPLECTIC = ("method {method!r} integrates the pendulum in canonical coordinates "
                      "(q, p), which hold only without forces, but friction or a torque acts "
                      "on a joint: use method 'dop853' or 'rk4'")
-FORCED_MIDPOINT = FORCED_SYMPLECTIC.format(method="midpoint")
 
 
 def output_grid(t_end: float, output_dt: float) -> np.ndarray:
@@ -235,31 +236,23 @@ def simulate(
         Initial (theta, phi, theta_dot, phi_dot) [rad, rad/s].
     t_end : float
         Final time > 0 [s].
-    method : {"dop853", "rk4", "midpoint", "gauss4", "gauss6", "gauss8", "vern9", "taylor"}
-        A name of :data:`spatial_pendulum.integrate.SOLVERS` (default ``"dop853"``;
-        or give ``solver``).
-        ``"rk4"``: classical Runge-Kutta with fixed step ``dt`` (the paper's method;
-        if t_end/dt is not an integer the step is shortened uniformly to
-        t_end / ceil(t_end/dt), recorded in ``settings["dt_used"]``).
-        ``"midpoint"``: the implicit midpoint rule with fixed step ``dt`` (shortened
-        like rk4), applied in canonical coordinates (q, p), where it is symplectic:
-        the energy error stays bounded over long runs
-        (:mod:`spatial_pendulum.integrate.midpoint`; ``nfev`` counts evaluations of
-        the canonical field, each one rhs and one jac call of the generated
-        equations, plus the forward differences of its Jacobian).
-        ``"dop853"``: Dormand-Prince 8(5,3) with error control (``rtol``, ``atol``,
-        default 1e-10 each) and 7th-order dense output [1]_.
-        ``"vern9"``: Verner's 9(8) pair with error control (``rtol`` down to 1e-15,
-        ``atol``, default 1e-10 each) and its 9th-order interpolant, for tight
-        tolerances (:mod:`spatial_pendulum.integrate.verner`).
-        ``"gauss4"``, ``"gauss6"``, ``"gauss8"``: Gauss-Legendre collocation of orders
-        4, 6, 8 with fixed step ``dt``, symplectic in canonical coordinates like the
-        midpoint rule, for long runs (:mod:`spatial_pendulum.integrate.gauss`).
-        ``"taylor"``: an adaptive Taylor method whose order follows the tolerance
-        (``rtol``, ``atol`` down to 1e-16), its coefficients generated from the
-        symbolic model; no events (:mod:`spatial_pendulum.integrate.taylor`; ``nfev``
-        counts the calls of its coefficient function, one a step, and the one
-        evaluation of the rhs at the start).
+    method : str, optional
+        A name of :data:`spatial_pendulum.integrate.SOLVERS` (:data:`METHODS`;
+        default ``"dop853"``, Dormand-Prince 8(5,3) with 7th-order dense output [1]_;
+        or give ``solver``). Each solver class says what its method is and which
+        options it takes (its docstring, ``Solver.describe()``). What follows is
+        read from the class, never from the name. A fixed-step method
+        (``fixed_step``: ``rk4``, ``midpoint``, the Gauss methods) takes ``dt``,
+        shortened uniformly to t_end / ceil(t_end/dt) where it does not divide
+        t_end (recorded in ``settings["dt_used"]``); an adaptive one (``dop853``,
+        ``vern9``, ``taylor``) takes ``rtol`` and ``atol`` (default 1e-10 each). A
+        symplectic method (``symplectic``: the midpoint rule, the Gauss-Legendre
+        methods) is applied in canonical coordinates (q, p), where its energy
+        error stays bounded over long runs, and refuses forces. ``nfev`` counts
+        what the solver's ``evaluations`` says (for the symplectic methods the
+        canonical field's evaluations, each one rhs and one jac call of the
+        generated equations; for ``taylor`` the calls of its coefficient
+        function, one a step, and one evaluation of the rhs at the start).
     dt, rtol, atol, max_steps, **options : optional
         The method's options (the fields of its solver class, for example
         ``newton_rtol`` of :class:`~spatial_pendulum.integrate.ImplicitMidpoint`);
@@ -271,8 +264,9 @@ def simulate(
         Show a progress bar on runs that last more than about a second.
     forces : Forces, optional
         Friction and torques on the joints (:mod:`spatial_pendulum.model.forces`)
-        for a ``system`` given without them. The midpoint rule refuses them (its
-        canonical form holds only for the free pendulum).
+        for a ``system`` given without them. A symplectic method refuses them (its
+        canonical form holds only for the free pendulum), and so does ``taylor``
+        (its coefficients are those of the free field).
     solver : Solver, optional
         The method and its options as one object, an instance of a class of
         :data:`~spatial_pendulum.integrate.SOLVERS` (``integrate.RK4(dt=1e-3)``), as
