@@ -101,6 +101,39 @@ def test_the_configurations_own_solver(tmp_path, capsys):
     assert solver == {"method": "rk4", "dt": 1e-3}
 
 
+@pytest.mark.parametrize("command", COMMANDS)
+def test_method_takes_every_solver_of_the_registry(command):
+    """--method of every chaos command takes each name of SOLVERS (no list of its own:
+    argparse's choices were dop853 and rk4) and makes that solver, with the step or
+    tolerances given."""
+    from spatial_pendulum.cli.lyapunov import load_source, solver_of
+    from spatial_pendulum.cli.main import build_parser
+    from spatial_pendulum.integrate import SOLVERS
+
+    parser = build_parser()
+    for name, cls in SOLVERS.items():
+        option = ["--dt", "0.01"] if cls.fixed_step else ["--rtol", "1e-9"]
+        extra = {"poincare": ["--out", "p.png"], "divergence": ["--out", "d.png"],
+                 "chaos-map": ["--x", "tilt:0:90:3", "--y", "energy:1:2:2", "--out",
+                               "m.nc"]}.get(command, [])
+        args = parser.parse_args([command, "--preset", "seed", "--method", name, *option,
+                                  *extra])
+        assert args.method == name
+        solver = solver_of(load_source(args), args, 2.0)
+        assert type(solver) is cls
+        assert solver.options()["dt" if cls.fixed_step else "rtol"] == float(option[1])
+
+
+def test_lyapunov_with_a_method_the_old_choices_refused(tmp_path, capsys):
+    out_json = tmp_path / "v.json"
+    code, _, err = run(capsys, "lyapunov", "--preset", "double-physical", "--method", "vern9",
+                       "--t-total", "5", "--json", str(out_json), "--quiet")
+    assert code == 0, err
+    rec = json.loads(out_json.read_text())
+    assert rec["metadata"]["inputs"]["solver"]["method"] == "vern9"
+    assert len(rec["exponents"]) == 4
+
+
 @pytest.mark.parametrize(("argv", "message"), [
     (["--preset", "seed", str(ROOT / "examples" / "paper.toml")], "not both"),
     ([], "give a configuration file CONFIG or --preset NAME (one of seed, "),
@@ -328,6 +361,9 @@ MESSAGES = [
      "max_steps"),
     (["lyapunov", "--preset", "seed", "--method", "dop853", "--k", "7", "--t-total", "2"],
      "k (the number of tangent vectors) must be an integer in [1, n = 4], got 7"),
+    (["lyapunov", "--preset", "seed", "--method", "euler"],
+     "method must be one of rk4, dop853, midpoint, gauss4, gauss6, gauss8, vern9, taylor, "
+     "got 'euler'"),
     (["divergence", "--preset", "seed", "--out", "d.png", "--d0", "0"],
      "--d0 must be a finite number > 0, got 0.0"),
     (["poincare", "--preset", "tilted", "--out", "p.jpg"],

@@ -25,14 +25,18 @@ def add_source(p: argparse.ArgumentParser) -> None:
     p.add_argument("--preset", metavar="NAME",
                    help="a preset instead of CONFIG: " + ", ".join(PRESET_NAMES)
                    + " (README, 'Presets')")
-    p.add_argument("--method", choices=("dop853", "rk4"),
-                   help="integrate with this method instead of the configuration's (with "
-                   "its default options unless --rtol/--atol or --dt are given)")
-    p.add_argument("--rtol", type=float, help="relative tolerance of dop853 (replaces the "
+    # any method of integrate.SOLVERS, checked by make_solver when the solver is made
+    # (no list here: the registry is the one, and importing it would import numba)
+    p.add_argument("--method", metavar="METHOD",
+                   help="integrate with this method instead of the configuration's, any "
+                   "[solver] method of a configuration (dop853, rk4, vern9, ...; with its "
+                   "default options unless --rtol/--atol or --dt are given)")
+    p.add_argument("--rtol", type=float, help="relative tolerance of an adaptive method "
+                   "(replaces the configuration's)")
+    p.add_argument("--atol", type=float, help="absolute tolerance of an adaptive method "
+                   "(replaces the configuration's)")
+    p.add_argument("--dt", type=float, help="step [s] of a fixed-step method (replaces the "
                    "configuration's)")
-    p.add_argument("--atol", type=float, help="absolute tolerance of dop853 (replaces the "
-                   "configuration's)")
-    p.add_argument("--dt", type=float, help="step [s] of rk4 (replaces the configuration's)")
     p.add_argument("--force", action="store_true",
                    help="replace existing output files (regular files only)")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
