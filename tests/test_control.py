@@ -318,3 +318,31 @@ def test_the_lqr_gain_runs_in_a_configuration(tmp_path, qube_lqr, capsys):
     assert np.max(np.abs(data["phi"])) > 2.5  # swung up near the top
     meta = json.loads((tmp_path / "energy.csv.json").read_text())
     assert meta["summary"]["energy_balance_error"] < 1e-10
+
+
+def test_the_studys_solver_is_the_configurations_for_every_method():
+    """reports.control takes the configuration's method and options as any run does
+    (no case of its own for dop853 without options: its defaults are the tolerances
+    1e-10 it used to set); a symplectic method is refused up front from its
+    declaration."""
+    from spatial_pendulum.errors import ConfigError
+    from spatial_pendulum.integrate import DOP853, SOLVERS
+    from spatial_pendulum.io.config import RunConfig
+    from spatial_pendulum.model.params import PendulumParams
+    from spatial_pendulum.reports.control import _solver
+    from spatial_pendulum.simulation.simulate import solver_for
+
+    params = PendulumParams.uniform_rods(mass1=1, length1=1, mass2=1, length2=1)
+
+    def config(**solver):
+        return RunConfig(params=params, y0=(0.0, 1.0, 0.0, 0.0), solver=solver)
+
+    assert _solver(config(method="dop853", t_end=10.0), 10.0) == DOP853(rtol=1e-10, atol=1e-10)
+    for name, cls in SOLVERS.items():
+        options = {"dt": 1e-3} if cls.fixed_step else {"rtol": 1e-9, "atol": 1e-9}
+        cfg = config(method=name, t_end=10.0, **options)
+        if cls.symplectic:
+            with pytest.raises(ConfigError, match="canonical coordinates"):
+                _solver(cfg, 10.0)
+        else:
+            assert _solver(cfg, 10.0) == solver_for(name, 10.0, **options)

@@ -25,14 +25,12 @@ TITLES = {"swing_up": "Energy swing-up, then LQR near the top",
 
 def _solver(cfg: Any, t_end: float) -> Any:
     from spatial_pendulum.errors import ConfigError, SolverError
-    from spatial_pendulum.integrate import DOP853, SOLVERS
+    from spatial_pendulum.integrate import SOLVERS
     from spatial_pendulum.simulation.simulate import FORCED_SYMPLECTIC, solver_for
 
     options = {k: v for k, v in cfg.solver.items() if k not in ("method", "t_end", "output_dt")}
     if SOLVERS[cfg.solver["method"]].symplectic:
         raise ConfigError(f"[solver] {FORCED_SYMPLECTIC.format(method=cfg.solver['method'])}")
-    if cfg.solver["method"] == "dop853" and not options:
-        return DOP853(rtol=1e-10, atol=1e-10)
     try:
         return solver_for(cfg.solver["method"], t_end, **options)
     except SolverError as exc:
