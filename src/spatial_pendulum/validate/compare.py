@@ -419,9 +419,11 @@ def compare(
     t_end, dt, output_dt : float
         Duration, MuJoCo's RK4 step (the package's too under ``method="rk4"``) and
         the output interval [s]; output times must be multiples of ``dt``.
-    method : {"rk4", "dop853", "midpoint"}
-        The package's integrator; ``rtol``, ``atol`` apply to DOP853, ``dt`` to the
-        fixed-step methods.
+    method : str
+        The package's integrator, any name of :data:`spatial_pendulum.integrate.SOLVERS`;
+        ``dt`` applies to a fixed-step method (``Solver.fixed_step``), ``rtol`` and
+        ``atol`` to an adaptive one. With ``forces`` a symplectic method is refused
+        (:func:`~spatial_pendulum.simulation.simulate.simulate`'s one line).
     static_states, seed : int
         Random states of the static check.
     paper_armature : {"auto", "joint", "tendon"}
