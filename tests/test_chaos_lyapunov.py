@@ -266,3 +266,39 @@ def test_divergence_of_the_chaotic_and_the_integrable_pendulum(plane_spectrum):
     calm = divergence(SEED_SYSTEM, SEED_Y0, t_total=30.0)
     assert math.isnan(calm.predictability_time)
     assert calm.log10_separation.max() < -6.0
+
+
+def test_the_tangent_runs_tolerance_trick_follows_the_solvers_declaration():
+    """tangent_run_solver scales the tolerances and the tangent vectors for a solver
+    that declares an RMS error norm (DOP853: the formula it had, to the bit), and
+    leaves every other solver as given (Vern9 does not declare it, keeping its
+    bits); a solver that declares it gets the trick whatever its class."""
+    from dataclasses import dataclass
+    from typing import ClassVar
+
+    from spatial_pendulum.chaos.lyapunov import TANGENT_SCALE, tangent_run_solver
+    from spatial_pendulum.integrate.solvers import RTOL_MIN
+
+    n, size = 4, 20
+    f = math.sqrt(n / size)
+    for name, cls in I.SOLVERS.items():
+        solver = I.make_solver(name, **({"dt": 0.01} if cls.fixed_step else
+                                        {"rtol": 1e-10, "atol": 1e-11}))
+        assert tangent_run_solver(solver, n, size, True) == (solver, 1.0)
+        run, scale = tangent_run_solver(solver, n, size, False)
+        if cls.rms_error_norm:
+            assert scale == TANGENT_SCALE
+            assert (run.rtol, run.atol) == (max(RTOL_MIN, 1e-10 * f), 1e-11 * f)
+        else:
+            assert (run, scale) == (solver, 1.0)
+    assert [n for n, c in I.SOLVERS.items() if c.rms_error_norm] == ["dop853"]
+
+    @dataclass(frozen=True)
+    class DeclaredVern9(I.Vern9):
+        rms_error_norm: ClassVar[bool] = True
+
+        def with_tolerance_scale(self, factor):
+            return I.Vern9(rtol=self.rtol * factor, atol=self.atol * factor)
+
+    run, scale = tangent_run_solver(DeclaredVern9(rtol=1e-10, atol=1e-10), n, size, False)
+    assert scale == TANGENT_SCALE and run == I.Vern9(rtol=1e-10 * f, atol=1e-10 * f)

@@ -67,7 +67,7 @@ import itertools
 import math
 import numbers
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any
 
@@ -84,7 +84,6 @@ from spatial_pendulum.chaos.tangent import (
 from spatial_pendulum.errors import RunFailed
 from spatial_pendulum.integrate import DOP853, Integrator, Solver, SolverError, System, solve
 from spatial_pendulum.integrate.budget import FLOAT, Cost, intervals
-from spatial_pendulum.integrate.solvers import RTOL_MIN
 
 __all__ = ["DEFAULT_SOLVER", "LyapunovSpectrum", "lyapunov_spectrum", "max_lyapunov"]
 
@@ -245,17 +244,18 @@ def tangent_run_solver(solver: Solver, n: int, size: int,
                        control_tangent: bool) -> tuple[Solver, float]:
     """The solver of the tangent run and the scale of its tangent vectors.
 
-    With DOP853 and ``control_tangent`` False, the tangent vectors are carried at the
-    norm :data:`TANGENT_SCALE`, where the error estimate (its terms divided by
-    ``atol + rtol |x_i|``) does not see them, and the tolerances are multiplied by
-    sqrt(n / size), which the root-mean-square norm over ``size`` components instead of
-    ``n`` asks for: the run then takes the steps of a plain run of the trajectory at
-    the given tolerances. Fixed-step methods are unchanged."""
-    if control_tangent or not isinstance(solver, DOP853):
+    With a solver whose error estimate is a root-mean-square norm
+    (``Solver.rms_error_norm``: DOP853) and ``control_tangent`` False, the tangent
+    vectors are carried at the norm :data:`TANGENT_SCALE`, where the error estimate
+    (its terms divided by ``atol + rtol |x_i|``) does not see them, and the tolerances
+    are multiplied by sqrt(n / size) (``Solver.with_tolerance_scale``), which the
+    root-mean-square norm over ``size`` components instead of ``n`` asks for: the run
+    then takes the steps of a plain run of the trajectory at the given tolerances.
+    Any other solver is unchanged (fixed-step methods; Vern9, whose norm is an RMS
+    norm too but which does not declare it, so that its spectra keep their bits)."""
+    if control_tangent or not solver.rms_error_norm:
         return solver, 1.0
-    f = math.sqrt(n / size)
-    return replace(solver, rtol=max(RTOL_MIN, solver.rtol * f), atol=solver.atol * f), \
-        TANGENT_SCALE
+    return solver.with_tolerance_scale(math.sqrt(n / size)), TANGENT_SCALE
 
 
 def initial_vectors(n: int, k: int) -> np.ndarray:
