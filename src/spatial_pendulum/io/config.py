@@ -6,8 +6,8 @@ Keys (SI units; angles of the initial state in radians, of the geometry in degre
     [body2]   mass, length, com, inertia = [Jx, Jy, Jz]   # omitted -> uniform thin rod
     [model]   inertia = "full" | "paper", g = 9.81, tilt = 0.0, axis_angle = 90.0
     [initial] theta, phi, theta_dot, phi_dot    # default 0
-    [solver]  method = "rk4" | "dop853" | "midpoint" | "vern9" | "taylor" | ..., dt, rtol, atol,
-              t_end, output_dt
+    [solver]  method = a name of integrate.SOLVERS ("dop853", "rk4", ...), its options
+              (dt, or rtol and atol, ...), t_end, output_dt
 
 Optional sections, for forces on the joints (``docs/control.md``)::
 
