@@ -106,3 +106,60 @@ def test_the_map_in_the_docs_lists_the_layers_in_this_order():
              if r.split("|")[1].strip().isdigit()]
     assert listed == [str(i) for i in range(len(LAYERS))]
     assert names == [name for name, _ in LAYERS]
+
+
+#: Where names of methods may stand together: the registry's own layer (solvers.py
+#: is the registry; its backends name their kernels' modules) and the inlined
+#: kernels compiled per generated right-hand side (model/kernels.py: kernel
+#: families and their sources, not a choice among methods).
+_METHOD_NAMES_ALLOWED = ("integrate/", "model/kernels.py")
+
+
+def _method_name_lists(tree: ast.AST, names: frozenset[str]) -> list[tuple[int, str]]:
+    """Literals (tuple, list, set, dict keys) holding two or more method names, and
+    comparisons of anything with a method name (``== "rk4"``, ``!= "midpoint"``)."""
+    found = []
+    for node in ast.walk(tree):
+        items: list[ast.AST] = []
+        if isinstance(node, ast.Tuple | ast.List | ast.Set):
+            items = list(node.elts)
+        elif isinstance(node, ast.Dict):
+            items = [k for k in node.keys if k is not None]
+        hits = [i.value for i in items if isinstance(i, ast.Constant) and i.value in names]
+        if len(hits) >= 2:
+            found.append((node.lineno, f"a literal of method names {hits}"))
+        if isinstance(node, ast.Compare) and any(isinstance(op, ast.Eq | ast.NotEq)
+                                                 for op in node.ops):
+            for side in (node.left, *node.comparators):
+                if isinstance(side, ast.Constant) and side.value in names:
+                    found.append((node.lineno, f"a comparison with {side.value!r}"))
+    return found
+
+
+def test_no_closed_list_of_method_names_outside_the_registry():
+    """What is known about a method is declared on its solver class (issue 23):
+    outside integrate/, no module lists method names or tests for one by name
+    (defaults such as method="dop853" are single names and allowed)."""
+    from spatial_pendulum.integrate import SOLVERS
+
+    names = frozenset(SOLVERS)
+    offenders = []
+    for path in sorted(SRC.rglob("*.py")):
+        rel = path.relative_to(SRC).as_posix()
+        if rel.startswith(_METHOD_NAMES_ALLOWED) or rel.startswith("model/_"):
+            continue  # the registry's layer, kernels, generated files
+        for line, what in _method_name_lists(ast.parse(path.read_text()), names):
+            offenders.append(f"{rel}:{line}: {what}")
+    assert offenders == []
+
+
+def test_the_closed_list_check_finds_them():
+    """The check above on the code it replaced: the tables and tests by name."""
+    names = frozenset(("rk4", "dop853", "midpoint", "gauss4"))
+    code = ('SWEEP_METHODS = ("rk4", "dop853", "midpoint")\n'
+            'STYLE = {"rk4": ("C0", "o"), "gauss4": ("C8", "h")}\n'
+            'if solver.name == "midpoint":\n    pass\n'
+            'x = method != "rk4"\n'
+            'def f(method="dop853"):\n    return [method, "other"]\n')
+    found = _method_name_lists(ast.parse(code), names)
+    assert sorted(line for line, _ in found) == [1, 2, 3, 5]  # not the default, line 6
