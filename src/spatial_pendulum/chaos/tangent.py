@@ -22,7 +22,12 @@ about 4e-11, 2 n evaluations of the field per evaluation of ``J``), with ``f`` t
 field. The tangent system itself has no ``jac``: the implicit methods (the midpoint
 rule, the Gauss methods) take the automatic Jacobian of the tangent field for their
 Newton iteration (its error changes their convergence only, not the converged
-steps), so every solver of the integration layer runs it.
+steps), so every solver of the integration layer runs it. Method ``taylor`` needs
+the Taylor series of (y, Q): where the system has ``taylor_jac`` (the series of y and
+of J(y(t)); the pendulum's are generated with its ``taylor``,
+``symbolic.taylor.compile_taylor(..., jacobian=True)`` makes a user's), the tangent
+system's ``taylor`` is built from it (:func:`_tangent_taylor`: the series of Q by
+the Cauchy product of those of J and Q), compiled when a Taylor run first uses it.
 
 :func:`pair_system` is the system of two copies ``(y, y')`` of the same state, both
 advanced by ``f`` on the *same* steps: the difference of two trajectories then carries
@@ -39,11 +44,13 @@ import numba as nb
 import numpy as np
 
 from spatial_pendulum.integrate import RHS_SIGNATURE, SolverError, System
-from spatial_pendulum.integrate.signatures import Addressed
+from spatial_pendulum.integrate.signatures import TAYLOR_SIGNATURE, Addressed
+from spatial_pendulum.integrate.taylor import TaylorCoefficients
 
 __all__ = ["pair_system", "split_tangent", "tangent_state", "tangent_system"]
 
 _TANGENT: dict[tuple[int, int, int, int], Any] = {}
+_TANGENT_TAYLOR: dict[tuple[int, int, int], TaylorCoefficients] = {}
 _PAIR: dict[tuple[int, int], Any] = {}
 _KEEP: list[Any] = []  # the functions of the keys: their ids stay theirs while cached
 
@@ -77,6 +84,65 @@ def _tangent_field(rhs: Any, jac: Any, n: int, k: int) -> Any:
     _TANGENT[key] = fn
     _KEEP.append((rhs, jac))
     return fn
+
+
+def _tangent_taylor(taylor_jac: TaylorCoefficients, n: int, k: int) -> TaylorCoefficients:
+    """The Taylor coefficients of (y, Q) from ``taylor_jac`` (cached per function and k).
+
+    ``taylor_jac`` writes the series of y and, in rows n .. n + n^2 - 1, those of J(y(t))
+    at orders 0 .. order - 1 (``System.taylor_jac``); Q's follow from dQ/dt = J Q:
+    Q_{q+1} = sum_{m=0..q} J_m Q_{q-m} / (q + 1), the Cauchy product of the two series,
+    O(order^2 n^2 k) operations. Compiled when a run of method taylor first reads it.
+    """
+    key = (id(taylor_jac), n, k)
+    tc = _TANGENT_TAYLOR.get(key)
+    if tc is not None:
+        return tc
+
+    def load() -> tuple[Any, int]:
+        tj = _plain(taylor_jac.fn)
+        rows = taylor_jac.rows
+
+        def taylor(t, x, p, order, c):  # pragma: no cover - compiled
+            w = np.empty((rows, order + 1))
+            tj(t, x[:n], p, order, w)
+            for i in range(n):
+                for q in range(order + 1):
+                    c[i, q] = w[i, q]
+            for r in range(n * k):
+                c[n + r, 0] = x[n + r]
+            for q in range(order):
+                inv = 1.0 / (q + 1)
+                for i in range(n):
+                    for j in range(k):
+                        s = 0.0
+                        for m in range(q + 1):
+                            for l in range(n):
+                                s += w[n + i * n + l, m] * c[n + l * k + j, q - m]
+                        c[n + i * k + j, q + 1] = s * inv
+
+        return nb.njit(TAYLOR_SIGNATURE, error_model="numpy")(taylor), n + n * k
+
+    tc = _AfterInner.lazy(load)
+    assert isinstance(tc, _AfterInner)
+    tc._inner = taylor_jac
+    _TANGENT_TAYLOR[key] = tc
+    _KEEP.append(taylor_jac)
+    return tc
+
+
+class _AfterInner(TaylorCoefficients):
+    """A lazy TaylorCoefficients whose loader reads another lazy one (``_inner``): that
+    one is loaded first, before this one's load takes the loading lock, which is not
+    reentrant."""
+
+    __slots__ = ("_inner",)
+    _inner: TaylorCoefficients
+
+    def _load(self) -> None:
+        if not self.loaded:
+            self._inner.fn  # noqa: B018 - loads it
+        super()._load()
 
 
 def _pair_field(field: Any, n: int) -> Any:
@@ -134,7 +200,9 @@ def tangent_system(system: System, k: int | None = None) -> System:
     -------
     integrate.System
         ``rhs = (f(t, y), J(t, y) Q)`` with the system's parameter vector, no ``jac``
-        (the implicit methods take its automatic one, :meth:`System.jac_function`).
+        (the implicit methods take its automatic one, :meth:`System.jac_function`);
+        a ``taylor`` for method taylor where the system has ``taylor_jac`` and no
+        inputs (module docstring).
         Build its state with :func:`tangent_state` and read it with
         :func:`split_tangent`. The compiled field is shared by every system with the
         same ``rhs``, ``jac``, ``n`` and ``k`` (different ``p`` too).
@@ -158,7 +226,11 @@ def tangent_system(system: System, k: int | None = None) -> System:
         field = _tangent_field(system.rhs, system.jac, n, k)
     else:  # the automatic Jacobian is that of the whole field, inputs included
         field = _tangent_field(system.field, system.jac_function(), n, k)
-    return System(field, n + n * k, system.p,
+    # the Taylor series of the tangent dynamics, where the system has its Jacobian's
+    # (taylor_jac: of rhs alone, so not with inputs)
+    taylor = (_tangent_taylor(system.taylor_jac, n, k)
+              if system.taylor_jac is not None and system.conservative else None)
+    return System(field, n + n * k, system.p, taylor=taylor,
                   name=f"tangent dynamics ({k} vector{'s' if k > 1 else ''}) of "
                        f"{system.name or 'a system'}")
 

@@ -166,6 +166,15 @@ class System:
         (:class:`~spatial_pendulum.integrate.taylor.TaylorCoefficients`, built by
         :func:`spatial_pendulum.symbolic.taylor.compile_taylor`): needed by method
         ``taylor``, which never calls ``rhs`` in a step.
+    taylor_jac : TaylorCoefficients, optional
+        A coefficient function that writes what ``taylor`` writes and also the series
+        of the Jacobian d rhs / dy along the solution, J[i, m] in row n + i n + m at
+        orders 0 .. order - 1 (:func:`spatial_pendulum.symbolic.taylor.
+        decompose_with_jacobian`; the generated ``taylor_jac_*`` of the pendulum): the
+        tangent system of :func:`spatial_pendulum.chaos.tangent.tangent_system` builds
+        its own ``taylor`` from it, for method ``taylor``. Its rows 0 .. n - 1 are
+        those of a ``taylor`` function: without ``taylor``, it is the system's
+        ``taylor`` too.
     """
 
     rhs: Any
@@ -175,6 +184,7 @@ class System:
     inputs: Any = None
     name: str = ""
     taylor: Any = None
+    taylor_jac: Any = None
 
     def __post_init__(self) -> None:
         if isinstance(self.n, bool) or not isinstance(self.n, numbers.Integral) or self.n < 1:
@@ -186,15 +196,21 @@ class System:
             object.__setattr__(self, "jac", compiled("jac", self.jac, JAC_SIGNATURE))
         if self.inputs is not None:
             object.__setattr__(self, "inputs", compiled("inputs", self.inputs, RHS_SIGNATURE))
-        if self.taylor is not None:
+        if self.taylor is None and self.taylor_jac is not None:
+            object.__setattr__(self, "taylor", self.taylor_jac)
+        for name, what, rows in (("taylor", "n", self.n),
+                                 ("taylor_jac", "n + n^2", self.n + self.n * self.n)):
+            tc = getattr(self, name)
+            if tc is None:
+                continue
             from spatial_pendulum.integrate.taylor import TaylorCoefficients
 
-            if not isinstance(self.taylor, TaylorCoefficients):
+            if not isinstance(tc, TaylorCoefficients):
                 raise SolverError(
-                    f"taylor must be an integrate.taylor.TaylorCoefficients (from "
-                    f"symbolic.taylor.compile_taylor), got {_describe(self.taylor)}")
-            if self.taylor.loaded and self.taylor.rows < self.n:
-                raise SolverError(f"taylor.rows must be >= n = {self.n}, got {self.taylor.rows}")
+                    f"{name} must be an integrate.taylor.TaylorCoefficients (from "
+                    f"symbolic.taylor.compile_taylor), got {_describe(tc)}")
+            if tc.loaded and tc.rows < rows:
+                raise SolverError(f"{name}.rows must be >= {what} = {rows}, got {tc.rows}")
         try:
             p = np.array(self.p, dtype=np.float64)
         except (TypeError, ValueError):
@@ -259,7 +275,8 @@ class System:
 
     def with_p(self, p: Any) -> System:
         """Return the same system with another parameter vector."""
-        return System(self.rhs, self.n, p, self.jac, self.inputs, self.name, self.taylor)
+        return System(self.rhs, self.n, p, self.jac, self.inputs, self.name, self.taylor,
+                      self.taylor_jac)
 
     def check_evaluation(self, t: float, y: np.ndarray) -> None:
         """Evaluate the user's functions once at (t, y), bounds-checked.

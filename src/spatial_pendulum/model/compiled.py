@@ -91,6 +91,30 @@ def taylor_for(p: Any) -> TaylorCoefficients:
     return TAYLOR[equations_for(p)]
 
 
+def _taylor_jac_loader(name: str) -> Any:
+    def load() -> tuple[Any, int]:
+        from spatial_pendulum.model import _taylor as _tay
+
+        fn = nb.njit(cache=True, error_model="numpy", fastmath=set(FASTMATH))(
+            getattr(_tay, f"taylor_jac_{name}"))
+        return fn, _tay.JAC_ROWS[name]
+    return load
+
+
+#: The generated ``taylor_jac_*`` of ``model/_taylor.py``: the Taylor coefficients and
+#: the series of the Jacobian along the solution (``System.taylor_jac``: the tangent
+#: dynamics' Taylor method), one per name of :func:`equations_for`; loaded on first use.
+TAYLOR_JAC: dict[str, TaylorCoefficients] = {
+    name: TaylorCoefficients.lazy(_taylor_jac_loader(name))
+    for name in (GENERAL, *_eq.SPECIALISED)
+}
+
+
+def taylor_jac_for(p: Any) -> TaylorCoefficients:
+    """Return the ``taylor_jac`` function of :func:`equations_for` ``(p)``."""
+    return TAYLOR_JAC[equations_for(p)]
+
+
 def functions_for(p: Any) -> tuple[Any, Any]:
     """Return the compiled (rhs, jac) of :func:`equations_for` ``(p)``."""
     name = equations_for(p)
@@ -202,7 +226,8 @@ class Model:
         if cached is None:
             f, J = self.functions
             cached = System(f, len(STATE_NAMES), self.p, jac=J, name="pendulum",
-                            taylor=taylor_for(self.params.vector))
+                            taylor=taylor_for(self.params.vector),
+                            taylor_jac=taylor_jac_for(self.params.vector))
             self.__dict__["_system"] = cached  # frozen: no __setattr__, a cache only
         return cached
 

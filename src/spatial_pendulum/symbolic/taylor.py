@@ -23,10 +23,22 @@ the (rows, order + 1) array ``c``: row i < n holds the coefficients 0..order of 
 component i through ``y`` at ``t``; the rows after it are the operations' series
 (work space, :attr:`TaylorProgram.rows` in all).
 
+**The Jacobian along the solution.** For the tangent dynamics (y, Q), dQ/dt = J(y) Q
+(``chaos.tangent``), a second function per equations, ``taylor_jac_<name>``, also
+writes the series of the n^2 entries of J(y(t)) = df/dy into rows n .. n + n^2 - 1
+(row by row: J[i, m] in row n + i n + m), at orders 0 .. order - 1, the ones the
+recurrence Q_{k+1} = sum_{m <= k} J_m Q_{k-m} / (k + 1) reads
+(:func:`jacobian_program`). J is differentiated in sympy through the straight-line
+program itself, in forward mode: each assignment x = e gets the n partial
+derivatives dx/dy_m = sum_s de/ds ds/dy_m over the symbols s of e (numbers where
+they are constant, 0 and 1 included, new assignments otherwise), so J costs
+operations of the size of the program, not of the expanded expressions.
+
 ``python -m spatial_pendulum.symbolic.taylor`` writes ``model/_taylor.py``, the
 coefficient functions of the package's equations (the general family and the
-specialised geometries of ``codegen.GEOMETRIES``); ``--check`` only compares.
-:func:`compile_taylor` compiles the function of a user's own expressions.
+specialised geometries of ``codegen.GEOMETRIES``), each with its ``taylor_jac_``
+twin; ``--check`` only compares. :func:`compile_taylor` compiles the function of a
+user's own expressions (``jacobian=True``: its ``taylor_jac`` twin).
 """
 
 from __future__ import annotations
@@ -277,6 +289,76 @@ def decompose(assignments: list[tuple[sp.Symbol, sp.Expr]], outputs: list[sp.Exp
     return dec.prog
 
 
+def _derivative(e: sp.Expr, partials: dict[sp.Symbol, list[sp.Expr]], m: int) -> sp.Expr:
+    """d e / d y_m by the chain rule over the symbols of ``e`` whose partials are known."""
+    total: sp.Expr = sp.Integer(0)
+    for s in sorted(e.free_symbols, key=str):  # sorted: the same program every run
+        ds = partials.get(s)
+        if ds is None or ds[m] == 0:
+            continue
+        total += sp.diff(e, s) * ds[m]
+    return total
+
+
+def jacobian_program(assignments: list[tuple[sp.Symbol, sp.Expr]], outputs: list[sp.Expr],
+                     state: list[sp.Symbol], prefix: str = "_dj",
+                     ) -> tuple[list[tuple[sp.Symbol, sp.Expr]], list[list[sp.Expr]]]:
+    """The program extended by its partial derivatives, and the Jacobian of its outputs.
+
+    Forward mode through the straight-line program (module docstring): returns the
+    assignments with, after each, the assignments of its non-constant partial
+    derivatives (named ``<prefix><i>``), and the (n, n) entries d outputs_i / d y_m
+    in terms of them. ``prefix`` must start no name of the program.
+    """
+    n = len(state)
+    partials: dict[sp.Symbol, list[sp.Expr]] = {
+        s: [sp.Integer(1 if i == m else 0) for m in range(n)] for i, s in enumerate(state)}
+    out: list[tuple[sp.Symbol, sp.Expr]] = []
+    for name, e in assignments:
+        out.append((name, e))
+        row = []
+        for m in range(n):
+            de = _derivative(sp.sympify(e), partials, m)
+            if de.is_Number:
+                row.append(de)
+            else:
+                sym = sp.Symbol(f"{prefix}{len(out)}")
+                out.append((sym, de))
+                row.append(sym)
+        partials[name] = row
+    jac = [[_derivative(sp.sympify(e), partials, m) for m in range(n)] for e in outputs]
+    return out, jac
+
+
+def decompose_with_jacobian(assignments: list[tuple[sp.Symbol, sp.Expr]],
+                            outputs: list[sp.Expr], state: list[sp.Symbol],
+                            params: dict[sp.Symbol, str], time: sp.Symbol | None = None,
+                            ) -> TaylorProgram:
+    """:func:`decompose`, with the series of the Jacobian df/dy along the solution in
+    rows n .. n + n^2 - 1 (J[i, m] in row n + i n + m; module docstring)."""
+    n = len(state)
+    if len(outputs) != n:
+        raise TaylorError(f"outputs must have one right-hand side per state component "
+                          f"({n}), got {len(outputs)}")
+    names = {str(s) for s in state} | {str(a) for a, _ in assignments}
+    prefix = "_dj"
+    while any(nm.startswith(prefix) for nm in names):
+        prefix = "_" + prefix
+    extended, jac = jacobian_program(assignments, outputs, state, prefix)
+    dec = _Decomposer(state, params, time)
+    dec.next_row = n + n * n  # the Jacobian's rows, filled by copies after the program
+    for name, e in extended:
+        dec.assign(name, e)
+    dec.prog.outputs = [dec.output(e) for e in outputs]
+    for i in range(n):
+        for m in range(n):
+            kind, v = dec.node(jac[i][m])
+            args = ((), v) if kind == "const" else ((("1.0", int(v)),), None)
+            dec.prog.ops.append(_Op("lin", n + i * n + m, args))
+    dec.prog.rows = dec.next_row
+    return dec.prog
+
+
 # ------------------------------------------------------------------- emitter
 def _sum_lines(head: str, parts: list[tuple[str, str]], width: int = 100) -> list[str]:
     """``head`` and the signed terms, wrapped in parentheses within ``width`` columns."""
@@ -438,8 +520,10 @@ def emit(prog: TaylorProgram, name: str, params: list[tuple[str, str]],
 
 
 # ------------------------------------------------------------ the pendulum's
-def pendulum_program(geometry: str | None) -> tuple[TaylorProgram, list[tuple[str, str]]]:
-    """The decomposed equations of motion (``None``: the general family)."""
+def pendulum_program(geometry: str | None, *, jacobian: bool = False,
+                     ) -> tuple[TaylorProgram, list[tuple[str, str]]]:
+    """The decomposed equations of motion (``None``: the general family); with
+    ``jacobian``, with the series of their Jacobian (:func:`decompose_with_jacobian`)."""
     from spatial_pendulum.symbolic import codegen as cg
     from spatial_pendulum.symbolic import derive as d
 
@@ -459,7 +543,8 @@ def pendulum_program(geometry: str | None) -> tuple[TaylorProgram, list[tuple[st
     outputs = [d.theta_d, d.phi_d, (c * f0 - b * f1) / det, (a * f1 - b * f0) / det]
     symbols = {str(s): s for s in cg.NUMERIC_PARAMETERS}
     params = {symbols[n]: f"p[{i}]" for i, n in enumerate(cg.PARAMETER_NAMES) if n not in skip}
-    prog = decompose(assignments, outputs, list(cg._STATE), params)
+    prog = (decompose_with_jacobian if jacobian else decompose)(
+        assignments, outputs, list(cg._STATE), params)
     used = {n for _, code in prog.constants for n in _names(code)}
     unpack = [(n, f"p[{i}]") for i, n in enumerate(cg.PARAMETER_NAMES)
               if n not in skip and n in used]
@@ -487,6 +572,9 @@ def generate() -> str:
         "Taylor coefficients y_i^(k)(t) / k!, k = 0..order, of the solution through y",
         "(the rows after them are work space); ``general`` is the two-axis family, the",
         "others its specialised geometries (``_equations.SPECIALISED``).",
+        "``taylor_jac_<name>`` also writes the series of the Jacobian df/dy along the",
+        "solution into rows 4..19 (J[i, m] in row 4 + 4 i + m) at orders 0..order - 1",
+        "(the tangent dynamics' Taylor method, ``chaos.tangent``).",
         '"""',
         "",
         "import math",
@@ -503,9 +591,20 @@ def generate() -> str:
         what = "the general family" if geometry is None else f"the geometry {geometry!r}"
         bodies += ["", "", *emit(prog, f"taylor_{name}", unpack,
                                  f"Taylor coefficients of {what} into c[0:4, 0:order + 1].")]
+    jac_rows = {}
+    for name, geometry in FUNCTIONS.items():
+        prog, unpack = pendulum_program(geometry, jacobian=True)
+        jac_rows[name] = prog.rows
+        what = "the general family" if geometry is None else f"the geometry {geometry!r}"
+        bodies += ["", "", *emit(prog, f"taylor_jac_{name}", unpack,
+                                 f"taylor_{name} and the Jacobian's series in c[4:20, :order].")]
     out += ["#: Rows of the coefficient array of each function (state, then work space).",
             "ROWS = MappingProxyType({",
             *[f"    {k!r}: {v}," for k, v in rows.items()],
+            "})",
+            "#: Rows of the coefficient array of each taylor_jac_ function.",
+            "JAC_ROWS = MappingProxyType({",
+            *[f"    {k!r}: {v}," for k, v in jac_rows.items()],
             "})",
             "#: Operations of each kind per function (the nonlinear ones cost O(order^2)).",
             "OPERATIONS = MappingProxyType({",
@@ -521,7 +620,8 @@ _COMPILED: dict[str, Any] = {}
 
 def compile_taylor(rhs: Sequence[Any], state: Sequence[sp.Symbol],
                    params: Sequence[sp.Symbol] = (),
-                   time: sp.Symbol | None = None, *, name: str = "taylor_user") -> Any:
+                   time: sp.Symbol | None = None, *, name: str = "taylor_user",
+                   jacobian: bool = False) -> Any:
     """Compile the Taylor coefficient function of ``dy/dt = rhs(t, y; p)``.
 
     ``rhs``: one sympy expression per state symbol of ``state``; ``params``: the
@@ -530,7 +630,10 @@ def compile_taylor(rhs: Sequence[Any], state: Sequence[sp.Symbol],
     :class:`~spatial_pendulum.integrate.taylor.TaylorCoefficients` for
     ``System(..., taylor=...)``. Compiled in memory (numba, not cached on disk: the
     compilation, about a second, is repeated in every process); the same expressions
-    in one process compile once.
+    in one process compile once. With ``jacobian``, the function also writes the
+    series of the Jacobian d rhs / dy along the solution into rows n .. n + n^2 - 1
+    (:func:`decompose_with_jacobian`), for ``System(..., taylor_jac=...)``: the
+    tangent dynamics' Taylor method (``chaos.tangent``).
     """
     import numba as nb
 
@@ -553,8 +656,8 @@ def compile_taylor(rhs: Sequence[Any], state: Sequence[sp.Symbol],
         prefix = "_" + prefix
     psyms = {s: sp.Symbol(f"{prefix}{i}") for i, s in enumerate(params)}
     exprs = [e.subs(psyms, simultaneous=True) for e in exprs]
-    prog = decompose([], exprs, state, {v: f"p[{i}]" for i, v in enumerate(psyms.values())},
-                     time)
+    prog = (decompose_with_jacobian if jacobian else decompose)(
+        [], exprs, state, {v: f"p[{i}]" for i, v in enumerate(psyms.values())}, time)
     used = {n for _, code in prog.constants for n in _names(code)}
     unpack = [(f"{prefix}{i}", f"p[{i}]") for i in range(len(params))
               if f"{prefix}{i}" in used]
