@@ -10,12 +10,15 @@ from __future__ import annotations
 import math
 import numbers
 from dataclasses import MISSING, dataclass, fields, replace
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
 from spatial_pendulum.integrate.budget import MAX_STEPS
 from spatial_pendulum.integrate.errors import SolverError
+
+if TYPE_CHECKING:  # pragma: no cover - types only
+    from spatial_pendulum.integrate.backends import Backend
 
 #: The smallest relative tolerance accepted: below 100 machine epsilons the error
 #: estimate is dominated by rounding (the bound SciPy uses too).
@@ -134,6 +137,29 @@ class Solver:
     #: for none: ``simulate_batch`` then runs it trajectory by trajectory. A subclass
     #: that changes the method declares its own.
     batch_kernel: ClassVar[str] = ""
+    #: The backend of the method's family, a class of
+    #: :mod:`spatial_pendulum.integrate.backends` named here and resolved by
+    #: :meth:`backend` when a run starts (importing this module loads no kernel).
+    backend_name: ClassVar[str] = ""
+    #: Steps per kernel call of ``Integrator.advance`` and of the drivers between two
+    #: progress reports: Python runs its signal handlers (SIGTERM, Ctrl-C) between
+    #: calls, and a call from Python costs a few microseconds, which this keeps below
+    #: 1 % of a chunk. Chunks do not change a bit of the result.
+    chunk: ClassVar[int] = 1 << 12
+
+    @classmethod
+    def backend(cls) -> type[Backend]:
+        """Return the backend class of the method's family (``backends.<backend_name>``).
+
+        A solver whose backend is defined elsewhere (a new family) overrides this.
+        """
+        from spatial_pendulum.integrate import backends
+
+        found = getattr(backends, cls.backend_name, None) if cls.backend_name else None
+        if found is None:
+            raise NotImplementedError(f"{cls.__name__} declares no backend "
+                                      f"(backend_name {cls.backend_name!r})")
+        return found  # type: ignore[no-any-return]
 
     def options(self) -> dict[str, Any]:
         """Return the options as plain data (for metadata)."""
@@ -206,6 +232,8 @@ class RK4(_FixedStep):
     style: ClassVar[tuple[str, str]] = ("C0", "o")
     seconds_per_step: ClassVar[float] = 1.3e-7  # 126 ns (docs/benchmarks.md)
     batch_kernel: ClassVar[str] = "rk4_batch"
+    backend_name: ClassVar[str] = "FixedStepExplicit"
+    chunk: ClassVar[int] = 1 << 16
 
 
 @dataclass(frozen=True)
@@ -227,6 +255,8 @@ class ImplicitMidpoint(_FixedStep):
     style: ClassVar[tuple[str, str]] = ("C2", "D")
     seconds_per_step: ClassVar[float] = 7.5e-7  # about four Newton iterations a step
     batch_kernel: ClassVar[str] = "midpoint_batch"
+    backend_name: ClassVar[str] = "MidpointImplicit"
+    chunk: ClassVar[int] = 1 << 14
     needs_jac: ClassVar[bool] = True
     symplectic: ClassVar[bool] = True
 
@@ -252,6 +282,7 @@ class GaussLegendre(_FixedStep):
     max_iter: int = 50
     name: ClassVar[str] = "gauss"
     stages: ClassVar[int] = 0
+    backend_name: ClassVar[str] = "GaussImplicit"
     needs_jac: ClassVar[bool] = True
     symplectic: ClassVar[bool] = True
 
@@ -279,6 +310,7 @@ class Gauss4(GaussLegendre):
     name: ClassVar[str] = "gauss4"
     order: ClassVar[int] = 4
     stages: ClassVar[int] = 2
+    chunk: ClassVar[int] = 1 << 13
     label: ClassVar[str] = "Gauss4"
     style: ClassVar[tuple[str, str]] = ("C8", "h")
     seconds_per_step: ClassVar[float] = 3e-6  # 4 midpoint steps (benchmarks/symplectic.py)
@@ -291,6 +323,7 @@ class Gauss6(GaussLegendre):
     name: ClassVar[str] = "gauss6"
     order: ClassVar[int] = 6
     stages: ClassVar[int] = 3
+    chunk: ClassVar[int] = 1 << 12
     label: ClassVar[str] = "Gauss6"
     style: ClassVar[tuple[str, str]] = ("C9", "X")
     seconds_per_step: ClassVar[float] = 4.2e-6  # 5.6 midpoint steps
@@ -303,6 +336,7 @@ class Gauss8(GaussLegendre):
     name: ClassVar[str] = "gauss8"
     order: ClassVar[int] = 8
     stages: ClassVar[int] = 4
+    chunk: ClassVar[int] = 1 << 12
     label: ClassVar[str] = "Gauss8"
     style: ClassVar[tuple[str, str]] = ("k", "d")
     seconds_per_step: ClassVar[float] = 7e-6  # 9.5 midpoint steps
@@ -326,6 +360,8 @@ class DOP853(Solver):
     seconds_per_step: ClassVar[float] = 4e-7  # estimate: 12 evaluations of ~30 ns
     rms_error_norm: ClassVar[bool] = True
     batch_kernel: ClassVar[str] = "dop853_batch"
+    backend_name: ClassVar[str] = "DOP853Embedded"
+    chunk: ClassVar[int] = 1 << 11
 
     def __post_init__(self) -> None:
         rtol = real("rtol", self.rtol)
@@ -365,6 +401,8 @@ class Vern9(Solver):
     order: ClassVar[int] = 9
     stepping: ClassVar[str] = "it chooses its steps"
     label: ClassVar[str] = "Vern9"
+    backend_name: ClassVar[str] = "Vern9Embedded"
+    chunk: ClassVar[int] = 1 << 11
     style: ClassVar[tuple[str, str]] = ("C7", "P")
     seconds_per_step: ClassVar[float] = 5e-7  # estimate: 16 evaluations of ~30 ns
 
@@ -404,6 +442,8 @@ class Taylor(Solver):
     order: ClassVar[int] = 0  # not fixed: the instance's is taylor_order
     stepping: ClassVar[str] = "it chooses its steps"
     label: ClassVar[str] = "Taylor"
+    backend_name: ClassVar[str] = "TaylorSeries"
+    chunk: ClassVar[int] = 1 << 11
     style: ClassVar[tuple[str, str]] = ("tab:olive", "p")
     seconds_per_step: ClassVar[float] = 1e-6  # estimate: one coefficient call, order ~12
     evaluations: ClassVar[str] = "evaluations (Taylor coefficients a step, the rhs at the start)"

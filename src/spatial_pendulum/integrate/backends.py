@@ -1,0 +1,472 @@
+"""The backends of the solver families: how :class:`~spatial_pendulum.integrate.Integrator`
+calls each kind of kernel.
+
+A solver class names its backend (``Solver.backend_name``, resolved by
+``Solver.backend()``); :class:`Integrator <spatial_pendulum.integrate.Integrator>` is
+one loop over it and knows no solver. A backend holds one run's arrays of its family
+(slopes, Newton matrices, Taylor coefficients) and makes every call of its kernel
+with them and the run's shared arrays (state, parameters, output window, event
+buffers, interpolant: attributes of the run, read at each call since the event
+buffers grow). Its interface, in the order a run uses it:
+
+``check(solver, system, events)`` (a class method)
+    Refuse what the family cannot do, in one line, before anything is built.
+``allocate(n)``
+    Pick the kernel (loading its module: the kernels are imported on a run's first
+    use of them) and make the arrays of a state of size ``n``, the run's interpolant
+    (``run._dense``) among them.
+``start(restart)``
+    The first evaluation of the field at the run's state (or again after
+    ``Integrator.set_state``); returns the slopes it wrote, which the run checks.
+``advance(bound, budget)``
+    One kernel call: at most ``budget`` steps, not past ``bound``; updates the run's
+    ``t``, ``t_fail``, ``info`` and ``_k`` (samples in the window).
+``flush()``
+    A kernel call that takes no step: it writes the samples of a step that waited for
+    a full window to be taken, and changes no count, status or state.
+``stats()``
+    The family's own counts, beyond ``info``'s (the Newton iterations).
+
+Families: :class:`FixedStepExplicit` (RK4), :class:`Embedded` (DOP853, Vern9: the
+same call shape, a small part per method), :class:`Implicit` (the midpoint rule and
+the Gauss methods, whose kernels take different arguments: one subclass each),
+:class:`TaylorSeries`. Each call passes the kernel exactly the arguments
+``Integrator`` passed before the backends (issue 23), so results are bit-identical.
+Importing this module loads no kernel.
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+from typing import TYPE_CHECKING, Any, ClassVar
+
+import numpy as np
+
+from spatial_pendulum.integrate import _gauss_tableau as _gt
+from spatial_pendulum.integrate.errors import SolverError
+from spatial_pendulum.integrate.inlined import inlined_for
+from spatial_pendulum.integrate.signatures import (
+    BUFFER_FULL,
+    JAC_SIGNATURE,
+    MAX_STEPS,
+    OK,
+    RHS_SIGNATURE,
+    TAYLOR_SIGNATURE,
+    TERMINATED,
+    addressed,
+)
+from spatial_pendulum.integrate.system import taylor_function
+
+if TYPE_CHECKING:  # pragma: no cover - types only
+    from collections.abc import Sequence
+
+    from spatial_pendulum.integrate.events import Event
+    from spatial_pendulum.integrate.integrator import Integrator
+    from spatial_pendulum.integrate.solvers import Solver
+    from spatial_pendulum.integrate.system import System
+
+
+class _Lazy:
+    """A kernel module of this package, imported on the first use of a name of it.
+
+    Importing one loads its compiled kernels from numba's cache (15 to 60 ms each):
+    a run loads its own solver's only (the start-up of a command).
+    """
+
+    def __init__(self, name: str):
+        self._name = f"spatial_pendulum.integrate.{name}"
+
+    def __getattr__(self, attr: str) -> Any:
+        return getattr(importlib.import_module(self._name), attr)
+
+
+_gl, _mp, _tay = _Lazy("gauss"), _Lazy("midpoint"), _Lazy("taylor")
+
+
+def _without_field(kernel: Any) -> Any:
+    """Return ``kernel`` (its field inlined) called as the general kernels are.
+
+    The field comes first, and is ignored.
+    """
+    def call(_field: Any, *args: Any) -> Any:
+        return kernel(*args)
+    return call
+
+
+def _expose(run: Integrator, inlined: str | None, kernel: Any) -> None:
+    """Keep the run's kernel under its name before the backends, ``run._rk4_kernel``
+    (``_dop853_kernel``, ``_vern9_kernel``), which ``tests/test_inlined.py`` reads
+    to tell the inlined path from the address path."""
+    if inlined is not None:
+        setattr(run, f"_{inlined}_kernel", kernel)
+
+
+def _first_slopes(run: Integrator) -> np.ndarray:
+    """Evaluate the field at the run's state into NaN-filled slopes, counted.
+
+    A component the field does not write stays NaN (the run refuses it).
+    """
+    f = np.empty(run.system.n)
+    f.fill(np.nan)
+    run._field(run.t, run._x, run._p, f)
+    run.info[2] += 1
+    return f
+
+
+class Backend:
+    """The calls of one solver family's kernel for one run (the module's interface)."""
+
+    #: The kernel can map the integrated state to the saved one (``output_map``).
+    maps_output: ClassVar[bool] = False
+
+    def __init__(self, run: Integrator):
+        self.run = run
+        self.solver: Any = run.solver
+
+    @classmethod
+    def check(cls, solver: Solver, system: System, events: Sequence[Event]) -> None:
+        """Refuse what the family cannot do with ``system`` and ``events`` (one line)."""
+
+    def allocate(self, n: int) -> None:
+        """Pick the kernel and make the arrays of a state of ``n`` components."""
+        self.run._dense = np.zeros((8, n))
+
+    def start(self, restart: bool = False) -> np.ndarray:
+        """Evaluate the field at the run's state (anew after ``set_state``); return the slopes."""
+        raise NotImplementedError
+
+    def advance(self, bound: float, budget: int) -> None:
+        """Call the kernel once: at most ``budget`` steps, up to ``bound``."""
+        raise NotImplementedError
+
+    def flush(self) -> None:
+        """Call the kernel for no step: it writes the waiting samples, nothing else."""
+        raise NotImplementedError
+
+    def stats(self) -> dict[str, int]:
+        """Return the family's own counts (none here)."""
+        return {}
+
+
+# --------------------------------------------------------------- fixed step
+class _FixedGrid(Backend):
+    """A fixed-step method: ``steps`` equal steps of ``h`` over [t0, t_end].
+
+    Its kernel advances from step ``i0`` to ``i1`` (:meth:`_steps`); the step index
+    fixes the time, so chunks of steps and of time give the same bits.
+    """
+
+    def allocate(self, n: int) -> None:
+        super().allocate(n)
+        run = self.run
+        self.steps = self.solver.steps(run.t_end - run.t0)
+        self.h = (run.t_end - run.t0) / self.steps
+
+    def _steps(self, i0: int, i1: int) -> None:
+        """Call the kernel for the steps i0 .. i1 - 1 (setting the run's ``_k``)."""
+        raise NotImplementedError
+
+    def advance(self, bound: float, budget: int) -> None:
+        run = self.run
+        info = run.info
+        i0 = int(info[1])
+        i_end = self.steps if bound >= run.t_end else min(
+            self.steps, math.floor((bound - run.t0) / self.h * (1 + 1e-12)))
+        i1 = min(i_end, i0 + budget)
+        if i1 <= i0:
+            return
+        self._steps(i0, i1)
+        if info[0] == OK:
+            # the last step lands on t_end exactly, whatever the rounding of i*h
+            i = int(info[1])
+            run.t = run.t_end if i >= self.steps else run.t0 + i * self.h
+        elif info[0] == TERMINATED or info[0] == BUFFER_FULL:
+            run.t = float(run._tstate[0])
+        else:
+            run.t = run.t0 + int(info[1]) * self.h
+            run.t_fail = run.t0 + (int(info[1]) + 1) * self.h
+
+
+class FixedStepExplicit(_FixedGrid):
+    """An explicit fixed-step method with RK4's kernel call (``rk4.rk4_chunk``).
+
+    ``module``, ``kernel`` and ``inlined`` name the kernel module, its entry point
+    and the :class:`~spatial_pendulum.integrate.inlined.Inlined` entry point compiled
+    for one right-hand side (None: the general kernel only).
+    """
+
+    module: ClassVar[str] = "rk4"
+    kernel: ClassVar[str] = "rk4_chunk"
+    inlined: ClassVar[str | None] = "rk4"
+
+    def allocate(self, n: int) -> None:
+        super().allocate(n)
+        # the kernel compiled with this field inlined, where its library registered it
+        # (integrate.inlined: the same arguments less the field, the same bits)
+        ins = inlined_for(self.run.system.field) if self.inlined is not None else None
+        entry = getattr(ins, self.inlined) if ins is not None else None  # type: ignore[arg-type]
+        self._kernel = (getattr(_Lazy(self.module), self.kernel) if entry is None
+                        else _without_field(entry))
+        _expose(self.run, self.inlined, self._kernel)
+
+    def start(self, restart: bool = False) -> np.ndarray:
+        self.f = _first_slopes(self.run)
+        return self.f
+
+    def _steps(self, i0: int, i1: int) -> None:
+        r = self.run
+        r._k = self._kernel(r._field, r._evfn, r._x, self.f, r._p, r.t0, self.h, i0, i1,
+                            r._window(), r._y_out, r._k, r.info, r._g, r._flags, r._ev_t,
+                            r._ev_y, r._ev_i, r._tstate, r._dense, r._dstate)
+
+    def flush(self) -> None:
+        r = self.run
+        info = r.info.copy()  # the call must change no count and no status
+        i = int(info[1])
+        r._k = self._kernel(r._field, r._evfn, r._x, self.f, r._p, r.t0, self.h, i, i,
+                            r._window(), r._y_out, r._k, info, r._g, r._flags, r._ev_t,
+                            r._ev_y, r._ev_i, r._tstate.copy(), r._dense, r._dstate)
+
+
+class Implicit(_FixedGrid):
+    """An implicit fixed-step method: Newton iterations with the system's Jacobian.
+
+    The Jacobian is ``System.jac_function()``: the system's ``jac``, or the automatic
+    one of a system without (:mod:`spatial_pendulum.integrate.autojac`), made on the
+    run's first start, after the user's functions are checked. Its kernel maps the integrated
+    state to the saved one (``output_map``; the identity without one). The midpoint
+    rule and the Gauss methods call their kernels with different arguments:
+    :class:`MidpointImplicit`, :class:`GaussImplicit`.
+    """
+
+    maps_output: ClassVar[bool] = True
+
+    def allocate(self, n: int) -> None:
+        super().allocate(n)
+        run = self.run
+        self._map = (run._map if run._map is not None
+                     else addressed(_mp.identity_map, RHS_SIGNATURE))
+        self._stats = np.zeros(3, dtype=np.int64)
+
+    def start(self, restart: bool = False) -> np.ndarray:
+        run = self.run
+        n = run.system.n
+        if not restart:  # after the user's functions are checked (check_evaluation)
+            self._jac = addressed(run.system.jac_function(), JAC_SIGNATURE)
+        self._s = np.full(n, np.nan)  # a component the field does not write stays NaN
+        run._field(run.t, run._x, run._p, self._s)
+        run.info[2] += 1
+        self._comp = np.zeros(n)
+        self._stats[2] = 0
+        return self._s
+
+    def stats(self) -> dict[str, int]:
+        """The Jacobian evaluations (njev) and the Newton iterations."""
+        return {"njev": int(self._stats[0]), "newton_iterations": int(self._stats[1])}
+
+
+class MidpointImplicit(Implicit):
+    """The implicit midpoint rule (``midpoint.midpoint_chunk``)."""
+
+    def allocate(self, n: int) -> None:
+        super().allocate(n)
+        self._W = np.empty((n, n))
+        self._piv = np.empty(n, dtype=np.int64)
+
+    def _steps(self, i0: int, i1: int) -> None:
+        r, s = self.run, self.solver
+        r._k = _mp.midpoint_chunk(r._field, self._jac, self._map, r._evfn, r._x, self._s,
+                                  self._comp, self._W, self._piv, r._p, r.t0, self.h, i0, i1,
+                                  r._window(), r._y_out, r._k, s.newton_rtol, s.newton_atol,
+                                  s.max_iter, r.info, self._stats, r._g, r._flags, r._ev_t,
+                                  r._ev_y, r._ev_i, r._tstate, r._dense, r._dstate)
+
+    def flush(self) -> None:
+        r, s = self.run, self.solver
+        info = r.info.copy()  # the call must change no count and no status
+        i = int(info[1])
+        r._k = _mp.midpoint_chunk(r._field, self._jac, self._map, r._evfn, r._x, self._s,
+                                  self._comp, self._W, self._piv, r._p, r.t0, self.h, i, i,
+                                  r._window(), r._y_out, r._k, s.newton_rtol, s.newton_atol,
+                                  s.max_iter, info, self._stats.copy(), r._g, r._flags,
+                                  r._ev_t, r._ev_y, r._ev_i, r._tstate.copy(), r._dense,
+                                  r._dstate)
+
+
+class GaussImplicit(Implicit):
+    """The Gauss-Legendre collocation methods (``gauss.gauss_chunk``), ``solver.stages`` stages."""
+
+    def allocate(self, n: int) -> None:
+        super().allocate(n)
+        st = self.solver.stages
+        self._tab = (np.array(_gt.A[st]), np.array(_gt.B[st]), np.array(_gt.C[st]),
+                     np.array(_gt.PREDICT[st]), np.array(_gt.D[st]))
+        self._Z = np.empty((st, n))
+        self._W = np.empty((st * n, st * n))
+        self._piv = np.empty(st * n, dtype=np.int64)
+        self._jh = np.zeros((2 * n, n))  # the last two Jacobians
+        self._gs = np.zeros(3)
+
+    def start(self, restart: bool = False) -> np.ndarray:
+        s = super().start(restart)
+        _gl.start_stages(self.h, self._tab[2], s, self._Z)
+        return s
+
+    def _steps(self, i0: int, i1: int) -> None:
+        r, s = self.run, self.solver
+        r._k = _gl.gauss_chunk(r._field, self._jac, self._map, r._evfn, r._x, self._Z,
+                               self._comp, self._W, self._piv, self._jh, self._gs, r._p,
+                               *self._tab, r.t0, self.h, i0, i1, r._window(), r._y_out, r._k,
+                               s.newton_rtol, s.newton_atol, s.max_iter, r.info, self._stats,
+                               r._g, r._flags, r._ev_t, r._ev_y, r._ev_i, r._tstate, r._dense,
+                               r._dstate)
+
+    def flush(self) -> None:
+        r, s = self.run, self.solver
+        info = r.info.copy()  # the call must change no count and no status
+        i = int(info[1])
+        r._k = _gl.gauss_chunk(r._field, self._jac, self._map, r._evfn, r._x, self._Z.copy(),
+                               self._comp.copy(), self._W, self._piv, self._jh,
+                               self._gs.copy(), r._p, *self._tab, r.t0, self.h, i, i,
+                               r._window(), r._y_out, r._k, s.newton_rtol, s.newton_atol,
+                               s.max_iter, info, self._stats.copy(), r._g, r._flags, r._ev_t,
+                               r._ev_y, r._ev_i, r._tstate.copy(), r._dense, r._dstate)
+
+
+# ------------------------------------------------------------------ adaptive
+class Embedded(Backend):
+    """An embedded pair with error control, DOP853's kernel call shape.
+
+    ``module``, ``kernel`` and ``inlined`` as for :class:`FixedStepExplicit`;
+    ``compensated``: the interpolant's last row is the compensation of the summed
+    state (Vern9), zeroed for a new state. At most ``solver.max_steps`` steps.
+    """
+
+    module: ClassVar[str] = ""
+    kernel: ClassVar[str] = ""
+    inlined: ClassVar[str | None] = None
+    compensated: ClassVar[bool] = False
+
+    def allocate(self, n: int) -> None:
+        kernels = _Lazy(self.module)
+        # (Vern9's last row: the compensation of its summed state, zero for a new state)
+        self.run._dense = np.zeros((kernels.DENSE_ROWS if self.compensated
+                                    else 8, n))
+        ins = inlined_for(self.run.system.field) if self.inlined is not None else None
+        entry = getattr(ins, self.inlined) if ins is not None else None  # type: ignore[arg-type]
+        self._kernel = (getattr(kernels, self.kernel) if entry is None
+                        else _without_field(entry))
+        _expose(self.run, self.inlined, self._kernel)
+
+    def start(self, restart: bool = False) -> np.ndarray:
+        self.f = _first_slopes(self.run)
+        if self.compensated:
+            self.run._dense[-1] = 0.0  # a new state: no compensation
+        if not restart:
+            self.h_next = 0.0  # the first call chooses the initial step
+        return self.f
+
+    def advance(self, bound: float, budget: int) -> None:
+        r, s = self.run, self.solver
+        info = r.info
+        remaining = s.max_steps - int(info[1])
+        if remaining <= 0:
+            info[0] = MAX_STEPS
+            r.t_fail = r.t
+            return
+        self.h_next = self._kernel(r._field, r._evfn, r._x, self.f, r._p, r.t, self.h_next,
+                                   bound, s.rtol, s.atol, min(budget, remaining), r._window(),
+                                   r._y_out, r._k, info, r._tstate, r._g, r._flags, r._ev_t,
+                                   r._ev_y, r._ev_i, r._dense, r._dstate)
+        r.t = float(r._tstate[0])
+        r._k = int(r._tstate[1])
+        if info[0] < 0:
+            r.t_fail = r.t
+
+    def flush(self) -> None:
+        r, s = self.run, self.solver
+        info = r.info.copy()  # the call must change no count and no status
+        tstate = r._tstate.copy()
+        self._kernel(r._field, r._evfn, r._x, self.f, r._p, r.t, self.h_next, r.t, s.rtol,
+                     s.atol, 0, r._window(), r._y_out, r._k, info, tstate, r._g, r._flags,
+                     r._ev_t, r._ev_y, r._ev_i, r._dense, r._dstate)
+        r._k = int(tstate[1])
+
+
+class DOP853Embedded(Embedded):
+    """Dormand-Prince 8(5,3) (``dop853.dop853_chunk``)."""
+
+    module: ClassVar[str] = "dop853"
+    kernel: ClassVar[str] = "dop853_chunk"
+    inlined: ClassVar[str | None] = "dop853"
+
+
+class Vern9Embedded(Embedded):
+    """Verner's 9(8) pair (``verner.vern9_chunk``), its summed state compensated."""
+
+    module: ClassVar[str] = "verner"
+    kernel: ClassVar[str] = "vern9_chunk"
+    inlined: ClassVar[str | None] = "vern9"
+    compensated: ClassVar[bool] = True
+
+
+# -------------------------------------------------------------------- Taylor
+class TaylorSeries(Backend):
+    """The adaptive Taylor method on the system's coefficient function (``taylor.taylor_chunk``)."""
+
+    @classmethod
+    def check(cls, solver: Solver, system: System, events: Sequence[Event]) -> None:
+        """Refuse what method taylor cannot do: inputs, no coefficient function, events.
+
+        Inputs first: a forced system has no coefficient function either, and the
+        forces are what the user has to hear about.
+        """
+        if system.inputs is not None:
+            raise SolverError(
+                f"method 'taylor' cannot integrate {system.name or 'a system'} with inputs "
+                "(generalised forces): its coefficient function knows the free field only")
+        if system.taylor is None:
+            raise SolverError(
+                f"method 'taylor' needs the Taylor coefficient function of "
+                f"{system.name or 'the system'} (System(..., taylor=...), built by "
+                "symbolic.taylor.compile_taylor); it has none")
+        if events:
+            raise SolverError("method 'taylor' does not support events; use vern9 or dop853")
+
+    def start(self, restart: bool = False) -> np.ndarray:
+        run = self.run
+        n = run.system.n
+        f = _first_slopes(run)
+        self._comp = np.zeros(n)  # a new state: no compensation
+        if not restart:
+            # the coefficient function (the generated module loads on a first run)
+            self._coef = addressed(taylor_function(run.system.taylor), TAYLOR_SIGNATURE)
+            self._c = np.zeros((run.system.taylor.rows, self.solver.taylor_order + 1))
+            self._ynew = np.empty(n)
+        return f
+
+    def advance(self, bound: float, budget: int) -> None:
+        r, s = self.run, self.solver
+        info = r.info
+        remaining = s.max_steps - int(info[1])
+        if remaining <= 0:
+            info[0] = MAX_STEPS
+            r.t_fail = r.t
+            return
+        _tay.taylor_chunk(self._coef, r._x, self._comp, r._p, r.t, bound, s.rtol, s.atol,
+                          min(budget, remaining), self._c, self._ynew, r._window(), r._y_out,
+                          r._k, info, r._tstate, r._dstate)
+        r.t = float(r._tstate[0])
+        r._k = int(r._tstate[1])
+        if info[0] < 0:
+            r.t_fail = r.t
+
+    def flush(self) -> None:
+        r, s = self.run, self.solver
+        info = r.info.copy()  # the call must change no count and no status
+        tstate = r._tstate.copy()
+        _tay.taylor_chunk(self._coef, r._x, self._comp, r._p, r.t, r.t, s.rtol, s.atol, 0,
+                          self._c, self._ynew, r._window(), r._y_out, r._k, info, tstate,
+                          r._dstate)
+        r._k = int(tstate[1])
