@@ -10,84 +10,81 @@ it directly. Advancing by numbers of steps (``max_steps``) gives the same bits a
 one call, and so does advancing a fixed-step method to times (its grid is fixed by
 t_end and dt); advancing DOP853 to a time shortens the step that lands there, which
 changes the step sequence after it (as a new ``t_bound`` does in SciPy).
+
+It knows no solver: each solver class names the backend of its family
+(:mod:`~spatial_pendulum.integrate.backends`), which makes the kernel calls, and
+declares its steps per call (``Solver.chunk``).
 """
 
 from __future__ import annotations
 
-import importlib
 import math
 import numbers
 import sys
 import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, MutableMapping, Sequence
 from typing import Any
 
 import numpy as np
 
-from spatial_pendulum.integrate import _gauss_tableau as _gt
 from spatial_pendulum.integrate._common import all_finite, check_times
+from spatial_pendulum.integrate.backends import Backend
 from spatial_pendulum.integrate.errors import SolverError
 from spatial_pendulum.integrate.events import Event, EventRecord
-from spatial_pendulum.integrate.inlined import inlined_for
 from spatial_pendulum.integrate.signatures import (
     BAD_SIZE,
     BUFFER_FULL,
     INFO_SIZE,
-    JAC_SIGNATURE,
-    MAX_STEPS,
     MESSAGES,
     OK,
     RAISED,
     RHS_SIGNATURE,
-    TAYLOR_SIGNATURE,
     TERMINATED,
     addressed,
 )
 from spatial_pendulum.integrate.solution import Solution
-from spatial_pendulum.integrate.solvers import (
-    DOP853,
-    RK4,
-    Gauss4,
-    Gauss6,
-    Gauss8,
-    GaussLegendre,
-    ImplicitMidpoint,
-    Solver,
-    Taylor,
-    Vern9,
-    integer,
-    real,
-)
-from spatial_pendulum.integrate.system import System, compiled, event_vector, taylor_function
+from spatial_pendulum.integrate.solvers import SOLVERS, Solver, integer, real
+from spatial_pendulum.integrate.system import System, compiled, event_vector
 from spatial_pendulum.integrate.times import UniformTimes
 
-
-class _Lazy:
-    """A kernel module of this package, imported on the first use of a name of it.
-
-    Importing one loads its compiled kernels from numba's cache (15 to 60 ms each):
-    a run loads its own solver's only (the start-up of a command).
-    """
-
-    def __init__(self, name: str):
-        self._name = f"spatial_pendulum.integrate.{name}"
-
-    def __getattr__(self, attr: str) -> Any:
-        return getattr(importlib.import_module(self._name), attr)
-
-
-_dop, _gl, _mp, _rk4 = _Lazy("dop853"), _Lazy("gauss"), _Lazy("midpoint"), _Lazy("rk4")
-_tay, _vern = _Lazy("taylor"), _Lazy("verner")
 _EVENT_CAPACITY = 64
 _NO_FLAGS = np.zeros((0, 2), dtype=np.int64)
 _NO_TIMES = np.empty(0)
 _NO_INDICES = np.empty(0, dtype=np.int64)
+
+
+class _Chunks(MutableMapping[type[Solver], int]):
+    """``CHUNK[cls]`` is ``cls.chunk``, the steps per kernel call a solver class declares.
+
+    The table of the drivers that read it by class; setting an entry sets the class's
+    ``chunk`` (a test's smaller chunks). Its keys are the registered classes; any
+    :class:`Solver` subclass can be looked up.
+    """
+
+    def __getitem__(self, cls: type[Solver]) -> int:
+        if not (isinstance(cls, type) and issubclass(cls, Solver)):
+            raise KeyError(cls)
+        return cls.chunk
+
+    def __setitem__(self, cls: type[Solver], steps: int) -> None:
+        if not (isinstance(cls, type) and issubclass(cls, Solver)):
+            raise KeyError(cls)
+        cls.chunk = integer("chunk", steps, 1)
+
+    def __delitem__(self, cls: type[Solver]) -> None:
+        raise TypeError("a solver class always has a chunk; set it instead")
+
+    def __iter__(self) -> Iterator[type[Solver]]:
+        return iter(dict.fromkeys(SOLVERS.values()))
+
+    def __len__(self) -> int:
+        return len(dict.fromkeys(SOLVERS.values()))
+
+
 #: Steps per kernel call of :func:`~spatial_pendulum.integrate.solve` between two
-#: progress reports (a call from Python costs a few microseconds; these keep that
-#: below 1 % of a chunk). Chunks do not change a bit of the result.
-CHUNK: dict[type[Solver], int] = {RK4: 1 << 16, DOP853: 1 << 11, ImplicitMidpoint: 1 << 14,
-                                  Vern9: 1 << 11, Gauss4: 1 << 13, Gauss6: 1 << 12,
-                                  Gauss8: 1 << 12, Taylor: 1 << 11}
+#: progress reports, by solver class: each class's ``chunk`` (``Solver.chunk``), read
+#: there. Chunks do not change a bit of the result.
+CHUNK: MutableMapping[type[Solver], int] = _Chunks()
 
 
 def _state(name: str, y0: Any, n: int) -> np.ndarray:
@@ -116,35 +113,6 @@ def _state(name: str, y0: Any, n: int) -> np.ndarray:
         shown = y.tolist() if isinstance(y0, np.ndarray) else y0
         raise SolverError(f"all components of {name} must be finite, got {shown!r}")
     return np.ascontiguousarray(y)
-
-
-def _without_field(kernel: Any) -> Any:
-    """Return ``kernel`` (its field inlined) called as the general kernels are.
-
-    The field comes first, and is ignored.
-    """
-    def call(_field: Any, *args: Any) -> Any:
-        return kernel(*args)
-    return call
-
-
-def _check_taylor(system: System, events: tuple[Event, ...]) -> None:
-    """Refuse what method taylor cannot do: inputs, no coefficient function, events.
-
-    Inputs first: a forced system has no coefficient function either, and the forces
-    are what the user has to hear about.
-    """
-    if system.inputs is not None:
-        raise SolverError(
-            f"method 'taylor' cannot integrate {system.name or 'a system'} with inputs "
-            "(generalised forces): its coefficient function knows the free field only")
-    if system.taylor is None:
-        raise SolverError(
-            f"method 'taylor' needs the Taylor coefficient function of "
-            f"{system.name or 'the system'} (System(..., taylor=...), built by "
-            "symbolic.taylor.compile_taylor); it has none")
-    if events:
-        raise SolverError("method 'taylor' does not support events; use vern9 or dop853")
 
 
 def check_saveat(saveat: Any, t0: float, t_end: float, name: str = "saveat") -> Any:
@@ -218,6 +186,14 @@ def _install_unraisable_hook() -> None:
             sys.unraisablehook = _unraisable
 
 
+def _solver(value: Any) -> Solver:
+    """Return ``value``, a :class:`Solver`; anything else is refused in one line."""
+    if not isinstance(value, Solver):
+        raise SolverError(f"solver must be a Solver (RK4, DOP853, ImplicitMidpoint), got "
+                          f"{type(value).__name__}")
+    return value
+
+
 class Integrator:
     """One run of ``solver`` on ``system`` from ``y0`` at ``t0`` towards ``t_end``.
 
@@ -225,7 +201,8 @@ class Integrator:
     ----------
     system : System
     solver : Solver
-        :class:`RK4`, :class:`DOP853` or :class:`ImplicitMidpoint`.
+        Any registered solver (:data:`~spatial_pendulum.integrate.SOLVERS`): its
+        class names the backend that calls its kernel (``Solver.backend``).
     y0 : array_like, shape (n,)
     t_end : float
         The end of the run (> t0). Fixed-step methods divide [t0, t_end] into
@@ -238,7 +215,7 @@ class Integrator:
     output_map : compiled function, optional
         ``output_map(t, x, p, y)`` (RHS signature) from the integrated state to the
         saved state, which the events see too (for example canonical momenta to
-        velocities); ImplicitMidpoint only.
+        velocities); the implicit methods only (``Backend.maps_output``).
     window : int, optional
         Keep at most this many output samples in memory: :meth:`advance` stops when
         the window is full, and :meth:`take` hands the samples over and empties it
@@ -264,25 +241,21 @@ class Integrator:
                  output_map: Any = None, window: int | None = None):
         if not isinstance(system, System):
             raise SolverError(f"system must be an integrate.System, got {type(system).__name__}")
-        if not isinstance(solver, Solver):
-            raise SolverError(f"solver must be a Solver (RK4, DOP853, ImplicitMidpoint), got "
-                              f"{type(solver).__name__}")
+        solver = _solver(solver)
         t0 = real("t0", t0)
         t_end = real("t_end", t_end)
         if t_end <= t0:
             raise SolverError(f"t_end must be > t0 = {t0!r} s, got {t_end!r}"
                               if t0 != 0.0 else f"t_end must be > 0 s, got {t_end!r}")
         solver.check_span(t_end - t0)
-        if solver.needs_jac and system.jac is None:
-            raise SolverError(f"method {solver.name!r} needs the system's Jacobian (jac)")
         events = tuple(events)
         for e in events:
             if not isinstance(e, Event):
                 raise SolverError(f"events must be Event objects, got {type(e).__name__}")
-        if isinstance(solver, Taylor):
-            _check_taylor(system, events)
+        family = solver.backend()
+        family.check(solver, system, events)  # what the family cannot do, in one line
         if output_map is not None:
-            if not isinstance(solver, ImplicitMidpoint | GaussLegendre):
+            if not family.maps_output:
                 raise SolverError(f"output_map is supported by method 'midpoint' and the "
                                   f"Gauss methods only, not {solver.name!r}")
             output_map = compiled("output_map", output_map, RHS_SIGNATURE)
@@ -298,25 +271,8 @@ class Integrator:
         self._x = _state("y0", y0, n)
         self._p = np.array(system.p)  # writable: numba refuses read-only arrays
         self._field = system.field_address()
-        # the kernels compiled with this field inlined, where its library registered
-        # them (integrate.inlined: the same arguments less the field, the same bits)
-        # (only the solver's own: a kernel is loaded on its first use)
-        inlined = inlined_for(system.field)
-        self._rk4_kernel: Any = None
-        self._dop853_kernel: Any = None
-        self._vern9_kernel: Any = None
-        if isinstance(solver, RK4):
-            self._rk4_kernel = (_rk4.rk4_chunk if inlined is None
-                                else _without_field(inlined.rk4))
-        elif isinstance(solver, DOP853):
-            self._dop853_kernel = (_dop.dop853_chunk if inlined is None
-                                   else _without_field(inlined.dop853))
-        elif isinstance(solver, Vern9):
-            self._vern9_kernel = (_vern.vern9_chunk if inlined is None or inlined.vern9 is None
-                                  else _without_field(inlined.vern9))
         self._map: Any = (addressed(output_map, RHS_SIGNATURE) if output_map is not None
-                     else addressed(_mp.identity_map, RHS_SIGNATURE)
-                     if isinstance(solver, ImplicitMidpoint | GaussLegendre) else None)
+                          else None)
         self._mapped = output_map is not None
         self._evfn = addressed(event_vector(tuple(e.g for e in events)), RHS_SIGNATURE)
         m = len(events)
@@ -338,16 +294,17 @@ class Integrator:
         self._w0 = 0  # index in the grid of the window's first sample
         self._y_out = np.empty((self._wsize, n))
         self._k = 0  # samples in the window
-        # the interpolant of a step whose samples wait
-        # (Vern9's last row: the compensation of its summed state, zero for a new state)
-        self._dense = np.zeros((_vern.DENSE_ROWS if isinstance(solver, Vern9) else 8, n))
         self._dstate = np.zeros(5)
         self.t = t0
         self.t_fail = math.nan
         self._raised = ""
+        # the family's kernel (loaded on its first use) and arrays, among them the
+        # interpolant of a step whose samples wait (``_dense``)
+        self._dense: np.ndarray
+        self._backend: Backend = family(self)
+        self._backend.allocate(n)
         system.check_evaluation(t0, self._x)  # the user's functions, bounds-checked
-        self._start()
-        f = self._f if not isinstance(solver, ImplicitMidpoint | GaussLegendre) else self._s
+        f = self._backend.start()
         if not all_finite(f):
             missing = [j for j in range(n) if math.isnan(f[j])]
             hint = (f"; if rhs writes only some of the {n} components of out, the others are "
@@ -390,66 +347,12 @@ class Integrator:
         if self._mapped:
             raise SolverError("set_state is not available with an output_map")
         self._x[:] = _state("y", y, self.system.n)
-        self._start(restart=True)
+        self._backend.start(restart=True)
         self._refresh_events()
 
     def _refresh_events(self) -> None:
         if self.events:
             self._evfn(self.t, self.y, self._p, self._g)
-
-    # ---------------------------------------------------------------- backends
-    def _start(self, restart: bool = False) -> None:
-        s = self.solver
-        n = self.system.n
-        if isinstance(s, ImplicitMidpoint | RK4 | GaussLegendre):
-            if not restart:
-                self._steps = s.steps(self.t_end - self.t0)
-                self._h = (self.t_end - self.t0) / self._steps
-        if isinstance(s, ImplicitMidpoint):
-            self._s = np.full(n, np.nan)  # a component the field does not write stays NaN
-            self._field(self.t, self._x, self._p, self._s)
-            self.info[2] += 1
-            self._comp = np.zeros(n)
-            if not restart:
-                self._W = np.empty((n, n))
-                self._piv = np.empty(n, dtype=np.int64)
-                self._stats = np.zeros(3, dtype=np.int64)
-            self._stats[2] = 0
-            self._jac = addressed(self.system.jac, JAC_SIGNATURE)
-        elif isinstance(s, GaussLegendre):
-            self._s = np.full(n, np.nan)  # a component the field does not write stays NaN
-            self._field(self.t, self._x, self._p, self._s)
-            self.info[2] += 1
-            self._comp = np.zeros(n)
-            st = s.stages
-            if not restart:
-                self._tab = (np.array(_gt.A[st]), np.array(_gt.B[st]), np.array(_gt.C[st]),
-                             np.array(_gt.PREDICT[st]), np.array(_gt.D[st]))
-                self._Z = np.empty((st, n))
-                self._W = np.empty((st * n, st * n))
-                self._piv = np.empty(st * n, dtype=np.int64)
-                self._jh = np.zeros((2 * n, n))  # the last two Jacobians
-                self._gs = np.zeros(3)
-                self._stats = np.zeros(3, dtype=np.int64)
-            _gl.start_stages(self._h, self._tab[2], self._s, self._Z)
-            self._stats[2] = 0
-            self._jac = addressed(self.system.jac, JAC_SIGNATURE)
-        else:
-            self._f = np.empty(n)
-            self._f.fill(np.nan)  # a component the field does not write stays NaN
-            self._field(self.t, self._x, self._p, self._f)
-            self.info[2] += 1
-            if isinstance(s, Taylor):
-                self._comp = np.zeros(n)  # a new state: no compensation
-                if not restart:
-                    self._coef = addressed(taylor_function(self.system.taylor),
-                                           TAYLOR_SIGNATURE)
-                    self._c = np.zeros((self.system.taylor.rows, s.taylor_order + 1))
-                    self._ynew = np.empty(n)
-            if isinstance(s, Vern9):
-                self._dense[-1] = 0.0  # a new state: no compensation
-            if isinstance(s, DOP853 | Vern9) and not restart:
-                self._h_next = 0.0  # the first call chooses the initial step
 
     def advance(self, t_stop: float | None = None, max_steps: int | None = None) -> int:
         """Step towards ``t_stop`` (default t_end), at most ``max_steps`` steps.
@@ -462,13 +365,14 @@ class Integrator:
             return self.status
         bound = self.t_end if t_stop is None else min(real("t_stop", t_stop), self.t_end)
         budget = 2**62 if max_steps is None else integer("max_steps", max_steps, 1)
+        # at most one chunk a kernel call (Solver.chunk): Python runs its signal
+        # handlers (SIGTERM, Ctrl-C) between calls, so no run is deaf to them for long
+        chunk = self.solver.chunk
         while not self.done and self.t < bound and budget > 0:
             if self.window_full:
                 break  # the window is full: take() it first
             before = int(self.info[1])
-            # at most one CHUNK a kernel call: Python runs its signal handlers
-            # (SIGTERM, Ctrl-C) between calls, so no run is deaf to them for long
-            self._guarded_call(bound, min(budget, CHUNK[type(self.solver)]))
+            self._guarded_call(bound, min(budget, chunk))
             taken = int(self.info[1]) - before
             budget -= taken
             if self.status == BUFFER_FULL:
@@ -506,7 +410,7 @@ class Integrator:
         self._w0 += k
         self._k = 0
         if self._dstate[2] != 0.0:
-            self._flush()
+            self._backend.flush()  # no step: the waiting samples only
         return t, y
 
     def _window(self) -> np.ndarray:
@@ -515,52 +419,6 @@ class Integrator:
         And one more: the kernels look one past a full window.
         """
         return self.grid[self._w0:self._w0 + self._wsize + 1]
-
-    def _flush(self) -> None:
-        """Call the kernel for no step: it writes the waiting samples, nothing else."""
-        info = self.info.copy()  # the call must change no count and no status
-        s = self.solver
-        if isinstance(s, RK4):
-            i = int(info[1])
-            self._k = self._rk4_kernel(self._field, self._evfn, self._x, self._f, self._p,
-                                     self.t0, self._h, i, i, self._window(), self._y_out,
-                                     self._k, info, self._g, self._flags, self._ev_t,
-                                     self._ev_y, self._ev_i, self._tstate.copy(), self._dense,
-                                     self._dstate)
-        elif isinstance(s, ImplicitMidpoint):
-            i = int(info[1])
-            self._k = _mp.midpoint_chunk(self._field, self._jac, self._map, self._evfn,
-                                         self._x, self._s, self._comp, self._W, self._piv,
-                                         self._p, self.t0, self._h, i, i, self._window(),
-                                         self._y_out, self._k, s.newton_rtol, s.newton_atol,
-                                         s.max_iter, info, self._stats.copy(), self._g,
-                                         self._flags, self._ev_t, self._ev_y, self._ev_i,
-                                         self._tstate.copy(), self._dense, self._dstate)
-        elif isinstance(s, GaussLegendre):
-            i = int(info[1])
-            self._k = _gl.gauss_chunk(self._field, self._jac, self._map, self._evfn, self._x,
-                                      self._Z.copy(), self._comp.copy(), self._W, self._piv,
-                                      self._jh, self._gs.copy(), self._p, *self._tab,
-                                      self.t0, self._h, i, i, self._window(), self._y_out,
-                                      self._k, s.newton_rtol, s.newton_atol, s.max_iter, info,
-                                      self._stats.copy(),
-                                      self._g, self._flags, self._ev_t, self._ev_y, self._ev_i,
-                                      self._tstate.copy(), self._dense, self._dstate)
-        elif isinstance(s, Taylor):
-            tstate = self._tstate.copy()
-            _tay.taylor_chunk(self._coef, self._x, self._comp, self._p, self.t, self.t,
-                              s.rtol, s.atol, 0, self._c, self._ynew, self._window(),
-                              self._y_out, self._k, info, tstate, self._dstate)
-            self._k = int(tstate[1])
-        else:
-            assert isinstance(s, DOP853 | Vern9)
-            tstate = self._tstate.copy()
-            chunk = self._dop853_kernel if isinstance(s, DOP853) else self._vern9_kernel
-            chunk(self._field, self._evfn, self._x, self._f, self._p, self.t,
-                              self._h_next, self.t, s.rtol, s.atol, 0, self._window(),
-                              self._y_out, self._k, info, tstate, self._g, self._flags,
-                              self._ev_t, self._ev_y, self._ev_i, self._dense, self._dstate)
-            self._k = int(tstate[1])
 
     def _grow_events(self) -> None:
         c = self._ev_t.size * 2
@@ -600,81 +458,8 @@ class Integrator:
             self._raised = f"{type(exc).__name__}: {' '.join(str(exc).split())}"
 
     def _call(self, bound: float, budget: int) -> None:
-        s = self.solver
-        info = self.info
-        if isinstance(s, RK4 | ImplicitMidpoint | GaussLegendre):
-            i0 = int(info[1])
-            i_end = self._steps if bound >= self.t_end else min(
-                self._steps, math.floor((bound - self.t0) / self._h * (1 + 1e-12)))
-            i1 = min(i_end, i0 + budget)
-            if i1 <= i0:
-                return
-            if isinstance(s, GaussLegendre):
-                self._k = _gl.gauss_chunk(self._field, self._jac, self._map, self._evfn,
-                                          self._x, self._Z, self._comp, self._W, self._piv,
-                                          self._jh, self._gs, self._p, *self._tab, self.t0,
-                                          self._h, i0, i1, self._window(), self._y_out,
-                                          self._k, s.newton_rtol, s.newton_atol, s.max_iter,
-                                          info, self._stats,
-                                          self._g, self._flags, self._ev_t, self._ev_y,
-                                          self._ev_i, self._tstate, self._dense, self._dstate)
-            elif isinstance(s, RK4):
-                self._k = self._rk4_kernel(self._field, self._evfn, self._x, self._f, self._p,
-                                         self.t0, self._h, i0, i1, self._window(), self._y_out,
-                                         self._k, info, self._g, self._flags, self._ev_t,
-                                         self._ev_y, self._ev_i, self._tstate, self._dense,
-                                         self._dstate)
-            else:
-                self._k = _mp.midpoint_chunk(self._field, self._jac, self._map, self._evfn,
-                                             self._x, self._s, self._comp, self._W, self._piv,
-                                             self._p, self.t0, self._h, i0, i1,
-                                             self._window(), self._y_out, self._k, s.newton_rtol,
-                                             s.newton_atol, s.max_iter, info, self._stats,
-                                             self._g, self._flags, self._ev_t, self._ev_y,
-                                             self._ev_i, self._tstate, self._dense,
-                                             self._dstate)
-            if info[0] == OK:
-                # the last step lands on t_end exactly, whatever the rounding of i*h
-                i = int(info[1])
-                self.t = self.t_end if i >= self._steps else self.t0 + i * self._h
-            elif info[0] == TERMINATED or info[0] == BUFFER_FULL:
-                self.t = float(self._tstate[0])
-            else:
-                self.t = self.t0 + int(info[1]) * self._h
-                self.t_fail = self.t0 + (int(info[1]) + 1) * self._h
-            return
-        if isinstance(s, Taylor):
-            remaining = s.max_steps - int(info[1])
-            if remaining <= 0:
-                info[0] = MAX_STEPS
-                self.t_fail = self.t
-                return
-            _tay.taylor_chunk(self._coef, self._x, self._comp, self._p, self.t, bound, s.rtol,
-                              s.atol, min(budget, remaining), self._c, self._ynew,
-                              self._window(), self._y_out, self._k, info, self._tstate,
-                              self._dstate)
-            self.t = float(self._tstate[0])
-            self._k = int(self._tstate[1])
-            if info[0] < 0:
-                self.t_fail = self.t
-            return
-        assert isinstance(s, DOP853 | Vern9)
-        chunk = self._dop853_kernel if isinstance(s, DOP853) else self._vern9_kernel
-        remaining = s.max_steps - int(info[1])
-        if remaining <= 0:
-            info[0] = MAX_STEPS
-            self.t_fail = self.t
-            return
-        self._h_next = chunk(self._field, self._evfn, self._x, self._f, self._p,
-                                         self.t, self._h_next, bound, s.rtol, s.atol,
-                                         min(budget, remaining), self._window(), self._y_out,
-                                         self._k, info, self._tstate, self._g, self._flags,
-                                         self._ev_t, self._ev_y, self._ev_i, self._dense,
-                                         self._dstate)
-        self.t = float(self._tstate[0])
-        self._k = int(self._tstate[1])
-        if info[0] < 0:
-            self.t_fail = self.t
+        """One kernel call of the solver's backend: at most ``budget`` steps, to ``bound``."""
+        self._backend.advance(bound, budget)
 
     # ---------------------------------------------------------------- results
     @property
@@ -685,9 +470,7 @@ class Integrator:
         """
         out = {"nfev": int(self.info[2]), "nsteps": int(self.info[1]),
                "nrejected": int(self.info[3])}
-        if isinstance(self.solver, ImplicitMidpoint | GaussLegendre):
-            out["njev"] = int(self._stats[0])
-            out["newton_iterations"] = int(self._stats[1])
+        out.update(self._backend.stats())
         return out
 
     def message(self) -> str:

@@ -5,7 +5,6 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from spatial_pendulum.integrate import integrator as _integrator
 from spatial_pendulum.integrate.errors import SolverError
 from spatial_pendulum.integrate.events import Event
 from spatial_pendulum.integrate.integrator import Integrator
@@ -22,7 +21,8 @@ def solve(system: System, solver: Solver, y0: Any, t_end: float, *, t0: float = 
     Parameters
     ----------
     system : System
-    solver : RK4, DOP853 or ImplicitMidpoint
+    solver : Solver
+        Any registered solver (:data:`~spatial_pendulum.integrate.SOLVERS`).
     y0 : array_like, shape (system.n,)
     t_end, t0 : float
     saveat : array_like, optional
@@ -52,7 +52,7 @@ def solve(system: System, solver: Solver, y0: Any, t_end: float, *, t0: float = 
     """
     run = Integrator(system, solver, y0, t_end, t0=t0, saveat=saveat, events=events,
                      output_map=output_map)
-    chunk = _integrator.CHUNK[type(solver)]
+    chunk = run.solver.chunk
     if progress is True:
         raise SolverError("progress must be a function of the time reached, called after "
                           "every chunk of steps (the integration layer draws no bar), got True")
