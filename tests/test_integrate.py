@@ -108,6 +108,11 @@ def decay(t, y, p, out):
     out[0] = -y[0]
 
 
+@nb.njit(I.JAC_SIGNATURE)
+def decay_jac(t, y, p, J):
+    J[0, 0] = -1.0
+
+
 @nb.njit(I.RHS_SIGNATURE)
 def unit_input(t, y, p, out):
     out[0] += p[0]
@@ -295,8 +300,13 @@ def test_system_checks_its_arguments():
         I.System(decay, 0)
     with pytest.raises(I.SolverError, match="p must be finite"):
         I.System(decay, 1, [math.nan])
-    with pytest.raises(I.SolverError, match="needs the system's Jacobian"):
-        I.solve(I.System(decay, 1), I.ImplicitMidpoint(dt=0.1), [1.0], 1.0)
+    # a system without jac: the implicit methods take its automatic Jacobian
+    # (System.jac_function); the Newton iteration converges to the same step
+    # (measured difference 0 to 1 ulp, bound 1e-14)
+    auto = I.solve(I.System(decay, 1), I.ImplicitMidpoint(dt=0.1), [1.0], 1.0)
+    exact = I.solve(I.System(decay, 1, jac=decay_jac), I.ImplicitMidpoint(dt=0.1), [1.0], 1.0)
+    assert auto.success and auto.stats["njev"] >= 1
+    assert auto.y_final[0] == pytest.approx(exact.y_final[0], rel=1e-14, abs=0)
     with pytest.raises(I.SolverError, match="output_map is supported by method 'midpoint'"):
         I.solve(I.System(decay, 1), I.RK4(dt=0.1), [1.0], 1.0, output_map=decay)
 
@@ -466,3 +476,123 @@ def test_a_window_of_samples_streams_the_same_bits(solver):
     np.testing.assert_array_equal(np.concatenate(parts_y), one.y)
     np.testing.assert_array_equal(run.solution().y_final, one.y_final)
     np.testing.assert_array_equal(run.solution().events[0].t, one.events[0].t)
+
+
+# ------------------------------------------------------- backends (issue 23)
+
+
+def test_every_solver_declares_its_backend_and_chunk():
+    """Each registered class names its family's backend (resolved without a run) and
+    its steps per kernel call; CHUNK, the drivers' table, reads the class."""
+    from spatial_pendulum.integrate.backends import Backend
+    from spatial_pendulum.integrate.integrator import CHUNK
+
+    for cls in I.SOLVERS.values():
+        assert issubclass(cls.backend(), Backend), cls
+        assert type(cls.chunk) is int and cls.chunk >= 1, cls
+        assert CHUNK[cls] == cls.chunk
+    assert set(CHUNK) == set(I.SOLVERS.values())
+    assert {cls.name for cls in I.SOLVERS.values() if cls.backend().maps_output} == {
+        "midpoint", "gauss4", "gauss6", "gauss8"}
+    with pytest.raises(NotImplementedError, match="declares no backend"):
+        I.Solver.backend()
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setitem(CHUNK, I.RK4, 3)  # a test's smaller chunks: the class's, restored
+        assert I.RK4.chunk == 3
+    assert I.RK4.chunk == 1 << 16
+
+
+def test_the_integration_layer_branches_on_no_solver_class():
+    """No isinstance or issubclass against a solver class in integrate/: the
+    Integrator is one loop over the backend its solver declares. Only the base
+    Solver may be checked (is the argument a solver at all)."""
+    import ast
+    from pathlib import Path
+
+    from spatial_pendulum.integrate import solvers
+
+    classes = {name for name, v in vars(solvers).items()
+               if isinstance(v, type) and issubclass(v, solvers.Solver)} - {"Solver"}
+    assert {"RK4", "DOP853", "GaussLegendre", "Taylor", "_FixedStep"} <= classes
+    found = []
+    for path in sorted(Path(I.__file__).parent.glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) \
+                    and node.func.id in ("isinstance", "issubclass") and len(node.args) == 2:
+                names = {n.id for n in ast.walk(node.args[1]) if isinstance(n, ast.Name)}
+                names |= {n.attr for n in ast.walk(node.args[1]) if isinstance(n, ast.Attribute)}
+                if names & classes:
+                    found.append(f"{path.name}:{node.lineno}")
+    assert found == []
+
+
+def test_importing_solvers_and_backends_loads_no_kernel():
+    """Resolving every solver's backend imports no kernel module: a run loads its
+    own solver's kernel when it starts."""
+    import json
+    import subprocess
+    import sys
+
+    code = (
+        "import json, sys\n"
+        "from spatial_pendulum.integrate import SOLVERS, Integrator\n"
+        "[cls.backend() for cls in SOLVERS.values()]\n"
+        "kernels = {'rk4', 'dop853', 'verner', 'midpoint', 'gauss'}\n"
+        "print(json.dumps(sorted(m.rsplit('.', 1)[1] for m in sys.modules\n"
+        "      if m.rsplit('.', 1)[0] == 'spatial_pendulum.integrate'\n"
+        "      and m.rsplit('.', 1)[1] in kernels)))\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout.splitlines()[-1]) == []
+
+
+def test_a_solver_declares_the_backend_that_runs_it():
+    """A solver class of this module, unregistered, with its own backend (RK4's,
+    counting) and chunk: Integrator calls what the class declares and nothing
+    else, and the run has RK4's bits, windowed or not."""
+    from dataclasses import dataclass
+    from typing import ClassVar
+
+    from spatial_pendulum.integrate.backends import FixedStepExplicit
+
+    calls = []
+
+    class Counted(FixedStepExplicit):
+        def _steps(self, i0, i1):
+            calls.append((i0, i1))
+            super()._steps(i0, i1)
+
+        def flush(self):
+            calls.append("flush")
+            super().flush()
+
+    @dataclass(frozen=True)
+    class CountedRK4(I.RK4):
+        name: ClassVar[str] = "counted_rk4"
+        chunk: ClassVar[int] = 7
+
+        @classmethod
+        def backend(cls):
+            return Counted
+
+    system = I.System(lorenz, 3, LORENZ_P)
+    ts = np.linspace(0.0, 0.1, 301)  # 3 samples a step: a full window leaves some waiting
+    one = I.solve(system, I.RK4(dt=1e-3), [1.0, 1.0, 1.0], 0.1, saveat=ts,
+                  events=[I.Event(velocity)])
+    got = I.solve(system, CountedRK4(dt=1e-3), [1.0, 1.0, 1.0], 0.1, saveat=ts,
+                  events=[I.Event(velocity)])
+    np.testing.assert_array_equal(got.y, one.y)
+    np.testing.assert_array_equal(got.events[0].t, one.events[0].t)
+    assert got.stats == one.stats and got.solver.name == "counted_rk4"
+    # 100 steps, 7 a call: the class's chunk
+    assert calls == [(i, min(i + 7, 100)) for i in range(0, 100, 7)]
+    calls.clear()
+    run = I.Integrator(system, CountedRK4(dt=1e-3), [1.0, 1.0, 1.0], 0.1, saveat=ts,
+                       window=4)
+    parts = []
+    while not run.done or run.pending:
+        run.advance()
+        parts.append(run.take()[1])
+    np.testing.assert_array_equal(np.concatenate(parts), one.y)
+    assert "flush" in calls  # a full window's waiting samples
