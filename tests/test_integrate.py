@@ -559,13 +559,13 @@ def test_a_solver_declares_the_backend_that_runs_it():
     calls = []
 
     class Counted(FixedStepExplicit):
-        def _steps(self, i0, i1):
+        def _steps(self, run, i0, i1):
             calls.append((i0, i1))
-            super()._steps(i0, i1)
+            super()._steps(run, i0, i1)
 
-        def flush(self):
+        def flush(self, run):
             calls.append("flush")
-            super().flush()
+            super().flush(run)
 
     @dataclass(frozen=True)
     class CountedRK4(I.RK4):

@@ -3,25 +3,27 @@ calls each kind of kernel.
 
 A solver class names its backend (``Solver.backend_name``, resolved by
 ``Solver.backend()``); :class:`Integrator <spatial_pendulum.integrate.Integrator>` is
-one loop over it and knows no solver. A backend holds one run's arrays of its family
-(slopes, Newton matrices, Taylor coefficients) and makes every call of its kernel
-with them and the run's shared arrays (state, parameters, output window, event
-buffers, interpolant: attributes of the run, read at each call since the event
-buffers grow). Its interface, in the order a run uses it:
+one loop over it and knows no solver. A backend, made for one run from its solver,
+holds the run's arrays of its family (slopes, Newton matrices, Taylor coefficients)
+and makes every call of its kernel with them and the run's shared arrays (state,
+parameters, output window, event buffers, interpolant: attributes of the run, which
+every call is given, read then since the event buffers grow; the backend keeps no
+reference to the run, so a run is freed when it is dropped). Its interface, in the
+order a run uses it:
 
 ``check(solver, system, events)`` (a class method)
     Refuse what the family cannot do, in one line, before anything is built.
-``allocate(n)``
+``allocate(run, n)``
     Pick the kernel (loading its module: the kernels are imported on a run's first
     use of them) and make the arrays of a state of size ``n``, the run's interpolant
     (``run._dense``) among them.
-``start(restart)``
+``start(run, restart)``
     The first evaluation of the field at the run's state (or again after
     ``Integrator.set_state``); returns the slopes it wrote, which the run checks.
-``advance(bound, budget)``
+``advance(run, bound, budget)``
     One kernel call: at most ``budget`` steps, not past ``bound``; updates the run's
     ``t``, ``t_fail``, ``info`` and ``_k`` (samples in the window).
-``flush()``
+``flush(run)``
     A kernel call that takes no step: it writes the samples of a step that waited for
     a full window to be taken, and changes no count, status or state.
 ``stats()``
@@ -71,17 +73,33 @@ class _Lazy:
     """A kernel module of this package, imported on the first use of a name of it.
 
     Importing one loads its compiled kernels from numba's cache (15 to 60 ms each):
-    a run loads its own solver's only (the start-up of a command).
+    a run loads its own solver's only (the start-up of a command). The module is
+    kept once imported (a name is then one attribute lookup).
     """
 
     def __init__(self, name: str):
         self._name = f"spatial_pendulum.integrate.{name}"
+        self._module: Any = None
 
     def __getattr__(self, attr: str) -> Any:
-        return getattr(importlib.import_module(self._name), attr)
+        module = self._module
+        if module is None:  # imported whole (import_module waits for another thread's)
+            module = self._module = importlib.import_module(self._name)
+        return getattr(module, attr)
 
 
-_gl, _mp, _tay = _Lazy("gauss"), _Lazy("midpoint"), _Lazy("taylor")
+_LAZY: dict[str, _Lazy] = {}
+
+
+def _lazy(name: str) -> _Lazy:
+    """The :class:`_Lazy` kernel module ``name`` of this package, one per name."""
+    found = _LAZY.get(name)
+    if found is None:
+        found = _LAZY.setdefault(name, _Lazy(name))
+    return found
+
+
+_gl, _mp, _tay = _lazy("gauss"), _lazy("midpoint"), _lazy("taylor")
 
 
 def _without_field(kernel: Any) -> Any:
@@ -120,27 +138,26 @@ class Backend:
     #: The kernel can map the integrated state to the saved one (``output_map``).
     maps_output: ClassVar[bool] = False
 
-    def __init__(self, run: Integrator):
-        self.run = run
-        self.solver: Any = run.solver
+    def __init__(self, solver: Solver):
+        self.solver: Any = solver
 
     @classmethod
     def check(cls, solver: Solver, system: System, events: Sequence[Event]) -> None:
         """Refuse what the family cannot do with ``system`` and ``events`` (one line)."""
 
-    def allocate(self, n: int) -> None:
+    def allocate(self, run: Integrator, n: int) -> None:
         """Pick the kernel and make the arrays of a state of ``n`` components."""
-        self.run._dense = np.zeros((8, n))
+        run._dense = np.zeros((8, n))
 
-    def start(self, restart: bool = False) -> np.ndarray:
+    def start(self, run: Integrator, restart: bool = False) -> np.ndarray:
         """Evaluate the field at the run's state (anew after ``set_state``); return the slopes."""
         raise NotImplementedError
 
-    def advance(self, bound: float, budget: int) -> None:
+    def advance(self, run: Integrator, bound: float, budget: int) -> None:
         """Call the kernel once: at most ``budget`` steps, up to ``bound``."""
         raise NotImplementedError
 
-    def flush(self) -> None:
+    def flush(self, run: Integrator) -> None:
         """Call the kernel for no step: it writes the waiting samples, nothing else."""
         raise NotImplementedError
 
@@ -157,18 +174,16 @@ class _FixedGrid(Backend):
     fixes the time, so chunks of steps and of time give the same bits.
     """
 
-    def allocate(self, n: int) -> None:
-        super().allocate(n)
-        run = self.run
+    def allocate(self, run: Integrator, n: int) -> None:
+        super().allocate(run, n)
         self.steps = self.solver.steps(run.t_end - run.t0)
         self.h = (run.t_end - run.t0) / self.steps
 
-    def _steps(self, i0: int, i1: int) -> None:
+    def _steps(self, run: Integrator, i0: int, i1: int) -> None:
         """Call the kernel for the steps i0 .. i1 - 1 (setting the run's ``_k``)."""
         raise NotImplementedError
 
-    def advance(self, bound: float, budget: int) -> None:
-        run = self.run
+    def advance(self, run: Integrator, bound: float, budget: int) -> None:
         info = run.info
         i0 = int(info[1])
         i_end = self.steps if bound >= run.t_end else min(
@@ -176,7 +191,7 @@ class _FixedGrid(Backend):
         i1 = min(i_end, i0 + budget)
         if i1 <= i0:
             return
-        self._steps(i0, i1)
+        self._steps(run, i0, i1)
         if info[0] == OK:
             # the last step lands on t_end exactly, whatever the rounding of i*h
             i = int(info[1])
@@ -200,33 +215,32 @@ class FixedStepExplicit(_FixedGrid):
     kernel: ClassVar[str] = "rk4_chunk"
     inlined: ClassVar[str | None] = "rk4"
 
-    def allocate(self, n: int) -> None:
-        super().allocate(n)
+    def allocate(self, run: Integrator, n: int) -> None:
+        super().allocate(run, n)
         # the kernel compiled with this field inlined, where its library registered it
         # (integrate.inlined: the same arguments less the field, the same bits)
-        ins = inlined_for(self.run.system.field) if self.inlined is not None else None
+        ins = inlined_for(run.system.field) if self.inlined is not None else None
         entry = getattr(ins, self.inlined) if ins is not None else None  # type: ignore[arg-type]
-        self._kernel = (getattr(_Lazy(self.module), self.kernel) if entry is None
+        self._kernel = (getattr(_lazy(self.module), self.kernel) if entry is None
                         else _without_field(entry))
-        _expose(self.run, self.inlined, self._kernel)
+        _expose(run, self.inlined, self._kernel)
 
-    def start(self, restart: bool = False) -> np.ndarray:
-        self.f = _first_slopes(self.run)
+    def start(self, run: Integrator, restart: bool = False) -> np.ndarray:
+        self.f = _first_slopes(run)
         return self.f
 
-    def _steps(self, i0: int, i1: int) -> None:
-        r = self.run
-        r._k = self._kernel(r._field, r._evfn, r._x, self.f, r._p, r.t0, self.h, i0, i1,
-                            r._window(), r._y_out, r._k, r.info, r._g, r._flags, r._ev_t,
-                            r._ev_y, r._ev_i, r._tstate, r._dense, r._dstate)
+    def _steps(self, run: Integrator, i0: int, i1: int) -> None:
+        run._k = self._kernel(run._field, run._evfn, run._x, self.f, run._p, run.t0, self.h, i0, i1,
+                              run._window(), run._y_out, run._k, run.info, run._g, run._flags,
+                              run._ev_t, run._ev_y, run._ev_i, run._tstate, run._dense, run._dstate)
 
-    def flush(self) -> None:
-        r = self.run
-        info = r.info.copy()  # the call must change no count and no status
+    def flush(self, run: Integrator) -> None:
+        info = run.info.copy()  # the call must change no count and no status
         i = int(info[1])
-        r._k = self._kernel(r._field, r._evfn, r._x, self.f, r._p, r.t0, self.h, i, i,
-                            r._window(), r._y_out, r._k, info, r._g, r._flags, r._ev_t,
-                            r._ev_y, r._ev_i, r._tstate.copy(), r._dense, r._dstate)
+        run._k = self._kernel(run._field, run._evfn, run._x, self.f, run._p, run.t0, self.h, i, i,
+                              run._window(), run._y_out, run._k, info, run._g, run._flags,
+                              run._ev_t, run._ev_y, run._ev_i, run._tstate.copy(), run._dense,
+                              run._dstate)
 
 
 class Implicit(_FixedGrid):
@@ -242,15 +256,13 @@ class Implicit(_FixedGrid):
 
     maps_output: ClassVar[bool] = True
 
-    def allocate(self, n: int) -> None:
-        super().allocate(n)
-        run = self.run
+    def allocate(self, run: Integrator, n: int) -> None:
+        super().allocate(run, n)
         self._map = (run._map if run._map is not None
                      else addressed(_mp.identity_map, RHS_SIGNATURE))
         self._stats = np.zeros(3, dtype=np.int64)
 
-    def start(self, restart: bool = False) -> np.ndarray:
-        run = self.run
+    def start(self, run: Integrator, restart: bool = False) -> np.ndarray:
         n = run.system.n
         if not restart:  # after the user's functions are checked (check_evaluation)
             self._jac = addressed(run.system.jac_function(), JAC_SIGNATURE)
@@ -269,36 +281,37 @@ class Implicit(_FixedGrid):
 class MidpointImplicit(Implicit):
     """The implicit midpoint rule (``midpoint.midpoint_chunk``)."""
 
-    def allocate(self, n: int) -> None:
-        super().allocate(n)
+    def allocate(self, run: Integrator, n: int) -> None:
+        super().allocate(run, n)
         self._W = np.empty((n, n))
         self._piv = np.empty(n, dtype=np.int64)
 
-    def _steps(self, i0: int, i1: int) -> None:
-        r, s = self.run, self.solver
-        r._k = _mp.midpoint_chunk(r._field, self._jac, self._map, r._evfn, r._x, self._s,
-                                  self._comp, self._W, self._piv, r._p, r.t0, self.h, i0, i1,
-                                  r._window(), r._y_out, r._k, s.newton_rtol, s.newton_atol,
-                                  s.max_iter, r.info, self._stats, r._g, r._flags, r._ev_t,
-                                  r._ev_y, r._ev_i, r._tstate, r._dense, r._dstate)
+    def _steps(self, run: Integrator, i0: int, i1: int) -> None:
+        s = self.solver
+        run._k = _mp.midpoint_chunk(run._field, self._jac, self._map, run._evfn, run._x, self._s,
+                                    self._comp, self._W, self._piv, run._p, run.t0, self.h, i0, i1,
+                                    run._window(), run._y_out, run._k, s.newton_rtol, s.newton_atol,
+                                    s.max_iter, run.info, self._stats, run._g, run._flags,
+                                    run._ev_t, run._ev_y, run._ev_i, run._tstate, run._dense,
+                                    run._dstate)
 
-    def flush(self) -> None:
-        r, s = self.run, self.solver
-        info = r.info.copy()  # the call must change no count and no status
+    def flush(self, run: Integrator) -> None:
+        s = self.solver
+        info = run.info.copy()  # the call must change no count and no status
         i = int(info[1])
-        r._k = _mp.midpoint_chunk(r._field, self._jac, self._map, r._evfn, r._x, self._s,
-                                  self._comp, self._W, self._piv, r._p, r.t0, self.h, i, i,
-                                  r._window(), r._y_out, r._k, s.newton_rtol, s.newton_atol,
-                                  s.max_iter, info, self._stats.copy(), r._g, r._flags,
-                                  r._ev_t, r._ev_y, r._ev_i, r._tstate.copy(), r._dense,
-                                  r._dstate)
+        run._k = _mp.midpoint_chunk(run._field, self._jac, self._map, run._evfn, run._x, self._s,
+                                    self._comp, self._W, self._piv, run._p, run.t0, self.h, i, i,
+                                    run._window(), run._y_out, run._k, s.newton_rtol, s.newton_atol,
+                                    s.max_iter, info, self._stats.copy(), run._g, run._flags,
+                                    run._ev_t, run._ev_y, run._ev_i, run._tstate.copy(), run._dense,
+                                    run._dstate)
 
 
 class GaussImplicit(Implicit):
     """The Gauss-Legendre collocation methods (``gauss.gauss_chunk``), ``solver.stages`` stages."""
 
-    def allocate(self, n: int) -> None:
-        super().allocate(n)
+    def allocate(self, run: Integrator, n: int) -> None:
+        super().allocate(run, n)
         st = self.solver.stages
         self._tab = (np.array(_gt.A[st]), np.array(_gt.B[st]), np.array(_gt.C[st]),
                      np.array(_gt.PREDICT[st]), np.array(_gt.D[st]))
@@ -308,30 +321,31 @@ class GaussImplicit(Implicit):
         self._jh = np.zeros((2 * n, n))  # the last two Jacobians
         self._gs = np.zeros(3)
 
-    def start(self, restart: bool = False) -> np.ndarray:
-        s = super().start(restart)
+    def start(self, run: Integrator, restart: bool = False) -> np.ndarray:
+        s = super().start(run, restart)
         _gl.start_stages(self.h, self._tab[2], s, self._Z)
         return s
 
-    def _steps(self, i0: int, i1: int) -> None:
-        r, s = self.run, self.solver
-        r._k = _gl.gauss_chunk(r._field, self._jac, self._map, r._evfn, r._x, self._Z,
-                               self._comp, self._W, self._piv, self._jh, self._gs, r._p,
-                               *self._tab, r.t0, self.h, i0, i1, r._window(), r._y_out, r._k,
-                               s.newton_rtol, s.newton_atol, s.max_iter, r.info, self._stats,
-                               r._g, r._flags, r._ev_t, r._ev_y, r._ev_i, r._tstate, r._dense,
-                               r._dstate)
+    def _steps(self, run: Integrator, i0: int, i1: int) -> None:
+        s = self.solver
+        run._k = _gl.gauss_chunk(run._field, self._jac, self._map, run._evfn, run._x, self._Z,
+                                 self._comp, self._W, self._piv, self._jh, self._gs, run._p,
+                                 *self._tab, run.t0, self.h, i0, i1, run._window(), run._y_out,
+                                 run._k, s.newton_rtol, s.newton_atol, s.max_iter, run.info,
+                                 self._stats, run._g, run._flags, run._ev_t, run._ev_y, run._ev_i,
+                                 run._tstate, run._dense, run._dstate)
 
-    def flush(self) -> None:
-        r, s = self.run, self.solver
-        info = r.info.copy()  # the call must change no count and no status
+    def flush(self, run: Integrator) -> None:
+        s = self.solver
+        info = run.info.copy()  # the call must change no count and no status
         i = int(info[1])
-        r._k = _gl.gauss_chunk(r._field, self._jac, self._map, r._evfn, r._x, self._Z.copy(),
-                               self._comp.copy(), self._W, self._piv, self._jh,
-                               self._gs.copy(), r._p, *self._tab, r.t0, self.h, i, i,
-                               r._window(), r._y_out, r._k, s.newton_rtol, s.newton_atol,
-                               s.max_iter, info, self._stats.copy(), r._g, r._flags, r._ev_t,
-                               r._ev_y, r._ev_i, r._tstate.copy(), r._dense, r._dstate)
+        run._k = _gl.gauss_chunk(run._field, self._jac, self._map, run._evfn, run._x,
+                                 self._Z.copy(), self._comp.copy(), self._W, self._piv, self._jh,
+                                 self._gs.copy(), run._p, *self._tab, run.t0, self.h, i, i,
+                                 run._window(), run._y_out, run._k, s.newton_rtol, s.newton_atol,
+                                 s.max_iter, info, self._stats.copy(), run._g, run._flags,
+                                 run._ev_t, run._ev_y, run._ev_i, run._tstate.copy(), run._dense,
+                                 run._dstate)
 
 
 # ------------------------------------------------------------------ adaptive
@@ -348,50 +362,51 @@ class Embedded(Backend):
     inlined: ClassVar[str | None] = None
     compensated: ClassVar[bool] = False
 
-    def allocate(self, n: int) -> None:
-        kernels = _Lazy(self.module)
+    def allocate(self, run: Integrator, n: int) -> None:
+        kernels = _lazy(self.module)
         # (Vern9's last row: the compensation of its summed state, zero for a new state)
-        self.run._dense = np.zeros((kernels.DENSE_ROWS if self.compensated
+        run._dense = np.zeros((kernels.DENSE_ROWS if self.compensated
                                     else 8, n))
-        ins = inlined_for(self.run.system.field) if self.inlined is not None else None
+        ins = inlined_for(run.system.field) if self.inlined is not None else None
         entry = getattr(ins, self.inlined) if ins is not None else None  # type: ignore[arg-type]
         self._kernel = (getattr(kernels, self.kernel) if entry is None
                         else _without_field(entry))
-        _expose(self.run, self.inlined, self._kernel)
+        _expose(run, self.inlined, self._kernel)
 
-    def start(self, restart: bool = False) -> np.ndarray:
-        self.f = _first_slopes(self.run)
+    def start(self, run: Integrator, restart: bool = False) -> np.ndarray:
+        self.f = _first_slopes(run)
         if self.compensated:
-            self.run._dense[-1] = 0.0  # a new state: no compensation
+            run._dense[-1] = 0.0  # a new state: no compensation
         if not restart:
             self.h_next = 0.0  # the first call chooses the initial step
         return self.f
 
-    def advance(self, bound: float, budget: int) -> None:
-        r, s = self.run, self.solver
-        info = r.info
+    def advance(self, run: Integrator, bound: float, budget: int) -> None:
+        s = self.solver
+        info = run.info
         remaining = s.max_steps - int(info[1])
         if remaining <= 0:
             info[0] = MAX_STEPS
-            r.t_fail = r.t
+            run.t_fail = run.t
             return
-        self.h_next = self._kernel(r._field, r._evfn, r._x, self.f, r._p, r.t, self.h_next,
-                                   bound, s.rtol, s.atol, min(budget, remaining), r._window(),
-                                   r._y_out, r._k, info, r._tstate, r._g, r._flags, r._ev_t,
-                                   r._ev_y, r._ev_i, r._dense, r._dstate)
-        r.t = float(r._tstate[0])
-        r._k = int(r._tstate[1])
+        self.h_next = self._kernel(run._field, run._evfn, run._x, self.f, run._p, run.t,
+                                   self.h_next, bound, s.rtol, s.atol, min(budget, remaining),
+                                   run._window(), run._y_out, run._k, info, run._tstate, run._g,
+                                   run._flags, run._ev_t, run._ev_y, run._ev_i, run._dense,
+                                   run._dstate)
+        run.t = float(run._tstate[0])
+        run._k = int(run._tstate[1])
         if info[0] < 0:
-            r.t_fail = r.t
+            run.t_fail = run.t
 
-    def flush(self) -> None:
-        r, s = self.run, self.solver
-        info = r.info.copy()  # the call must change no count and no status
-        tstate = r._tstate.copy()
-        self._kernel(r._field, r._evfn, r._x, self.f, r._p, r.t, self.h_next, r.t, s.rtol,
-                     s.atol, 0, r._window(), r._y_out, r._k, info, tstate, r._g, r._flags,
-                     r._ev_t, r._ev_y, r._ev_i, r._dense, r._dstate)
-        r._k = int(tstate[1])
+    def flush(self, run: Integrator) -> None:
+        s = self.solver
+        info = run.info.copy()  # the call must change no count and no status
+        tstate = run._tstate.copy()
+        self._kernel(run._field, run._evfn, run._x, self.f, run._p, run.t, self.h_next, run.t,
+                     s.rtol, s.atol, 0, run._window(), run._y_out, run._k, info, tstate, run._g,
+                     run._flags, run._ev_t, run._ev_y, run._ev_i, run._dense, run._dstate)
+        run._k = int(tstate[1])
 
 
 class DOP853Embedded(Embedded):
@@ -434,8 +449,7 @@ class TaylorSeries(Backend):
         if events:
             raise SolverError("method 'taylor' does not support events; use vern9 or dop853")
 
-    def start(self, restart: bool = False) -> np.ndarray:
-        run = self.run
+    def start(self, run: Integrator, restart: bool = False) -> np.ndarray:
         n = run.system.n
         f = _first_slopes(run)
         self._comp = np.zeros(n)  # a new state: no compensation
@@ -446,27 +460,27 @@ class TaylorSeries(Backend):
             self._ynew = np.empty(n)
         return f
 
-    def advance(self, bound: float, budget: int) -> None:
-        r, s = self.run, self.solver
-        info = r.info
+    def advance(self, run: Integrator, bound: float, budget: int) -> None:
+        s = self.solver
+        info = run.info
         remaining = s.max_steps - int(info[1])
         if remaining <= 0:
             info[0] = MAX_STEPS
-            r.t_fail = r.t
+            run.t_fail = run.t
             return
-        _tay.taylor_chunk(self._coef, r._x, self._comp, r._p, r.t, bound, s.rtol, s.atol,
-                          min(budget, remaining), self._c, self._ynew, r._window(), r._y_out,
-                          r._k, info, r._tstate, r._dstate)
-        r.t = float(r._tstate[0])
-        r._k = int(r._tstate[1])
+        _tay.taylor_chunk(self._coef, run._x, self._comp, run._p, run.t, bound, s.rtol, s.atol,
+                          min(budget, remaining), self._c, self._ynew, run._window(), run._y_out,
+                          run._k, info, run._tstate, run._dstate)
+        run.t = float(run._tstate[0])
+        run._k = int(run._tstate[1])
         if info[0] < 0:
-            r.t_fail = r.t
+            run.t_fail = run.t
 
-    def flush(self) -> None:
-        r, s = self.run, self.solver
-        info = r.info.copy()  # the call must change no count and no status
-        tstate = r._tstate.copy()
-        _tay.taylor_chunk(self._coef, r._x, self._comp, r._p, r.t, r.t, s.rtol, s.atol, 0,
-                          self._c, self._ynew, r._window(), r._y_out, r._k, info, tstate,
-                          r._dstate)
-        r._k = int(tstate[1])
+    def flush(self, run: Integrator) -> None:
+        s = self.solver
+        info = run.info.copy()  # the call must change no count and no status
+        tstate = run._tstate.copy()
+        _tay.taylor_chunk(self._coef, run._x, self._comp, run._p, run.t, run.t, s.rtol, s.atol, 0,
+                          self._c, self._ynew, run._window(), run._y_out, run._k, info, tstate,
+                          run._dstate)
+        run._k = int(tstate[1])

@@ -301,10 +301,10 @@ class Integrator:
         # the family's kernel (loaded on its first use) and arrays, among them the
         # interpolant of a step whose samples wait (``_dense``)
         self._dense: np.ndarray
-        self._backend: Backend = family(self)
-        self._backend.allocate(n)
+        self._backend: Backend = family(solver)
+        self._backend.allocate(self, n)
         system.check_evaluation(t0, self._x)  # the user's functions, bounds-checked
-        f = self._backend.start()
+        f = self._backend.start(self)
         if not all_finite(f):
             missing = [j for j in range(n) if math.isnan(f[j])]
             hint = (f"; if rhs writes only some of the {n} components of out, the others are "
@@ -347,7 +347,7 @@ class Integrator:
         if self._mapped:
             raise SolverError("set_state is not available with an output_map")
         self._x[:] = _state("y", y, self.system.n)
-        self._backend.start(restart=True)
+        self._backend.start(self, restart=True)
         self._refresh_events()
 
     def _refresh_events(self) -> None:
@@ -410,7 +410,7 @@ class Integrator:
         self._w0 += k
         self._k = 0
         if self._dstate[2] != 0.0:
-            self._backend.flush()  # no step: the waiting samples only
+            self._backend.flush(self)  # no step: the waiting samples only
         return t, y
 
     def _window(self) -> np.ndarray:
@@ -459,7 +459,7 @@ class Integrator:
 
     def _call(self, bound: float, budget: int) -> None:
         """One kernel call of the solver's backend: at most ``budget`` steps, to ``bound``."""
-        self._backend.advance(bound, budget)
+        self._backend.advance(self, bound, budget)
 
     # ---------------------------------------------------------------- results
     @property

@@ -98,6 +98,18 @@ def _max_steps(value: Any) -> int:
     return steps
 
 
+_BACKENDS: list[Any] = []
+
+
+def _backends() -> Any:
+    """Return the module of the backends, imported on the first run (no kernel in it)."""
+    if not _BACKENDS:
+        from spatial_pendulum.integrate import backends
+
+        _BACKENDS.append(backends)
+    return _BACKENDS[0]
+
+
 @dataclass(frozen=True)
 class Solver:
     """Base of the solvers.
@@ -153,9 +165,7 @@ class Solver:
 
         A solver whose backend is defined elsewhere (a new family) overrides this.
         """
-        from spatial_pendulum.integrate import backends
-
-        found = getattr(backends, cls.backend_name, None) if cls.backend_name else None
+        found = getattr(_backends(), cls.backend_name, None) if cls.backend_name else None
         if found is None:
             raise NotImplementedError(f"{cls.__name__} declares no backend "
                                       f"(backend_name {cls.backend_name!r})")
