@@ -306,19 +306,6 @@ def test_implicit_methods_keep_their_order_on_the_automatic_jacobian(method, ord
     assert abs(slope - order) < 0.15, (slope, errors)
 
 
-def _integrator_takes_the_automatic_jacobian():
-    try:
-        I.Integrator(KEPLER, I.ImplicitMidpoint(dt=0.1), kepler_exact(0.0), 0.1)
-    except I.SolverError:
-        return False
-    return True
-
-
-#: Temporary, until integrate/integrator.py takes ``System.jac_function()`` (issue 23,
-#: being rewritten beside this): the tests of a run on a system without jac.
-needs_integrator = pytest.mark.skipif(
-    not _integrator_takes_the_automatic_jacobian(),
-    reason="the Integrator does not take System.jac_function() yet")
 
 
 # ------------------------------------------------------------ the tangent dynamics
@@ -337,7 +324,6 @@ def _stability(name, z):
     return (1 + z / 2 + z * z / 12) / (1 - z / 2 + z * z / 12)  # gauss4: Pade (2, 2)
 
 
-@needs_integrator
 @pytest.mark.parametrize(("solver", "t_total"),
                          [(I.ImplicitMidpoint(dt=0.01), 100.0), (I.Gauss4(dt=0.05), 200.0)],
                          ids=["midpoint", "gauss4"])
@@ -375,7 +361,6 @@ PLANE = Model(PENDULUMS["plane"]).system()
 PLANE_Y0 = [math.pi / 2, 0.0, 0.0, 0.0]  # both rods horizontal at rest: chaotic
 
 
-@needs_integrator
 def test_pendulum_spectrum_with_gauss4_agrees_with_dop853():
     """The chaotic plane double pendulum over 200 s (exponent about 1.2 1/s: the two
     runs' trajectories separate within 30 s, so their estimates are nearly
@@ -419,7 +404,6 @@ def test_tangent_dynamics_of_a_system_with_inputs_and_no_jac():
 
 
 # -------------------------------------------------- the Integrator on a system without jac
-@needs_integrator
 def test_integrator_runs_implicit_methods_without_jac():
     """``solve`` and ``Integrator`` take the automatic Jacobian for a system without
     ``jac`` (``System.jac_function``): the same bits as the system given it."""

@@ -397,8 +397,6 @@ def test_bad_options_are_refused_with_one_line():
         (lambda: I.GaussLegendre(dt=0.1), "GaussLegendre is the base class"),
         (lambda: I.make_solver("gauss6", dt=0.1, rtol=1e-8), "rtol is not used by method 'gauss6'"),
         (lambda: I.make_solver("gauss8"), "dt is required by method 'gauss8'"),
-        (lambda: I.solve(I.System(oscillator, 2), I.Gauss6(dt=0.1), [1.0, 0.0], 1.0),
-         r"method 'gauss6' needs the system's Jacobian \(jac\)"),
         (lambda: simulate(_rods(), PEND_Y0, 1.0, method="gauss4", dt=0.01,
                           forces=Forces(Friction(b1=0.1))),
          "method 'gauss4' integrates the pendulum in canonical coordinates"),
@@ -408,6 +406,12 @@ def test_bad_options_are_refused_with_one_line():
             make()
         assert "\n" not in str(info.value)
     assert I.GaussLegendre.of(3, 0.1) == I.Gauss6(dt=0.1)
+    # without jac, the Gauss methods take the automatic Jacobian (integrate.autojac),
+    # which changes only how fast Newton converges: the oscillator's exact solution at
+    # 1 s to the method's error, (s!)^2 / ((2s)! (2s+1)!) h^(2s+1) = 1e-12 a step for
+    # s = 3, h = 0.1 (10 steps: 1e-11), bound 1e-10
+    sol = I.solve(I.System(oscillator, 2), I.Gauss6(dt=0.1), [1.0, 0.0], 1.0)
+    assert sol.success and abs(sol.y_final[0] - np.cos(1.0)) < 1e-10
     assert (I.Gauss4.order, I.Gauss6.order, I.Gauss8.order) == (4, 6, 8)
     assert all(cls.symplectic and cls.needs_jac and cls.fixed_step for cls in GAUSS.values())
 
