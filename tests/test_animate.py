@@ -206,7 +206,7 @@ def test_animation_refuses_more_frames_than_memory_holds(kw):
 
 
 def test_animation_refuses_columns_it_cannot_draw():
-    t, cols = still((0.0, 1.0, 0.0, 0.0))
+    _, cols = still((0.0, 1.0, 0.0, 0.0))
     assert _animation(columns=cols).frames == 5
     with pytest.raises(ConfigError, match=r"^columns must be a mapping holding theta, phi, "
                                           r"theta_dot, phi_dot, energy, got no 'energy'"):
@@ -217,7 +217,7 @@ def test_animation_refuses_columns_it_cannot_draw():
     with pytest.raises(ConfigError, match=r"^columns\['theta'\] must be an array of "
                                           r"numbers, got \['a', 'b'\]$"):
         _animation(columns={**cols, "theta": ["a", "b"]})
-    with pytest.raises(ConfigError, match="^columns must be a mapping holding"):
+    with pytest.raises(ConfigError, match=r"^columns must be a mapping holding"):
         _animation(columns=[1, 2])
 
 

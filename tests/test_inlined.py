@@ -63,8 +63,7 @@ def test_inlined_kernels_give_the_bits_of_the_address_path(preset: str, solver: 
     assert kernels is K.KERNELS[model.equations]
     y0 = np.array([0.2, 1.0471975511965976, 0.5, -0.3])
     inl, adr = _runs(system, solver, y0)
-    kernel = {RK4: "_rk4_kernel", DOP853: "_dop853_kernel", Vern9: "_vern9_kernel"}[type(solver)]
-    assert getattr(inl, kernel) is not getattr(adr, kernel)
+    assert inl._backend._kernel is not adr._backend._kernel
     assert inl.status == adr.status == 0
     assert inl.samples[0].size == 301  # type: ignore[attr-defined]
     assert np.array_equal(inl.samples[0], adr.samples[0])  # type: ignore[attr-defined]

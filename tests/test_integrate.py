@@ -483,23 +483,16 @@ def test_a_window_of_samples_streams_the_same_bits(solver):
 
 def test_every_solver_declares_its_backend_and_chunk():
     """Each registered class names its family's backend (resolved without a run) and
-    its steps per kernel call; CHUNK, the drivers' table, reads the class."""
+    its steps per kernel call."""
     from spatial_pendulum.integrate.backends import Backend
-    from spatial_pendulum.integrate.integrator import CHUNK
 
     for cls in I.SOLVERS.values():
         assert issubclass(cls.backend(), Backend), cls
         assert type(cls.chunk) is int and cls.chunk >= 1, cls
-        assert CHUNK[cls] == cls.chunk
-    assert set(CHUNK) == set(I.SOLVERS.values())
     assert {cls.name for cls in I.SOLVERS.values() if cls.backend().maps_output} == {
         "midpoint", "gauss4", "gauss6", "gauss8"}
     with pytest.raises(NotImplementedError, match="declares no backend"):
         I.Solver.backend()
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setitem(CHUNK, I.RK4, 3)  # a test's smaller chunks: the class's, restored
-        assert I.RK4.chunk == 3
-    assert I.RK4.chunk == 1 << 16
 
 
 def test_the_integration_layer_branches_on_no_solver_class():

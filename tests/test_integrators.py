@@ -154,12 +154,12 @@ def test_dop853_dense_output_matches_tight_run(seed_params):
 
 def test_chunking_does_not_change_a_bit(seed_params, monkeypatch):
     """The driver's chunk size (for the progress bar) must not change results."""
-    from spatial_pendulum.integrate import DOP853, RK4, integrator
+    from spatial_pendulum.integrate import DOP853, RK4
 
     a = simulate(seed_params, SEED_Y0, 2.0, rtol=1e-11)
     b_rk = simulate(seed_params, SEED_Y0, 2.0, method="rk4", dt=1e-3)
-    monkeypatch.setitem(integrator.CHUNK, DOP853, 7)
-    monkeypatch.setitem(integrator.CHUNK, RK4, 13)
+    monkeypatch.setattr(DOP853, "chunk", 7)
+    monkeypatch.setattr(RK4, "chunk", 13)
     np.testing.assert_array_equal(simulate(seed_params, SEED_Y0, 2.0, rtol=1e-11).y, a.y)
     np.testing.assert_array_equal(
         simulate(seed_params, SEED_Y0, 2.0, method="rk4", dt=1e-3).y, b_rk.y)

@@ -13,7 +13,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from spatial_pendulum.integrate.integrator import CHUNK
 from spatial_pendulum.io.cases import PRESETS
 from spatial_pendulum.model.compiled import Model
 from spatial_pendulum.model.forces import Forces, Friction
@@ -26,7 +25,7 @@ def _old_path(model: Model, t_end: float, **kw: object) -> dict[str, object]:
     plan = prepare(model, Y0, t_end, **kw)  # type: ignore[arg-type]
     run = plan.start()
     while not run.done:
-        run.advance(max_steps=CHUNK[type(plan.solver)])
+        run.advance(max_steps=plan.solver.chunk)
     sol = run.solution()
     E, P = plan.invariants(sol.t, sol.y)
     return {"t": np.array(sol.t), "y": plan.states(sol.t, sol.y), "energy": E,

@@ -112,14 +112,6 @@ def _without_field(kernel: Any) -> Any:
     return call
 
 
-def _expose(run: Integrator, inlined: str | None, kernel: Any) -> None:
-    """Keep the run's kernel under its name before the backends, ``run._rk4_kernel``
-    (``_dop853_kernel``, ``_vern9_kernel``), which ``tests/test_inlined.py`` reads
-    to tell the inlined path from the address path."""
-    if inlined is not None:
-        setattr(run, f"_{inlined}_kernel", kernel)
-
-
 def _first_slopes(run: Integrator) -> np.ndarray:
     """Evaluate the field at the run's state into NaN-filled slopes, counted.
 
@@ -223,7 +215,6 @@ class FixedStepExplicit(_FixedGrid):
         entry = getattr(ins, self.inlined) if ins is not None else None  # type: ignore[arg-type]
         self._kernel = (getattr(_lazy(self.module), self.kernel) if entry is None
                         else _without_field(entry))
-        _expose(run, self.inlined, self._kernel)
 
     def start(self, run: Integrator, restart: bool = False) -> np.ndarray:
         self.f = _first_slopes(run)
@@ -371,7 +362,6 @@ class Embedded(Backend):
         entry = getattr(ins, self.inlined) if ins is not None else None  # type: ignore[arg-type]
         self._kernel = (getattr(kernels, self.kernel) if entry is None
                         else _without_field(entry))
-        _expose(run, self.inlined, self._kernel)
 
     def start(self, run: Integrator, restart: bool = False) -> np.ndarray:
         self.f = _first_slopes(run)

@@ -22,7 +22,7 @@ import math
 import numbers
 import sys
 import threading
-from collections.abc import Callable, Iterator, MutableMapping, Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -43,7 +43,7 @@ from spatial_pendulum.integrate.signatures import (
     addressed,
 )
 from spatial_pendulum.integrate.solution import Solution
-from spatial_pendulum.integrate.solvers import SOLVERS, Solver, integer, real
+from spatial_pendulum.integrate.solvers import Solver, integer, real
 from spatial_pendulum.integrate.system import System, compiled, event_vector
 from spatial_pendulum.integrate.times import UniformTimes
 
@@ -53,38 +53,6 @@ _NO_TIMES = np.empty(0)
 _NO_INDICES = np.empty(0, dtype=np.int64)
 
 
-class _Chunks(MutableMapping[type[Solver], int]):
-    """``CHUNK[cls]`` is ``cls.chunk``, the steps per kernel call a solver class declares.
-
-    The table of the drivers that read it by class; setting an entry sets the class's
-    ``chunk`` (a test's smaller chunks). Its keys are the registered classes; any
-    :class:`Solver` subclass can be looked up.
-    """
-
-    def __getitem__(self, cls: type[Solver]) -> int:
-        if not (isinstance(cls, type) and issubclass(cls, Solver)):
-            raise KeyError(cls)
-        return cls.chunk
-
-    def __setitem__(self, cls: type[Solver], steps: int) -> None:
-        if not (isinstance(cls, type) and issubclass(cls, Solver)):
-            raise KeyError(cls)
-        cls.chunk = integer("chunk", steps, 1)
-
-    def __delitem__(self, cls: type[Solver]) -> None:
-        raise TypeError("a solver class always has a chunk; set it instead")
-
-    def __iter__(self) -> Iterator[type[Solver]]:
-        return iter(dict.fromkeys(SOLVERS.values()))
-
-    def __len__(self) -> int:
-        return len(dict.fromkeys(SOLVERS.values()))
-
-
-#: Steps per kernel call of :func:`~spatial_pendulum.integrate.solve` between two
-#: progress reports, by solver class: each class's ``chunk`` (``Solver.chunk``), read
-#: there. Chunks do not change a bit of the result.
-CHUNK: MutableMapping[type[Solver], int] = _Chunks()
 
 
 def _state(name: str, y0: Any, n: int) -> np.ndarray:

@@ -475,7 +475,6 @@ def _one_by_one(batch: ParamsBatch, per_set: bool, Y0: np.ndarray, t_end: float,
 
     Fills the arrays as the batch kernels do; returns the messages.
     """
-    from spatial_pendulum.integrate.integrator import CHUNK
     from spatial_pendulum.simulation.simulate import prepare
 
     messages = []
@@ -486,7 +485,7 @@ def _one_by_one(batch: ParamsBatch, per_set: bool, Y0: np.ndarray, t_end: float,
         except SolverError as exc:
             raise SolverError(f"trajectory {i}: {exc}") from None
         while not run.done:
-            run.advance(max_steps=CHUNK.get(type(plan.solver), 1 << 12))
+            run.advance(max_steps=plan.solver.chunk)
         sol = run.solution()
         k = sol.t.size
         Y[i, :k] = plan.states(sol.t, sol.y)

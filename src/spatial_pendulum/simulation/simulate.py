@@ -21,7 +21,7 @@ import numpy as np
 from spatial_pendulum.errors import SolverError
 from spatial_pendulum.integrate import SOLVERS, Integrator, make_solver
 from spatial_pendulum.integrate.budget import FLOAT, Cost
-from spatial_pendulum.integrate.integrator import CHUNK, _state, check_saveat
+from spatial_pendulum.integrate.integrator import _state, check_saveat
 from spatial_pendulum.integrate.solvers import RTOL_MIN, Solver, real
 from spatial_pendulum.integrate.times import UniformTimes
 from spatial_pendulum.model.compiled import STATE_NAMES, Model, evaluate_invariants
@@ -290,7 +290,7 @@ def simulate(
                    output_dt=output_dt, t_eval=t_eval, max_steps=max_steps, forces=forces,
                    solver=solver, **options)
     plan.memory_cost().check()  # in memory: refused before any work where it cannot fit
-    chunk = CHUNK[type(plan.solver)]
+    chunk = plan.solver.chunk
     bar = ProgressBar(progress, plan.t_end) if progress else None
     try:
         run = plan.start()
@@ -550,7 +550,7 @@ class Stream:
     def __iter__(self) -> Iterator[Chunk]:
         plan = self.plan
         run = plan.start(window=self.window)
-        chunk = CHUNK[type(plan.solver)]
+        chunk = plan.solver.chunk
         while not run.done or run.pending:
             run.advance(max_steps=chunk)
             t, y = run.take()
