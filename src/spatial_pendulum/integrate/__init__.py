@@ -39,6 +39,7 @@ from spatial_pendulum.integrate.solvers import (
     Taylor,
     Vern9,
     make_solver,
+    register,
 )
 from spatial_pendulum.integrate.system import System
 
@@ -66,5 +67,6 @@ __all__ = [
     "Taylor",
     "Vern9",
     "make_solver",
+    "register",
     "solve",
 ]

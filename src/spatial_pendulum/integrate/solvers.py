@@ -480,6 +480,33 @@ SOLVERS: dict[str, type[Solver]] = {"rk4": RK4, "dop853": DOP853, "midpoint": Im
                                     "vern9": Vern9, "taylor": Taylor}
 
 
+def register(cls: Any) -> type[Solver]:
+    """Add a solver class to :data:`SOLVERS` under its ``name``; return it.
+
+    The extension point of a new method (``docs/architecture.md``, "A new solver"):
+    once registered, configs, ``simulate(method=...)``, sweeps, the chaos functions
+    and ``make_solver`` know it by name. Refused in one line: a class that is not a
+    :class:`Solver`, one without a ``name`` or ``label``, one whose backend cannot be
+    found (:meth:`Solver.backend`), and a name already taken by another class.
+    Usable as a class decorator.
+    """
+    if not (isinstance(cls, type) and issubclass(cls, Solver)):
+        raise SolverError(f"a solver to register must be a Solver subclass, got {_show(cls)}")
+    if not cls.name or not isinstance(cls.name, str) or not cls.label:
+        raise SolverError(f"a solver to register must declare its name and label, got "
+                          f"{cls.__name__} with name {cls.name!r} and label {cls.label!r}")
+    taken = SOLVERS.get(cls.name)
+    if taken is not None and taken is not cls:
+        raise SolverError(f"method name {cls.name!r} is taken by {taken.__name__}; "
+                          f"give {cls.__name__} another name")
+    try:
+        cls.backend()
+    except NotImplementedError as exc:
+        raise SolverError(f"a solver to register must have a backend: {exc}") from None
+    SOLVERS[cls.name] = cls
+    return cls
+
+
 def make_solver(method: Any, **options: Any) -> Solver:
     """Return the solver ``SOLVERS[method](**options)``.
 
