@@ -8,7 +8,36 @@ Interpolants (``kind``):
   (Hairer, Norsett & Wanner, Sec. II.6; the form SciPy evaluates);
 * :data:`VERN9_DENSE`: Verner's interpolant of order 9 of the Vern9 pair, ``C`` rows
   Q0 .. Q9 and y0, y(t + x h) = y0 + sum_k Q_k T_k(2x - 1) (Chebyshev polynomials,
-  Clenshaw's recurrence: well conditioned where the monomial form is not).
+  Clenshaw's recurrence: well conditioned where the monomial form is not);
+* :data:`TAYLOR_POLY`: the Taylor method's polynomial of the step, ``C`` the (rows,
+  order + 1) coefficient array (rows 0..n-1 the state's), y(t + tau) = sum_j
+  C[i, j] tau^j (Horner), evaluated at the offset ``tau`` in time rather than at the
+  fraction ``x``.
+
+The after-step protocol (rules 6 and 7 of the kernel contract, docs/architecture.md),
+the same for every kernel, each of which calls, around its own step:
+
+1. :func:`before_step`: BUFFER_FULL when the event buffer could overflow in the
+   step, or a full output window: the kernel returns without stepping;
+2. after an accepted step to ``t_new`` with the end state ``y_end``, where there are
+   events, :func:`step_events` (the event functions at the step's end; whether one
+   fires);
+3. where one fired or a sample falls in the step (up to :func:`end_limit`): the
+   kernel builds its interpolant ``C`` where that or :func:`wants_interpolant` asks
+   for it (the only part that differs: Hermite slopes, DOP853's or Verner's extra
+   stages; the Taylor polynomial is there already), then calls :func:`after_step`:
+   the events located and recorded, the samples written, the interpolant kept when
+   the window fills in the middle of the step, and the state where a terminal event
+   stops the run. The kernel then ends there (its own restart of slopes, predictor
+   or compensation) or moves on to ``y_end``.
+
+A step without an event or a sample costs the two tests: the routines are called
+(compiled functions given arrays) only for the others, and the helpers inlined into
+every step take scalars (an inlined function given arrays costs their reference
+counts at every step: 4x the time of an RK4 step of the pendulum, measured). The
+kind is a constant of each kernel, folded in the inlined helpers; in the routines
+it is one branch per call. :func:`flush_pending` writes, at the start of a call,
+the samples a full window left.
 
 Events. ``evfn(t, y, p, g)`` writes the m event functions at (t, y) (the compiled
 vector of :class:`~spatial_pendulum.integrate.Event` objects). After every accepted
@@ -35,9 +64,12 @@ import math
 import numba as nb
 import numpy as np
 
+from spatial_pendulum.integrate.signatures import BUFFER_FULL
+
 HERMITE = 0
 DOP853_DENSE = 1
 VERN9_DENSE = 2
+TAYLOR_POLY = 3
 #: What :func:`record_events` returns when no terminal event fired in the step.
 NO_STOP = 2.0
 _EPS = float(np.finfo(np.float64).eps)
@@ -68,8 +100,10 @@ def check_times(grid, lo, hi):
 
 
 @nb.njit(cache=True)
-def interpolate(kind, C, h, x, out):
-    """The interpolant of the step at the fraction ``x`` of it, into ``out``."""
+def interpolate(kind, C, h, x, tau, out):
+    """The interpolant of the step at the fraction ``x`` of it, into ``out``; the
+    Taylor polynomial at ``tau`` = the time from the step's start (the fraction's
+    time, computed by the caller as its samples and events have it)."""
     n = out.size
     if kind == HERMITE:
         h00 = (1.0 + 2.0 * x) * (1.0 - x) ** 2
@@ -86,6 +120,13 @@ def interpolate(kind, C, h, x, out):
             for i in range(9, 0, -1):
                 b1, b2 = s2 * b1 - b2 + C[i, j], b1
             out[j] = (0.5 * s2 * b1 - b2 + C[0, j]) + C[10, j]
+    elif kind == TAYLOR_POLY:
+        order = C.shape[1] - 1
+        for j in range(n):
+            d = C[j, order]
+            for i in range(order - 1, 0, -1):
+                d = d * tau + C[j, i]
+            out[j] = C[j, 0] + d * tau
     else:
         for j in range(n):
             v = 0.0
@@ -99,11 +140,11 @@ def interpolate(kind, C, h, x, out):
 
 
 @nb.njit(cache=True)
-def write_sample(kind, C, h, t, x, exact_end, y_end, t_end, out_map, mapped, p, xb, row,
+def write_sample(kind, C, h, t, x, tau, exact_end, y_end, t_end, out_map, mapped, p, xb, row,
                  y_out, k):
-    """Sample ``k`` at the fraction ``x`` of the step from ``t``: the step's end
-    state ``y_end`` where ``exact_end``, else the interpolant; through ``out_map``
-    where ``mapped``. The one formula of every kernel's samples."""
+    """Sample ``k`` at the fraction ``x`` (time ``tau`` after ``t``) of the step from
+    ``t``: the step's end state ``y_end`` where ``exact_end``, else the interpolant;
+    through ``out_map`` where ``mapped``. The one formula of every kernel's samples."""
     if exact_end:
         if mapped:
             out_map(t_end, y_end, p, row)
@@ -113,7 +154,7 @@ def write_sample(kind, C, h, t, x, exact_end, y_end, t_end, out_map, mapped, p, 
             for j in range(y_end.size):
                 y_out[k, j] = y_end[j]
         return
-    interpolate(kind, C, h, x, xb)
+    interpolate(kind, C, h, x, tau, xb)
     if mapped:
         out_map(t + x * h, xb, p, row)
         for j in range(row.size):
@@ -121,6 +162,16 @@ def write_sample(kind, C, h, t, x, exact_end, y_end, t_end, out_map, mapped, p, 
     else:
         for j in range(xb.size):
             y_out[k, j] = xb[j]
+
+
+@nb.njit(inline="always")
+def _exact_end(kind, x, ts, t_end):
+    """Whether the sample at the time ``ts``, the fraction ``x`` of the step, is the
+    step's end: within 1e-9 of a step for the fixed-step methods (their grid's
+    rounding), exactly ``t_end`` for the others."""
+    if kind == HERMITE:
+        return x >= 1.0 - 1e-9
+    return ts == t_end
 
 
 @nb.njit(cache=True)
@@ -134,12 +185,8 @@ def flush_pending(kind, C, dstate, out_map, mapped, p, y_end, t_out, y_out, k, x
     room = y_out.shape[0]
     while k < n_out and k < room and t_out[k] <= t_limit:
         x = (t_out[k] - t) / h
-        if kind == HERMITE:
-            exact_end = x >= 1.0 - 1e-9
-        else:
-            exact_end = t_out[k] == t_end
-        write_sample(kind, C, h, t, x, exact_end, y_end, t_end, out_map, mapped, p, xb, row,
-                     y_out, k)
+        write_sample(kind, C, h, t, x, t_out[k] - t, _exact_end(kind, x, t_out[k], t_end),
+                     y_end, t_end, out_map, mapped, p, xb, row, y_out, k)
         k += 1
     if not (k < n_out and t_out[k] <= t_limit):
         dstate[2] = 0.0
@@ -187,7 +234,7 @@ def _root(i, evfn, out_map, mapped, kind, C, h, t, hh, p, ga, gb, xbuf, row, g):
         c = (a * fb - b * fa) / (fb - fa)
         if not (a < c < b):
             c = 0.5 * (a + b)
-        interpolate(kind, C, h, c, xbuf)
+        interpolate(kind, C, h, c, c * hh, xbuf)
         eval_events(evfn, out_map, mapped, t + c * hh, xbuf, p, row, g)
         fc = g[i]
         if fc == 0.0:
@@ -232,7 +279,7 @@ def record_events(evfn, out_map, mapped, kind, C, h, t, hh, p, g_prev, g_new, fl
         c = int(info[4])
         ev_t[c] = t + x * hh
         ev_i[c] = best
-        interpolate(kind, C, h, x, xbuf)
+        interpolate(kind, C, h, x, x * hh, xbuf)
         if mapped:
             out_map(ev_t[c], xbuf, p, row)
             for j in range(row.size):
@@ -243,3 +290,126 @@ def record_events(evfn, out_map, mapped, kind, C, h, t, hh, p, g_prev, g_new, fl
         info[4] += 1
         xs[best] = 4.0  # recorded
     return stop
+
+
+#: What :func:`before_step` returns for a full output window (not a status).
+WINDOW_FULL = 3
+
+
+@nb.njit(inline="always")
+def before_step(n_ev, recorded, capacity, k, room, n_out):
+    """Whether the kernel must return before its next step: ``BUFFER_FULL`` (the
+    status the kernel sets; the driver enlarges the buffer and calls again) where the
+    step could overflow the event buffer (m events recorded of ``capacity``),
+    :data:`WINDOW_FULL` where the output window is full and more samples are due
+    (the driver takes it), 0 to step. Scalars only: an inlined helper given arrays
+    costs their reference counts on every step (4x an RK4 step of the pendulum)."""
+    if n_ev > 0 and recorded + n_ev > capacity:
+        return BUFFER_FULL
+    if k >= room and k < n_out:
+        return WINDOW_FULL
+    return 0
+
+
+@nb.njit(cache=True)
+def step_events(evfn, out_map, mapped, t_new, y_end, p, row, g_prev, g_new, flags):
+    """The event functions at the step's end into ``g_new``; whether one fires in
+    the step (a sign change in its direction since ``g_prev``). Where none does,
+    ``g_prev`` becomes ``g_new`` here; otherwise :func:`after_step` does it, once
+    it has located the roots. Called for m > 0 only."""
+    eval_events(evfn, out_map, mapped, t_new, y_end, p, row, g_new)
+    if any_fires(g_prev, g_new, flags):
+        return True
+    for j in range(g_new.size):
+        g_prev[j] = g_new[j]
+    return False
+
+
+@nb.njit(inline="always")
+def end_limit(kind, t_new, hh):
+    """The last sample time that a step to ``t_new`` writes (no terminal event): its
+    end, within 1e-9 of a step for the fixed-step methods (their grid's rounding).
+    A step with a sample up to it, or an event that fires, calls
+    :func:`after_step`; the others cost this test only."""
+    if kind == HERMITE:
+        return t_new + 1e-9 * hh
+    return t_new
+
+
+@nb.njit(cache=True)
+def wants_interpolant(kind, t, hh, t_new, t_out, k, room):
+    """Whether the samples of the step from ``t`` to ``t_new`` need its interpolant
+    (an event that fires needs it too: the caller's test). Each kind builds it where
+    it always has, so that the counts of field evaluations stay those of the
+    kernels before :func:`after_step`: DOP853 for any sample in the step, its end
+    included; Vern9 for one inside it; the Hermite methods for one inside it (1e-9
+    of a step from its end, see :func:`flush_pending`) or for samples beyond the
+    window's room (kept for the next call); the Taylor polynomial is always there."""
+    n_out = t_out.size
+    if k >= n_out:
+        return False
+    if kind == DOP853_DENSE:
+        return t_out[k] <= t_new
+    if kind == VERN9_DENSE:
+        return t_out[k] < t_new
+    if kind == HERMITE:
+        t_limit = end_limit(kind, t_new, hh)
+        if not t_out[k] <= t_limit:
+            return False
+        if (t_out[k] - t) / hh < 1.0 - 1e-9:
+            return True
+        return room < n_out and t_out[room] <= t_limit
+    return False
+
+
+@nb.njit(cache=True)
+def after_step(kind, fired, C, t, hh, t_new, y_end, evfn, out_map, mapped, p, g_prev, g_new,
+               flags, xs, g, xbuf, row, ev_t, ev_y, ev_i, info, t_out, y_out, k, dstate):
+    """Rules 6 and 7 after an accepted step from ``t`` (of size ``hh``, the one the
+    interpolant ``C`` of ``kind`` is scaled with) to ``t_new`` with the end state
+    ``y_end``, for a step with an event that ``fired`` (:func:`step_events`) or a
+    sample up to :func:`end_limit`, once the kernel has built ``C`` where it was
+    needed (:func:`wants_interpolant`).
+
+    The events that fire are located on ``C`` (Illinois, to a few ulp of t) and
+    recorded in time order up to the first terminal one; ``g_prev`` becomes
+    ``g_new``. The samples up to the step's end, or the terminal root, are written
+    while the window has room, from ``C`` or exactly ``y_end`` on the step's end
+    (through ``out_map`` where ``mapped``); the rest wait in ``C`` and ``dstate``
+    for :func:`flush_pending`. ``xbuf``, ``row`` (n and the mapped size), ``xs``,
+    ``g`` (m) are work space.
+
+    Returns ``(k, stop, t_stop)``: the next output index, the fraction of the step
+    where a terminal event stops the run (:data:`NO_STOP` = 2.0 for none) and its
+    time (``t_new`` for none). Where ``stop`` <= 1, ``xbuf`` holds the state to stop
+    on (``y_end`` itself where the root is the step's end), in the integrated
+    coordinates; the kernel ends there with its own restart (slopes, predictor,
+    compensation).
+    """
+    stop = NO_STOP
+    if fired:
+        stop = record_events(evfn, out_map, mapped, kind, C, hh, t, hh, p, g_prev, g_new,
+                             flags, xs, xbuf, row, g, ev_t, ev_y, ev_i, info)
+    for j in range(g_new.size):
+        g_prev[j] = g_new[j]
+    t_stop = t_new if stop >= 1.0 else t + stop * hh
+    t_limit = end_limit(kind, t_new, hh) if stop >= 1.0 else t_stop
+    n_out = t_out.size
+    room = y_out.shape[0]
+    while k < n_out and k < room and t_out[k] <= t_limit:
+        x = (t_out[k] - t) / hh
+        write_sample(kind, C, hh, t, x, t_out[k] - t, _exact_end(kind, x, t_out[k], t_new),
+                     y_end, t_new, out_map, mapped, p, xbuf, row, y_out, k)
+        k += 1
+    if k >= room and k < n_out and t_out[k] <= t_limit:  # the rest: next call
+        dstate[0] = t
+        dstate[1] = hh
+        dstate[2] = 1.0
+        dstate[3] = t_limit
+        dstate[4] = t_new
+    if stop < 1.0:  # a terminal event inside the step: the interpolated state
+        interpolate(kind, C, hh, stop, stop * hh, xbuf)
+    elif stop == 1.0:  # on the step's end: that state exactly
+        for j in range(y_end.size):
+            xbuf[j] = y_end[j]
+    return k, stop, t_stop

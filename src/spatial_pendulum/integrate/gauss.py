@@ -82,13 +82,13 @@ from numba import types
 from spatial_pendulum.integrate._common import (
     HERMITE,
     NO_STOP,
+    after_step,
     all_finite,
-    any_fires,
-    eval_events,
+    before_step,
+    end_limit,
     flush_pending,
-    interpolate,
-    record_events,
-    write_sample,
+    step_events,
+    wants_interpolant,
 )
 from spatial_pendulum.integrate.midpoint import (
     _STALL_RATIO,
@@ -306,11 +306,10 @@ def gauss_chunk(rhs, jac, out_map, evfn, x, Z, comp, W, piv, Jh, gs, p, A, b, c,
             return k
     for i in range(i_start, i_stop):
         t = t0 + i * h
-        if n_ev > 0 and info[4] + n_ev > ev_t.size:
-            info[0] = BUFFER_FULL
-            tstate[0] = t
-            return k
-        if k >= room and k < n_out:  # the output window is full: the driver takes it
+        blocked = before_step(n_ev, info[4], ev_t.size, k, room, n_out)
+        if blocked != 0:  # the event buffer or the output window is full
+            if blocked == BUFFER_FULL:
+                info[0] = BUFFER_FULL
             tstate[0] = t
             return k
         if stats[2] == 0 or not gs[2] <= REFRESH_RATIO:
@@ -487,42 +486,17 @@ def gauss_chunk(rhs, jac, out_map, evfn, x, Z, comp, W, piv, Jh, gs, p, A, b, c,
                     acc += P[q, m] * Z[m, j]
                 Zn[q, j] = acc
         t1 = t0 + (i + 1) * h
-        have_slopes = False
+        fired = n_ev > 0 and step_events(evfn, out_map, True, t1, x1, p, row, g_prev, g_new,
+                                         flags)
         stop = NO_STOP
-        if n_ev > 0:
-            eval_events(evfn, out_map, True, t1, x1, p, row, g_new)
-            if any_fires(g_prev, g_new, flags):
+        t_stop = t1
+        if fired or (k < n_out and t_out[k] <= end_limit(HERMITE, t1, h)):
+            if fired or wants_interpolant(HERMITE, t, h, t1, t_out, k, room):
                 _hermite(rhs, t, x, t1, x1, p, fa, fb, C, info)
-                have_slopes = True
-                stop = record_events(evfn, out_map, True, HERMITE, C, h, t, h, p, g_prev, g_new,
-                                     flags, xs, xb, row, g, ev_t, ev_y, ev_i, info)
-            for j in range(n_ev):
-                g_prev[j] = g_new[j]
-        t_stop = t1 if stop >= 1.0 else t + stop * h
-        t_limit = t1 + 1e-9 * h if stop >= 1.0 else t_stop
-        while k < n_out and k < room and t_out[k] <= t_limit:
-            u = (t_out[k] - t) / h
-            exact_end = u >= 1.0 - 1e-9
-            if not (exact_end or have_slopes):
-                _hermite(rhs, t, x, t1, x1, p, fa, fb, C, info)
-                have_slopes = True
-            write_sample(HERMITE, C, h, t, u, exact_end, x1, t1, out_map, True, p, tmp, row,
-                         y_out, k)
-            k += 1
-        if k >= room and k < n_out and t_out[k] <= t_limit:  # the rest: next call
-            if not have_slopes:
-                _hermite(rhs, t, x, t1, x1, p, fa, fb, C, info)
-            dstate[0] = t
-            dstate[1] = h
-            dstate[2] = 1.0
-            dstate[3] = t_limit
-            dstate[4] = t1
-        if stop <= 1.0:  # a terminal event: end on its root (the predictor restarts)
-            if stop < 1.0:
-                interpolate(HERMITE, C, h, stop, xb)
-            else:
-                for j in range(n):
-                    xb[j] = x1[j]
+            k, stop, t_stop = after_step(HERMITE, fired, C, t, h, t1, x1, evfn, out_map, True,
+                                         p, g_prev, g_new, flags, xs, g, xb, row, ev_t, ev_y,
+                                         ev_i, info, t_out, y_out, k, dstate)
+        if stop <= 1.0:  # a terminal event: end on its root (xb; the predictor restarts)
             for j in range(n):
                 x[j] = xb[j]
                 comp[j] = 0.0

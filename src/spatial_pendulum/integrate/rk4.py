@@ -16,13 +16,13 @@ from numba import types
 from spatial_pendulum.integrate._common import (
     HERMITE,
     NO_STOP,
+    after_step,
     all_finite,
-    any_fires,
-    eval_events,
+    before_step,
+    end_limit,
     flush_pending,
-    interpolate,
-    record_events,
-    write_sample,
+    step_events,
+    wants_interpolant,
 )
 from spatial_pendulum.integrate.signatures import (
     BAD_SIZE,
@@ -63,11 +63,10 @@ def _rk4_steps(n, rhs, evfn, y, f, p, t0, h, i_start, i_stop, t_out, y_out, k, i
             return k
     for i in range(i_start, i_stop):
         t = t0 + i * h
-        if n_ev > 0 and info[4] + n_ev > ev_t.size:
-            info[0] = BUFFER_FULL
-            tstate[0] = t
-            return k
-        if k >= room and k < n_out:  # the output window is full: the driver takes it
+        blocked = before_step(n_ev, info[4], ev_t.size, k, room, n_out)
+        if blocked != 0:  # the event buffer or the output window is full
+            if blocked == BUFFER_FULL:
+                info[0] = BUFFER_FULL
             tstate[0] = t
             return k
         for j in range(n):
@@ -88,42 +87,21 @@ def _rk4_steps(n, rhs, evfn, y, f, p, t0, h, i_start, i_stop, t_out, y_out, k, i
             tstate[0] = t
             return k
         t1 = t0 + (i + 1) * h
+        fired = n_ev > 0 and step_events(evfn, evfn, False, t1, y1, p, tmp, g_prev, g_new,
+                                         flags)
         stop = NO_STOP
-        sampled = k < n_out and t_out[k] <= t1 + 1e-9 * h
-        fired = False
-        if n_ev > 0:
-            eval_events(evfn, evfn, False, t1, y1, p, tmp, g_new)
-            fired = any_fires(g_prev, g_new, flags)
-        if sampled or fired:
-            for j in range(n):
-                C[0, j] = y[j]
-                C[1, j] = f[j]
-                C[2, j] = y1[j]
-                C[3, j] = f1[j]
-        if fired:
-            stop = record_events(evfn, evfn, False, HERMITE, C, h, t, h, p, g_prev, g_new,
-                                 flags, xs, tmp, tmp, g, ev_t, ev_y, ev_i, info)
-        for j in range(n_ev):
-            g_prev[j] = g_new[j]
-        t_stop = t1 if stop >= 1.0 else t + stop * h
-        t_limit = t1 + 1e-9 * h if stop >= 1.0 else t_stop
-        while k < n_out and k < room and t_out[k] <= t_limit:
-            s = (t_out[k] - t) / h
-            write_sample(HERMITE, C, h, t, s, s >= 1.0 - 1e-9, y1, t1, evfn, False, p, tmp,
-                         tmp, y_out, k)
-            k += 1
-        if k >= room and k < n_out and t_out[k] <= t_limit:  # the rest: next call
-            dstate[0] = t
-            dstate[1] = h
-            dstate[2] = 1.0
-            dstate[3] = t_limit
-            dstate[4] = t1
-        if stop <= 1.0:  # a terminal event: end on its root (a step end: exactly there)
-            if stop < 1.0:
-                interpolate(HERMITE, C, h, stop, tmp)
-            else:
+        t_stop = t1
+        if fired or (k < n_out and t_out[k] <= end_limit(HERMITE, t1, h)):
+            if fired or wants_interpolant(HERMITE, t, h, t1, t_out, k, room):
                 for j in range(n):
-                    tmp[j] = y1[j]
+                    C[0, j] = y[j]
+                    C[1, j] = f[j]
+                    C[2, j] = y1[j]
+                    C[3, j] = f1[j]
+            k, stop, t_stop = after_step(HERMITE, fired, C, t, h, t1, y1, evfn, evfn, False,
+                                         p, g_prev, g_new, flags, xs, g, tmp, tmp, ev_t, ev_y,
+                                         ev_i, info, t_out, y_out, k, dstate)
+        if stop <= 1.0:  # a terminal event: end on its root (tmp; a step end: exactly y1)
             for j in range(n):
                 y[j] = tmp[j]
             rhs(t_stop, y, p, f)

@@ -53,13 +53,13 @@ from spatial_pendulum.integrate import _verner_tableau as _T
 from spatial_pendulum.integrate._common import (
     NO_STOP,
     VERN9_DENSE,
+    after_step,
     all_finite,
-    any_fires,
-    eval_events,
+    before_step,
+    end_limit,
     flush_pending,
-    interpolate,
-    record_events,
-    write_sample,
+    step_events,
+    wants_interpolant,
 )
 from spatial_pendulum.integrate.dop853 import MIN_STEP_REL
 from spatial_pendulum.integrate.signatures import (
@@ -174,12 +174,10 @@ def _vern9_steps(n, rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_ou
     steps = 0
     h_next = h
     while steps < max_steps and t < t_end:
-        if n_ev > 0 and info[4] + n_ev > ev_t.size:
-            info[0] = BUFFER_FULL
-            tstate[0] = t
-            tstate[1] = k
-            return h
-        if k >= room and k < n_out:  # the output window is full: the driver takes it
+        blocked = before_step(n_ev, info[4], ev_t.size, k, room, n_out)
+        if blocked != 0:  # the event buffer or the output window is full
+            if blocked == BUFFER_FULL:
+                info[0] = BUFFER_FULL
             break
         min_step = max(10.0 * abs(np.nextafter(t, np.inf) - t), MIN_STEP_REL * t_end)
         if h < min_step:
@@ -389,14 +387,14 @@ def _vern9_steps(n, rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_ou
                 h = hh * max(_MIN_FACTOR, _SAFETY * err ** _ERROR_EXPONENT)
                 rejected = True
                 info[3] += 1
-        fired = False
-        if n_ev > 0:
-            eval_events(evfn, evfn, False, t_new, y_new, p, ytmp, g_new)
-            fired = any_fires(g_prev, g_new, flags)
+        fired = n_ev > 0 and step_events(evfn, evfn, False, t_new, y_new, p, ytmp, g_prev,
+                                         g_new, flags)
         stop = NO_STOP
+        t_stop = t_new
+        due = fired or (k < n_out and t_out[k] <= end_limit(VERN9_DENSE, t_new, hh))
         # dense output for the samples inside (t, t_new) and for the events (a sample on
         # the step's end is y_new itself: no interpolant)
-        if fired or (k < n_out and t_out[k] < t_new):
+        if due and (fired or wants_interpolant(VERN9_DENSE, t, hh, t_new, t_out, k, room)):
             # BEGIN GENERATED dense_stages (verner_codegen.py)
             for j in range(n):
                 ytmp[j] = (y[j] + hh * (
@@ -757,35 +755,20 @@ def _vern9_steps(n, rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_ou
                 )
                 # END GENERATED dense_terms
                 F[_Y0, j] = y[j]
-            if fired:
-                stop = record_events(evfn, evfn, False, VERN9_DENSE, F, hh, t, hh, p, g_prev,
-                                     g_new, flags, xs, ytmp, ytmp, g, ev_t, ev_y, ev_i, info)
-        if fired or (k < n_out and t_out[k] <= t_new):
-            t_stop = t_new if stop >= 1.0 else t + stop * hh
-            while k < n_out and k < room and t_out[k] <= t_stop:
-                write_sample(VERN9_DENSE, F, hh, t, (t_out[k] - t) / hh, t_out[k] == t_new,
-                             y_new, t_new, evfn, False, p, ytmp, ytmp, y_out, k)
-                k += 1
-            if k >= room and k < n_out and t_out[k] <= t_stop:  # the rest: next call
-                dstate[0] = t
-                dstate[1] = hh
-                dstate[2] = 1.0
-                dstate[3] = t_stop
-                dstate[4] = t_new
-        for j in range(n_ev):
-            g_prev[j] = g_new[j]
+        if due:
+            k, stop, t_stop = after_step(VERN9_DENSE, fired, F, t, hh, t_new, y_new, evfn, evfn,
+                                         False, p, g_prev, g_new, flags, xs, g, ytmp, ytmp,
+                                         ev_t, ev_y, ev_i, info, t_out, y_out, k, dstate)
         if stop <= 1.0:  # a terminal event: end on its root (a step end: exactly there)
-            if stop < 1.0:
-                interpolate(VERN9_DENSE, F, hh, stop, ytmp)
-                t = t + stop * hh
+            t = t_stop
+            if stop < 1.0:  # the interpolated state (ytmp): no compensation
                 for j in range(n):
                     y[j] = ytmp[j]
                     y_state[j] = ytmp[j]
                     F[_COMP, j] = 0.0
                 rhs(t, y, p, f)
                 info[2] += 1
-            else:
-                t = t_new
+            else:  # the step's end: its state, slope and compensation
                 for j in range(n):
                     y[j] = y_new[j]
                     y_state[j] = y_new[j]
