@@ -281,7 +281,8 @@ def test_unsupported_function_is_one_line():
 
 
 # --------------------------------------------------------------- the kernel
-def _oscillator():
+def _oscillator(w0=2.0):
+    """x'' = -w^2 x, w = ``w0``: x = cos(w t) from (1, 0)."""
     x, v, w = sp.symbols("x v w")
 
     @nb.njit(RHS_SIGNATURE)
@@ -289,7 +290,7 @@ def _oscillator():
         out[0] = y[1]
         out[1] = -p[0] ** 2 * y[0]
 
-    return I.System(rhs, 2, [2.0], taylor=ST.compile_taylor([v, -w**2 * x], [x, v], [w]),
+    return I.System(rhs, 2, [w0], taylor=ST.compile_taylor([v, -w**2 * x], [x, v], [w]),
                     name="oscillator")
 
 
@@ -381,6 +382,155 @@ def test_step_budget_is_max_steps():
     assert sol.t.tolist() == [0.0]  # 5 steps of ~0.026 s reach no sample after t = 0
 
 
+# ------------------------------------------------------------------- events
+def _zero(component):
+    @nb.njit(EVENT_SIGNATURE)
+    def g(t, y, p):
+        return y[component]
+
+    return g
+
+
+def _kernel_events(system, tol, y0, t_end, flags, capacity=64):
+    """taylor_chunk called directly (no Integrator) with the events ``g = y[0]`` of
+    ``flags`` rows: (event times, event states, info, t reached, state)."""
+    from spatial_pendulum.integrate import taylor as T
+    from spatial_pendulum.integrate.signatures import TAYLOR_SIGNATURE, addressed
+    from spatial_pendulum.integrate.system import event_vector, taylor_function
+
+    solver = I.solvers.Taylor(rtol=tol, atol=tol)
+    n = system.n
+    y = np.array(y0, dtype=float)
+    m = len(flags)
+    evfn = addressed(event_vector(tuple(_zero(0) for _ in range(m))), RHS_SIGNATURE)
+    g_prev = np.empty(m)
+    evfn(0.0, y, np.array(system.p), g_prev)
+    ev_t, ev_y = np.empty(capacity), np.empty((capacity, n))
+    ev_i = np.empty(capacity, dtype=np.int64)
+    info = np.zeros(5, dtype=np.int64)
+    tstate = np.zeros(2)
+    c = np.zeros((system.taylor.rows, solver.taylor_order + 1))
+    T.taylor_chunk(addressed(taylor_function(system.taylor), TAYLOR_SIGNATURE), evfn, y,
+                   np.zeros(n), np.array(system.p), 0.0, t_end, tol, tol, 10**6, c, np.empty(n),
+                   np.empty(0), np.empty((0, n)), 0, info, tstate, g_prev,
+                   np.array(flags, dtype=np.int64), ev_t, ev_y, ev_i, np.zeros(5))
+    e = int(info[4])
+    return ev_t[:e], ev_y[:e], ev_i[:e], info, tstate[0], y
+
+
+def test_kernel_locates_the_oscillator_zeros_to_a_few_ulp():
+    """On the kernel itself: x = cos t (w = 1) crosses zero at (k + 1/2) pi. At tol
+    1e-15 each root is within 2 ulp of t of the exact one beyond the polynomial's
+    error there (|x error| / |x'|, |x'| = 1: 1e-15 covers the samples' 6.7e-16 of the
+    oscillator test); measured at most 1 ulp (3.6e-15, t up to 17 s) over 20 s, |x| at
+    the roots at most 1.1e-16. Events of direction -1 see the falling zeros only."""
+    system = _oscillator(1.0)
+    t, y, idx, info, t_reached, _ = _kernel_events(system, 1e-15, [1.0, 0.0], 20.0,
+                                                   [[0, 0], [-1, 0]])
+    assert info[0] == 0 and t_reached == 20.0
+    both, falling = t[idx == 0], t[idx == 1]
+    exact = (np.arange(6) + 0.5) * np.pi
+    assert both.size == 6 and falling.size == 3
+    ulp = np.spacing(exact)
+    assert np.all(np.abs(both - exact) <= 2 * ulp + 1e-15)
+    assert np.array_equal(falling, both[::2])  # cos t falls through its 1st, 3rd, ... zeros
+    assert np.all(np.abs(y[:, 0]) <= 2e-15) and np.all(np.abs(np.abs(y[:, 1]) - 1) <= 2e-15)
+    assert np.all(np.diff(t) >= 0)  # in time order
+
+
+def test_kernel_terminal_event_stops_on_the_polynomial_state():
+    """A terminal event: the kernel stops at the root (status TERMINATED, one event),
+    its state the polynomial's there, exactly the recorded event state."""
+    system = _oscillator(1.0)
+    t, y, _, info, t_reached, y_end = _kernel_events(system, 1e-14, [1.0, 0.0], 20.0,
+                                                     [[0, 1]])
+    assert info[0] == I.signatures.TERMINATED and t.size == 1
+    assert t_reached == t[0] and abs(t[0] - 0.5 * np.pi) <= 1e-14
+    assert np.array_equal(y_end, y[0])
+
+
+def test_kernel_refuses_event_arrays_of_the_wrong_size():
+    from spatial_pendulum.integrate import taylor as T
+    from spatial_pendulum.integrate.signatures import TAYLOR_SIGNATURE, addressed
+    from spatial_pendulum.integrate.system import _no_events, taylor_function
+
+    system = _oscillator(1.0)
+    solver = I.solvers.Taylor(rtol=1e-10, atol=1e-10)
+    info = np.zeros(5, dtype=np.int64)
+    y = np.array([1.0, 0.0])
+    c = np.zeros((system.taylor.rows, solver.taylor_order + 1))
+    # one event (g_prev, flags) but event states of 3 columns for a state of 2
+    T.taylor_chunk(addressed(taylor_function(system.taylor), TAYLOR_SIGNATURE),
+                   addressed(_no_events, RHS_SIGNATURE), y, np.zeros(2), np.array(system.p),
+                   0.0, 1.0, 1e-10, 1e-10, 100, c, np.empty(2), np.empty(0), np.empty((0, 2)),
+                   0, info, np.zeros(2), np.empty(1), np.zeros((1, 2), dtype=np.int64), np.empty(4),
+                   np.empty((4, 3)), np.empty(4, dtype=np.int64), np.zeros(5))
+    assert info[0] == I.signatures.BAD_SIZE and y.tolist() == [1.0, 0.0]
+
+
+@pytest.mark.parametrize("tol", [1e-10, 1e-15])
+def test_solve_oscillator_zeros_against_the_exact_times(tol):
+    """Through solve: the 32 zeros of cos t over 100 s, three events of them (96
+    records: past the event buffer's first 64 rows, which the driver grows), each
+    within 2 ulp of t plus 10 x the tolerance, the step's error (measured at most
+    4.6e-12 at 1e-10, 1 ulp = 1.4e-14 at 1e-15, t up to 98 s)."""
+    system = _oscillator(1.0)
+    events = [I.Event(_zero(0), direction=0, name=f"x{i}") for i in range(3)]
+    sol = I.solve(system, I.solvers.Taylor(rtol=tol, atol=tol), [1.0, 0.0], 100.0,
+                  events=events)
+    assert sol.success and sol.status == 0
+    exact = (np.arange(32) + 0.5) * np.pi
+    for record in sol.events:
+        assert len(record) == 32
+        assert np.all(np.abs(record.t - exact) <= 2 * np.spacing(exact) + 10 * tol)
+        assert np.all(np.abs(record.y[:, 0]) <= 10 * tol + 1e-15)
+
+
+def test_solve_pendulum_event_times_agree_with_vern9():
+    """The seed's pendulum, phi through zero (both directions) over 10 s, Taylor against
+    Vern9 at the same tolerance 1e-13: the same 14 crossings, their times within the
+    tolerance (measured 7.1e-15; each within 5.3e-15 of Taylor's at 1e-16), the
+    states within 1e-12 (measured 5.0e-14); and a terminal event stops the Taylor
+    run at the first crossing, on its event state."""
+    model = Model(SEED.params)
+    y0 = np.array(SEED.y0, dtype=float)
+    runs = {}
+    for name, solver in (("taylor", I.solvers.Taylor(rtol=1e-13, atol=1e-13)),
+                         ("vern9", I.solvers.Vern9(rtol=1e-13, atol=1e-13))):
+        runs[name] = I.solve(model.system(), solver, y0, 10.0, events=[I.Event(_zero(1))])
+        assert runs[name].success
+    ta, tv = runs["taylor"].events[0].t, runs["vern9"].events[0].t
+    assert ta.size == tv.size == 14
+    assert np.max(np.abs(ta - tv)) <= 1e-13
+    assert_allclose(runs["taylor"].events[0].y, runs["vern9"].events[0].y, rtol=0, atol=1e-12)
+    stop = I.solve(model.system(), I.solvers.Taylor(rtol=1e-13, atol=1e-13), y0, 10.0,
+                   events=[I.Event(_zero(1), terminal=True)], saveat=np.linspace(0, 10, 101))
+    assert stop.status == I.signatures.TERMINATED and stop.success
+    assert stop.t_final == stop.events[0].t[0] and abs(stop.t_final - ta[0]) <= 1e-15
+    assert np.array_equal(stop.y_final, stop.events[0].y[0])
+    assert stop.t[-1] <= stop.t_final  # no sample after the stop
+
+
+def test_events_windowed_and_chunked_runs_have_the_bits_of_one_run():
+    """Events with samples in windows of 7 and the steps in chunks of 3: the bits of
+    the run in memory (samples, event times and states, counts)."""
+    system = _oscillator()
+    solver = I.solvers.Taylor(rtol=1e-12, atol=1e-12)
+    ts = np.linspace(0.0, 10.0, 501)
+    events = [I.Event(_zero(0)), I.Event(_zero(1), direction=1)]
+    whole = I.solve(system, solver, [1.0, 0.0], 10.0, saveat=ts, events=events)
+    it = I.Integrator(system, solver, [1.0, 0.0], 10.0, saveat=ts, window=7, events=events)
+    parts = []
+    while not it.done or it.pending:
+        it.advance(max_steps=3)
+        parts.append(it.take()[1])
+    sol = it.solution()
+    assert np.array_equal(np.concatenate(parts), whole.y)
+    for a, b in zip(sol.events, whole.events, strict=True):
+        assert np.array_equal(a.t, b.t) and np.array_equal(a.y, b.y) and len(a) > 0
+    assert sol.stats == whole.stats
+
+
 # ---------------------------------------------------------------- bad input
 def test_system_without_coefficients_is_refused():
     @nb.njit(RHS_SIGNATURE)
@@ -390,13 +540,6 @@ def test_system_without_coefficients_is_refused():
     with pytest.raises(SolverError, match=r"^method 'taylor' needs the Taylor coefficient "
                                           r"function of decay .*it has none$"):
         I.solve(I.System(rhs, 1, name="decay"), I.solvers.Taylor(), [1.0], 1.0)
-
-
-def test_events_are_refused():
-    system = _oscillator()
-    g = nb.njit(EVENT_SIGNATURE)(lambda t, y, p: y[0])
-    with pytest.raises(SolverError, match=r"^method 'taylor' does not support events"):
-        I.solve(system, I.solvers.Taylor(), [1.0, 0.0], 1.0, events=[I.Event(g)])
 
 
 def test_inputs_are_refused():

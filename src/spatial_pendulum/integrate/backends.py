@@ -422,10 +422,11 @@ class TaylorSeries(Backend):
 
     @classmethod
     def check(cls, solver: Solver, system: System, events: Sequence[Event]) -> None:
-        """Refuse what method taylor cannot do: inputs, no coefficient function, events.
+        """Refuse what method taylor cannot do: inputs, no coefficient function.
 
         Inputs first: a forced system has no coefficient function either, and the
-        forces are what the user has to hear about.
+        forces are what the user has to hear about. Events are located on each step's
+        Taylor polynomial, as the other methods locate them on their interpolants.
         """
         if system.inputs is not None:
             raise SolverError(
@@ -436,8 +437,6 @@ class TaylorSeries(Backend):
                 f"method 'taylor' needs the Taylor coefficient function of "
                 f"{system.name or 'the system'} (System(..., taylor=...), built by "
                 "symbolic.taylor.compile_taylor); it has none")
-        if events:
-            raise SolverError("method 'taylor' does not support events; use vern9 or dop853")
 
     def start(self, run: Integrator, restart: bool = False) -> np.ndarray:
         n = run.system.n
@@ -458,9 +457,10 @@ class TaylorSeries(Backend):
             info[0] = MAX_STEPS
             run.t_fail = run.t
             return
-        _tay.taylor_chunk(self._coef, run._x, self._comp, run._p, run.t, bound, s.rtol, s.atol,
-                          min(budget, remaining), self._c, self._ynew, run._window(), run._y_out,
-                          run._k, info, run._tstate, run._dstate)
+        _tay.taylor_chunk(self._coef, run._evfn, run._x, self._comp, run._p, run.t, bound, s.rtol,
+                          s.atol, min(budget, remaining), self._c, self._ynew, run._window(),
+                          run._y_out, run._k, info, run._tstate, run._g, run._flags, run._ev_t,
+                          run._ev_y, run._ev_i, run._dstate)
         run.t = float(run._tstate[0])
         run._k = int(run._tstate[1])
         if info[0] < 0:
@@ -470,7 +470,8 @@ class TaylorSeries(Backend):
         s = self.solver
         info = run.info.copy()  # the call must change no count and no status
         tstate = run._tstate.copy()
-        _tay.taylor_chunk(self._coef, run._x, self._comp, run._p, run.t, run.t, s.rtol, s.atol, 0,
-                          self._c, self._ynew, run._window(), run._y_out, run._k, info, tstate,
+        _tay.taylor_chunk(self._coef, run._evfn, run._x, self._comp, run._p, run.t, run.t, s.rtol,
+                          s.atol, 0, self._c, self._ynew, run._window(), run._y_out, run._k, info,
+                          tstate, run._g, run._flags, run._ev_t, run._ev_y, run._ev_i,
                           run._dstate)
         run._k = int(tstate[1])

@@ -30,8 +30,9 @@ class Event:
     name : str, optional
 
     Roots are located on the solver's interpolant of the step in which g changes
-    sign (DOP853: its 7th-order dense output; fixed-step methods: cubic Hermite)
-    until the bracket is a few ulp of t wide. The time is then as accurate as the
+    sign (DOP853: its 7th-order dense output; Vern9: Verner's 9th-order interpolant;
+    taylor: the step's Taylor polynomial; fixed-step methods: cubic Hermite) until the
+    bracket is a few ulp of t wide. The time is then as accurate as the
     interpolant: to the tolerance for DOP853 (6.6e-13 at rtol 1e-13), O(h^4) for the
     fixed-step methods (1.3e-9 s for RK4 at dt = 0.01 s, 1.4e-6 s for the midpoint
     rule at dt = 1e-3 s on a unit oscillator). A zero at the initial time is not an

@@ -19,9 +19,13 @@ rtol = atol = tol it is heyoka's formula exactly.
 Dense output: the step's Taylor polynomial itself (its coefficients stay in ``c``),
 evaluated by Horner at the output times; a sample on a step end is the step's
 state. Output windows as in the other kernels (``dstate`` = (t, h, pending, t_limit,
-t_end) of a step whose samples did not fit). Events are not supported (the
-integrator refuses them for this method). ``info[2]`` counts the calls of the
-coefficient function, one per step.
+t_end) of a step whose samples did not fit). Events as in the other kernels: the
+event functions are evaluated at every step's end, and a sign change is located on
+the same polynomial (Illinois, to a few ulp of t), so that a root is as accurate as
+the step (the after-step routine of :mod:`spatial_pendulum.integrate._common`, kind
+``TAYLOR_POLY``). A terminal event stops the run on the polynomial's state at the
+root, without compensation, or exactly on the step's end. ``info[2]`` counts the
+calls of the coefficient function, one per step.
 
 A. Jorba, M. Zou, "A software package for the numerical integration of ODEs by
 means of high-order Taylor methods", Experimental Mathematics 14 (2005) 99-117;
@@ -36,23 +40,36 @@ import threading
 from typing import Any
 
 import numba as nb
+import numpy as np
 from numba import types
 from numba.core.registry import CPUDispatcher
 
+from spatial_pendulum.integrate._common import (
+    TAYLOR_POLY,
+    after_step,
+    before_step,
+    end_limit,
+    flush_pending,
+    step_events,
+)
 from spatial_pendulum.integrate.errors import SolverError
 from spatial_pendulum.integrate.signatures import (
     BAD_SIZE,
+    BUFFER_FULL,
     NONFINITE,
+    RHS_TYPE,
     SPECIALISED_SIZE,
     STEP_UNDERFLOW,
     TAYLOR_SIGNATURE,
     TAYLOR_TYPE,
+    TERMINATED,
     Addressed,
 )
 
 _f8_1d = types.float64[::1]
 _f8_2d = types.float64[:, ::1]
 _i8_1d = types.int64[::1]
+_i8_2d = types.int64[:, ::1]
 
 #: The numba fastmath flags the generated coefficient functions are compiled with:
 #: reassociation lets LLVM interleave and vectorise the sums of the recurrences
@@ -140,44 +157,32 @@ def _poly(c, i, order, tau):
 
 
 @nb.njit(inline="always")
-def _flush(n, c, dstate, y, t_out, y_out, k):
-    t0, t_limit, t_step_end = dstate[0], dstate[3], dstate[4]
+def _taylor_steps(n, coef, evfn, y, comp, p, t, t_end, rtol, atol, max_steps, c, ynew, t_out,
+                  y_out, k, info, tstate, g_prev, flags, ev_t, ev_y, ev_i, dstate):
     order = c.shape[1] - 1
     n_out = t_out.size
     room = y_out.shape[0]
-    while k < n_out and k < room and t_out[k] <= t_limit:
-        if t_out[k] == t_step_end:
-            for i in range(n):
-                y_out[k, i] = y[i]
-        else:
-            tau = t_out[k] - t0
-            for i in range(n):
-                y_out[k, i] = c[i, 0] + _poly(c, i, order, tau)
-        k += 1
-    if not (k < n_out and t_out[k] <= t_limit):
-        dstate[2] = 0.0
-    return k
-
-
-@nb.njit(inline="always")
-def _taylor_steps(n, coef, y, comp, p, t, t_end, rtol, atol, max_steps, c, ynew, t_out,
-                  y_out, k, info, tstate, dstate):
-    order = c.shape[1] - 1
-    n_out = t_out.size
-    room = y_out.shape[0]
+    xb = np.empty(n)
     if dstate[2] != 0.0:  # samples of the last step that did not fit the window
-        k = _flush(n, c, dstate, y, t_out, y_out, k)
+        k = flush_pending(TAYLOR_POLY, c, dstate, evfn, False, p, y, t_out, y_out, k, xb, xb)
         if dstate[2] != 0.0:
             tstate[0] = t
             tstate[1] = k
             return
+    n_ev = g_prev.size
+    g_new = np.empty(n_ev)
+    g = np.empty(n_ev)
+    xs = np.empty(n_ev)
     tol = min(rtol, atol)
     factor = math.exp(-2.0 - 0.7 / (order - 1))
     e1 = 1.0 / (order - 1)
     e2 = 1.0 / order
     steps = 0
     while steps < max_steps and t < t_end:
-        if k >= room and k < n_out:  # the output window is full: the driver takes it
+        blocked = before_step(n_ev, info[4], ev_t.size, k, room, n_out)
+        if blocked != 0:  # the event buffer or the output window is full
+            if blocked == BUFFER_FULL:
+                info[0] = BUFFER_FULL
             break
         coef(t, y, p, order, c)
         info[2] += 1
@@ -221,19 +226,26 @@ def _taylor_steps(n, coef, y, comp, p, t, t_end, rtol, atol, max_steps, c, ynew,
         t = t_new
         steps += 1
         info[1] += 1
-        if k < n_out and t_out[k] <= t:  # the samples of the step, as pending ones
-            dstate[0] = t_prev  # (those the window cannot hold stay pending, in c)
-            dstate[1] = hh
-            dstate[2] = 1.0
-            dstate[3] = t
-            dstate[4] = t
-            k = _flush(n, c, dstate, y, t_out, y_out, k)
+        # the events and samples of the step, on its polynomial (c, about t_prev)
+        fired = n_ev > 0 and step_events(evfn, evfn, False, t, y, p, xb, g_prev, g_new, flags)
+        if fired or (k < n_out and t_out[k] <= end_limit(TAYLOR_POLY, t, hh)):
+            k, stop, t_stop = after_step(TAYLOR_POLY, fired, c, t_prev, hh, t, y, evfn, evfn,
+                                         False, p, g_prev, g_new, flags, xs, g, xb, xb, ev_t,
+                                         ev_y, ev_i, info, t_out, y_out, k, dstate)
+            if stop <= 1.0:  # a terminal event
+                if stop < 1.0:  # inside the step: the polynomial's state, no compensation
+                    t = t_stop
+                    for i in range(n):
+                        y[i] = xb[i]
+                        comp[i] = 0.0
+                info[0] = TERMINATED  # (on the step's end: its state and compensation)
+                break
     tstate[0] = t  # a spent step budget (t < t_end) is the driver's to report
     tstate[1] = k
 
 
-def _taylor_chunk(coef, y, comp, p, t, t_end, rtol, atol, max_steps, c, ynew, t_out, y_out, k,
-                  info, tstate, dstate):
+def _taylor_chunk(coef, evfn, y, comp, p, t, t_end, rtol, atol, max_steps, c, ynew, t_out,
+                  y_out, k, info, tstate, g_prev, flags, ev_t, ev_y, ev_i, dstate):
     """At most ``max_steps`` Taylor steps from ``t`` towards ``t_end`` (the last one
     lands on it).
 
@@ -242,25 +254,30 @@ def _taylor_chunk(coef, y, comp, p, t, t_end, rtol, atol, max_steps, c, ynew, t_
     array, its order the method's (it keeps the last step's polynomial: the dense
     output); ``ynew``: n of scratch. Samples into ``y_out`` from ``k`` at the times
     ``t_out`` (every remaining one) while its rows have room; ``info``, ``tstate`` =
-    (t reached, next sample index) and ``dstate`` as in the other kernels.
+    (t reached, next sample index) and ``dstate`` as in the other kernels. ``evfn``,
+    ``g_prev``, ``flags``, ``ev_t``, ``ev_y``, ``ev_i``: the events, as for
+    :func:`spatial_pendulum.integrate.dop853.dop853_chunk`.
     """
     n = y.size
     if (comp.size != n or ynew.size != n or y_out.shape[1] != n or c.shape[0] < n
-            or c.shape[1] < 3 or tstate.size < 2 or dstate.size < 5):
+            or c.shape[1] < 3 or tstate.size < 2 or dstate.size < 5 or ev_y.shape[1] != n
+            or flags.shape[0] != g_prev.size or ev_i.size != ev_t.size
+            or ev_y.shape[0] != ev_t.size):
         info[0] = BAD_SIZE
         return
     if n == SPECIALISED_SIZE:
-        _taylor_steps(SPECIALISED_SIZE, coef, y, comp, p, t, t_end, rtol, atol, max_steps, c,
-                      ynew, t_out, y_out, k, info, tstate, dstate)
+        _taylor_steps(SPECIALISED_SIZE, coef, evfn, y, comp, p, t, t_end, rtol, atol,
+                      max_steps, c, ynew, t_out, y_out, k, info, tstate, g_prev, flags, ev_t,
+                      ev_y, ev_i, dstate)
     else:
-        _taylor_steps(n, coef, y, comp, p, t, t_end, rtol, atol, max_steps, c, ynew, t_out,
-                      y_out, k, info, tstate, dstate)
+        _taylor_steps(n, coef, evfn, y, comp, p, t, t_end, rtol, atol, max_steps, c, ynew,
+                      t_out, y_out, k, info, tstate, g_prev, flags, ev_t, ev_y, ev_i, dstate)
 
 
 _CHUNK_SIGNATURE = types.void(
-    TAYLOR_TYPE, _f8_1d, _f8_1d, _f8_1d, types.float64, types.float64, types.float64,
-    types.float64, types.int64, _f8_2d, _f8_1d, _f8_1d, _f8_2d, types.int64, _i8_1d, _f8_1d,
-    _f8_1d)
+    TAYLOR_TYPE, RHS_TYPE, _f8_1d, _f8_1d, _f8_1d, types.float64, types.float64,
+    types.float64, types.float64, types.int64, _f8_2d, _f8_1d, _f8_1d, _f8_2d, types.int64,
+    _i8_1d, _f8_1d, _f8_1d, _i8_2d, _f8_1d, _f8_2d, _i8_1d, _f8_1d)
 
 
 def __getattr__(name: str) -> Any:
