@@ -22,22 +22,25 @@ the same for every kernel, each of which calls, around its own step:
 2. after an accepted step to ``t_new`` with the end state ``y_end``, where there are
    events, :func:`step_events` (the event functions at the step's end; whether one
    fires);
-3. where one fired or a sample falls in the step (up to :func:`end_limit`): the
-   kernel builds its interpolant ``C`` where that or :func:`wants_interpolant` asks
-   for it (the only part that differs: Hermite slopes, DOP853's or Verner's extra
-   stages; the Taylor polynomial is there already), then calls :func:`after_step`:
-   the events located and recorded, the samples written, the interpolant kept when
-   the window fills in the middle of the step, and the state where a terminal event
-   stops the run. The kernel then ends there (its own restart of slopes, predictor
-   or compensation) or moves on to ``y_end``.
+3. where one fired or a sample falls in the step (up to :func:`end_limit`), the
+   kernel builds its interpolant ``C`` (the only part that differs: Hermite slopes,
+   DOP853's or Verner's extra stages; the Taylor polynomial is there already; where
+   building it costs evaluations of the field, only where :func:`interpolant_needed`
+   says it is read), then calls :func:`after_step` where an event fired (the events
+   located and recorded, the samples up to a terminal one, the state where it stops
+   the run) and :func:`write_samples` otherwise (the samples, and the interpolant
+   kept when the window fills in the middle of the step). After a terminal event
+   the kernel ends on that state (its own restart of slopes, predictor or
+   compensation); otherwise it moves on to ``y_end``.
 
-A step without an event or a sample costs the two tests: the routines are called
-(compiled functions given arrays) only for the others, and the helpers inlined into
-every step take scalars (an inlined function given arrays costs their reference
-counts at every step: 4x the time of an RK4 step of the pendulum, measured). The
-kind is a constant of each kernel, folded in the inlined helpers; in the routines
-it is one branch per call. :func:`flush_pending` writes, at the start of a call,
-the samples a full window left.
+A step without an event or a sample costs the two tests. The routines (compiled
+functions, given the kernel's arrays) are called only for the other steps, without
+numba's reference counts (:data:`_BORROWING`); the helpers inlined into every step
+take scalars (an inlined function given arrays costs their reference counts at
+every step: 4x the time of an RK4 step of the pendulum, measured). The kind is a
+global constant of each kernel, which numba types as a literal: every routine is
+compiled once per kind, its branches on the kind folded. :func:`flush_pending`
+writes, at the start of a call, the samples a full window left.
 
 Events. ``evfn(t, y, p, g)`` writes the m event functions at (t, y) (the compiled
 vector of :class:`~spatial_pendulum.integrate.Event` objects). After every accepted
@@ -74,6 +77,18 @@ TAYLOR_POLY = 3
 NO_STOP = 2.0
 _EPS = float(np.finfo(np.float64).eps)
 _MAX_ROOT_ITER = 200
+#: The options of the routines of samples and events, which the kernels call with
+#: their arrays: cached, and compiled without numba's reference counting (its
+#: ``_nrt`` flag). They allocate nothing and only borrow the arrays of the kernel
+#: that calls them, so that counting them is useless; with it, every array argument
+#: costs two atomic operations a call. Measured on an RK4 step of the pendulum with
+#: a sample every other step: 274 ns with the counts, 131 ns without, 91 ns with
+#: the samples of a step without events in their own routine (fewer arguments to
+#: pass: each array is seven to nine words), against 114 ns before (the sample loop
+#: in each kernel, each sample a call with the counts). The pieces they call for
+#: every sample or root (interpolate, write_sample, eval_events, any_fires) are
+#: inlined into them: inlined into a routine without the counts, they cost none.
+_BORROWING = {"cache": True, "_nrt": False}
 
 
 @nb.njit(cache=True)
@@ -99,7 +114,36 @@ def check_times(grid, lo, hi):
     return 0
 
 
-@nb.njit(cache=True)
+@nb.njit(inline="always")
+def _taylor_horner(C, tau, out):
+    """out_j = sum_i C[j, i] tau^i by Horner, four components at a time in scalars,
+    so that their recurrences interleave (one component after the other, 200000
+    samples of the pendulum at order 15 took 5.1 ms instead of 3.6 ms). The
+    operations of each component are those of one recurrence, in its order."""
+    n = out.size
+    order = C.shape[1] - 1
+    j = 0
+    while j + 4 <= n:
+        d0, d1, d2, d3 = C[j, order], C[j + 1, order], C[j + 2, order], C[j + 3, order]
+        for i in range(order - 1, 0, -1):
+            d0 = d0 * tau + C[j, i]
+            d1 = d1 * tau + C[j + 1, i]
+            d2 = d2 * tau + C[j + 2, i]
+            d3 = d3 * tau + C[j + 3, i]
+        out[j] = C[j, 0] + d0 * tau
+        out[j + 1] = C[j + 1, 0] + d1 * tau
+        out[j + 2] = C[j + 2, 0] + d2 * tau
+        out[j + 3] = C[j + 3, 0] + d3 * tau
+        j += 4
+    while j < n:
+        d = C[j, order]
+        for i in range(order - 1, 0, -1):
+            d = d * tau + C[j, i]
+        out[j] = C[j, 0] + d * tau
+        j += 1
+
+
+@nb.njit(inline="always")
 def interpolate(kind, C, h, x, tau, out):
     """The interpolant of the step at the fraction ``x`` of it, into ``out``; the
     Taylor polynomial at ``tau`` = the time from the step's start (the fraction's
@@ -121,12 +165,7 @@ def interpolate(kind, C, h, x, tau, out):
                 b1, b2 = s2 * b1 - b2 + C[i, j], b1
             out[j] = (0.5 * s2 * b1 - b2 + C[0, j]) + C[10, j]
     elif kind == TAYLOR_POLY:
-        order = C.shape[1] - 1
-        for j in range(n):
-            d = C[j, order]
-            for i in range(order - 1, 0, -1):
-                d = d * tau + C[j, i]
-            out[j] = C[j, 0] + d * tau
+        _taylor_horner(C, tau, out)
     else:
         for j in range(n):
             v = 0.0
@@ -139,7 +178,7 @@ def interpolate(kind, C, h, x, tau, out):
             out[j] = v + C[7, j]
 
 
-@nb.njit(cache=True)
+@nb.njit(inline="always")
 def write_sample(kind, C, h, t, x, tau, exact_end, y_end, t_end, out_map, mapped, p, xb, row,
                  y_out, k):
     """Sample ``k`` at the fraction ``x`` (time ``tau`` after ``t``) of the step from
@@ -174,7 +213,7 @@ def _exact_end(kind, x, ts, t_end):
     return ts == t_end
 
 
-@nb.njit(cache=True)
+@nb.njit(**_BORROWING)
 def flush_pending(kind, C, dstate, out_map, mapped, p, y_end, t_out, y_out, k, xb, row):
     """Write the samples of the last step that found the output window full
     (``dstate`` = (t, h, pending, t_limit, t_end), ``C`` its interpolant) while the
@@ -193,7 +232,7 @@ def flush_pending(kind, C, dstate, out_map, mapped, p, y_end, t_out, y_out, k, x
     return k
 
 
-@nb.njit(cache=True)
+@nb.njit(inline="always")
 def eval_events(evfn, out_map, mapped, t, x, p, row, g):
     """g = evfn(t, y) at the state y = out_map(x) (``mapped``) or y = x."""
     if mapped:
@@ -203,7 +242,7 @@ def eval_events(evfn, out_map, mapped, t, x, p, row, g):
         evfn(t, x, p, g)
 
 
-@nb.njit(cache=True)
+@nb.njit(inline="always")
 def _fires(g0, g1, direction):
     if g0 == 0.0 or math.isnan(g0) or math.isnan(g1):
         return False
@@ -212,7 +251,7 @@ def _fires(g0, g1, direction):
     return g1 <= 0.0 and direction <= 0
 
 
-@nb.njit(cache=True)
+@nb.njit(inline="always")
 def any_fires(g_prev, g_new, flags):
     for i in range(g_prev.size):
         if _fires(g_prev[i], g_new[i], flags[i, 0]):
@@ -220,7 +259,7 @@ def any_fires(g_prev, g_new, flags):
     return False
 
 
-@nb.njit(cache=True)
+@nb.njit(**_BORROWING)
 def _root(i, evfn, out_map, mapped, kind, C, h, t, hh, p, ga, gb, xbuf, row, g):
     """Fraction x in (0, 1] of the step where g_i crosses zero (Illinois)."""
     if gb == 0.0:
@@ -252,7 +291,7 @@ def _root(i, evfn, out_map, mapped, kind, C, h, t, hh, p, ga, gb, xbuf, row, g):
     return b
 
 
-@nb.njit(cache=True)
+@nb.njit(**_BORROWING)
 def record_events(evfn, out_map, mapped, kind, C, h, t, hh, p, g_prev, g_new, flags, xs,
                   xbuf, row, g, ev_t, ev_y, ev_i, info):
     """Locate and record the events that fire in the step (t, t + hh]; return the
@@ -311,7 +350,7 @@ def before_step(n_ev, recorded, capacity, k, room, n_out):
     return 0
 
 
-@nb.njit(cache=True)
+@nb.njit(**_BORROWING)
 def step_events(evfn, out_map, mapped, t_new, y_end, p, row, g_prev, g_new, flags):
     """The event functions at the step's end into ``g_new``; whether one fires in
     the step (a sign change in its direction since ``g_prev``). Where none does,
@@ -329,71 +368,42 @@ def step_events(evfn, out_map, mapped, t_new, y_end, p, row, g_prev, g_new, flag
 def end_limit(kind, t_new, hh):
     """The last sample time that a step to ``t_new`` writes (no terminal event): its
     end, within 1e-9 of a step for the fixed-step methods (their grid's rounding).
-    A step with a sample up to it, or an event that fires, calls
-    :func:`after_step`; the others cost this test only."""
+    A step with a sample up to it calls :func:`write_samples` (or :func:`after_step`
+    where an event fired); the others cost this test only."""
     if kind == HERMITE:
         return t_new + 1e-9 * hh
     return t_new
 
 
-@nb.njit(cache=True)
-def wants_interpolant(kind, t, hh, t_new, t_out, k, room):
-    """Whether the samples of the step from ``t`` to ``t_new`` need its interpolant
-    (an event that fires needs it too: the caller's test). Each kind builds it where
-    it always has, so that the counts of field evaluations stay those of the
-    kernels before :func:`after_step`: DOP853 for any sample in the step, its end
-    included; Vern9 for one inside it; the Hermite methods for one inside it (1e-9
-    of a step from its end, see :func:`flush_pending`) or for samples beyond the
-    window's room (kept for the next call); the Taylor polynomial is always there."""
+@nb.njit(**_BORROWING)
+def interpolant_needed(kind, t, hh, t_new, t_out, k, room):
+    """Whether the samples of the step from ``t`` to ``t_new`` read its interpolant:
+    one inside the step (not on its end, :func:`_exact_end`), or samples beyond the
+    window's room, which wait in it for the next call (an event that fires reads it
+    too: the caller's test). For the kernels whose interpolant costs evaluations of
+    the field (the implicit methods' Hermite slopes, Vern9's extra stages); RK4's is
+    four copies, and DOP853 builds its dense output for any sample in the step, its
+    end included, as it always has (the same evaluations)."""
     n_out = t_out.size
     if k >= n_out:
         return False
-    if kind == DOP853_DENSE:
-        return t_out[k] <= t_new
-    if kind == VERN9_DENSE:
-        return t_out[k] < t_new
-    if kind == HERMITE:
-        t_limit = end_limit(kind, t_new, hh)
-        if not t_out[k] <= t_limit:
-            return False
-        if (t_out[k] - t) / hh < 1.0 - 1e-9:
-            return True
-        return room < n_out and t_out[room] <= t_limit
-    return False
+    t_limit = end_limit(kind, t_new, hh)
+    if not t_out[k] <= t_limit:
+        return False
+    if not _exact_end(kind, (t_out[k] - t) / hh, t_out[k], t_new):
+        return True
+    return room < n_out and t_out[room] <= t_limit
 
 
-@nb.njit(cache=True)
-def after_step(kind, fired, C, t, hh, t_new, y_end, evfn, out_map, mapped, p, g_prev, g_new,
-               flags, xs, g, xbuf, row, ev_t, ev_y, ev_i, info, t_out, y_out, k, dstate):
-    """Rules 6 and 7 after an accepted step from ``t`` (of size ``hh``, the one the
-    interpolant ``C`` of ``kind`` is scaled with) to ``t_new`` with the end state
-    ``y_end``, for a step with an event that ``fired`` (:func:`step_events`) or a
-    sample up to :func:`end_limit`, once the kernel has built ``C`` where it was
-    needed (:func:`wants_interpolant`).
-
-    The events that fire are located on ``C`` (Illinois, to a few ulp of t) and
-    recorded in time order up to the first terminal one; ``g_prev`` becomes
-    ``g_new``. The samples up to the step's end, or the terminal root, are written
-    while the window has room, from ``C`` or exactly ``y_end`` on the step's end
-    (through ``out_map`` where ``mapped``); the rest wait in ``C`` and ``dstate``
-    for :func:`flush_pending`. ``xbuf``, ``row`` (n and the mapped size), ``xs``,
-    ``g`` (m) are work space.
-
-    Returns ``(k, stop, t_stop)``: the next output index, the fraction of the step
-    where a terminal event stops the run (:data:`NO_STOP` = 2.0 for none) and its
-    time (``t_new`` for none). Where ``stop`` <= 1, ``xbuf`` holds the state to stop
-    on (``y_end`` itself where the root is the step's end), in the integrated
-    coordinates; the kernel ends there with its own restart (slopes, predictor,
-    compensation).
-    """
-    stop = NO_STOP
-    if fired:
-        stop = record_events(evfn, out_map, mapped, kind, C, hh, t, hh, p, g_prev, g_new,
-                             flags, xs, xbuf, row, g, ev_t, ev_y, ev_i, info)
-    for j in range(g_new.size):
-        g_prev[j] = g_new[j]
-    t_stop = t_new if stop >= 1.0 else t + stop * hh
-    t_limit = end_limit(kind, t_new, hh) if stop >= 1.0 else t_stop
+@nb.njit(**_BORROWING)
+def write_samples(kind, C, t, hh, t_new, t_limit, y_end, out_map, mapped, p, xbuf, row, t_out,
+                  y_out, k, dstate):
+    """Rule 6 for the step from ``t`` to ``t_new``: its samples up to ``t_limit``
+    (:func:`end_limit`, or a terminal root) while the window has room, from the
+    interpolant ``C`` or exactly ``y_end`` on the step's end; the rest wait in ``C``
+    and ``dstate`` for :func:`flush_pending`. Returns the next output index. The part
+    of :func:`after_step` that a step without events calls alone: fewer arguments
+    to pass (each array is seven to nine words)."""
     n_out = t_out.size
     room = y_out.shape[0]
     while k < n_out and k < room and t_out[k] <= t_limit:
@@ -407,6 +417,38 @@ def after_step(kind, fired, C, t, hh, t_new, y_end, evfn, out_map, mapped, p, g_
         dstate[2] = 1.0
         dstate[3] = t_limit
         dstate[4] = t_new
+    return k
+
+
+@nb.njit(**_BORROWING)
+def after_step(kind, C, t, hh, t_new, y_end, evfn, out_map, mapped, p, g_prev, g_new, flags,
+               xs, g, xbuf, row, ev_t, ev_y, ev_i, info, t_out, y_out, k, dstate):
+    """Rules 7 and 6 after an accepted step from ``t`` (of size ``hh``, the one the
+    interpolant ``C`` of ``kind`` is scaled with) to ``t_new`` with the end state
+    ``y_end``, in which an event fired (:func:`step_events`); the kernel has built
+    ``C``. A step without one that fired calls :func:`write_samples` alone.
+
+    The events that fire are located on ``C`` (Illinois, to a few ulp of t) and
+    recorded in time order up to the first terminal one; ``g_prev`` becomes
+    ``g_new``. The samples up to the step's end, or the terminal root, are written
+    by :func:`write_samples`. ``xbuf``, ``row`` (n and the mapped size), ``xs``,
+    ``g`` (m) are work space.
+
+    Returns ``(k, stop, t_stop)``: the next output index, the fraction of the step
+    where a terminal event stops the run (:data:`NO_STOP` = 2.0 for none) and its
+    time (``t_new`` for none). Where ``stop`` <= 1, ``xbuf`` holds the state to stop
+    on (``y_end`` itself where the root is the step's end), in the integrated
+    coordinates; the kernel ends there with its own restart (slopes, predictor,
+    compensation).
+    """
+    stop = record_events(evfn, out_map, mapped, kind, C, hh, t, hh, p, g_prev, g_new, flags,
+                         xs, xbuf, row, g, ev_t, ev_y, ev_i, info)
+    for j in range(g_new.size):
+        g_prev[j] = g_new[j]
+    t_stop = t_new if stop >= 1.0 else t + stop * hh
+    k = write_samples(kind, C, t, hh, t_new, end_limit(kind, t_new, hh) if stop >= 1.0
+                      else t_stop, y_end, out_map, mapped, p, xbuf, row, t_out, y_out, k,
+                      dstate)
     if stop < 1.0:  # a terminal event inside the step: the interpolated state
         interpolate(kind, C, hh, stop, stop * hh, xbuf)
     elif stop == 1.0:  # on the step's end: that state exactly

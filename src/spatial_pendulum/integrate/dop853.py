@@ -29,7 +29,7 @@ from spatial_pendulum.integrate._common import (
     end_limit,
     flush_pending,
     step_events,
-    wants_interpolant,
+    write_samples,
 )
 from spatial_pendulum.integrate.signatures import (
     BAD_SIZE,
@@ -333,7 +333,7 @@ def _dop853_steps(n, rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_o
         t_stop = t_new
         due = fired or (k < n_out and t_out[k] <= end_limit(DOP853_DENSE, t_new, hh))
         # dense output for the samples inside (t, t_new] and for the events
-        if due and (fired or wants_interpolant(DOP853_DENSE, t, hh, t_new, t_out, k, room)):
+        if due:
             # BEGIN GENERATED dense_stages (dop853_codegen.py)
             for j in range(n):
                 ytmp[j] = y[j] + hh * (
@@ -437,10 +437,13 @@ def _dop853_steps(n, rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_o
                 )
                 # END GENERATED dense_terms
                 F[7, j] = y[j]
-        if due:
-            k, stop, t_stop = after_step(DOP853_DENSE, fired, F, t, hh, t_new, y_new, evfn, evfn,
-                                         False, p, g_prev, g_new, flags, xs, g, ytmp, ytmp,
-                                         ev_t, ev_y, ev_i, info, t_out, y_out, k, dstate)
+        if fired:  # the events, then the samples up to a terminal one
+            k, stop, t_stop = after_step(DOP853_DENSE, F, t, hh, t_new, y_new, evfn, evfn, False,
+                                         p, g_prev, g_new, flags, xs, g, ytmp, ytmp, ev_t,
+                                         ev_y, ev_i, info, t_out, y_out, k, dstate)
+        elif due:
+            k = write_samples(DOP853_DENSE, F, t, hh, t_new, end_limit(DOP853_DENSE, t_new, hh),
+                              y_new, evfn, False, p, ytmp, ytmp, t_out, y_out, k, dstate)
         if stop <= 1.0:  # a terminal event: end on its root (ytmp; a step end: exactly y_new)
             t = t_stop
             for j in range(n):

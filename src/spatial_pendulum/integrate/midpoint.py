@@ -70,8 +70,9 @@ from spatial_pendulum.integrate._common import (
     before_step,
     end_limit,
     flush_pending,
+    interpolant_needed,
     step_events,
-    wants_interpolant,
+    write_samples,
 )
 from spatial_pendulum.integrate.signatures import (
     BAD_SIZE,
@@ -332,11 +333,15 @@ def midpoint_chunk(rhs, jac, out_map, evfn, x, s, comp, W, piv, p, t0, h, i_star
         stop = NO_STOP
         t_stop = t1
         if fired or (k < n_out and t_out[k] <= end_limit(HERMITE, t1, h)):
-            if fired or wants_interpolant(HERMITE, t, h, t1, t_out, k, room):
+            if fired or interpolant_needed(HERMITE, t, h, t1, t_out, k, room):
                 _hermite(rhs, t, x, t1, x1, p, fa, fb, C, info)
-            k, stop, t_stop = after_step(HERMITE, fired, C, t, h, t1, x1, evfn, out_map, True,
-                                         p, g_prev, g_new, flags, xs, g, xb, row, ev_t, ev_y,
-                                         ev_i, info, t_out, y_out, k, dstate)
+            if fired:  # the events, then the samples up to a terminal one
+                k, stop, t_stop = after_step(HERMITE, C, t, h, t1, x1, evfn, out_map, True, p,
+                                             g_prev, g_new, flags, xs, g, xb, row, ev_t, ev_y,
+                                             ev_i, info, t_out, y_out, k, dstate)
+            else:
+                k = write_samples(HERMITE, C, t, h, t1, end_limit(HERMITE, t1, h), x1, out_map,
+                                  True, p, xb, row, t_out, y_out, k, dstate)
         if stop <= 1.0:  # a terminal event: end on its root (xb; the predictor restarts)
             for j in range(n):
                 x[j] = xb[j]

@@ -22,7 +22,7 @@ from spatial_pendulum.integrate._common import (
     end_limit,
     flush_pending,
     step_events,
-    wants_interpolant,
+    write_samples,
 )
 from spatial_pendulum.integrate.signatures import (
     BAD_SIZE,
@@ -92,15 +92,18 @@ def _rk4_steps(n, rhs, evfn, y, f, p, t0, h, i_start, i_stop, t_out, y_out, k, i
         stop = NO_STOP
         t_stop = t1
         if fired or (k < n_out and t_out[k] <= end_limit(HERMITE, t1, h)):
-            if fired or wants_interpolant(HERMITE, t, h, t1, t_out, k, room):
-                for j in range(n):
-                    C[0, j] = y[j]
-                    C[1, j] = f[j]
-                    C[2, j] = y1[j]
-                    C[3, j] = f1[j]
-            k, stop, t_stop = after_step(HERMITE, fired, C, t, h, t1, y1, evfn, evfn, False,
-                                         p, g_prev, g_new, flags, xs, g, tmp, tmp, ev_t, ev_y,
-                                         ev_i, info, t_out, y_out, k, dstate)
+            for j in range(n):  # the interpolant: four copies
+                C[0, j] = y[j]
+                C[1, j] = f[j]
+                C[2, j] = y1[j]
+                C[3, j] = f1[j]
+            if fired:  # the events, then the samples up to a terminal one
+                k, stop, t_stop = after_step(HERMITE, C, t, h, t1, y1, evfn, evfn, False, p,
+                                             g_prev, g_new, flags, xs, g, tmp, tmp, ev_t, ev_y,
+                                             ev_i, info, t_out, y_out, k, dstate)
+            else:
+                k = write_samples(HERMITE, C, t, h, t1, end_limit(HERMITE, t1, h), y1, evfn,
+                                  False, p, tmp, tmp, t_out, y_out, k, dstate)
         if stop <= 1.0:  # a terminal event: end on its root (tmp; a step end: exactly y1)
             for j in range(n):
                 y[j] = tmp[j]

@@ -51,6 +51,7 @@ from spatial_pendulum.integrate._common import (
     end_limit,
     flush_pending,
     step_events,
+    write_samples,
 )
 from spatial_pendulum.integrate.errors import SolverError
 from spatial_pendulum.integrate.signatures import (
@@ -228,10 +229,10 @@ def _taylor_steps(n, coef, evfn, y, comp, p, t, t_end, rtol, atol, max_steps, c,
         info[1] += 1
         # the events and samples of the step, on its polynomial (c, about t_prev)
         fired = n_ev > 0 and step_events(evfn, evfn, False, t, y, p, xb, g_prev, g_new, flags)
-        if fired or (k < n_out and t_out[k] <= end_limit(TAYLOR_POLY, t, hh)):
-            k, stop, t_stop = after_step(TAYLOR_POLY, fired, c, t_prev, hh, t, y, evfn, evfn,
-                                         False, p, g_prev, g_new, flags, xs, g, xb, xb, ev_t,
-                                         ev_y, ev_i, info, t_out, y_out, k, dstate)
+        if fired:  # the events, then the samples up to a terminal one
+            k, stop, t_stop = after_step(TAYLOR_POLY, c, t_prev, hh, t, y, evfn, evfn, False, p,
+                                         g_prev, g_new, flags, xs, g, xb, xb, ev_t, ev_y, ev_i,
+                                         info, t_out, y_out, k, dstate)
             if stop <= 1.0:  # a terminal event
                 if stop < 1.0:  # inside the step: the polynomial's state, no compensation
                     t = t_stop
@@ -240,6 +241,9 @@ def _taylor_steps(n, coef, evfn, y, comp, p, t, t_end, rtol, atol, max_steps, c,
                         comp[i] = 0.0
                 info[0] = TERMINATED  # (on the step's end: its state and compensation)
                 break
+        elif k < n_out and t_out[k] <= end_limit(TAYLOR_POLY, t, hh):
+            k = write_samples(TAYLOR_POLY, c, t_prev, hh, t, end_limit(TAYLOR_POLY, t, hh), y,
+                              evfn, False, p, xb, xb, t_out, y_out, k, dstate)
     tstate[0] = t  # a spent step budget (t < t_end) is the driver's to report
     tstate[1] = k
 

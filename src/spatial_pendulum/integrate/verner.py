@@ -58,8 +58,9 @@ from spatial_pendulum.integrate._common import (
     before_step,
     end_limit,
     flush_pending,
+    interpolant_needed,
     step_events,
-    wants_interpolant,
+    write_samples,
 )
 from spatial_pendulum.integrate.dop853 import MIN_STEP_REL
 from spatial_pendulum.integrate.signatures import (
@@ -394,7 +395,7 @@ def _vern9_steps(n, rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_ou
         due = fired or (k < n_out and t_out[k] <= end_limit(VERN9_DENSE, t_new, hh))
         # dense output for the samples inside (t, t_new) and for the events (a sample on
         # the step's end is y_new itself: no interpolant)
-        if due and (fired or wants_interpolant(VERN9_DENSE, t, hh, t_new, t_out, k, room)):
+        if due and (fired or interpolant_needed(VERN9_DENSE, t, hh, t_new, t_out, k, room)):
             # BEGIN GENERATED dense_stages (verner_codegen.py)
             for j in range(n):
                 ytmp[j] = (y[j] + hh * (
@@ -755,10 +756,13 @@ def _vern9_steps(n, rhs, evfn, y, f, p, t, h, t_end, rtol, atol, max_steps, t_ou
                 )
                 # END GENERATED dense_terms
                 F[_Y0, j] = y[j]
-        if due:
-            k, stop, t_stop = after_step(VERN9_DENSE, fired, F, t, hh, t_new, y_new, evfn, evfn,
-                                         False, p, g_prev, g_new, flags, xs, g, ytmp, ytmp,
-                                         ev_t, ev_y, ev_i, info, t_out, y_out, k, dstate)
+        if fired:  # the events, then the samples up to a terminal one
+            k, stop, t_stop = after_step(VERN9_DENSE, F, t, hh, t_new, y_new, evfn, evfn, False,
+                                         p, g_prev, g_new, flags, xs, g, ytmp, ytmp, ev_t,
+                                         ev_y, ev_i, info, t_out, y_out, k, dstate)
+        elif due:
+            k = write_samples(VERN9_DENSE, F, t, hh, t_new, end_limit(VERN9_DENSE, t_new, hh),
+                              y_new, evfn, False, p, ytmp, ytmp, t_out, y_out, k, dstate)
         if stop <= 1.0:  # a terminal event: end on its root (a step end: exactly there)
             t = t_stop
             if stop < 1.0:  # the interpolated state (ytmp): no compensation
