@@ -324,9 +324,6 @@ initial.theta = [0.5, 2.0]
                                   f"nearby trajectories, which method {method!r} cannot: "
                                   f"{refusal}\n")
         assert not (tmp_path / "o").exists()
-        if method == "taylor":  # the catalogue quotes it
-            assert f"`{err.split('error: ', 1)[1].strip()}`" in \
-                (ROOT / "docs" / "errors.md").read_text(encoding="utf-8")
         return
     assert code == 0, err
     with xr.open_dataset(tmp_path / "o" / "sweep.nc", engine="h5netcdf") as ds:

@@ -144,3 +144,26 @@ def test_no_taylor_series_with_inputs_or_without_taylor_jac():
     assert tangent_system(bare).taylor is None
     with pytest.raises(I.SolverError, match="Taylor coefficient function"):
         lyapunov_spectrum(bare, PLANE_Y0, t_total=1.0, solver=I.Taylor())
+
+
+def test_pair_system_has_the_systems_series_twice():
+    """The two trajectories of record 'lyapunov' (``pair_system``) take the model's
+    Taylor series on each half. With the same state in both halves, every coefficient
+    and so every step (chosen from the largest of the last two coefficients) is the
+    single run's: each half equals a Taylor run of the model alone, bit for bit (a
+    series of the pair's other half, or a missing one, would not). A forced model's
+    pair has no series: its field holds the forces, its coefficient function does not."""
+    from spatial_pendulum.chaos.tangent import pair_system
+    from spatial_pendulum.model.forces import Forces, Friction
+
+    pair = pair_system(PLANE)
+    assert pair.taylor is not None
+    solver = I.Taylor(rtol=1e-12, atol=1e-12)
+    grid = np.linspace(0.0, 3.0, 31)
+    one = I.solve(PLANE, solver, PLANE_Y0, 3.0, saveat=grid)
+    two = I.solve(pair, solver, PLANE_Y0 + PLANE_Y0, 3.0, saveat=grid)
+    assert one.success and two.success and two.stats["nsteps"] == one.stats["nsteps"]
+    np.testing.assert_array_equal(two.y[:, :4], one.y)
+    np.testing.assert_array_equal(two.y[:, 4:], one.y)
+    forced = Model(GEOMETRIES["planar"], forces=Forces(Friction(b1=0.1))).system()
+    assert pair_system(forced).taylor is None

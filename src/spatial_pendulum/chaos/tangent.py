@@ -240,8 +240,49 @@ def pair_system(system: System) -> System:
     on the same steps: state size ``2 n``."""
     system = _check_system(system, "pair")
     field = _pair_field(system.field, system.n)
-    return System(field, 2 * system.n, system.p,
+    # the Taylor series of the pair are the system's twice; a system with inputs has
+    # none of its whole field (the coefficient function knows the free field only)
+    taylor = (_pair_taylor(system.taylor, system.n)
+              if system.taylor is not None and system.inputs is None else None)
+    return System(field, 2 * system.n, system.p, taylor=taylor,
                   name=f"two trajectories of {system.name or 'a system'}")
+
+
+_PAIR_TAYLOR: dict[tuple[int, int], TaylorCoefficients] = {}
+
+
+def _pair_taylor(taylor: TaylorCoefficients, n: int) -> TaylorCoefficients:
+    """The Taylor coefficients of (y, y') from the system's ``taylor``, called once on
+    each half (cached per function and size; compiled when a run of method taylor
+    first reads it)."""
+    key = (id(taylor), n)
+    tc = _PAIR_TAYLOR.get(key)
+    if tc is not None:
+        return tc
+
+    def load() -> tuple[Any, int]:
+        tf = _plain(taylor.fn)
+        rows = taylor.rows
+
+        def pair(t, x, p, order, c):  # pragma: no cover - compiled
+            w = np.empty((rows, order + 1))
+            tf(t, x[:n], p, order, w)
+            for i in range(n):
+                for q in range(order + 1):
+                    c[i, q] = w[i, q]
+            tf(t, x[n:], p, order, w)
+            for i in range(n):
+                for q in range(order + 1):
+                    c[n + i, q] = w[i, q]
+
+        return nb.njit(TAYLOR_SIGNATURE, error_model="numpy")(pair), 2 * n
+
+    tc = _AfterInner.lazy(load)
+    assert isinstance(tc, _AfterInner)
+    tc._inner = taylor
+    _PAIR_TAYLOR[key] = tc
+    _KEEP.append(taylor)
+    return tc
 
 
 @nb.njit(nb.boolean(nb.float64[::1], nb.int64, nb.int64, nb.float64, nb.float64[::1]),

@@ -212,8 +212,8 @@ def check_method(defn: SweepDefinition) -> None:
     what the sweep records. Every method of
     :data:`~spatial_pendulum.integrate.SOLVERS` runs the trajectories
     (:func:`simulate_batch`); record ``lyapunov`` integrates two nearby trajectories
-    as one system without a Jacobian or Taylor coefficients of its own
-    (:func:`~spatial_pendulum.chaos.tangent.pair_system`), which the integrator is
+    as one system (:func:`~spatial_pendulum.chaos.tangent.pair_system`: the automatic
+    Jacobian of its field, the model's Taylor series twice), which the integrator is
     asked to take with the sweep's solver, on the base case: what it refuses (its
     own one line) is refused here, whatever the method's name."""
     if "lyapunov" not in defn.record:
