@@ -63,6 +63,7 @@ the full window. The samples are those of an unwindowed run, bit for bit.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numba as nb
 import numpy as np
@@ -88,7 +89,7 @@ _MAX_ROOT_ITER = 200
 #: in each kernel, each sample a call with the counts). The pieces they call for
 #: every sample or root (interpolate, write_sample, eval_events, any_fires) are
 #: inlined into them: inlined into a routine without the counts, they cost none.
-_BORROWING = {"cache": True, "_nrt": False}
+_BORROWING: dict[str, Any] = {"cache": True, "_nrt": False}
 
 
 @nb.njit(cache=True)
