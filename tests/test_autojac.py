@@ -413,4 +413,22 @@ def test_integrator_runs_implicit_methods_without_jac():
         b = I.solve(with_automatic(KEPLER), solver, y0, 1.0)
         assert a.success
         np.testing.assert_array_equal(a.y_final, b.y_final)
-        assert dict(a.stats) == dict(b.stats)
+        # the same counts, but nfev: the automatic Jacobian's 2 n evaluations each are
+        # counted where it is the system's own (a given jac is the user's function)
+        sa, sb = dict(a.stats), dict(b.stats)
+        assert sa.pop("nfev") == sb.pop("nfev") + 2 * KEPLER.n * sa["njev"]
+        assert sa == sb
+
+
+@pytest.mark.parametrize("solver", [I.ImplicitMidpoint(dt=0.05), I.Gauss4(dt=0.1)],
+                         ids=["midpoint", "gauss4"])
+def test_nfev_counts_the_automatic_jacobians_evaluations(solver):
+    """nfev is every evaluation of the field: the kernel's count (info[2]) plus the
+    2 n made inside each automatic Jacobian, which the kernel calls by address and
+    counts as one njev; with the system's own jac, the kernel's count alone."""
+    for system, hidden in ((KEPLER, 2 * 4), (KEPLER_EXACT, 0)):
+        run = I.Integrator(system, solver, kepler_exact(0.0), 1.0)
+        run.advance()
+        stats = run.stats
+        assert stats["njev"] >= 1
+        assert stats["nfev"] == int(run.info[2]) + hidden * stats["njev"]

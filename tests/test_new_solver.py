@@ -297,3 +297,79 @@ def test_heun_runs_the_lyapunov_spectrum(heun):
     finite = np.log(minors[1:] / minors[:-1]) / T
     method = np.array([math.log(1 + z + z * z / 2) / h for z in (0.3 * h, -0.5 * h)])
     np.testing.assert_allclose(spec.exponents, method + finite, rtol=0, atol=1e-12)
+
+
+def test_a_registered_solvers_own_option_in_a_config_file(heun, tmp_path):
+    """A solver registered after import brings its own option to config files: the
+    [solver] keys and their integer types are read from the registry when a file is
+    checked (an integer option stays an int), and the run is Heun's. Before
+    registration the key is unknown (one line)."""
+    from spatial_pendulum.io.config import load_config
+
+    @dataclass(frozen=True)
+    class CountedHeun(Heun):
+        """Heun with an integer option of its own (reported in the settings only)."""
+
+        tag: int = 0
+        name: ClassVar[str] = "counted-heun"
+        label: ClassVar[str] = "Heun (tagged)"
+
+    path = tmp_path / "run.toml"
+    path.write_text('[body1]\nmass = 1.0\nlength = 1.0\n[body2]\nmass = 1.0\nlength = 1.0\n'
+                    '[solver]\nmethod = "counted-heun"\ndt = 1e-3\ntag = 7\nt_end = 0.1\n',
+                    encoding="utf-8")
+    with pytest.raises(sp.ConfigError, match=r"unknown key 'tag' in \[solver\]"):
+        load_config(path)
+    I.register(CountedHeun)
+    try:
+        cfg = load_config(path)
+        assert cfg.solver["tag"] == 7 and type(cfg.solver["tag"]) is int
+        run = sp.simulate(cfg.params, cfg.y0, **cfg.simulate_kwargs())
+        plain = sp.simulate(cfg.params, cfg.y0, 0.1, method="heun", dt=1e-3)
+        assert run.method == "counted-heun" and run.settings["tag"] == 7
+        np.testing.assert_array_equal(run.y, plain.y)  # the same kernel, the same bits
+    finally:
+        del I.SOLVERS["counted-heun"]
+
+
+def test_a_new_kernel_does_not_inherit_its_parents_batch_kernel(seed_params):
+    """A subclass of RK4 that brings its own kernel (its backend) would run RK4's batch
+    kernel in ``simulate_batch`` if it inherited ``batch_kernel``: it does not, and runs
+    one by one; a batch kernel that simulate_batch has no driver for is one line."""
+
+    @dataclass(frozen=True)
+    class HeunOnRK4(I.RK4):
+        name: ClassVar[str] = "heun-on-rk4"
+        label: ClassVar[str] = "Heun (an RK4 subclass)"
+
+        @classmethod
+        def backend(cls) -> type[HeunBackend]:
+            return HeunBackend
+
+    @dataclass(frozen=True)
+    class SameKernel(I.RK4):  # RK4's kernel: RK4's batch kernel is its own
+        name: ClassVar[str] = "rk4-again"
+
+    @dataclass(frozen=True)
+    class Misdeclared(Heun):
+        name: ClassVar[str] = "misdeclared"
+        batch_kernel: ClassVar[str] = "heun_batch"
+
+    assert HeunOnRK4.batch_kernel == "" and SameKernel.batch_kernel == "rk4_batch"
+    y0 = [0.0, 1.0, 0.0, 0.0]
+    for cls in (HeunOnRK4, Misdeclared):
+        I.register(cls)
+    try:
+        # one by one: the trajectory is simulate's run of the subclass, Heun's bits
+        ds = sp.simulate_batch(seed_params, [y0], 0.2, method="heun-on-rk4", dt=1e-3)
+        alone = sp.simulate(seed_params, y0, 0.2, solver=HeunOnRK4(dt=1e-3))
+        rk4 = sp.simulate(seed_params, y0, 0.2, method="rk4", dt=1e-3)
+        np.testing.assert_array_equal(ds["phi"].values[0], alone.y[:, 1])
+        assert not np.array_equal(alone.y, rk4.y)  # Heun's steps, not RK4's
+        with pytest.raises(I.SolverError, match=r"^method 'misdeclared' declares batch_kernel "
+                                                r"'heun_batch', which is none of") as info:
+            sp.simulate_batch(seed_params, [y0], 0.2, method="misdeclared", dt=1e-3)
+        assert "\n" not in str(info.value)
+    finally:
+        for cls in (HeunOnRK4, Misdeclared):
+            del I.SOLVERS[cls.name]

@@ -58,8 +58,9 @@ tangent` of a system without ``jac``), the linearisation carries that relative
 
 **Counts.** One automatic Jacobian costs :func:`evaluations` (n) = 2 n evaluations
 of the field, made inside the Jacobian function, which the kernels call by address:
-they count it as one Jacobian evaluation (``njev``) and not in ``nfev``. The field
-evaluations of a run on an automatic Jacobian are nfev + 2 n njev.
+they count it as one Jacobian evaluation (``njev``), and ``Integrator.stats`` adds
+its 2 n njev evaluations to ``nfev`` (as ``simulate`` counts the forward differences
+of the canonical field's Jacobian), so nfev is every evaluation of the field.
 """
 
 from __future__ import annotations

@@ -157,6 +157,11 @@ class Backend:
         """Return the family's own counts (none here)."""
         return {}
 
+    def hidden_evaluations(self) -> int:
+        """Field evaluations the kernel cannot count (made inside a function it calls by
+        address: an automatic Jacobian's), which ``Integrator.stats`` adds to nfev."""
+        return 0
+
 
 # --------------------------------------------------------------- fixed step
 class _FixedGrid(Backend):
@@ -257,6 +262,10 @@ class Implicit(_FixedGrid):
         n = run.system.n
         if not restart:  # after the user's functions are checked (check_evaluation)
             self._jac = addressed(run.system.jac_function(), JAC_SIGNATURE)
+            from spatial_pendulum.integrate.autojac import evaluations
+
+            # the field evaluations of each automatic Jacobian, made inside it
+            self._per_jac = 0 if run.system.jac is not None else evaluations(n)
         self._s = np.full(n, np.nan)  # a component the field does not write stays NaN
         run._field(run.t, run._x, run._p, self._s)
         run.info[2] += 1
@@ -267,6 +276,10 @@ class Implicit(_FixedGrid):
     def stats(self) -> dict[str, int]:
         """The Jacobian evaluations (njev) and the Newton iterations."""
         return {"njev": int(self._stats[0]), "newton_iterations": int(self._stats[1])}
+
+    def hidden_evaluations(self) -> int:
+        """The field evaluations of the automatic Jacobian (2 n per njev; 0 with jac)."""
+        return self._per_jac * int(self._stats[0])
 
 
 class MidpointImplicit(Implicit):

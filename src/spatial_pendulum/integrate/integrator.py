@@ -434,10 +434,11 @@ class Integrator:
     def stats(self) -> dict[str, int]:
         """Counts so far: nfev (evaluations of the field), nsteps, nrejected.
 
-        For the implicit midpoint rule also njev and newton_iterations.
+        For the implicit methods also njev and newton_iterations; nfev counts the
+        evaluations made inside an automatic Jacobian (2 n each) too.
         """
-        out = {"nfev": int(self.info[2]), "nsteps": int(self.info[1]),
-               "nrejected": int(self.info[3])}
+        out = {"nfev": int(self.info[2]) + self._backend.hidden_evaluations(),
+               "nsteps": int(self.info[1]), "nrejected": int(self.info[3])}
         out.update(self._backend.stats())
         return out
 

@@ -147,7 +147,8 @@ class Solver:
     #: The kernel of :mod:`spatial_pendulum.integrate.batch` that runs many runs of the
     #: method at once, each with the bits of its run alone (``simulate_batch``); ""
     #: for none: ``simulate_batch`` then runs it trajectory by trajectory. A subclass
-    #: that changes the method declares its own.
+    #: that brings its own kernel (overrides ``backend`` or ``backend_name``) does not
+    #: inherit it (:meth:`__init_subclass__`): it declares its own or has none.
     batch_kernel: ClassVar[str] = ""
     #: The backend of the method's family, a class of
     #: :mod:`spatial_pendulum.integrate.backends` named here and resolved by
@@ -158,6 +159,12 @@ class Solver:
     #: calls, and a call from Python costs a few microseconds, which this keeps below
     #: 1 % of a chunk. Chunks do not change a bit of the result.
     chunk: ClassVar[int] = 1 << 12
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        own = vars(cls)
+        if ("backend" in own or "backend_name" in own) and "batch_kernel" not in own:
+            cls.batch_kernel = ""  # another kernel: the parent's batch kernel is not its
 
     @classmethod
     def backend(cls) -> type[Backend]:

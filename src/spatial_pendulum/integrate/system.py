@@ -261,7 +261,7 @@ class System:
         a relative error of about 4e-11 (the module's docstring derives it); it
         differentiates the whole field, ``inputs`` included. Each of its calls makes
         2 n evaluations of the field, which a kernel counts as one Jacobian evaluation
-        (``njev``), not in ``nfev``.
+        (``njev``) and ``Integrator.stats`` adds to ``nfev``.
         """
         if self.jac is not None:
             return self.jac

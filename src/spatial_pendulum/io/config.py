@@ -68,8 +68,26 @@ OPTIONAL_SECTIONS: dict[str, tuple[str, ...]] = {
                 "disturbance"),
 }
 SCHEMA.update(OPTIONAL_SECTIONS)
-_INTEGER_OPTIONS = frozenset(f.name for cls in SOLVERS.values() for f in fields(cls)
-                             if f.type in (int, "int"))
+
+
+def solver_keys() -> tuple[str, ...]:
+    """Return the keys of [solver]: method, t_end, output_dt, every solver's options.
+
+    Those of the solvers registered now: ``integrate.register`` adds a method and its
+    options after import; ``SCHEMA["solver"]`` holds the package's own.
+    """
+    return ("method", "t_end", "output_dt",
+            *dict.fromkeys(k for cls in SOLVERS.values() for k in cls.option_names()))
+
+
+def _integer_options() -> frozenset[str]:
+    """Return the integer options of the solvers registered now (max_steps, max_iter)."""
+    return frozenset(f.name for cls in SOLVERS.values() for f in fields(cls)
+                     if f.type in (int, "int"))
+
+
+def _keys_of(section: str) -> tuple[str, ...]:
+    return solver_keys() if section == "solver" else SCHEMA[section]
 REQUIRED = {"body1": ("mass", "length"), "body2": ("mass", "length")}
 SOLVER_DEFAULTS: dict[str, Any] = {"method": "dop853", "t_end": 10.0}
 #: Defaults of [model] and [initial] (those of [body1], [body2] follow from the
@@ -341,9 +359,9 @@ def _check_keys(data: dict[Any, Any]) -> None:
         for key in body:
             if not isinstance(key, str):
                 raise ConfigError(f"keys in [{section}] must be strings, got {show(key)}")
-            if key not in SCHEMA[section]:
+            if key not in _keys_of(section):
                 raise ConfigError(
-                    f"unknown key {show(key)} in [{section}]{_suggest(key, SCHEMA[section])}"
+                    f"unknown key {show(key)} in [{section}]{_suggest(key, _keys_of(section))}"
                 )
     for section, keys in REQUIRED.items():
         if section not in data:
@@ -702,8 +720,9 @@ def _solver(data: dict[str, Any]) -> dict[str, Any]:
     if not isinstance(method, str):
         raise ConfigError(f"[solver] method must be a string, got {show(method)}")
     # integers stay integers (max_steps, max_iter); every value is a TOML number
+    integers = _integer_options()
     nums = {key: (value if isinstance(value, int) and not isinstance(value, bool)
-                  and key in _INTEGER_OPTIONS else _number("solver", key, value))
+                  and key in integers else _number("solver", key, value))
             for key, value in given.items() if key != "method"}
     options = {k: v for k, v in nums.items() if k not in ("t_end", "output_dt")}
     try:

@@ -271,6 +271,10 @@ def simulate_batch(
     t_run = np.zeros((n, 2))
     njev: Any = np.zeros(n, dtype=np.int64)
     driver = _DRIVERS.get(solver.batch_kernel)
+    if driver is None and solver.batch_kernel:
+        raise SolverError(f"method {solver.name!r} declares batch_kernel "
+                          f"{solver.batch_kernel!r}, which is none of simulate_batch's "
+                          f"({', '.join(_DRIVERS)}); declare one of them or ''")
     if driver is None:  # a method without a batch kernel: one by one
         texts = _one_by_one(batch, n_p == n, Y0, t_end, Y, info, k_out, t_run,
                             solver=solver, output_dt=output_dt, t_eval=t_eval)

@@ -148,7 +148,8 @@ def _solver(method: Any, options: dict[str, Any]) -> tuple[Solver, Mapping[str, 
         try:
             key: tuple[tuple[str, type, Any], ...] = tuple(
                 (k, type(v), v) for k, v in options.items())
-            return _cached_solver(method, key)
+            # the class is part of the key: a name registered again is another method
+            return _cached_solver(method, SOLVERS.get(method), key)
         except TypeError:  # an unhashable value: make_solver says what is wrong with it
             pass
     solver = make_solver(method, **options)
@@ -156,7 +157,8 @@ def _solver(method: Any, options: dict[str, Any]) -> tuple[Solver, Mapping[str, 
 
 
 @functools.lru_cache(maxsize=256)
-def _cached_solver(method: str, options: tuple[tuple[str, type, Any], ...]
+def _cached_solver(method: str, cls: type[Solver] | None,
+                   options: tuple[tuple[str, type, Any], ...]
                    ) -> tuple[Solver, Mapping[str, Any]]:
     solver = make_solver(method, **{k: v for k, _, v in options})
     return solver, MappingProxyType(solver.options())
