@@ -157,7 +157,7 @@ def _solver(method: Any, options: dict[str, Any]) -> tuple[Solver, Mapping[str, 
 
 
 @functools.lru_cache(maxsize=256)
-def _cached_solver(method: str, cls: type[Solver] | None,
+def _cached_solver(method: str, cls: Any,
                    options: tuple[tuple[str, type, Any], ...]
                    ) -> tuple[Solver, Mapping[str, Any]]:
     solver = make_solver(method, **{k: v for k, _, v in options})
