@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import functools
 import time
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Hashable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -149,7 +149,7 @@ def _solver(method: Any, options: dict[str, Any]) -> tuple[Solver, Mapping[str, 
             key: tuple[tuple[str, type, Any], ...] = tuple(
                 (k, type(v), v) for k, v in options.items())
             # the class is part of the key: a name registered again is another method
-            return _cached_solver(method, SOLVERS.get(method), key)
+            return _cached_solver(method, cast(Hashable, SOLVERS.get(method)), key)
         except TypeError:  # an unhashable value: make_solver says what is wrong with it
             pass
     solver = make_solver(method, **options)
