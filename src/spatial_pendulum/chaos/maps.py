@@ -140,7 +140,7 @@ def chaos_map(build: Callable[[Any, Any], tuple[System, Any]], grid_x: Sequence[
     build : callable
         ``build(x, y) -> (system, y0)`` for one point (``x`` from ``grid_x``, ``y``
         from ``grid_y``): a picklable module-level function or ``functools.partial``.
-        The system needs a Jacobian (for example ``Model(params).system()``).
+        Its Jacobian is ``System.jac_function()``: its own, or the automatic one.
     grid_x, grid_y : sequence
         The coordinates of the grid (initial conditions or parameters).
     t_total, t_transient, dt_orth, solver

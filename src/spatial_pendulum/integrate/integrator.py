@@ -157,8 +157,8 @@ def _install_unraisable_hook() -> None:
 def _solver(value: Any) -> Solver:
     """Return ``value``, a :class:`Solver`; anything else is refused in one line."""
     if not isinstance(value, Solver):
-        raise SolverError(f"solver must be a Solver (RK4, DOP853, ImplicitMidpoint), got "
-                          f"{type(value).__name__}")
+        raise SolverError(f"solver must be a Solver (one of integrate.SOLVERS' classes or "
+                          f"a subclass), got {type(value).__name__}")
     return value
 
 

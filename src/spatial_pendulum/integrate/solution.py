@@ -38,7 +38,7 @@ class Solution:
         (:data:`~spatial_pendulum.integrate.signatures.MESSAGES`).
     message : str
     stats : Mapping
-        nfev, nsteps, nrejected (and njev, newton_iterations for the midpoint rule),
+        nfev, nsteps, nrejected (and njev, newton_iterations for the implicit methods),
         apart from the solver's settings (:attr:`solver`).
     t_final, y_final
         The time and state reached.

@@ -447,8 +447,8 @@ class Taylor(Solver):
 
     One call of the system's Taylor coefficient function per step (``System.taylor``,
     generated from the symbolic model); the step from the last two coefficients
-    (Jorba & Zou, as heyoka chooses it); the polynomial is the dense output; no
-    events. ``rtol`` down to 1e-16; at most ``max_steps`` steps
+    (Jorba & Zou, as heyoka chooses it); the polynomial is the dense output, and the
+    events are located on it. ``rtol`` down to 1e-16; at most ``max_steps`` steps
     (:mod:`spatial_pendulum.integrate.taylor`).
     """
 
