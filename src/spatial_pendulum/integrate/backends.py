@@ -64,9 +64,13 @@ if TYPE_CHECKING:  # pragma: no cover - types only
     from collections.abc import Sequence
 
     from spatial_pendulum.integrate.events import Event
-    from spatial_pendulum.integrate.integrator import Integrator
-    from spatial_pendulum.integrate.solvers import Solver
     from spatial_pendulum.integrate.system import System
+
+#: A run (an :class:`~spatial_pendulum.integrate.Integrator`) and a solver (a
+#: :class:`~spatial_pendulum.integrate.Solver`), typed Any: the driver and the
+#: solvers import the backends, never the reverse (no circle of imports).
+Run = Any
+SolverT = Any
 
 
 class _Lazy:
@@ -112,7 +116,7 @@ def _without_field(kernel: Any) -> Any:
     return call
 
 
-def _first_slopes(run: Integrator) -> np.ndarray:
+def _first_slopes(run: Run) -> np.ndarray:
     """Evaluate the field at the run's state into NaN-filled slopes, counted.
 
     A component the field does not write stays NaN (the run refuses it).
@@ -130,26 +134,26 @@ class Backend:
     #: The kernel can map the integrated state to the saved one (``output_map``).
     maps_output: ClassVar[bool] = False
 
-    def __init__(self, solver: Solver):
+    def __init__(self, solver: SolverT):
         self.solver: Any = solver
 
     @classmethod
-    def check(cls, solver: Solver, system: System, events: Sequence[Event]) -> None:
+    def check(cls, solver: SolverT, system: System, events: Sequence[Event]) -> None:
         """Refuse what the family cannot do with ``system`` and ``events`` (one line)."""
 
-    def allocate(self, run: Integrator, n: int) -> None:
+    def allocate(self, run: Run, n: int) -> None:
         """Pick the kernel and make the arrays of a state of ``n`` components."""
         run._dense = np.zeros((8, n))
 
-    def start(self, run: Integrator, restart: bool = False) -> np.ndarray:
+    def start(self, run: Run, restart: bool = False) -> np.ndarray:
         """Evaluate the field at the run's state (anew after ``set_state``); return the slopes."""
         raise NotImplementedError
 
-    def advance(self, run: Integrator, bound: float, budget: int) -> None:
+    def advance(self, run: Run, bound: float, budget: int) -> None:
         """Call the kernel once: at most ``budget`` steps, up to ``bound``."""
         raise NotImplementedError
 
-    def flush(self, run: Integrator) -> None:
+    def flush(self, run: Run) -> None:
         """Call the kernel for no step: it writes the waiting samples, nothing else."""
         raise NotImplementedError
 
@@ -171,16 +175,16 @@ class _FixedGrid(Backend):
     fixes the time, so chunks of steps and of time give the same bits.
     """
 
-    def allocate(self, run: Integrator, n: int) -> None:
+    def allocate(self, run: Run, n: int) -> None:
         super().allocate(run, n)
         self.steps = self.solver.steps(run.t_end - run.t0)
         self.h = (run.t_end - run.t0) / self.steps
 
-    def _steps(self, run: Integrator, i0: int, i1: int) -> None:
+    def _steps(self, run: Run, i0: int, i1: int) -> None:
         """Call the kernel for the steps i0 .. i1 - 1 (setting the run's ``_k``)."""
         raise NotImplementedError
 
-    def advance(self, run: Integrator, bound: float, budget: int) -> None:
+    def advance(self, run: Run, bound: float, budget: int) -> None:
         info = run.info
         i0 = int(info[1])
         i_end = self.steps if bound >= run.t_end else min(
@@ -212,7 +216,7 @@ class FixedStepExplicit(_FixedGrid):
     kernel: ClassVar[str] = "rk4_chunk"
     inlined: ClassVar[str | None] = "rk4"
 
-    def allocate(self, run: Integrator, n: int) -> None:
+    def allocate(self, run: Run, n: int) -> None:
         super().allocate(run, n)
         # the kernel compiled with this field inlined, where its library registered it
         # (integrate.inlined: the same arguments less the field, the same bits)
@@ -221,16 +225,16 @@ class FixedStepExplicit(_FixedGrid):
         self._kernel = (getattr(_lazy(self.module), self.kernel) if entry is None
                         else _without_field(entry))
 
-    def start(self, run: Integrator, restart: bool = False) -> np.ndarray:
+    def start(self, run: Run, restart: bool = False) -> np.ndarray:
         self.f = _first_slopes(run)
         return self.f
 
-    def _steps(self, run: Integrator, i0: int, i1: int) -> None:
+    def _steps(self, run: Run, i0: int, i1: int) -> None:
         run._k = self._kernel(run._field, run._evfn, run._x, self.f, run._p, run.t0, self.h, i0, i1,
                               run._window(), run._y_out, run._k, run.info, run._g, run._flags,
                               run._ev_t, run._ev_y, run._ev_i, run._tstate, run._dense, run._dstate)
 
-    def flush(self, run: Integrator) -> None:
+    def flush(self, run: Run) -> None:
         info = run.info.copy()  # the call must change no count and no status
         i = int(info[1])
         run._k = self._kernel(run._field, run._evfn, run._x, self.f, run._p, run.t0, self.h, i, i,
@@ -252,13 +256,13 @@ class Implicit(_FixedGrid):
 
     maps_output: ClassVar[bool] = True
 
-    def allocate(self, run: Integrator, n: int) -> None:
+    def allocate(self, run: Run, n: int) -> None:
         super().allocate(run, n)
         self._map = (run._map if run._map is not None
                      else addressed(_mp.identity_map, RHS_SIGNATURE))
         self._stats = np.zeros(3, dtype=np.int64)
 
-    def start(self, run: Integrator, restart: bool = False) -> np.ndarray:
+    def start(self, run: Run, restart: bool = False) -> np.ndarray:
         n = run.system.n
         if not restart:  # after the user's functions are checked (check_evaluation)
             self._jac = addressed(run.system.jac_function(), JAC_SIGNATURE)
@@ -285,12 +289,12 @@ class Implicit(_FixedGrid):
 class MidpointImplicit(Implicit):
     """The implicit midpoint rule (``midpoint.midpoint_chunk``)."""
 
-    def allocate(self, run: Integrator, n: int) -> None:
+    def allocate(self, run: Run, n: int) -> None:
         super().allocate(run, n)
         self._W = np.empty((n, n))
         self._piv = np.empty(n, dtype=np.int64)
 
-    def _steps(self, run: Integrator, i0: int, i1: int) -> None:
+    def _steps(self, run: Run, i0: int, i1: int) -> None:
         s = self.solver
         run._k = _mp.midpoint_chunk(run._field, self._jac, self._map, run._evfn, run._x, self._s,
                                     self._comp, self._W, self._piv, run._p, run.t0, self.h, i0, i1,
@@ -299,7 +303,7 @@ class MidpointImplicit(Implicit):
                                     run._ev_t, run._ev_y, run._ev_i, run._tstate, run._dense,
                                     run._dstate)
 
-    def flush(self, run: Integrator) -> None:
+    def flush(self, run: Run) -> None:
         s = self.solver
         info = run.info.copy()  # the call must change no count and no status
         i = int(info[1])
@@ -314,7 +318,7 @@ class MidpointImplicit(Implicit):
 class GaussImplicit(Implicit):
     """The Gauss-Legendre collocation methods (``gauss.gauss_chunk``), ``solver.stages`` stages."""
 
-    def allocate(self, run: Integrator, n: int) -> None:
+    def allocate(self, run: Run, n: int) -> None:
         super().allocate(run, n)
         st = self.solver.stages
         self._tab = (np.array(_gt.A[st]), np.array(_gt.B[st]), np.array(_gt.C[st]),
@@ -325,12 +329,12 @@ class GaussImplicit(Implicit):
         self._jh = np.zeros((2 * n, n))  # the last two Jacobians
         self._gs = np.zeros(3)
 
-    def start(self, run: Integrator, restart: bool = False) -> np.ndarray:
+    def start(self, run: Run, restart: bool = False) -> np.ndarray:
         s = super().start(run, restart)
         _gl.start_stages(self.h, self._tab[2], s, self._Z)
         return s
 
-    def _steps(self, run: Integrator, i0: int, i1: int) -> None:
+    def _steps(self, run: Run, i0: int, i1: int) -> None:
         s = self.solver
         run._k = _gl.gauss_chunk(run._field, self._jac, self._map, run._evfn, run._x, self._Z,
                                  self._comp, self._W, self._piv, self._jh, self._gs, run._p,
@@ -339,7 +343,7 @@ class GaussImplicit(Implicit):
                                  self._stats, run._g, run._flags, run._ev_t, run._ev_y, run._ev_i,
                                  run._tstate, run._dense, run._dstate)
 
-    def flush(self, run: Integrator) -> None:
+    def flush(self, run: Run) -> None:
         s = self.solver
         info = run.info.copy()  # the call must change no count and no status
         i = int(info[1])
@@ -366,7 +370,7 @@ class Embedded(Backend):
     inlined: ClassVar[str | None] = None
     compensated: ClassVar[bool] = False
 
-    def allocate(self, run: Integrator, n: int) -> None:
+    def allocate(self, run: Run, n: int) -> None:
         kernels = _lazy(self.module)
         # (Vern9's last row: the compensation of its summed state, zero for a new state)
         run._dense = np.zeros((kernels.DENSE_ROWS if self.compensated
@@ -376,7 +380,7 @@ class Embedded(Backend):
         self._kernel = (getattr(kernels, self.kernel) if entry is None
                         else _without_field(entry))
 
-    def start(self, run: Integrator, restart: bool = False) -> np.ndarray:
+    def start(self, run: Run, restart: bool = False) -> np.ndarray:
         self.f = _first_slopes(run)
         if self.compensated:
             run._dense[-1] = 0.0  # a new state: no compensation
@@ -384,7 +388,7 @@ class Embedded(Backend):
             self.h_next = 0.0  # the first call chooses the initial step
         return self.f
 
-    def advance(self, run: Integrator, bound: float, budget: int) -> None:
+    def advance(self, run: Run, bound: float, budget: int) -> None:
         s = self.solver
         info = run.info
         remaining = s.max_steps - int(info[1])
@@ -402,7 +406,7 @@ class Embedded(Backend):
         if info[0] < 0:
             run.t_fail = run.t
 
-    def flush(self, run: Integrator) -> None:
+    def flush(self, run: Run) -> None:
         s = self.solver
         info = run.info.copy()  # the call must change no count and no status
         tstate = run._tstate.copy()
@@ -434,7 +438,7 @@ class TaylorSeries(Backend):
     """The adaptive Taylor method on the system's coefficient function (``taylor.taylor_chunk``)."""
 
     @classmethod
-    def check(cls, solver: Solver, system: System, events: Sequence[Event]) -> None:
+    def check(cls, solver: SolverT, system: System, events: Sequence[Event]) -> None:
         """Refuse what method taylor cannot do: inputs, no coefficient function.
 
         Inputs first: a forced system has no coefficient function either, and the
@@ -451,7 +455,7 @@ class TaylorSeries(Backend):
                 f"{system.name or 'the system'} (System(..., taylor=...), built by "
                 "symbolic.taylor.compile_taylor); it has none")
 
-    def start(self, run: Integrator, restart: bool = False) -> np.ndarray:
+    def start(self, run: Run, restart: bool = False) -> np.ndarray:
         n = run.system.n
         f = _first_slopes(run)
         self._comp = np.zeros(n)  # a new state: no compensation
@@ -462,7 +466,7 @@ class TaylorSeries(Backend):
             self._ynew = np.empty(n)
         return f
 
-    def advance(self, run: Integrator, bound: float, budget: int) -> None:
+    def advance(self, run: Run, bound: float, budget: int) -> None:
         s = self.solver
         info = run.info
         remaining = s.max_steps - int(info[1])
@@ -479,7 +483,7 @@ class TaylorSeries(Backend):
         if info[0] < 0:
             run.t_fail = run.t
 
-    def flush(self, run: Integrator) -> None:
+    def flush(self, run: Run) -> None:
         s = self.solver
         info = run.info.copy()  # the call must change no count and no status
         tstate = run._tstate.copy()
