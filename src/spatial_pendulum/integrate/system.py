@@ -257,7 +257,7 @@ class System:
         compiled once per field and kept (shared by every system with the same field,
         :meth:`with_p` too). Both have :data:`JAC_SIGNATURE`.
 
-        The automatic one is central differences with the step eps^(1/3) max(|y_j|, 1),
+        The automatic one is central differences with the step ``eps^(1/3) max(|y_j|, 1)``,
         a relative error of about 4e-11 (the module's docstring derives it); it
         differentiates the whole field, ``inputs`` included. Each of its calls makes
         2 n evaluations of the field, which a kernel counts as one Jacobian evaluation
