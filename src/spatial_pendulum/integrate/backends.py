@@ -116,6 +116,26 @@ def _without_field(kernel: Any) -> Any:
     return call
 
 
+def _steps_left(run: Run, max_steps: int) -> int:
+    """The accepted steps an adaptive run may still take (``max_steps`` in all); at 0
+    the run fails with MAX_STEPS where it stands."""
+    remaining = max_steps - int(run.info[1])
+    if remaining <= 0:
+        run.info[0] = MAX_STEPS
+        run.t_fail = run.t
+        return 0
+    return remaining
+
+
+def _reached(run: Run) -> None:
+    """Read back an adaptive kernel call: the time reached and the samples written
+    (``tstate``), and where a failed run failed."""
+    run.t = float(run._tstate[0])
+    run._k = int(run._tstate[1])
+    if run.info[0] < 0:
+        run.t_fail = run.t
+
+
 def _first_slopes(run: Run) -> np.ndarray:
     """Evaluate the field at the run's state into NaN-filled slopes, counted.
 
@@ -391,20 +411,15 @@ class Embedded(Backend):
     def advance(self, run: Run, bound: float, budget: int) -> None:
         s = self.solver
         info = run.info
-        remaining = s.max_steps - int(info[1])
-        if remaining <= 0:
-            info[0] = MAX_STEPS
-            run.t_fail = run.t
+        remaining = _steps_left(run, s.max_steps)
+        if remaining == 0:
             return
         self.h_next = self._kernel(run._field, run._evfn, run._x, self.f, run._p, run.t,
                                    self.h_next, bound, s.rtol, s.atol, min(budget, remaining),
                                    run._window(), run._y_out, run._k, info, run._tstate, run._g,
                                    run._flags, run._ev_t, run._ev_y, run._ev_i, run._dense,
                                    run._dstate)
-        run.t = float(run._tstate[0])
-        run._k = int(run._tstate[1])
-        if info[0] < 0:
-            run.t_fail = run.t
+        _reached(run)
 
     def flush(self, run: Run) -> None:
         s = self.solver
@@ -469,19 +484,14 @@ class TaylorSeries(Backend):
     def advance(self, run: Run, bound: float, budget: int) -> None:
         s = self.solver
         info = run.info
-        remaining = s.max_steps - int(info[1])
-        if remaining <= 0:
-            info[0] = MAX_STEPS
-            run.t_fail = run.t
+        remaining = _steps_left(run, s.max_steps)
+        if remaining == 0:
             return
         _tay.taylor_chunk(self._coef, run._evfn, run._x, self._comp, run._p, run.t, bound, s.rtol,
                           s.atol, min(budget, remaining), self._c, self._ynew, run._window(),
                           run._y_out, run._k, info, run._tstate, run._g, run._flags, run._ev_t,
                           run._ev_y, run._ev_i, run._dstate)
-        run.t = float(run._tstate[0])
-        run._k = int(run._tstate[1])
-        if info[0] < 0:
-            run.t_fail = run.t
+        _reached(run)
 
     def flush(self, run: Run) -> None:
         s = self.solver
