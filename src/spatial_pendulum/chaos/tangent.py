@@ -94,11 +94,6 @@ def _tangent_taylor(taylor_jac: TaylorCoefficients, n: int, k: int) -> TaylorCoe
     Q_{q+1} = sum_{m=0..q} J_m Q_{q-m} / (q + 1), the Cauchy product of the two series,
     O(order^2 n^2 k) operations. Compiled when a run of method taylor first reads it.
     """
-    key = (id(taylor_jac), n, k)
-    tc = _TANGENT_TAYLOR.get(key)
-    if tc is not None:
-        return tc
-
     def load() -> tuple[Any, int]:
         tj = _plain(taylor_jac.fn)
         rows = taylor_jac.rows
@@ -123,11 +118,20 @@ def _tangent_taylor(taylor_jac: TaylorCoefficients, n: int, k: int) -> TaylorCoe
 
         return nb.njit(TAYLOR_SIGNATURE, error_model="numpy")(taylor), n + n * k
 
-    tc = _AfterInner.lazy(load)
-    assert isinstance(tc, _AfterInner)
-    tc._inner = taylor_jac
-    _TANGENT_TAYLOR[key] = tc
-    _KEEP.append(taylor_jac)
+    return _after_inner(_TANGENT_TAYLOR, (id(taylor_jac), n, k), taylor_jac, load)
+
+
+def _after_inner(cache: dict[Any, TaylorCoefficients], key: Any,
+                 inner: TaylorCoefficients, load: Any) -> TaylorCoefficients:
+    """The lazy coefficients of ``load`` that read ``inner``'s, made once per ``key``
+    (the key's function kept alive while cached)."""
+    tc = cache.get(key)
+    if tc is None:
+        tc = _AfterInner.lazy(load)
+        assert isinstance(tc, _AfterInner)
+        tc._inner = inner
+        cache[key] = tc
+        _KEEP.append(inner)
     return tc
 
 
@@ -255,11 +259,6 @@ def _pair_taylor(taylor: TaylorCoefficients, n: int) -> TaylorCoefficients:
     """The Taylor coefficients of (y, y') from the system's ``taylor``, called once on
     each half (cached per function and size; compiled when a run of method taylor
     first reads it)."""
-    key = (id(taylor), n)
-    tc = _PAIR_TAYLOR.get(key)
-    if tc is not None:
-        return tc
-
     def load() -> tuple[Any, int]:
         tf = _plain(taylor.fn)
         rows = taylor.rows
@@ -277,12 +276,7 @@ def _pair_taylor(taylor: TaylorCoefficients, n: int) -> TaylorCoefficients:
 
         return nb.njit(TAYLOR_SIGNATURE, error_model="numpy")(pair), 2 * n
 
-    tc = _AfterInner.lazy(load)
-    assert isinstance(tc, _AfterInner)
-    tc._inner = taylor
-    _PAIR_TAYLOR[key] = tc
-    _KEEP.append(taylor)
-    return tc
+    return _after_inner(_PAIR_TAYLOR, (id(taylor), n), taylor, load)
 
 
 @nb.njit(nb.boolean(nb.float64[::1], nb.int64, nb.int64, nb.float64, nb.float64[::1]),
