@@ -31,7 +31,7 @@ from spatial_pendulum.chaos.tangent import tangent_system
 from spatial_pendulum.integrate.autojac import STEP, evaluations, jacobian
 from spatial_pendulum.model.compiled import Model, mass_matrix
 from spatial_pendulum.model.params import PendulumParams
-from test_integrate import lorenz, lorenz_jac
+from test_integrate import linear, linear_jac, lorenz, lorenz_jac
 
 EPS = float(np.finfo(np.float64).eps)
 U = EPS / 2  # the unit roundoff
@@ -43,23 +43,7 @@ def test_the_step_is_the_cube_root_of_eps():
 
 
 # ------------------------------------------------------------------ jac_function
-@nb.njit(I.RHS_SIGNATURE)
-def linear(t, y, p, out):
-    """dy/dt = A y, A = p as an (n, n) matrix row by row."""
-    n = y.size
-    for i in range(n):
-        s = 0.0
-        for m in range(n):
-            s += p[i * n + m] * y[m]
-        out[i] = s
-
-
-@nb.njit(I.JAC_SIGNATURE)
-def linear_jac(t, y, p, J):
-    n = y.size
-    for i in range(n):
-        for m in range(n):
-            J[i, m] = p[i * n + m]
+# the linear field y' = A y (A row by row in p) and its Jacobian: test_integrate's
 
 
 @nb.njit(I.RHS_SIGNATURE)
