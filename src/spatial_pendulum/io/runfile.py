@@ -21,7 +21,7 @@ import hashlib
 import io
 import os
 import warnings
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
@@ -60,7 +60,8 @@ class RunFile:
     path : Path
         The run file.
     data : Mapping[str, ndarray]
-        Every column of :data:`COLUMNS` (read-only float64 arrays of one length).
+        Every column read (those of :data:`COLUMNS` by default, :func:`read_run`),
+        read-only float64 arrays of one length.
     metadata : Mapping or None
         The run's metadata (``inputs``, ``method``, ``settings``, ...), or None when
         there is none that describes this run.
@@ -97,8 +98,13 @@ def metadata_candidates(path: str | os.PathLike[str]) -> list[Path]:
     return [p.with_name(p.name + ".json"), p.with_suffix(".json")]
 
 
-def read_run(path: str | os.PathLike[str]) -> RunFile:
+def read_run(path: str | os.PathLike[str], *, columns: Sequence[str] = COLUMNS,
+             optional: Sequence[str] = ()) -> RunFile:
     """Read the run file ``path`` (``.csv`` or ``.nc``) and its metadata.
+
+    ``columns``: those it must have (default :data:`COLUMNS`, a run of ``simulate``;
+    a recorded run of a rig has fewer, ``t, theta, phi``); ``optional``: those read
+    where it has them (``theta_dot, phi_dot``). :attr:`RunFile.data` holds both.
 
     Raises
     ------
@@ -109,19 +115,20 @@ def read_run(path: str | os.PathLike[str]) -> RunFile:
         not valid JSON.
     """
     p = Path(path)
+    want = _Wanted(tuple(columns), tuple(n for n in optional if n not in columns))
     suffix = p.suffix.lower()
     embedded: tuple[Mapping[str, Any], str] | None = None
     with open_regular(p, what="run file", limit=RUN_FILE_LIMIT,
                       expected="a .csv or .nc file") as fh:
         if suffix in CSV_SUFFIXES:
-            data, digest = _read_csv(p, fh)
+            data, digest = _read_csv(p, fh, want)
         elif suffix in NETCDF_SUFFIXES:
-            data, embedded, digest = _read_netcdf(p, fh)
+            data, embedded, digest = _read_netcdf(p, fh, want)
         else:
             raise ConfigError(f"run file {str(p)!r}: unknown format; expected a .csv or .nc "
                               "file written by spatial-pendulum simulate")
     _check(p, data)
-    meta, source, notes = _metadata(p, data, embedded)
+    meta, source, notes = _metadata(p, data, embedded, want.required)
     return RunFile(p, data, meta, source, tuple(notes), digest)
 
 
@@ -146,9 +153,20 @@ def _lines(p: Path, fh: IO[bytes], h: Any) -> Iterator[tuple[int, str]]:
         yield lineno, carry.decode("utf-8")
 
 
-def _read_csv(p: Path, fh: IO[bytes]) -> tuple[dict[str, np.ndarray], str]:
-    """The columns of :data:`COLUMNS` of a run's CSV (others are read and left), and
-    the SHA-256 of the file."""
+@dataclass(frozen=True)
+class _Wanted:
+    """The columns a reader must find and those it reads where they are."""
+
+    required: tuple[str, ...]
+    optional: tuple[str, ...]
+
+    def present(self, names: Sequence[str]) -> tuple[str, ...]:
+        return self.required + tuple(n for n in self.optional if n in names)
+
+
+def _read_csv(p: Path, fh: IO[bytes], want: _Wanted) -> tuple[dict[str, np.ndarray], str]:
+    """The columns ``want`` of a run's CSV (others are read and left), and the SHA-256
+    of the file."""
     shown = repr(str(p))
     h = hashlib.sha256()
     try:
@@ -157,14 +175,15 @@ def _read_csv(p: Path, fh: IO[bytes]) -> tuple[dict[str, np.ndarray], str]:
         header = head.decode("utf-8")
         if not header.strip():
             raise ConfigError(f"run file {shown} is empty; expected a header "
-                              f"{','.join(COLUMNS)}")
+                              f"{','.join(want.required)}")
         if len(head) > CSV_LINE_LIMIT:
             raise ConfigError(f"run file {shown}: its header is longer than {CSV_LINE_LIMIT} "
                               "bytes; not a run's CSV")
         names = [n.strip() for n in header.strip().split(",")]
-        _check_names(p, names)
-        wanted = [names.index(n) for n in COLUMNS]
-        columns = _Columns(len(COLUMNS), os.fstat(fh.fileno()).st_size)
+        _check_names(p, names, want.required)
+        present = want.present(names)
+        wanted = [names.index(n) for n in present]
+        columns = _Columns(len(present), os.fstat(fh.fileno()).st_size)
         seen = False
         for lineno, text in _lines(p, fh, h):
             seen = seen or bool(text.strip())
@@ -189,7 +208,7 @@ def _read_csv(p: Path, fh: IO[bytes]) -> tuple[dict[str, np.ndarray], str]:
                           f"{exc.strerror or exc}") from None
     if not seen:
         raise ConfigError(f"run file {shown} has a header but no samples")
-    return dict(zip(COLUMNS, columns.result(), strict=True)), h.hexdigest()
+    return dict(zip(present, columns.result(), strict=True)), h.hexdigest()
 
 
 class _Columns:
@@ -240,16 +259,17 @@ def _first_bad_line(rest: str, names: list[str], start: int = 2) -> str:
     return "numpy could not read the values"
 
 
-def _check_names(p: Path, names: list[str]) -> None:
+def _check_names(p: Path, names: list[str], required: tuple[str, ...] = COLUMNS) -> None:
     repeated = sorted({n for n in names if names.count(n) > 1})
     if repeated:
         raise ConfigError(f"run file {str(p)!r}: column {repeated[0]!r} appears more than "
                           "once in the header")
-    missing = [n for n in COLUMNS if n not in names]
+    missing = [n for n in required if n not in names]
     if missing:
         raise ConfigError(f"run file {str(p)!r} lacks the column(s) {', '.join(missing)}; "
-                          f"expected {','.join(COLUMNS)} (as written by spatial-pendulum "
-                          "simulate)")
+                          f"expected {','.join(required)}"
+                          + (" (as written by spatial-pendulum simulate)"
+                             if required == COLUMNS else ""))
 
 
 def _declared_rows(fh: IO[bytes]) -> int:
@@ -264,16 +284,16 @@ def _declared_rows(fh: IO[bytes]) -> int:
     return rows
 
 
-def _decoded_cost(p: Path, rows: int) -> Cost:
+def _decoded_cost(p: Path, rows: int, columns: int = len(COLUMNS)) -> Cost:
     """What decoding a NetCDF run of ``rows`` samples holds in memory: each column as
     xarray decodes it and its contiguous float64 copy (a file of a few kB may declare
     1e10 samples, its values the fill value: the file's size bounds nothing)."""
     return Cost(f"run file {str(p)!r}", "the run file (a shorter run, or a larger output_dt)",
-                f"{rows} samples x {len(COLUMNS)} columns x 2 copies of 8 bytes",
-                nbytes=rows * len(COLUMNS) * 2 * 8)
+                f"{rows} samples x {columns} columns x 2 copies of 8 bytes",
+                nbytes=rows * columns * 2 * 8)
 
 
-def _read_netcdf(p: Path, fh: IO[bytes]
+def _read_netcdf(p: Path, fh: IO[bytes], want: _Wanted
                  ) -> tuple[dict[str, np.ndarray], tuple[Mapping[str, Any], str] | None, str]:
     """The columns of a run's NetCDF, read from the open file ``fh``, its embedded
     metadata and the SHA-256 of the file."""
@@ -284,7 +304,7 @@ def _read_netcdf(p: Path, fh: IO[bytes]
                           "install it (pip install xarray h5netcdf)") from None
     try:
         rows = _declared_rows(fh)  # before xarray, which loads the coordinate t whole
-        _decoded_cost(p, rows).check()
+        _decoded_cost(p, rows, len(want.required) + len(want.optional)).check()
         ds = xr.open_dataset(fh, engine="h5netcdf")
     except ImportError as exc:
         raise ConfigError(f"reading {str(p)!r} needs h5netcdf, got ImportError: {exc}; "
@@ -301,13 +321,14 @@ def _read_netcdf(p: Path, fh: IO[bytes]
                           f"({type(exc).__name__})") from None
     with ds:
         names = [*ds.coords, *ds.data_vars]
-        missing = [n for n in COLUMNS if n not in names]
+        missing = [n for n in want.required if n not in names]
         if missing:
             raise ConfigError(f"run file {str(p)!r} lacks the variable(s) "
-                              f"{', '.join(missing)}; expected {', '.join(COLUMNS)} (as "
-                              "written by spatial-pendulum simulate)")
+                              f"{', '.join(missing)}; expected {', '.join(want.required)}"
+                              + (" (as written by spatial-pendulum simulate)"
+                                 if want.required == COLUMNS else ""))
         data: dict[str, np.ndarray] = {}
-        for n in COLUMNS:
+        for n in want.present(names):
             a = ds[n]
             if a.ndim != 1 or a.dims != ("t",):
                 raise ConfigError(f"run file {str(p)!r}: variable {n!r} has dimensions "
@@ -333,7 +354,7 @@ def _check(p: Path, data: Mapping[str, np.ndarray]) -> None:
     n = data["t"].size
     if n < 2:
         raise ConfigError(f"run file {str(p)!r} has {n} sample(s); a plot needs at least 2")
-    for name in COLUMNS:
+    for name in data:
         bad = np.flatnonzero(~np.isfinite(data[name]))
         if bad.size:
             raise ConfigError(f"run file {str(p)!r}: column {name!r} is not finite at "
@@ -355,19 +376,21 @@ def _parse_json(text: str, where: str) -> Mapping[str, Any]:
     return meta
 
 
-def _describes(meta: Mapping[str, Any], data: Mapping[str, np.ndarray]) -> str | None:
+def _describes(meta: Mapping[str, Any], data: Mapping[str, np.ndarray],
+               required: tuple[str, ...] = COLUMNS) -> str | None:
     """None if ``meta`` may be the metadata of ``data``; otherwise why not."""
     samples = (meta.get("summary") or {}).get("samples")
     if isinstance(samples, int) and samples != data["t"].size:
         return f"it describes {samples} samples, the run has {data['t'].size}"
     columns = meta.get("columns")
-    if isinstance(columns, list) and not set(COLUMNS) <= set(columns):
+    if isinstance(columns, list) and not set(required) <= set(columns):
         return "its columns are not those of the run"
     return None
 
 
 def _metadata(p: Path, data: Mapping[str, np.ndarray],
-              embedded: tuple[Mapping[str, Any], str] | None
+              embedded: tuple[Mapping[str, Any], str] | None,
+              required: tuple[str, ...] = COLUMNS
               ) -> tuple[Mapping[str, Any] | None, str | None, list[str]]:
     """The first metadata, in order of preference, that describes ``data``; a file
     after it is not read."""
@@ -385,7 +408,7 @@ def _metadata(p: Path, data: Mapping[str, np.ndarray],
             meta, where = _parse_json(text, str(source)), str(source)
         else:
             meta, where = source
-        why = _describes(meta, data)
+        why = _describes(meta, data, required)
         if why is None:
             return meta, where, notes
         notes.append(f"metadata {where!r} is not this run's ({why}); not used")
