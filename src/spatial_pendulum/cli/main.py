@@ -33,6 +33,7 @@ COMMANDS = (
     "spatial_pendulum.cli.exact",
     "spatial_pendulum.cli.accuracy",
     "spatial_pendulum.cli.control",
+    "spatial_pendulum.cli.identify",
     "spatial_pendulum.cli.lyapunov",
     "spatial_pendulum.cli.poincare",
     "spatial_pendulum.cli.divergence",

@@ -69,6 +69,9 @@ __all__ = ["INVOLVED", "RCOND", "Identification", "NullDirection", "identify", "
 RCOND = 1e-6
 #: Smallest component of a parameter in a null direction that names it there.
 INVOLVED = 0.2
+#: Relative standard error at and above which a parameter counts as not determined:
+#: the record cannot tell its value from 0 or from twice it.
+WEAK = 1.0
 #: Default most evaluations of the residuals (each one run with its sensitivities).
 MAX_EVALUATIONS = 100
 #: The columns a record must have, and those it may have.
@@ -169,6 +172,8 @@ class Identification:
     covariance: np.ndarray
     singular_values: np.ndarray
     null_directions: tuple[NullDirection, ...]
+    weak: tuple[str, ...]
+    advice: tuple[str, ...]
     residual_std: float
     channel_rms: Mapping[str, float]
     residuals: int
@@ -189,10 +194,6 @@ class Identification:
             a.flags.writeable = False
             object.__setattr__(self, name, a)
         object.__setattr__(self, "channel_rms", MappingProxyType(dict(self.channel_rms)))
-
-    @property
-    def advice(self) -> tuple[str, ...]:
-        return tuple(d.advice for d in self.null_directions)
 
     @property
     def params(self) -> PendulumParams:
@@ -223,7 +224,8 @@ class Identification:
                 "name": name, "unit": self.units[i], "entries": list(self.entries[i]),
                 "initial": float(self.initial_values[i]),
                 "value": float(self.values[i]) if ok else None,
-                "standard_error": float(self.standard_errors[i]) if ok else None,
+                "standard_error": (float(self.standard_errors[i])
+                                   if math.isfinite(self.standard_errors[i]) else None),
                 "determined": ok,
                 **({} if ok else {"last_value": float(self.values[i])}),
             })
@@ -236,6 +238,7 @@ class Identification:
             "null_directions": [{"singular_value": d.singular_value,
                                  "components": dict(d.components), "advice": d.advice}
                                 for d in self.null_directions],
+            "weak": list(self.weak), "advice": list(self.advice),
             "residual_std": self.residual_std, "channel_rms": dict(self.channel_rms),
             "residuals": self.residuals, "samples": self.samples,
             "success": self.success, "message": self.message,
@@ -251,6 +254,9 @@ class Identification:
             if self.determined[i]:
                 out.append(f"{name} = {self.values[i]:.6g} +- {self.standard_errors[i]:.2g}"
                            f"{unit}")
+            elif name in self.weak:
+                out.append(f"{name}: not determined by this record ({self.values[i]:.3g} +- "
+                           f"{self.standard_errors[i]:.2g}{unit}: the error exceeds the value)")
             else:
                 out.append(f"{name}: not determined by this record (last value "
                            f"{self.values[i]:.6g}{unit})")
@@ -446,7 +452,8 @@ def _start(record: Record, y0: tuple[float, ...] | None) -> tuple[tuple[float, .
 
 
 def identify(source: Any, data: Any, fit: Sequence[str] | str = ("joints.b1", "joints.b2"),
-             *, noise: Mapping[str, float] | None = None, rcond: float = RCOND,
+             *, fit_initial: bool = False, noise: Mapping[str, float] | None = None,
+             rcond: float = RCOND,
              max_evaluations: int = MAX_EVALUATIONS, solver: Any = None,
              method: str | None = None, **options: Any) -> Identification:
     """Fit the parameters ``fit`` of ``source``'s model to the recorded run ``data``.
@@ -459,6 +466,10 @@ def identify(source: Any, data: Any, fit: Sequence[str] | str = ("joints.b1", "j
     data : path, RunFile or mapping
         The record (:func:`read_record`): ``t, theta, phi`` [s, rad] and, where
         recorded, ``theta_dot, phi_dot`` [rad/s].
+    fit_initial : bool
+        Fit the initial state too (``initial.*``: every component not named in
+        ``fit``), so that the noise of the record's first sample does not bias the
+        fit; otherwise the run starts at that sample as recorded.
     fit : sequence of str or str
         The names (:func:`~spatial_pendulum.analysis.identify.parameters.fit_names`:
         ``body2.mass``, ``body2.com``, ``body2.inertia[2]``, ``joints.b1``,
@@ -485,6 +496,14 @@ def identify(source: Any, data: Any, fit: Sequence[str] | str = ("joints.b1", "j
     start, notes = _start(record, config_y0)
     setup = Setup(model.params, model.forces if model.forces is not None else Forces(), start)
     chosen = parse_fit(fit, setup)
+    if fit_initial:
+        named = {par.name for par in chosen}
+        extra = [f"initial.{c}" for c in _eq.STATE if f"initial.{c}" not in named]
+        if extra:
+            chosen += parse_fit(extra, setup)
+    elif not any(par.initial for par in chosen):
+        notes.append("the run starts at the record's first sample, its noise included, which "
+                     "biases the fit: fit_initial (--fit-initial) fits the initial state too")
     rcond = float(rcond) if isinstance(rcond, numbers.Real) and not isinstance(rcond, bool) \
         else math.nan
     if not 0 < rcond < 1:
@@ -514,16 +533,27 @@ def identify(source: Any, data: Any, fit: Sequence[str] | str = ("joints.b1", "j
                              "parameters; it needs more samples than parameters")
     _cost(record.t.size, problem.size, k, evaluations).check()
     x0 = np.array([par.value(setup) for par in chosen])
-    if problem.run(x0) is None:
+    first = problem.run(x0)
+    if first is None:
         raise RunFailed(f"identify: the model of the initial guess fails on the record "
                         f"{record.source} (its run does not reach t = {record.t[-1]!r} s)")
     result = least_squares(problem.residuals, x0, jac=problem.jacobian, method="trf",
-                           x_scale="jac", max_nfev=evaluations)
+                           x_scale=_scales(x0, first[1]), max_nfev=evaluations)
     final = problem.run(result.x)
     assert final is not None  # least_squares returns a point whose residuals are finite
     r, J = final
     fitted = setup.with_values(chosen, result.x)
     return _diagnose(problem, chosen, fitted, x0, result, r, J, rcond, notes)
+
+
+def _scales(x0: np.ndarray, J: np.ndarray) -> np.ndarray:
+    """The typical size of each fitted number: its initial guess; where that is 0,
+    the change that moves the residuals by one unit (1 / its column's norm), else 1.
+    The trust region is measured in these units, so that a parameter the record
+    barely sees does not take steps of many times its own size."""
+    norms = np.linalg.norm(J, axis=0)
+    fallback = np.where(norms > 0, 1.0 / np.where(norms > 0, norms, 1.0), 1.0)
+    return np.where(x0 != 0, np.abs(x0), fallback)
 
 
 def _diagnose(problem: _Problem, chosen: tuple[FitParameter, ...], fitted: Setup,
@@ -564,6 +594,15 @@ def _diagnose(problem: _Problem, chosen: tuple[FitParameter, ...], fitted: Setup
     cov[undetermined, :] = np.nan
     cov[:, undetermined] = np.nan
     se = np.sqrt(np.abs(np.diag(cov)))
+    values = np.array(result.x)
+    # a parameter of the model (not a state component, whose errors are absolute) whose
+    # error exceeds both its value and its initial guess
+    weak = [j for j in range(k) if not undetermined[j] and not chosen[j].initial
+            and se[j] >= WEAK * max(abs(values[j]), abs(x0[j]))]
+    advice = [d.advice for d in directions]
+    for j in weak:
+        undetermined[j] = True
+        advice.append(_advice([chosen[j]], np.ones(1), motion))
     raw = ((_unweighted(problem, r)) if m else r)
     rms = {c: float(np.sqrt(np.mean(raw[:, j][problem.mask[:, j]] ** 2)))
            for j, c in enumerate(problem.channels)}
@@ -571,9 +610,10 @@ def _diagnose(problem: _Problem, chosen: tuple[FitParameter, ...], fitted: Setup
     units = tuple(fitted.unit(p) for p in chosen)
     return Identification(
         names=names, units=units, entries=entries, initial_values=x0,
-        values=np.array(result.x), standard_errors=se,
+        values=values, standard_errors=se,
         determined=tuple(bool(not u) for u in undetermined), covariance=cov,
         singular_values=rel, null_directions=tuple(directions),
+        weak=tuple(names[j] for j in weak), advice=tuple(advice),
         residual_std=math.sqrt(s2), channel_rms=rms, residuals=m,
         samples=int(record.t.size), success=bool(result.status > 0),
         message=str(result.message), evaluations=int(result.nfev),
