@@ -22,8 +22,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("config", help="TOML run configuration: the model, the initial guess "
                    "of every fitted number, [joints] friction and the [solver]")
-    p.add_argument("run", metavar="DATA", help="the record: CSV or NetCDF with columns t, theta, phi "
-                   "[s, rad] and optionally theta_dot, phi_dot [rad/s]")
+    p.add_argument("run", metavar="DATA",
+                   help="the record: CSV or NetCDF with columns t, theta, phi [s, rad] and "
+                   "optionally theta_dot, phi_dot [rad/s]")
     p.add_argument("--fit", default="joints.b1,joints.b2", metavar="NAMES",
                    help="comma-separated parameters to fit (default joints.b1,joints.b2): "
                    "body1.mass, body1.com, body1.inertia_z, body2.mass, body2.com, "
@@ -74,7 +75,8 @@ def run(args: argparse.Namespace) -> None:
 
     json_path = check_output_path(args.json, name="--json") if args.json else None
     cfg = load_config(args.config)
-    result = identify(cfg, args.run, args.fit, fit_initial=args.fit_initial, noise=_noise(args.noise), rcond=args.rcond,
+    result = identify(cfg, args.run, args.fit, fit_initial=args.fit_initial,
+                      noise=_noise(args.noise), rcond=args.rcond,
                       max_evaluations=args.max_evaluations)
     if json_path is not None:
         record: dict[str, Any] = result.to_dict()

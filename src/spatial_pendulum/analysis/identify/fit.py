@@ -342,6 +342,7 @@ class _Problem:
                 self.mask[0, j] = False
         self.size = int(self.mask.sum())
         self.runs = 0
+        self.error = ""  # why the last point had no sensitivities, where it said
         self.field_evaluations = 0
         self._cache: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
@@ -355,7 +356,7 @@ class _Problem:
         """p at theta +- h (one-sided where a side is not admissible) and the step."""
         v = par.value(setup)
         h = STEP * abs(v) if v != 0.0 else STEP
-        sides = []
+        sides: list[tuple[float, np.ndarray] | None] = []
         for trial in (v + h, v - h):
             try:
                 sides.append((trial, setup.with_values((par,), (trial,)).vector(self.forced)))
@@ -381,7 +382,11 @@ class _Problem:
         system = self._system(setup)
         p = setup.vector(self.forced)
         p_params = [self.fit[i] for i in self.order[:self.kp]]
-        pairs = [self._pair(setup, par) for par in p_params]
+        try:
+            pairs = [self._pair(setup, par) for par in p_params]
+        except ParameterError as exc:
+            self.error = str(exc)
+            return None
         k = len(self.fit)
         aug = _sens.augmented_p(p, np.array([a for a, _, _ in pairs]).reshape(-1, p.size),
                                 np.array([b for _, b, _ in pairs]).reshape(-1, p.size),
@@ -394,7 +399,7 @@ class _Problem:
                 S0[_eq.STATE.index(self.fit[i].field), col] = 1.0
         t = self.record.t
         try:
-            sol = solve(sens, self.solver, _sens.sensitivity_state(setup.y0, S0),
+            sol = solve(sens, self.solver, _sens.sensitivity_state(np.array(setup.y0), S0),
                         float(t[-1]), t0=float(t[0]), saveat=t)
         except SolverError:
             return None
@@ -534,6 +539,8 @@ def identify(source: Any, data: Any, fit: Sequence[str] | str = ("joints.b1", "j
     _cost(record.t.size, problem.size, k, evaluations).check()
     x0 = np.array([par.value(setup) for par in chosen])
     first = problem.run(x0)
+    if first is None and problem.error:
+        raise ParameterError(problem.error)
     if first is None:
         raise RunFailed(f"identify: the model of the initial guess fails on the record "
                         f"{record.source} (its run does not reach t = {record.t[-1]!r} s)")

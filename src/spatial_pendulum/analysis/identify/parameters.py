@@ -193,21 +193,24 @@ class Setup:
     def entries(self, par: FitParameter) -> tuple[str, ...]:
         """The entries of the parameter vector that ``par`` moves (by their names in
         ``_equations``); empty where it enters no equation of motion (``body2.length``,
-        the moments J_x2, J_y2 under the paper's inertia model)."""
+        the moments J_x2, J_y2 under the paper's inertia model). A number that the
+        owners' checks hold in place (a thin rod's J_z2 = J_y2 with J_x2 = 0, on the
+        triangle inequality) is a one-line :class:`ParameterError`."""
         if par.initial:
             return ()
         v = par.value(self)
         base = self.vector(True)
-        for trial in (v * 1.01 + 1e-3, v * 0.99 - 1e-3, v * 0.999):
+        refusal = ""
+        for trial in (v * 1.01 + 1e-3, v * 0.99 - 1e-3, v * (1 + 1e-6), v * (1 - 1e-6)):
             try:
                 moved = self.with_values((par,), (trial,)).vector(True)
-            except ParameterError:
-                continue
-            if moved.size != base.size:
+            except ParameterError as exc:
+                refusal = refusal or str(exc)
                 continue
             changed = np.flatnonzero(moved != base)
             return tuple(ENTRY_NAMES[i] for i in changed if i < len(ENTRY_NAMES))
-        return ()
+        raise ParameterError(f"{par.name} = {v!r}: no admissible value beside it, so it "
+                             f"cannot be fitted alone ({refusal})")
 
     def unit(self, par: FitParameter) -> str:
         """The SI unit of ``par``: its entry's, or ``rad`` for an angle that enters
