@@ -53,7 +53,6 @@ from spatial_pendulum.analysis.identify.parameters import (
 )
 from spatial_pendulum.errors import ConfigError, ParameterError, RunFailed, SolverError
 from spatial_pendulum.integrate import solve
-from spatial_pendulum.integrate.autojac import STEP
 from spatial_pendulum.integrate.budget import FLOAT, Cost
 from spatial_pendulum.io.config import RunConfig
 from spatial_pendulum.io.runfile import RunFile, read_run
@@ -77,6 +76,20 @@ MAX_EVALUATIONS = 100
 #: The columns a record must have, and those it may have.
 ANGLES = ("t", *_eq.STATE[:2])
 RATES = _eq.STATE[2:]
+#: The stencils of d f / d theta, tried in turn (offsets in steps h, coefficients
+#: times 1/h): fourth-order central differences; second-order central; second-order
+#: one-sided forward and backward (where theta sits at a bound: friction at 0, which
+#: enters linearly, so that they are exact there).
+STENCILS = (((-2, -1, 1, 2), (1 / 12, -8 / 12, 8 / 12, -1 / 12)),
+            ((-1, 1), (-0.5, 0.5)),
+            ((0, 1, 2), (-1.5, 2.0, -0.5)),
+            ((0, -1, -2), (1.5, -2.0, 0.5)))
+#: The step of the stencils relative to abs(theta) (itself where theta = 0): the
+#: truncation error of the fourth-order stencil is h^4/30 f^(5), 3e-14 relative, and
+#: its rounding eps / h = 2e-13, smooth in (t, y) (the step eps^(1/3) of the
+#: second-order differences leaves a rounding noise of 2e-11 that the step size
+#: control of a run at tolerance 1e-10 sees: four times the steps).
+STENCIL_STEP = 1e-3
 #: The solver tolerances where the configuration names none (those of simulate).
 DEFAULT_TOLERANCE = 1e-10
 #: The motion of a joint below which the advice says that it barely moves: its
@@ -352,23 +365,30 @@ class _Problem:
             return model.forced_system(balance=False)
         return model.system()
 
-    def _pair(self, setup: Setup, par: FitParameter) -> tuple[np.ndarray, np.ndarray, float]:
-        """p at theta +- h (one-sided where a side is not admissible) and the step."""
+    def _stencil(self, setup: Setup, par: FitParameter) -> tuple[np.ndarray, np.ndarray]:
+        """The parameter vectors and weights of d f / d par (:data:`STENCILS`): the
+        first whose points are all admissible."""
         v = par.value(setup)
-        h = STEP * abs(v) if v != 0.0 else STEP
-        sides: list[tuple[float, np.ndarray] | None] = []
-        for trial in (v + h, v - h):
-            try:
-                sides.append((trial, setup.with_values((par,), (trial,)).vector(self.forced)))
-            except ParameterError:
-                sides.append(None)
-        centre = (v, setup.vector(self.forced))
-        hi = sides[0] if sides[0] is not None else centre
-        lo = sides[1] if sides[1] is not None else centre
-        if hi is lo:
-            raise ParameterError(f"{par.name} = {v!r}: no admissible value within {h:.2g} of "
-                                 "it on either side, so its sensitivity is undefined")
-        return hi[1], lo[1], hi[0] - lo[0]
+        h = STENCIL_STEP * abs(v) if v != 0.0 else STENCIL_STEP
+        vectors: dict[int, np.ndarray | None] = {}
+
+        def at(i: int) -> np.ndarray | None:
+            if i not in vectors:
+                try:
+                    vectors[i] = setup.with_values((par,), (v + i * h,)).vector(self.forced)
+                except ParameterError:
+                    vectors[i] = None
+            return vectors[i]
+
+        for offsets, coefficients in STENCILS:
+            points = [at(i) for i in offsets]
+            if all(q is not None for q in points):
+                pad = _sens.STENCIL - len(offsets)
+                base = setup.vector(self.forced)
+                return (np.array([*points, *([base] * pad)]),
+                        np.array([c / h for c in coefficients] + [0.0] * pad))
+        raise ParameterError(f"{par.name} = {v!r}: no admissible value within {2 * h:.2g} of "
+                             "it on either side, so its sensitivity is undefined")
 
     def run(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         """(residuals, Jacobian) at ``x``; None where the model is not admissible or
@@ -383,14 +403,15 @@ class _Problem:
         p = setup.vector(self.forced)
         p_params = [self.fit[i] for i in self.order[:self.kp]]
         try:
-            pairs = [self._pair(setup, par) for par in p_params]
+            stencils = [self._stencil(setup, par) for par in p_params]
         except ParameterError as exc:
             self.error = str(exc)
             return None
         k = len(self.fit)
-        aug = _sens.augmented_p(p, np.array([a for a, _, _ in pairs]).reshape(-1, p.size),
-                                np.array([b for _, b, _ in pairs]).reshape(-1, p.size),
-                                np.array([d for _, _, d in pairs]))
+        aug = _sens.augmented_p(
+            p, np.array([q for q, _ in stencils]).reshape(-1, _sens.STENCIL, p.size),
+            np.array([w for _, w in stencils]).reshape(-1, _sens.STENCIL))
+        points = sum(int(np.count_nonzero(w)) for _, w in stencils)
         sens = _sens.sensitivity_system(system, k, aug)
         n = system.n
         S0 = np.zeros((n, k))
@@ -406,7 +427,7 @@ class _Problem:
         self.runs += 1
         automatic = system.jac is None or system.inputs is not None
         self.field_evaluations += int(sol.stats["nfev"]) * _sens.evaluations(
-            n, self.kp, automatic)
+            n, points, automatic)
         if sol.status != 0 or sol.t.size != t.size:
             return None
         Y = sol.y[:, :n][:, self.state_index]
