@@ -13,7 +13,9 @@ rtol = atol = 1e-10), in one run:
 
 Wall time, after one warm-up of each (compilation), the best of REPEAT; the
 evaluations of the residuals and of the Jacobian, the runs and the final cost of
-each. Prints one JSON line::
+each; and a degenerate case (masses that enter only as their ratio): the
+baseline's standard errors from its own Jacobian against identify's verdict. Prints
+one JSON line::
 
     NUMBA_NUM_THREADS=1 .venv/bin/python benchmarks/identify.py
 """
@@ -31,6 +33,7 @@ from scipy.optimize import least_squares
 from spatial_pendulum.analysis.identify import identify, read_record
 from spatial_pendulum.io.config import load_config
 from spatial_pendulum.model.compiled import Model
+from spatial_pendulum.model.params import PendulumParams
 from spatial_pendulum.simulation.simulate import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -81,6 +84,34 @@ def _naive_se(result) -> list[float]:
     return [float(v) for v in np.sqrt(np.abs(np.diag(cov)))]
 
 
+def degenerate() -> dict:
+    """Point masses without friction (the masses enter only as their ratio): the
+    baseline's covariance from its finite-difference Jacobian against identify's
+    verdict, same record (the package's run of the truth plus noise 1e-3, seed 5)."""
+    truth = PendulumParams.point_masses(mass1=0.1, length1=0.1, mass2=0.03, length2=0.12)
+    tr = simulate(truth, [0.0, 1.0, 2.0, 0.0], 2.0, output_dt=0.02)
+    rng = np.random.default_rng(5)
+    data = tr.y + rng.normal(0.0, 1e-3, tr.y.shape)
+    record = {"t": tr.t, **{s: data[:, i] for i, s in enumerate(STATE)}}
+    guess = PendulumParams.point_masses(mass1=0.12, length1=0.1, mass2=0.025, length2=0.12)
+
+    def residuals(x):
+        try:
+            p = PendulumParams.point_masses(mass1=x[0], length1=0.1, mass2=x[1],
+                                            length2=0.12)
+        except ValueError:
+            return np.full(data[1:].size, np.nan)
+        run = simulate(p, data[0], tr.t[-1], t_eval=tr.t, rtol=TOL, atol=TOL)
+        return (run.y - data)[1:].ravel()
+
+    base = least_squares(residuals, [0.12, 0.025], method="trf")
+    res = identify(guess, record, ["body1.mass", "body2.mass"])
+    return {"baseline_values": [float(v) for v in base.x], "baseline_se": _naive_se(base),
+            "identify_determined": list(res.determined),
+            "identify_singular_values": [float(v) for v in res.singular_values],
+            "identify_values": [float(v) for v in res.values]}
+
+
 def main() -> None:
     cfg = load_config(CONFIG)
     record = read_record(RECORD)
@@ -104,6 +135,7 @@ def main() -> None:
                      "values": [float(v) for v in res.values[:4]]},
         "identify_se": [float(v) for v in res.standard_errors[:4]],
         "baseline_se": _naive_se(base)[:4],
+        "degenerate": degenerate(),
         "baseline": {"nfev": int(base.nfev), "njev": int(base.njev or 0), "runs": runs,
                      "cost": round(float(base.cost), 12),
                      "values": [float(v) for v in base.x[:4]],

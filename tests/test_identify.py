@@ -223,6 +223,16 @@ def test_names_are_the_fields_of_their_owners():
     assert setup.entries(by["body2.length"]) == ()  # drawings only
     assert setup.unit(by["model.tilt"]) == "rad" and setup.unit(by["joints.b1"]) == "N m s/rad"
     assert by["joints.coulomb2"].joint() == 1 and by["joints.b1"].joint() == 0
+    # the stencils' vectors, checked all at once by ParamsBatch, are those that
+    # PendulumParams builds one by one; a refused set (com beyond the rod) is None
+    forced = Setup(_qube(), Forces(friction=Friction(b1=1e-4)), (0.0,) * 4)
+    for name, values in (("body2.com", [0.05, 0.06]), ("body1.inertia_z", [1e-4, 2e-4]),
+                         ("model.tilt", [0.1, 0.2]), ("joints.b1", [0.0, 2e-4])):
+        rows = forced.vectors_at(by[name], values, True)
+        one = [forced.with_values((by[name],), (v,)).vector(True) for v in values]
+        assert np.array_equal(rows, np.array(one)), name
+    assert forced.vectors_at(by["body2.com"], [0.05, 0.2], False) is None
+    assert forced.vectors_at(by["joints.b2"], [-1e-6], True) is None
 
 
 # ------------------------------------------------------------- bad input

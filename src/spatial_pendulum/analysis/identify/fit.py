@@ -370,22 +370,12 @@ class _Problem:
         first whose points are all admissible."""
         v = par.value(setup)
         h = STENCIL_STEP * abs(v) if v != 0.0 else STENCIL_STEP
-        vectors: dict[int, np.ndarray | None] = {}
-
-        def at(i: int) -> np.ndarray | None:
-            if i not in vectors:
-                try:
-                    vectors[i] = setup.with_values((par,), (v + i * h,)).vector(self.forced)
-                except ParameterError:
-                    vectors[i] = None
-            return vectors[i]
-
+        base = setup.vector(self.forced)
         for offsets, coefficients in STENCILS:
-            points = [at(i) for i in offsets]
-            if all(q is not None for q in points):
+            points = setup.vectors_at(par, [v + i * h for i in offsets], self.forced)
+            if points is not None:
                 pad = _sens.STENCIL - len(offsets)
-                base = setup.vector(self.forced)
-                return (np.array([*points, *([base] * pad)]),
+                return (np.vstack([points, np.tile(base, (pad, 1))]),
                         np.array([c / h for c in coefficients] + [0.0] * pad))
         raise ParameterError(f"{par.name} = {v!r}: no admissible value within {2 * h:.2g} of "
                              "it on either side, so its sensitivity is undefined")

@@ -183,6 +183,42 @@ class Setup:
             params = replace(params, **model)
         return Setup(params, forces, tuple(y0))
 
+    def vectors_at(self, par: FitParameter, values: Any, forced: bool) -> np.ndarray | None:
+        """The parameter vectors (one row per value) of the setup with ``par`` at each
+        of ``values``; None where any of them is refused. A number of the bodies or
+        the geometry is checked for all values at once by
+        :class:`~spatial_pendulum.model.params.ParamsBatch` (the checks of
+        PendulumParams, det M in compiled code: microseconds instead of a
+        millisecond a set)."""
+        values = [float(v) for v in values]
+        if par.owner not in (*BODIES, MODEL):
+            try:
+                return np.array([self.with_values((par,), (v,)).vector(forced)
+                                 for v in values])
+            except ParameterError:
+                return None
+        p = self.params
+        columns: dict[str, Any] = {f"{owner}_{f.name}": getattr(getattr(p, owner), f.name)
+                                   for owner in BODIES for f in fields(getattr(p, owner))}
+        columns.update({f.name: getattr(p, f.name) for f in fields(p) if f.init
+                        and f.name not in BODIES})
+        key = par.field if par.owner == MODEL else f"{par.owner}_{par.field}"
+        if par.index is None:
+            columns[key] = np.array(values)
+        else:
+            rows = np.tile(np.array(columns[key], dtype=np.float64), (len(values), 1))
+            rows[:, par.index] = values
+            columns[key] = rows
+        try:
+            matrix = PendulumParams.batch(**columns).matrix
+        except ParameterError:
+            return None
+        matrix = np.broadcast_to(matrix, (len(values), matrix.shape[1]))
+        if not forced:
+            return np.array(matrix)
+        block = np.array(self.forces.block(), dtype=np.float64)
+        return np.hstack([matrix, np.tile(block, (len(values), 1))])
+
     def vector(self, forced: bool) -> np.ndarray:
         """The parameter vector of the model's system: the forced one (model, then the
         forces block) or the free one."""

@@ -44,7 +44,7 @@ from spatial_pendulum.integrate.signatures import Addressed
 
 __all__ = ["augmented_p", "evaluations", "sensitivity_state", "sensitivity_system"]
 
-_FIELDS: dict[tuple[int, int, int, int], Any] = {}
+_FIELDS: dict[tuple[int, ...], Any] = {}
 _KEEP: list[Any] = []  # the functions of the keys: their ids stay theirs while cached
 
 
