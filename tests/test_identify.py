@@ -283,6 +283,26 @@ def test_one_evaluation_is_honoured():
     assert res.evaluations == 1
 
 
+def test_unequal_noise_is_noted_and_weights_remove_the_note():
+    """Rates 30 times noisier than angles: equal weights are wrong, and said so; the
+    noise given, the weighted residual std is 1 (the noise in its own units)."""
+    params = _qube()
+    traj = simulate(params, [0.0, 0.5, 1.0, 0.0], 1.0, output_dt=0.01)
+    rng = np.random.default_rng(7)
+    sd = {"theta": 1e-3, "phi": 1e-3, "theta_dot": 3e-2, "phi_dot": 3e-2}
+    data = {"t": traj.t, **{n: traj.y[:, i] + rng.normal(0, sd[n], traj.t.size)
+                            for i, n in enumerate(STATE)}}
+    plain = identify(params, data, ["body2.mass"], fit_initial=True, max_evaluations=5)
+    assert any("RMS differ by" in n for n in plain.notes)
+    weighted = identify(params, data, ["body2.mass"], fit_initial=True, noise=sd,
+                        max_evaluations=5)
+    assert not any("RMS differ by" in n for n in weighted.notes)
+    # 404 residuals of unit variance less 5 parameters: std error of s 3.5 %
+    assert abs(weighted.residual_std - 1) < 0.15
+    for c, rms in weighted.channel_rms.items():  # in each channel's own units
+        assert abs(rms / sd[c] - 1) < 0.3, c
+
+
 def test_memory_is_checked_before_any_run(monkeypatch):
     from spatial_pendulum.integrate import budget
 

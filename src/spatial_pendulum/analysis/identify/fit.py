@@ -90,6 +90,9 @@ STENCILS = (((-2, -1, 1, 2), (1 / 12, -8 / 12, 8 / 12, -1 / 12)),
 #: second-order differences leaves a rounding noise of 2e-11 that the step size
 #: control of a run at tolerance 1e-10 sees: four times the steps).
 STENCIL_STEP = 1e-3
+#: The ratio of the channels' RMS beyond which a note says that equal weights are
+#: wrong (the RMS of 150 samples of one noise differ by 6 %).
+UNEQUAL = 3.0
 #: The solver tolerances where the configuration names none (those of simulate).
 DEFAULT_TOLERANCE = 1e-10
 #: The motion of a joint below which the advice says that it barely moves: its
@@ -346,6 +349,7 @@ class _Problem:
         self.channels = record.names
         self.state_index = [_eq.STATE.index(c) for c in self.channels]
         self.w = np.array([weights[c] for c in self.channels])
+        self.equal_weights = bool(np.all(self.w == self.w[0]))
         self.data = np.column_stack([record.channels[c] for c in self.channels])
         fitted_initial = {f.field for f in fit if f.initial}
         # a channel started at its recorded first value, not fitted: residual 0 at t0
@@ -624,6 +628,11 @@ def _diagnose(problem: _Problem, chosen: tuple[FitParameter, ...], fitted: Setup
     raw = ((_unweighted(problem, r)) if m else r)
     rms = {c: float(np.sqrt(np.mean(raw[:, j][problem.mask[:, j]] ** 2)))
            for j, c in enumerate(problem.channels)}
+    spread = max(rms.values()) / max(min(rms.values()), np.finfo(float).tiny)
+    if problem.equal_weights and spread > UNEQUAL:
+        notes.append(f"the channels' RMS differ by {spread:.3g}x: the covariance assumes "
+                     "equal noise in every channel; give noise (--noise) with each "
+                     "channel's standard deviation")
     entries = tuple(fitted.entries(p) for p in chosen)
     units = tuple(fitted.unit(p) for p in chosen)
     return Identification(
