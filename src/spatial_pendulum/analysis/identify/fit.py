@@ -359,7 +359,7 @@ class _Problem:
                 self.mask[0, j] = False
         self.size = int(self.mask.sum())
         self.runs = 0
-        self.error = ""  # why the last point had no sensitivities, where it said
+        self.error: Exception | None = None  # why the last point had no run, where said
         self.field_evaluations = 0
         self._cache: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
@@ -399,7 +399,7 @@ class _Problem:
         try:
             stencils = [self._stencil(setup, par) for par in p_params]
         except ParameterError as exc:
-            self.error = str(exc)
+            self.error = exc
             return None
         k = len(self.fit)
         aug = _sens.augmented_p(
@@ -416,7 +416,8 @@ class _Problem:
         try:
             sol = solve(sens, self.solver, _sens.sensitivity_state(np.array(setup.y0), S0),
                         float(t[-1]), t0=float(t[0]), saveat=t)
-        except SolverError:
+        except SolverError as exc:  # the solver refuses the system (one line)
+            self.error = exc
             return None
         self.runs += 1
         automatic = system.jac is None or system.inputs is not None
@@ -554,8 +555,8 @@ def identify(source: Any, data: Any, fit: Sequence[str] | str = ("joints.b1", "j
     _cost(record.t.size, problem.size, k, evaluations).check()
     x0 = np.array([par.value(setup) for par in chosen])
     first = problem.run(x0)
-    if first is None and problem.error:
-        raise ParameterError(problem.error)
+    if first is None and problem.error is not None:
+        raise problem.error
     if first is None:
         raise RunFailed(f"identify: the model of the initial guess fails on the record "
                         f"{record.source} (its run does not reach t = {record.t[-1]!r} s)")
