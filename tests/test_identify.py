@@ -96,26 +96,30 @@ def test_the_reference_record_is_what_mujoco_makes():
 
 
 # ----------------------------------------------------------- sensitivities
-def test_sensitivities_match_finite_differences_of_whole_runs():
+@pytest.mark.parametrize("forced, names, y0", [
+    # a tilted, damped pendulum (J_y: the generated jac plus the inputs' automatic
+    # one): a body number, a friction number, the tilt (through cos and sin), an angle
+    (True, ("body2.com", "joints.b1", "model.tilt", "initial.phi"), (0.1, 0.8, 1.0, -0.5)),
+    # the free pendulum (its generated jac alone): moments, a mass, a rate
+    (False, ("body1.inertia_z", "body2.mass", "initial.theta_dot"), (0.0, 2.0, -1.0, 0.5)),
+])
+def test_sensitivities_match_finite_differences_of_whole_runs(forced, names, y0):
     """The tangent (forward sensitivity) dynamics against central differences of
-    runs at rtol 1e-13: a tilted, damped pendulum; a body number, a friction number,
-    the tilt (which enters through cos and sin) and an initial angle."""
+    whole runs at rtol 1e-13, at every sample of two runs."""
     params = PendulumParams.uniform_rods(mass1=0.3, length1=0.2, mass2=0.1, length2=0.25,
-                                         tilt=0.4)
-    forces = Forces(friction=Friction(b1=2e-3, b2=5e-4))
-    y0 = (0.1, 0.8, 1.0, -0.5)
+                                         tilt=0.4 if forced else 0.0)
+    forces = Forces(friction=Friction(b1=2e-3, b2=5e-4)) if forced else Forces()
     t = np.linspace(0.0, 1.5, 16)
-    names = ("body2.com", "joints.b1", "model.tilt", "initial.phi")
     chosen = parse_fit(names)
     setup = Setup(params, forces, y0)
     data = {"t": t, **{s: np.zeros(t.size) for s in STATE}}
     solver = DOP853(rtol=1e-13, atol=1e-13)
     problem = fit_module._Problem(setup, chosen, read_record(data), solver,
-                                  dict.fromkeys(STATE, 1.0), True)
+                                  dict.fromkeys(STATE, 1.0), forced)
     x0 = np.array([p.value(setup) for p in chosen])
     r, J = problem.run(x0)
     S = np.zeros((t.size, 4, len(names)))
-    S[problem.mask] = J  # at t0 only phi, whose initial value is fitted, has a residual
+    S[problem.mask] = J  # at t0 only the fitted initial value has a residual
     S = S[1:]
 
     def run(x):
@@ -139,7 +143,8 @@ def test_sensitivities_match_finite_differences_of_whole_runs():
         assert np.max(np.abs(S[:, :, j] - fd)) < 1e-6 * scale, name
     # the residuals are the model minus the record (all zeros here): the same run to
     # the tolerance (two runs at 1e-13 on different steps, over a few periods)
-    assert np.max(np.abs(r[1:] - run(x0).ravel())) < 1e-10 and r[0] == y0[1]
+    i = STATE.index(names[-1].split(".")[1])
+    assert np.max(np.abs(r[1:] - run(x0).ravel())) < 1e-10 and r[0] == y0[i]
 
 
 def test_a_trial_outside_the_admissible_set_gets_non_finite_residuals():
