@@ -6,7 +6,8 @@ over the record's samples ``t_i`` and channels ``c`` (theta and phi, and theta_d
 and phi_dot where the record has them; ``w_c = 1 / noise_c``, 1 by default), the
 model started at the record's first sample. Its Jacobian is the forward
 sensitivities integrated with the run (:mod:`.sensitivity`), never finite
-differences of whole runs. A trial point outside the admissible parameters (a
+differences of whole runs (the residuals of a trial point from a plain run, the run
+of y with its sensitivities where the Jacobian is asked for). A trial point outside the admissible parameters (a
 negative mass, a centre of mass off the rod, moments that break the triangle
 inequality) is refused by the owners' checks and given non-finite residuals, which
 ``least_squares`` answers by shrinking its trust region: every model it accepts is
@@ -358,7 +359,8 @@ class _Problem:
             if c not in fitted_initial:
                 self.mask[0, j] = False
         self.size = int(self.mask.sum())
-        self.runs = 0
+        self.runs = 0  # runs of (y, S)
+        self.plain_runs = 0  # runs of y alone
         self.error: Exception | None = None  # why the last point had no run, where said
         self.field_evaluations = 0
         self._cache: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
@@ -437,8 +439,29 @@ class _Problem:
         return r, J
 
     def residuals(self, x: np.ndarray) -> np.ndarray:
-        out = self.run(x)
-        return np.full(self.size, np.nan) if out is None else out[0]
+        """The residuals at ``x`` from a plain run (no sensitivities: least_squares
+        asks for the Jacobian only at the points it accepts, where :meth:`jacobian`
+        runs (y, S)); NaN where the model is not admissible or its run fails."""
+        if self._cache is not None and np.array_equal(self._cache[0], x):
+            return self._cache[1]
+        nan = np.full(self.size, np.nan)
+        try:
+            setup = self.setup.with_values(self.fit, x)
+        except ParameterError:
+            return nan
+        system = self._system(setup)
+        t = self.record.t
+        try:
+            sol = solve(system, self.solver, np.array(setup.y0), float(t[-1]),
+                        t0=float(t[0]), saveat=t)
+        except SolverError:
+            return nan
+        self.plain_runs += 1
+        self.field_evaluations += int(sol.stats["nfev"])
+        if sol.status != 0 or sol.t.size != t.size:
+            return nan
+        r = ((sol.y[:, self.state_index] - self.data) * self.w)[self.mask]
+        return r if np.all(np.isfinite(r)) else nan
 
     def jacobian(self, x: np.ndarray) -> np.ndarray:
         out = self.run(x)
