@@ -33,7 +33,6 @@ _EXPORTS = {
     "Trajectory": "spatial_pendulum.simulation.trajectory",
     "simulate": "spatial_pendulum.simulation.simulate",
     "simulate_batch": "spatial_pendulum.simulation.batch",
-    "identify": "spatial_pendulum.analysis.identify.fit",
     "load_config": "spatial_pendulum.io.config",
     "RunConfig": "spatial_pendulum.io.config",
     "ParameterError": "spatial_pendulum.errors",
