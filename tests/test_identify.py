@@ -326,6 +326,17 @@ def test_the_run_reader_takes_a_records_columns(tmp_path):
     csv.write_text("t,phi,theta,phi_dot\n0,1,2,3\n1,4,5,6\n")
     r = read_run(csv, columns=("t", "theta", "phi"), optional=("theta_dot", "phi_dot"))
     assert set(r.data) == {"t", "theta", "phi", "phi_dot"}
+    # a NetCDF record: the same columns, by the same reader
+    xr = pytest.importorskip("xarray")
+    nc = tmp_path / "rec.nc"
+    xr.Dataset({"theta": ("t", [2.0, 5.0]), "phi": ("t", [1.0, 4.0])},
+               coords={"t": [0.0, 1.0]}).to_netcdf(nc, engine="h5netcdf")
+    rec = read_record(nc)
+    assert rec.names == ("theta", "phi") and rec.channels["theta"].tolist() == [2.0, 5.0]
+    xr.Dataset({"theta": ("t", [2.0, 5.0])}, coords={"t": [0.0, 1.0]}).to_netcdf(
+        nc, engine="h5netcdf")
+    with pytest.raises(ConfigError, match=r"lacks the variable\(s\) phi; expected t, theta, phi"):
+        read_record(nc)
 
 
 # ---------------------------------------------------------------- command
