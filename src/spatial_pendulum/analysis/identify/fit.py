@@ -7,11 +7,12 @@ and phi_dot where the record has them; ``w_c = 1 / noise_c``, 1 by default), the
 model started at the record's first sample. Its Jacobian is the forward
 sensitivities integrated with the run (:mod:`.sensitivity`), never finite
 differences of whole runs (the residuals of a trial point from a plain run, the run
-of y with its sensitivities where the Jacobian is asked for). A trial point outside the admissible parameters (a
-negative mass, a centre of mass off the rod, moments that break the triangle
-inequality) is refused by the owners' checks and given non-finite residuals, which
-``least_squares`` answers by shrinking its trust region: every model it accepts is
-one :class:`~spatial_pendulum.model.params.PendulumParams` accepts.
+of y with its sensitivities where the Jacobian is asked for). A trial point outside
+the admissible parameters (a negative mass, a centre of mass off the rod, moments
+that break the triangle inequality) is refused by the owners' checks and given
+non-finite residuals, which ``least_squares`` answers by shrinking its trust region:
+every model it accepts is one :class:`~spatial_pendulum.model.params.PendulumParams`
+accepts.
 
 **Uncertainty.** At the optimum, with ``m`` residuals, ``k`` parameters and
 ``s^2 = RSS / (m - k)``, the covariance is ``s^2 (J^T J)^-1``, computed from the SVD
@@ -25,9 +26,10 @@ remaining directions (the pseudo-inverse). A column that is zero (the record doe
 not depend on the parameter at all) is such a direction by itself.
 
 ``rcond`` defaults to 1e-6: the sensitivities carry the relative error of the run's
-tolerances (1e-10 by default) and of the automatic Jacobian (4e-11), so an exactly
-degenerate direction shows as a ratio of about 1e-9; a ratio above 1e-6 is a
-direction the record does see, whose error bar the covariance then states.
+tolerances (1e-10 by default) and of the differences of the field, so an exactly
+degenerate direction shows as a ratio of 1e-10 or less (measured 5e-13 on masses
+scaled together); a ratio above 1e-6 is a direction the record does see, whose
+error bar the covariance then states.
 
 The covariance assumes independent errors of one standard deviation per channel:
 equal in every channel without ``noise`` (then ``s`` is their common estimate);
