@@ -12,6 +12,7 @@ import math
 import numbers
 from collections import Counter
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -32,6 +33,7 @@ from spatial_pendulum.integrate.signatures import (
 from spatial_pendulum.integrate.system import event_vector
 from spatial_pendulum.model import _equations
 from spatial_pendulum.model.compiled import STATE_NAMES, Model, energy, p_theta
+from spatial_pendulum.model.forces import BALANCE, Forces
 from spatial_pendulum.model.params import (
     BATCH_FIELDS,
     INERTIA_MODELS,
@@ -39,7 +41,7 @@ from spatial_pendulum.model.params import (
     PendulumParams,
 )
 from spatial_pendulum.simulation import cf
-from spatial_pendulum.simulation.simulate import sampling, solver_for
+from spatial_pendulum.simulation.simulate import FORCED_SYMPLECTIC, sampling, solver_for
 
 __all__ = ["PATHS", "memory_cost", "rk4_soa_plan", "simulate_batch"]
 
@@ -55,6 +57,44 @@ _LONG_NAMES = {
 }
 
 
+def _unpack_models(params: Any, forces: Any) -> tuple[Any, list[Forces | None] | None]:
+    """``params`` with its Models unpacked, and the forces of the runs (None: none given).
+
+    A :class:`Model` (or a sequence holding Models) brings its own forces; ``forces``
+    given besides a Model with forces is :func:`simulate`'s one line.
+    """
+    own: list[Forces | None] | None = None
+    if isinstance(params, Model):
+        own = [params.forces]
+        params = params.params
+    elif (isinstance(params, Sequence) and not isinstance(params, str | bytes)
+          and any(isinstance(p, Model) for p in params)):
+        own = [p.forces if isinstance(p, Model) else None for p in params]
+        params = [p.params if isinstance(p, Model) else p for p in params]
+    if forces is None:
+        return params, own
+    if own is not None and any(f is not None for f in own):
+        raise SolverError("give the forces once: the Model has forces already")
+    return params, _forces_list(forces)
+
+
+def _forces_list(forces: Any) -> list[Forces | None]:
+    """``forces`` as a list: one :class:`Forces` for every run, or one per run."""
+    if isinstance(forces, Forces):
+        return [forces]
+    if isinstance(forces, Sequence) and not isinstance(forces, str | bytes):
+        if not forces:
+            raise ParameterError("forces must hold at least one Forces, got an empty "
+                                 "sequence")
+        for i, f in enumerate(forces):
+            if f is not None and not isinstance(f, Forces):
+                raise ParameterError(f"forces[{i}] must be a Forces (or None: the free "
+                                     f"pendulum), got {type(f).__name__}")
+        return list(forces)
+    raise ParameterError("forces must be a Forces, or a sequence of them (one per "
+                         f"trajectory), got {type(forces).__name__}")
+
+
 def _param_sets(params: Any, inertia_model: Any) -> ParamsBatch:
     if isinstance(params, PendulumParams):
         params = [params]
@@ -66,12 +106,13 @@ def _param_sets(params: Any, inertia_model: Any) -> ParamsBatch:
                                  "sequence")
         for i, p in enumerate(params):
             if not isinstance(p, PendulumParams):
-                raise ParameterError(f"params[{i}] must be a PendulumParams, got "
+                raise ParameterError(f"params[{i}] must be a PendulumParams or a Model, got "
                                      f"{type(p).__name__}")
         batch = ParamsBatch.from_params(params)
     else:
-        raise ParameterError("params must be a PendulumParams, a sequence of them or a "
-                             f"ParamsBatch, got {type(params).__name__}")
+        raise ParameterError("params must be a PendulumParams, a sequence of PendulumParams "
+                             "or Models, a Model or a ParamsBatch, got "
+                             f"{type(params).__name__}")
     if inertia_model is None:
         return batch
     if inertia_model not in INERTIA_MODELS:
@@ -148,24 +189,65 @@ def _workers(workers: Any) -> int | None:
     return int(workers)
 
 
-def _groups(batch: ParamsBatch) -> list[tuple[Any, np.ndarray]]:
-    """The trajectories by the field that ``Model(params).system()`` gives them.
+@dataclass(frozen=True)
+class _Group:
+    """Trajectories with one field: the equations ``Model(params, forces).system()``
+    chooses for each and the inputs function of its forces."""
 
-    The sets are sorted by the equations ``model.compiled.functions_for`` names for
-    their vectors (the choice ``Model.functions`` makes); one ``Model`` per group then
-    gives the field.
+    field: Any  # the compiled field of their systems
+    n: int  # their state size (4; with forces, the work and the dissipation too)
+    rows: np.ndarray  # their indices
+    forces: Forces | None  # of the first one (None: the free pendulum)
+    serial: bool  # run one by one: a law of the user's in the forces
+
+    @property
+    def forced(self) -> bool:
+        return self.forces is not None
+
+
+def _groups(batch: ParamsBatch, n: int, acting: list[Forces | None],
+            P: np.ndarray) -> list[_Group]:
+    """The trajectories by the field that ``Model(params, forces).system()`` gives them.
+
+    The runs are sorted by the equations ``model.compiled.functions_for`` names for
+    their parameter vectors (the choice ``Model.functions`` makes) and by the inputs
+    function of their forces (``forces.compiled_inputs``: one per pair of torque
+    laws); one ``Model`` per group then gives the field. Its system's parameter
+    vector must be the group's first row of ``P`` (the kernels' matrix, built without
+    a ``Model`` per run).
     """
     from spatial_pendulum.model.compiled import functions_for
+    from spatial_pendulum.model.forces import compiled_inputs
 
-    ids = np.array([id(functions_for(row)[0]) for row in batch.matrix], dtype=np.int64)
-    _, first, inverse = np.unique(ids, return_index=True, return_inverse=True)
+    per_set = len(batch) == n
+    eq = np.array([id(functions_for(row)[0]) for row in batch.matrix], dtype=np.int64)
+    eq_runs = eq if per_set else np.full(n, eq[0])
+    inputs_of: dict[int, int] = {}
+    for f in acting:
+        if f is not None and id(f) not in inputs_of:
+            inputs_of[id(f)] = id(compiled_inputs(f)[0])
+    ids = [0 if f is None else inputs_of[id(f)] for f in acting]
+    inp = (np.array(ids, dtype=np.int64) if len(acting) == n
+           else np.full(n, ids[0], dtype=np.int64))
+    _, first, inverse = np.unique(np.stack([eq_runs, inp], axis=1), axis=0,
+                                  return_index=True, return_inverse=True)
     inverse = inverse.reshape(-1)
-    return [(Model(batch[rep]).system().field, np.flatnonzero(inverse == g).astype(np.int64))
-            for g, rep in enumerate(first.tolist())]
+    groups = []
+    for g, rep in enumerate(first.tolist()):
+        forces = acting[rep if len(acting) == n else 0]
+        system = Model(batch[rep if per_set else 0], forces).system()
+        if not np.array_equal(system.p, P[rep, :system.p.size]):
+            raise RuntimeError("simulate_batch: the parameter vector of trajectory "
+                               f"{rep} differs from its system's; Forces.vector must be the "
+                               "model's vector followed by Forces.block()")
+        serial = forces is not None and any(fn is not None for fn in forces.functions)
+        groups.append(_Group(system.field, system.n,
+                             np.flatnonzero(inverse == g).astype(np.int64), forces, serial))
+    return groups
 
 
 def simulate_batch(
-    params: PendulumParams | Sequence[PendulumParams] | ParamsBatch,
+    params: PendulumParams | Model | Sequence[PendulumParams | Model] | ParamsBatch,
     initial_states: Sequence[float] | Sequence[Sequence[float]] | np.ndarray,
     t_end: float,
     *,
@@ -179,20 +261,22 @@ def simulate_batch(
     inertia_model: str | None = None,
     workers: int | None = None,
     solver: Any = None,
+    forces: Forces | Sequence[Forces | None] | None = None,
     **options: Any,
 ) -> Any:
     """Integrate many runs of the pendulum from t = 0 to ``t_end``, in parallel.
 
     Every trajectory is identical to the bit to
-    :func:`~spatial_pendulum.simulation.simulate.simulate` on its parameters and
-    initial state alone, with the same method and options (adaptive methods choose
-    each trajectory's own steps).
+    :func:`~spatial_pendulum.simulation.simulate.simulate` on its parameters, forces
+    and initial state alone, with the same method and options (adaptive methods
+    choose each trajectory's own steps).
 
     Parameters
     ----------
-    params : PendulumParams, sequence of PendulumParams or ParamsBatch
+    params : PendulumParams, Model, sequence of them, or ParamsBatch
         One parameter set for every trajectory, or one per trajectory
-        (:class:`~spatial_pendulum.model.params.ParamsBatch` checks many at once).
+        (:class:`~spatial_pendulum.model.params.ParamsBatch` checks many at once). A
+        :class:`~spatial_pendulum.model.compiled.Model` brings its forces.
     initial_states : array_like, shape (4,) or (n, 4)
         (theta, phi, theta_dot, phi_dot) [rad, rad/s] of every trajectory. One state
         serves every parameter set and one parameter set every state; otherwise
@@ -216,6 +300,15 @@ def simulate_batch(
         ``rtol``, ``atol``, ``max_steps`` and ``**options``, as
         :func:`~spatial_pendulum.simulation.simulate.simulate` takes it (giving both
         is an error); the same bits as the method's name with the same options.
+    forces : Forces or sequence of Forces, optional
+        Friction and torques on the joints (:mod:`spatial_pendulum.model.forces`):
+        one :class:`~spatial_pendulum.model.forces.Forces` for every trajectory, or
+        one per trajectory (None, or forces of which none acts: that trajectory is
+        the free pendulum), for ``params`` given without them. As in
+        :func:`simulate`, a symplectic method refuses them. A trajectory whose
+        torque is a compiled law of the user's (``Torque.law``) runs through
+        :func:`simulate`'s plan, one by one (an exception raised in it then fails
+        that run as it fails :func:`simulate`'s).
 
     Returns
     -------
@@ -225,13 +318,19 @@ def simulate_batch(
         NetCDF run files. Data variables: the state components
         (``theta``, ``phi``, ``theta_dot``, ``phi_dot``), ``energy`` and ``p_theta``
         on (trajectory, t); ``status``, ``message``, ``nfev``, ``nsteps``,
-        ``nrejected`` and ``t_final`` per trajectory. A failed trajectory keeps its
-        samples up to the failure, NaN after, and says why in ``message``.
-        Coordinates: ``t`` [s], ``trajectory`` (0 .. n-1), every parameter on
-        ``trajectory`` (the :data:`~spatial_pendulum.model.params.BATCH_FIELDS`
-        and ``inertia_model``) and the initial state (``initial_theta``...), with
-        units. Attributes: the CF conventions and the solver settings
-        (``solver_method``...). Memory: about n * samples * 6 * 8 bytes
+        ``nrejected`` and ``t_final`` per trajectory. With forces (any trajectory's
+        acting) also ``work``, ``dissipation``, ``torque_theta`` and ``torque_phi``
+        on (trajectory, t) and ``energy_balance_error`` per trajectory, as a forced
+        :class:`~spatial_pendulum.simulation.trajectory.Trajectory` has them (0 work,
+        dissipation and torque for a trajectory on which no force acts), and the
+        friction and the kinds and limits of the torques as coordinates. A failed
+        trajectory keeps its samples up to the failure, NaN after, and says why in
+        ``message``. Coordinates: ``t`` [s], ``trajectory`` (0 .. n-1), every
+        parameter on ``trajectory`` (the
+        :data:`~spatial_pendulum.model.params.BATCH_FIELDS` and ``inertia_model``)
+        and the initial state (``initial_theta``...), with units. Attributes: the CF
+        conventions and the solver settings (``solver_method``...). Memory: about
+        n * samples * 6 * 8 bytes, 10 values a sample with forces
         (:func:`memory_cost`, checked before any work against
         :func:`~spatial_pendulum.integrate.budget.memory_limit`).
 
@@ -243,29 +342,48 @@ def simulate_batch(
         with its index; a request whose memory or fixed steps exceed the limits of
         :mod:`spatial_pendulum.integrate.budget` is refused with its estimate.
     """
+    params, forces_list = _unpack_models(params, forces)
     batch = _param_sets(params, inertia_model)
     t_end, dt_out, grid = sampling(t_end, output_dt, t_eval)
     solver = solver_for(method, t_end, solver=solver, dt=dt, rtol=rtol, atol=atol,
                         max_steps=max_steps, **options)
+    acting = ([f if f is not None and f.acts else None for f in forces_list]
+              if forces_list is not None else [None])
+    forced = any(f is not None for f in acting)
+    if forced and solver.symplectic:
+        raise SolverError(FORCED_SYMPLECTIC.format(method=solver.name))
+    blocks = {id(f): np.array(f.block(), dtype=np.float64) for f in acting if f is not None}
+    width = batch.matrix.shape[1] + max((b.size for b in blocks.values()), default=0)
     steps = solver.steps(t_end) if solver.fixed_step else 0
     given = np.shape(initial_states) if isinstance(initial_states, np.ndarray) else ()
     # refused before the states are copied and checked (gigabytes for 1e8 of them)
-    memory_cost(max(len(batch), given[0] if len(given) == 2 else 1), len(grid),
-                batch.matrix.shape[1], steps).check()
+    memory_cost(max(len(batch), len(acting), given[0] if len(given) == 2 else 1), len(grid),
+                width, steps, forced=forced).check()
     y0 = _states(initial_states)
-    n_p, n_y = len(batch), y0.shape[0]
+    n_p, n_y, n_f = len(batch), y0.shape[0], len(acting)
     if n_p != n_y and n_p != 1 and n_y != 1:
         raise SolverError(f"initial_states must have one state per parameter set ({n_p}) or "
                           f"one, got {n_y} (or give one parameter set for all states)")
     n = max(n_p, n_y)
-    memory_cost(n, len(grid), batch.matrix.shape[1], steps).check()
+    if n_f != 1 and n != 1 and n_f != n:
+        raise SolverError(f"forces must be one Forces for every trajectory or one per "
+                          f"trajectory ({n}), got {n_f}")
+    n = max(n, n_f)
+    memory_cost(n, len(grid), width, steps, forced=forced).check()
     threads = _workers(workers)
     t_out = np.ascontiguousarray(np.asarray(grid), dtype=np.float64)
-    P = batch.matrix
-    P_full = np.array(np.broadcast_to(P, (n, P.shape[1])), order="C")  # writable: numba
-    Y0 = np.array(np.broadcast_to(y0, (n, _N)), order="C")
+    runs_forces = acting if n_f == n else acting * n
+    P_full = np.zeros((n, width))  # writable: numba
+    P_full[:, :batch.matrix.shape[1]] = batch.matrix
+    for i, f in enumerate(runs_forces):
+        if f is not None:
+            b = blocks[id(f)]
+            P_full[i, batch.matrix.shape[1]:batch.matrix.shape[1] + b.size] = b
+    n_state = _N + (len(BALANCE) if forced else 0)
+    Y0 = np.zeros((n, n_state))
+    Y0[:, :_N] = y0
     S = t_out.size
-    Y = np.empty((n, S, _N))
+    Y = np.empty((n, S, n_state))
     info = np.zeros((n, INFO_SIZE), dtype=np.int64)
     k_out = np.zeros(n, dtype=np.int64)
     t_run = np.zeros((n, 2))
@@ -275,20 +393,8 @@ def simulate_batch(
         raise SolverError(f"method {solver.name!r} declares batch_kernel "
                           f"{solver.batch_kernel!r}, which is none of simulate_batch's "
                           f"({', '.join(_DRIVERS)}); declare one of them or ''")
-    if driver is None:  # a method without a batch kernel: one by one
-        texts = _one_by_one(batch, n_p == n, Y0, t_end, Y, info, k_out, t_run,
-                            solver=solver, output_dt=output_dt, t_eval=t_eval)
-        E = np.empty((n, S))
-        Pt = np.empty((n, S))
-        _kernels.invariants_batch(addressed(energy, SCALAR_SIGNATURE),
-                                  addressed(p_theta, SCALAR_SIGNATURE),
-                                  np.arange(n, dtype=np.int64), P_full, Y, k_out, E, Pt)
-        for r in np.flatnonzero(k_out < S).tolist():
-            Y[r, k_out[r]:] = np.nan
-        return _dataset(batch, n, Y0, t_out, Y, E, Pt, info, njev, k_out, t_run, solver,
-                        t_end, dt_out, messages=texts)
     evfn = addressed(event_vector(()), RHS_SIGNATURE)
-    rows_all = np.arange(n, dtype=np.int64)
+    texts: list[str | None] = [None] * n
     import numba
 
     previous = numba.get_num_threads()
@@ -297,10 +403,24 @@ def simulate_batch(
     # dynamic scheduling in small chunks of trajectories: adaptive runs differ in cost
     previous_chunk = numba.set_parallel_chunksize(max(1, n // (16 * numba.get_num_threads())))
     try:
-        src = batch if n_p == n else _broadcast_batch(batch, n)
-        for field, rows in _groups(src):
-            driver(solver, field, evfn, rows, Y0, P_full, t_end, t_out, Y, info, k_out, t_run,
-                   njev)
+        groups = _groups(batch, n, acting if n_f == n else acting[:1], P_full)
+        serial = [g.rows for g in groups if driver is None or g.serial]
+        if serial:  # methods without a batch kernel, laws of the user's: one by one
+            rows = np.sort(np.concatenate(serial))
+            done = _one_by_one(batch, n_p == n, Y0, t_end, Y, info, k_out, t_run,
+                               rows=rows, forces=runs_forces, solver=solver,
+                               output_dt=output_dt, t_eval=t_eval)
+            for i, text in zip(rows.tolist(), done, strict=True):
+                texts[i] = text
+        for group in groups:
+            if driver is None or group.serial:
+                continue
+            if group.n == n_state:
+                driver(solver, group.field, evfn, group.rows, Y0, P_full, t_end, t_out, Y,
+                       info, k_out, t_run, njev)
+            else:  # free runs among forced ones: their own 4-component arrays
+                _compact(driver, solver, group, evfn, Y0, P_full, t_end, t_out, Y, info,
+                         k_out, t_run, njev)
         status = info[:, 0]
         bad_start = np.flatnonzero(status == _kernels.BAD_START)
         if bad_start.size:
@@ -308,22 +428,78 @@ def simulate_batch(
             model = Model(batch[i if n_p == n else 0])
             raise SolverError(
                 f"trajectory {i}: the equations of motion are not finite at the initial "
-                f"state y0 = {Y0[i].tolist()!r} (dy/dt = "
-                f"{model.acceleration(Y0[i]).tolist()!r}): rates too large for double "
+                f"state y0 = {Y0[i, :_N].tolist()!r} (dy/dt = "
+                f"{model.acceleration(Y0[i, :_N]).tolist()!r}): rates too large for double "
                 "precision")
         E = np.empty((n, S))
         Pt = np.empty((n, S))
         _kernels.invariants_batch(addressed(energy, SCALAR_SIGNATURE),
-                                  addressed(p_theta, SCALAR_SIGNATURE), rows_all, P_full, Y,
-                                  k_out, E, Pt)
+                                  addressed(p_theta, SCALAR_SIGNATURE),
+                                  np.arange(n, dtype=np.int64), P_full, Y, k_out, E, Pt)
     finally:
         numba.set_parallel_chunksize(previous_chunk)
         if threads is not None:
             numba.set_num_threads(previous)
     for r in np.flatnonzero(k_out < S).tolist():
         Y[r, k_out[r]:] = np.nan
-    return _dataset(batch, n, Y0, t_out, Y, E, Pt, info, njev, k_out, t_run, solver, t_end,
-                    dt_out)
+    for i in range(n):
+        if texts[i] is None:
+            texts[i] = (_message(int(status[i]), float(t_run[i, 0]), float(t_run[i, 1]),
+                                 int(k_out[i]), t_out)
+                        if status[i] != OK else MESSAGES[OK])
+    forced_data = (_forced_data(groups, runs_forces, t_out, Y, E, P_full, k_out)
+                   if forced else None)
+    return _dataset(batch, n, Y0[:, :_N], t_out, Y, E, Pt, info, njev, k_out, t_run, solver,
+                    t_end, dt_out, [str(t) for t in texts], forced_data)
+
+
+def _compact(driver: Any, solver: Any, group: _Group, evfn: Any, Y0: np.ndarray,
+             P: np.ndarray, t_end: float, t_out: np.ndarray, Y: np.ndarray,
+             info: np.ndarray, k_out: np.ndarray, t_run: np.ndarray,
+             njev: np.ndarray) -> None:
+    """The runs of ``group``, whose state is shorter than the batch's (the free
+    pendulum's among forced runs), on arrays of their own size, copied back with
+    0 work and dissipation."""
+    rows, m = group.rows, group.rows.size
+    sub = np.arange(m, dtype=np.int64)
+    y0 = np.ascontiguousarray(Y0[rows, :group.n])
+    p = np.ascontiguousarray(P[rows])
+    out = np.empty((m, t_out.size, group.n))
+    inf = np.zeros((m, INFO_SIZE), dtype=np.int64)
+    k = np.zeros(m, dtype=np.int64)
+    tr = np.zeros((m, 2))
+    nj: Any = np.zeros(m, dtype=np.int64)
+    driver(solver, group.field, evfn, sub, y0, p, t_end, t_out, out, inf, k, tr, nj)
+    Y[rows, :, :group.n] = out
+    Y[rows, :, group.n:] = 0.0
+    info[rows], k_out[rows], t_run[rows], njev[rows] = inf, k, tr, nj
+
+
+def _forced_data(groups: list[_Group], forces: list[Forces | None], t_out: np.ndarray,
+                 Y: np.ndarray, E: np.ndarray, P: np.ndarray,
+                 k_out: np.ndarray) -> dict[str, Any]:
+    """The work, dissipation, torques and energy balance error of every run, as a
+    forced :class:`Trajectory` computes them from its samples (its functions, its
+    expressions): the torques by ``forces.evaluate_torques``, the balance error
+    ``max abs((E - E[0]) - (work - dissipation))`` over the samples written."""
+    from spatial_pendulum.model.forces import evaluate_torques
+
+    n, S = Y.shape[0], Y.shape[1]
+    U = np.full((n, S, 2), np.nan)
+    for group in groups:
+        for i in group.rows.tolist():
+            k = int(k_out[i])
+            f = forces[i]
+            U[i, :k] = (evaluate_torques(f, t_out[:k], Y[i, :k], P[i]) if f is not None
+                        else 0.0)
+    W, D = Y[:, :, _N], Y[:, :, _N + 1]
+    balance = np.zeros(n)
+    for i in range(n):
+        k = int(k_out[i])
+        if k:
+            b = (E[i, :k] - E[i, 0]) - (W[i, :k] - D[i, :k])
+            balance[i] = float(np.max(np.abs(b)))
+    return {"U": U, "balance": balance, "forces": forces}
 
 
 #: Floats a trajectory holds whatever its samples: its parameters twice (the kernels'
@@ -332,17 +508,22 @@ def simulate_batch(
 _PER_TRAJECTORY = 2 * _N + INFO_SIZE + 10
 
 
-def memory_cost(trajectories: int, samples: int, parameters: int, steps: int = 0) -> Cost:
+def memory_cost(trajectories: int, samples: int, parameters: int, steps: int = 0, *,
+                forced: bool = False) -> Cost:
     """The cost of :func:`simulate_batch`: ``trajectories`` x (``samples`` x 6 values
-    (the state, energy, p_theta) + 2 x ``parameters`` + :data:`_PER_TRAJECTORY`) x 8
-    bytes, and ``trajectories`` x ``steps`` (a fixed-step method's; 0 for an adaptive
-    one, whose steps are not known before the run), in Python integers."""
+    (the state, energy, p_theta; ``forced``: 10, with the work, the dissipation and
+    the two torques) + 2 x ``parameters`` + :data:`_PER_TRAJECTORY`) x 8 bytes, and
+    ``trajectories`` x ``steps`` (a fixed-step method's; 0 for an adaptive one, whose
+    steps are not known before the run), in Python integers."""
     n, S = int(trajectories), int(samples)
-    per = S * (_N + 2) + 2 * int(parameters) + _PER_TRAJECTORY
+    values = _N + 2 + (len(BALANCE) + 2 if forced else 0)
+    what = ("the state, work, dissipation, energy, p_theta, torques" if forced
+            else "the state, energy, p_theta")
+    per = S * values + 2 * int(parameters) + _PER_TRAJECTORY
     return Cost("simulate_batch", "the number of trajectories, output_dt or t_eval"
                 + (" or dt" if steps else ""),
-                f"{n:.3g} trajectories x {S:.4g} samples x {_N + 2} values (the state, energy, "
-                f"p_theta) of {FLOAT} bytes"
+                f"{n:.3g} trajectories x {S:.4g} samples x {values} values ({what}) of "
+                f"{FLOAT} bytes"
                 + (f" and {n * int(steps):.3g} steps" if steps else ""),
                 nbytes=n * per * FLOAT, steps=n * int(steps))
 
@@ -473,17 +654,20 @@ _DRIVERS = {"rk4_batch": _rk4_driver, "dop853_batch": _dop853_driver,
 
 
 def _one_by_one(batch: ParamsBatch, per_set: bool, Y0: np.ndarray, t_end: float,
-                Y: np.ndarray, info: np.ndarray, k_out: np.ndarray, t_run: np.ndarray,
+                Y: np.ndarray, info: np.ndarray, k_out: np.ndarray, t_run: np.ndarray, *,
+                rows: np.ndarray, forces: list[Forces | None],
                 **kwargs: Any) -> list[str]:
-    """Run every trajectory as :func:`simulate` does (its plan, its driver loop).
+    """Run the trajectories ``rows`` as :func:`simulate` does (its plan, its driver loop).
 
-    Fills the arrays as the batch kernels do; returns the messages.
+    Fills the arrays as the batch kernels do (a free run among forced ones with 0
+    work and dissipation); returns the messages, in the order of ``rows``.
     """
     from spatial_pendulum.simulation.simulate import prepare
 
     messages = []
-    for i in range(Y0.shape[0]):
-        plan = prepare(batch[i if per_set else 0], Y0[i], t_end, **kwargs)
+    for i in rows.tolist():
+        plan = prepare(batch[i if per_set else 0], Y0[i, :_N], t_end, forces=forces[i],
+                       **kwargs)
         try:
             run = plan.start()
         except SolverError as exc:
@@ -492,18 +676,14 @@ def _one_by_one(batch: ParamsBatch, per_set: bool, Y0: np.ndarray, t_end: float,
             run.advance(max_steps=plan.solver.chunk)
         sol = run.solution()
         k = sol.t.size
-        Y[i, :k] = plan.states(sol.t, sol.y)
+        Y[i, :k, :_N] = plan.states(sol.t, sol.y)
+        Y[i, :k, _N:] = sol.y[:, _N:] if plan.forced else 0.0
         k_out[i] = k
         stats = plan.stats(sol)
         info[i, :4] = (sol.status, stats["nsteps"], stats["nfev"], stats["nrejected"])
         t_run[i] = (sol.t_final, sol.t_fail)
         messages.append(plan.message(sol))
     return messages
-
-
-def _broadcast_batch(batch: ParamsBatch, n: int) -> ParamsBatch:
-    """One parameter set repeated n times (shares its system)."""
-    return batch[np.zeros(n, dtype=np.int64)]
 
 
 def _message(status: int, t_reached: float, t_fail: float, k: int, t_out: np.ndarray) -> str:
@@ -522,10 +702,11 @@ def _message(status: int, t_reached: float, t_fail: float, k: int, t_out: np.nda
 def _dataset(batch: ParamsBatch, n: int, Y0: np.ndarray, t_out: np.ndarray, Y: np.ndarray,
              E: np.ndarray, Pt: np.ndarray, info: np.ndarray, njev: np.ndarray,
              k_out: np.ndarray, t_run: np.ndarray, solver: Any, t_end: float,
-             dt_out: float | None, messages: list[str] | None = None) -> Any:
+             dt_out: float | None, messages: list[str],
+             forced: dict[str, Any] | None = None) -> Any:
     import xarray as xr
 
-    from spatial_pendulum.simulation.trajectory import UNITS
+    from spatial_pendulum.simulation.trajectory import FORCED_UNITS, UNITS
 
     dims = ("trajectory", "t")  # the name of Trajectory.to_xarray and the run files
     data: dict[str, Any] = {}
@@ -533,11 +714,18 @@ def _dataset(batch: ParamsBatch, n: int, Y0: np.ndarray, t_out: np.ndarray, Y: n
         data[name] = (dims, Y[:, :, j], cf.variable_attrs(name, UNITS[name]))
     data["energy"] = (dims, E, cf.variable_attrs("energy", UNITS["energy"]))
     data["p_theta"] = (dims, Pt, cf.variable_attrs("p_theta", UNITS["p_theta"]))
+    if forced is not None:  # the columns of a forced Trajectory, by its names and units
+        for j, name in enumerate(BALANCE):
+            data[name] = (dims, Y[:, :, _N + j], cf.variable_attrs(name, FORCED_UNITS[name]))
+        for j, name in enumerate(("torque_theta", "torque_phi")):
+            data[name] = (dims, forced["U"][:, :, j],
+                          cf.variable_attrs(name, FORCED_UNITS[name]))
+        data["energy_balance_error"] = (
+            "trajectory", forced["balance"],
+            {"long_name": "largest abs(E(t) - E(0) - (work - dissipation)) over the samples",
+             "units": "J"})
     status = info[:, 0].copy()
-    texts = messages if messages is not None else [
-        _message(int(status[i]), float(t_run[i, 0]), float(t_run[i, 1]), int(k_out[i]), t_out)
-        if status[i] != OK else MESSAGES[OK] for i in range(n)]
-    message_array = np.array(texts, dtype=object)
+    message_array = np.array(messages, dtype=object)
     per = {"status": status, "message": message_array, "nfev": info[:, 2] + njev,
            "nsteps": info[:, 1].copy(), "nrejected": info[:, 3].copy(),
            "t_final": t_run[:, 0].copy()}
@@ -563,6 +751,8 @@ def _dataset(batch: ParamsBatch, n: int, Y0: np.ndarray, t_out: np.ndarray, Y: n
         coords[f"initial_{name}"] = ("trajectory", Y0[:, j].copy(),
                                      {"long_name": f"initial {name}",
                                       "units": _equations.STATE_UNITS[name]})
+    if forced is not None:
+        coords.update(_forces_coords(forced["forces"]))
     settings: dict[str, Any] = {"method": solver.name, "t_end": t_end, **solver.options()}
     if dt_out is not None:
         settings["output_dt"] = dt_out
@@ -576,4 +766,37 @@ def _dataset(batch: ParamsBatch, n: int, Y0: np.ndarray, t_out: np.ndarray, Y: n
         if isinstance(value, int | float | str) and not isinstance(value, bool) \
                 and not (isinstance(value, float) and not math.isfinite(value)):
             attrs[f"solver_{key}"] = value
+    if forced is not None:
+        attrs["forced"] = 1
     return xr.Dataset(data, coords=coords, attrs=attrs)
+
+
+#: The friction of [joints] as coordinates: its name, the Friction field, the unit's
+#: parameter in ``_equations.FORCE_PARAMETER_UNITS``.
+_FRICTION = (("b1", "b1"), ("b2", "b2"), ("coulomb1", "Fc1"), ("coulomb2", "Fc2"),
+             ("smoothing1", "vs1"), ("smoothing2", "vs2"))
+
+
+def _forces_coords(forces: list[Forces | None]) -> dict[str, Any]:
+    """The forces of every run as coordinates on ``trajectory``: the friction
+    (``joints_b1`` ...), the kind and the limit (NaN: none) of each torque
+    (``torque_kind``, ``torque_limit`` of joint 1, ``torque2_...`` of joint 2), the
+    names of a configuration file's keys."""
+    free = Forces()
+    fs = [f if f is not None else free for f in forces]
+    out: dict[str, Any] = {}
+    for key, unit_key in _FRICTION:
+        out[f"joints_{key}"] = ("trajectory",
+                                np.array([getattr(f.friction, key) for f in fs], dtype=float),
+                                {"long_name": f"joints.{key}",
+                                 "units": _equations.FORCE_PARAMETER_UNITS[unit_key]})
+    for section, attr in (("torque", "torque1"), ("torque2", "torque2")):
+        torques = [getattr(f, attr) for f in fs]
+        out[f"{section}_kind"] = ("trajectory", np.array([t.kind for t in torques], dtype=str),
+                                  {"long_name": f"{section}.kind"})
+        out[f"{section}_limit"] = ("trajectory",
+                                   np.array([math.nan if t.limit is None else t.limit
+                                             for t in torques], dtype=float),
+                                   {"long_name": f"{section}.limit (NaN: none)",
+                                    "units": "N m"})
+    return out
