@@ -38,8 +38,8 @@ from __future__ import annotations
 import hashlib
 import math
 import os
-from collections.abc import Mapping
-from dataclasses import dataclass, field
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -47,7 +47,6 @@ import numpy as np
 
 from spatial_pendulum.errors import ConfigError
 from spatial_pendulum.io.config import (
-    OPTIONAL_SECTIONS,
     SCHEMA,
     RunConfig,
     _bare,
@@ -57,11 +56,31 @@ from spatial_pendulum.io.config import (
     limit_of,
     read_toml,
 )
+from spatial_pendulum.model.forces import Forces
 from spatial_pendulum.model.params import show
 
 #: The quantities a sweep may record per point, in the order of the output.
-RECORDS = ("final_state", "energy_drift", "max_abs_phi", "period", "lyapunov")
+RECORDS = ("final_state", "energy_drift", "energy_balance_error", "max_abs_theta",
+           "max_abs_phi", "max_torque", "period", "lyapunov")
 DEFAULT_RECORD = ("final_state", "energy_drift", "max_abs_phi")
+#: The default of a sweep with forces on the joints.
+DEFAULT_FORCED_RECORD = ("final_state", "energy_balance_error", "max_abs_phi", "max_torque")
+#: The records that hold for the free pendulum only (its energy conserved, the exact
+#: reduction, the exponent of the free field), with what a forced sweep records
+#: instead; and those that need forces.
+FREE_ONLY: Mapping[str, str] = {
+    "energy_drift": "the torques' work and friction change the energy: record "
+                    "'energy_balance_error', E(t) - E(0) - (work - dissipation)",
+    "period": "the exact reduction holds for the free pendulum only",
+    "lyapunov": "the exponent is computed on the free pendulum's field",
+}
+FORCED_ONLY: Mapping[str, str] = {
+    "energy_balance_error": "the free pendulum's energy is conserved: record "
+                            "'energy_drift'",
+    "max_torque": "no torque acts on the free pendulum",
+}
+#: The sections of a configuration that put forces on the joints.
+FORCE_SECTIONS = ("joints", "torque", "torque2")
 #: Points refused without ``--allow-large`` unless ``[sweep] max_points`` says more.
 DEFAULT_MAX_POINTS = 1_000_000
 #: Points refused even with ``--allow-large`` (the sampled values alone take 8 bytes
@@ -72,8 +91,18 @@ RANDOM_KEYS = ("samples", "seed")
 LYAPUNOV_KEYS = ("d0", "dt_renorm")
 LYAPUNOV_DEFAULTS: Mapping[str, float] = {"d0": 1e-9, "dt_renorm": 1.0}
 TOP_KEYS = ("preset", "config", "sweep")
-#: The tables of a configuration a sweep file may write (forces are not swept).
-BASE_SECTIONS = tuple(s for s in SCHEMA if s not in OPTIONAL_SECTIONS)
+#: The tables of a configuration a sweep file may write (over its base's).
+BASE_SECTIONS = tuple(SCHEMA)
+#: The units of a torque's numbers that a sweep may vary, by key of [torque] (the
+#: components of ``gain`` and ``reference`` as ``gain[i]``, as the configuration's
+#: messages name them).
+_TORQUE_VARIABLES = {
+    "value": "N m", "limit": "N m", "energy_gain": "s/(kg m^2)",
+    "gain[0]": "N m/rad", "gain[1]": "N m/rad", "gain[2]": "N m s/rad",
+    "gain[3]": "N m s/rad",
+    "reference[0]": "rad", "reference[1]": "rad", "reference[2]": "rad/s",
+    "reference[3]": "rad/s",
+}
 #: What may vary, by section, with units (angles of the geometry in degrees, as in
 #: a configuration file).
 VARIABLES: Mapping[str, Mapping[str, str]] = {
@@ -82,6 +111,10 @@ VARIABLES: Mapping[str, Mapping[str, str]] = {
               "inertia_y": "kg m^2", "inertia_z": "kg m^2"},
     "model": {"g": "m/s^2", "tilt": "degree", "axis_angle": "degree"},
     "initial": {"theta": "rad", "phi": "rad", "theta_dot": "rad/s", "phi_dot": "rad/s"},
+    "joints": {"b1": "N m s/rad", "b2": "N m s/rad", "coulomb1": "N m", "coulomb2": "N m",
+               "smoothing1": "rad/s", "smoothing2": "rad/s"},
+    "torque": _TORQUE_VARIABLES,
+    "torque2": _TORQUE_VARIABLES,
 }
 GRID_KEYS = ("start", "stop", "num")
 UNIFORM_KEYS = ("low", "high")
@@ -110,8 +143,27 @@ class Variable:
 
     @property
     def coordinate(self) -> str:
-        """The name of its coordinate in the output: ``section_key``."""
-        return f"{self.section}_{self.key}"
+        """The name of its coordinate in the output: ``section_key`` (``gain[1]`` as
+        ``gain_1``)."""
+        return f"{self.section}_{self.key.replace('[', '_').rstrip(']')}"
+
+    @property
+    def force(self) -> bool:
+        """Whether it is a number of the forces on the joints."""
+        return self.section in FORCE_SECTIONS
+
+    def extremes(self) -> np.ndarray:
+        """Its values that the checks of a configuration see (each key's allowed
+        values are an interval): a list's every value, a range's ends, a normal
+        distribution's mean +- :data:`SIGMAS` std."""
+        if self.kind == "list":
+            return np.array(self.spec["values"], dtype=np.float64)
+        if self.kind == "linspace":
+            return np.array([self.spec["start"], self.spec["stop"]])
+        if self.kind == "uniform":
+            return np.array([self.spec["low"], self.spec["high"]])
+        m, s = self.spec["mean"], self.spec["std"]
+        return np.array([m - SIGMAS * s, m + SIGMAS * s])
 
     @property
     def unit(self) -> str:
@@ -155,6 +207,14 @@ class SweepDefinition:
     samples: int | None = None
     seed: int | None = None
     lyapunov: Mapping[str, float] = field(default_factory=lambda: dict(LYAPUNOV_DEFAULTS))
+    #: The folder of the sweep file, against which the base's ``[torque] file`` is read.
+    base_dir: str = "."
+
+    @property
+    def forced(self) -> bool:
+        """Whether the base case has forces on the joints ([joints], [torque],
+        [torque2]): then every point's forces are the base's with its values."""
+        return self.config.forces is not None
 
     @property
     def mode(self) -> str:
@@ -194,7 +254,12 @@ class SweepDefinition:
         data: dict[str, dict[str, Any]] = {s: dict(t) for s, t in self.base.items()}
         for v, x in zip(self.variables, values, strict=True):
             table = data.setdefault(v.section, {})
-            if v.section == "body2" and v.key.startswith("inertia_"):
+            if "[" in v.key:  # a component of a torque's gain or reference
+                name, i = v.key[:-1].split("[")
+                vector = list(table.get(name, self._torque_vector(v.section, name)))
+                vector[int(i)] = float(x)
+                table[name] = vector
+            elif v.section == "body2" and v.key.startswith("inertia_"):
                 inertia = list(table.get("inertia", _default_inertia2(table)))
                 inertia["xyz".index(v.key[-1])] = float(x)
                 table["inertia"] = inertia
@@ -202,11 +267,19 @@ class SweepDefinition:
                 table[v.key] = float(x)
         return data
 
+    def _torque_vector(self, section: str, name: str) -> tuple[float, ...]:
+        """The base's torque ``gain`` or ``reference`` where its table leaves it out
+        (the default the configuration filled in)."""
+        forces = self.config.forces
+        torque = None if forces is None else (forces.torque1 if section == "torque"
+                                              else forces.torque2)
+        return tuple(getattr(torque, name)) if torque is not None else (0.0,) * 4
+
     def point_config(self, index: int, values: np.ndarray | None = None) -> RunConfig:
         """Point ``index`` as a configuration, checked like a file."""
         vals = self.values() if values is None else values
         return from_dict(self.point_tables(vals[index]),
-                         source=f"{self.source}: point {index}")
+                         source=f"{self.source}: point {index}", base=self.base_dir)
 
     def plain(self) -> dict[str, Any]:
         """The definition as plain data (for the metadata and its hash)."""
@@ -322,16 +395,18 @@ def _base_tables(data: dict[str, Any], base_dir: Path) -> dict[str, dict[str, An
                 raise ConfigError(f"config file {str(path)!r} has {what} at its top level; "
                                   "expected only the tables of a configuration "
                                   f"({', '.join(SCHEMA)})")
-    for section in tables:
-        if section in OPTIONAL_SECTIONS:
-            raise ConfigError(f"the base case has a [{section}] table: sweeps integrate the "
-                              "free pendulum (no friction, torque or control); remove it")
+        folder = Path(name).parent
+        for section in ("torque", "torque2"):  # a torque file: read from the sweep's folder
+            body = tables.get(section)
+            if isinstance(body, dict) and isinstance(body.get("file"), str):
+                body["file"] = str(folder / body["file"])
     for section in BASE_SECTIONS:
         if section in data:
             own = _table(f"[{section}]", data[section])
             tables.setdefault(section, {})
-            if section == "solver" and "method" in own:
-                tables[section] = dict(own)  # another method: the base's options go
+            if ((section == "solver" and "method" in own)
+                    or (section in ("torque", "torque2") and "kind" in own)):
+                tables[section] = dict(own)  # another method or kind: the base's keys go
             else:
                 tables[section] = {**tables[section], **own}
     return tables
@@ -343,9 +418,6 @@ def _sweep(data: dict[str, Any], text: str, source: str, base_dir: Path,
         raise ConfigError(f"a sweep must be a table, got {type(data).__name__}")
     valid_top = (*TOP_KEYS, *BASE_SECTIONS)
     for key in data:
-        if key in OPTIONAL_SECTIONS:
-            raise ConfigError(f"[{key}]: sweeps integrate the free pendulum (no friction, "
-                              "torque or control); remove the table")
         if key not in valid_top:
             raise ConfigError(f"unknown section or key {_bare(str(key))}"
                               f"{_suggest(str(key), valid_top)}")
@@ -355,9 +427,11 @@ def _sweep(data: dict[str, Any], text: str, source: str, base_dir: Path,
     sweep = _table("[sweep]", data["sweep"])
     _keys("[sweep]", sweep, SWEEP_KEYS)
     base = _base_tables(data, base_dir)
-    config = from_dict({s: dict(t) for s, t in base.items()}, source="the base case")
-
-    record = _record(sweep.get("record", list(DEFAULT_RECORD)))
+    config = from_dict({s: dict(t) for s, t in base.items()}, source="the base case",
+                       base=base_dir)
+    forced = config.forces is not None
+    record = _record(sweep.get("record", list(DEFAULT_FORCED_RECORD if forced
+                                              else DEFAULT_RECORD)), forced)
     max_points = _integer("[sweep] max_points", sweep.get("max_points", DEFAULT_MAX_POINTS),
                           least=1)
     chunk = (_integer("[sweep] chunk", sweep["chunk"], least=1) if "chunk" in sweep
@@ -388,10 +462,12 @@ def _sweep(data: dict[str, Any], text: str, source: str, base_dir: Path,
         raise ConfigError("[sweep] needs a table vary: the keys to vary, e.g. "
                           "[sweep.vary] initial.phi = {start = 0.1, stop = 1.5, num = 50}")
     variables = _variables(_table("[sweep.vary]", sweep["vary"]), random=samples is not None)
+    _check_force_variables(variables, base)
 
     defn = SweepDefinition(source=source, text=text, sha256=sha256, base=base, config=config,
                            variables=variables, record=record, max_points=max_points,
-                           chunk=chunk, samples=samples, seed=seed, lyapunov=lyap)
+                           chunk=chunk, samples=samples, seed=seed, lyapunov=lyap,
+                           base_dir=str(base_dir))
     n = defn.n_points
     if n > HARD_MAX_POINTS:
         raise ConfigError(f"the sweep has {n} points, more than the {HARD_MAX_POINTS} any "
@@ -404,10 +480,29 @@ def _sweep(data: dict[str, Any], text: str, source: str, base_dir: Path,
     # integrator itself before the run (reports.sweep.check_method)
     _check_renorm(config, lyap, record)
     _check_points(defn)
+    _check_force_values(defn)
     return defn
 
 
-def _record(value: Any) -> tuple[str, ...]:
+def _check_force_variables(variables: tuple[Variable, ...],
+                           base: Mapping[str, Mapping[str, Any]]) -> None:
+    """Refuse a varied force key that the base's torque does not read."""
+    for v in variables:
+        if not v.force:
+            continue
+        if not any(section in base for section in FORCE_SECTIONS):
+            raise ConfigError(f"[sweep.vary] {v.name} varies a force on the joints, but the "
+                              "base case has none of [joints], [torque], [torque2]: add "
+                              f"[{v.section}] to it")
+        table = base.get(v.section, {})
+        if table.get("law") == "energy" and v.key.startswith("reference[") \
+                and v.key != "reference[1]":
+            raise ConfigError(f"[sweep.vary] {v.name}: law 'energy' of [{v.section}] reads "
+                              "reference[1] only (the upright angle); vary "
+                              f'{v.section}."reference[1]"')
+
+
+def _record(value: Any, forced: bool = False) -> tuple[str, ...]:
     if not isinstance(value, list) or not value:
         raise ConfigError(f"[sweep] record must be a non-empty list of names (of "
                           f"{', '.join(RECORDS)}), got {show(value)}")
@@ -422,6 +517,13 @@ def _record(value: Any) -> tuple[str, ...]:
                               .replace("valid keys", "quantities"))
         if item in seen:
             raise ConfigError(f"[sweep] record names {item!r} twice")
+        if forced and item in FREE_ONLY:
+            raise ConfigError(f"[sweep] record {item!r} holds for the free pendulum only, "
+                              f"but the base case has forces on the joints: "
+                              f"{FREE_ONLY[item]}")
+        if not forced and item in FORCED_ONLY:
+            raise ConfigError(f"[sweep] record {item!r} needs forces on the joints "
+                              f"([joints], [torque]): {FORCED_ONLY[item]}")
         seen.append(item)
     return tuple(r for r in RECORDS if r in seen)
 
@@ -568,5 +670,60 @@ def _check_points(defn: SweepDefinition) -> None:
                                     for i, e in enumerate(ends)])
     for row in corners:
         text = ", ".join(f"{v.name} = {x:g}" for v, x in zip(defn.variables, row, strict=True))
-        from_dict(defn.point_tables(row), source=f"the point {text}")
+        from_dict(defn.point_tables(row), source=f"the point {text}", base=defn.base_dir)
 
+
+def _check_force_values(defn: SweepDefinition) -> None:
+    """Refuse a varied force value that a configuration refuses, with its message.
+
+    The allowed values of each force key are an interval (b1 >= 0, limit > 0, ...),
+    so :meth:`Variable.extremes` are checked, each written into the base alone; the
+    points between them then hold, for grids and random samples alike.
+    """
+    for j, v in enumerate(defn.variables):
+        if not v.force:
+            continue
+        row = np.array([u.spec["mean"] if u.kind == "normal" else float(u.extremes()[0])
+                        for u in defn.variables])  # the first point, or a typical one
+        for x in np.unique(v.extremes()).tolist():
+            row[j] = x
+            from_dict(defn.point_tables(row), source=f"the point {v.name} = {x:g}",
+                      base=defn.base_dir)
+
+
+def point_forces(base: Forces, variables: Sequence[tuple[str, str]],
+                 values: np.ndarray) -> list[Forces]:
+    """The forces of each point: ``base`` with the point's varied force values.
+
+    ``variables`` are the (section, key) of the columns of ``values`` (m, k); a key
+    of [joints] is the :class:`~spatial_pendulum.model.forces.Friction` field of its
+    name, one of [torque] (joint 1) or [torque2] (joint 2) the
+    :class:`~spatial_pendulum.model.forces.Torque` field (``gain[i]``: its component
+    i), so that a point's forces equal those of its configuration
+    (:meth:`SweepDefinition.point_config`, the tests compare them). The values were
+    checked as a configuration's when the sweep was loaded; the classes check them
+    again.
+    """
+    cols = [(j, s, k) for j, (s, k) in enumerate(variables) if s in FORCE_SECTIONS]
+    if not cols:
+        return [base] * values.shape[0]
+    torques = {"torque": base.torque1, "torque2": base.torque2}
+    out = []
+    for row in values:
+        friction: dict[str, float] = {}
+        changes: dict[str, dict[str, Any]] = {"torque": {}, "torque2": {}}
+        for j, section, key in cols:
+            x = float(row[j])
+            if section == "joints":
+                friction[key] = x
+            elif "[" in key:
+                name, i = key[:-1].split("[")
+                vector = list(changes[section].get(name, getattr(torques[section], name)))
+                vector[int(i)] = x
+                changes[section][name] = tuple(vector)
+            else:
+                changes[section][key] = x
+        out.append(replace(base, friction=replace(base.friction, **friction),
+                           torque1=replace(base.torque1, **changes["torque"]),
+                           torque2=replace(base.torque2, **changes["torque2"])))
+    return out

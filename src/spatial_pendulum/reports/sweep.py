@@ -14,8 +14,15 @@ worker thread a few, which the scheduler reruns elsewhere if a worker dies.
 The quantities (:data:`~spatial_pendulum.io.sweep.RECORDS`), per trajectory:
 
 * ``final_state``: theta, phi, theta_dot, phi_dot at t_end (``theta_final`` ...);
-* ``energy_drift``: the largest |E(t) - E(0)| over the output samples [J];
-* ``max_abs_phi``: the largest |phi| over the output samples [rad];
+* ``energy_drift``: the largest |E(t) - E(0)| over the output samples [J] (the free
+  pendulum);
+* ``energy_balance_error``: with forces on the joints, the largest
+  |E(t) - E(0) - (work - dissipation)| over the output samples [J]
+  (:attr:`Trajectory.energy_balance_error`);
+* ``max_abs_theta``, ``max_abs_phi``: the largest |theta|, |phi| over the output
+  samples [rad];
+* ``max_torque``: with forces, the largest |u| of each joint's applied torque over
+  the output samples [N m] (``max_torque_theta``, ``max_torque_phi``);
 * ``period``: the period of phi [s] from the exact reduction
   (:func:`spatial_pendulum.analysis.exact.orbit`) of the initial state, where it
   applies (a vertical axis, tilt 0 or 180 degrees, or g = 0): NaN elsewhere, at an
@@ -25,6 +32,11 @@ The quantities (:data:`~spatial_pendulum.io.sweep.RECORDS`), per trajectory:
 
 A trajectory that fails (``status`` < 0: a non-finite state, the step budget) has
 NaN for the quantities of its integration.
+
+With forces on the joints ([joints], [torque], [torque2] in the base case), each
+point's forces are the base's with its varied values
+(:func:`~spatial_pendulum.io.sweep.point_forces`), integrated by the same
+:func:`simulate_batch` (``forces=``, one per point).
 """
 
 from __future__ import annotations
@@ -40,7 +52,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from spatial_pendulum.errors import ConfigError, ParameterError
-from spatial_pendulum.io.sweep import SweepDefinition
+from spatial_pendulum.io.sweep import SweepDefinition, point_forces
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -68,9 +80,14 @@ UNITS_STATE = ("rad", "rad", "rad/s", "rad/s")
 
 # ------------------------------------------------------------------- the payload
 def payload(defn: SweepDefinition) -> dict[str, Any]:
-    """The definition as plain data: all a worker needs to run a chunk."""
+    """The definition as plain data: all a worker needs to run a chunk.
+
+    With forces, the base's :class:`~spatial_pendulum.model.forces.Forces` (frozen,
+    picklable: a table torque's rows travel with it, not its file).
+    """
     kw = dict(defn.config.simulate_kwargs())
     return {
+        "forces": defn.config.forces,
         "base": {s: dict(t) for s, t in defn.base.items()},
         "variables": [(v.section, v.key) for v in defn.variables],
         "record": list(defn.record),
@@ -90,7 +107,8 @@ def samples_per_run(pay: Mapping[str, Any]) -> int:
 
 def memory_chunk(pay: Mapping[str, Any]) -> int:
     """Trajectories per chunk whose samples fit :data:`CHUNK_BYTES`."""
-    return max(1, min(LOCAL_CHUNK, CHUNK_BYTES // (samples_per_run(pay) * 6 * 8)))
+    values = 6 if pay.get("forces") is None else 10  # simulate_batch.memory_cost's
+    return max(1, min(LOCAL_CHUNK, CHUNK_BYTES // (samples_per_run(pay) * values * 8)))
 
 
 def chunk_bounds(n: int, size: int) -> list[tuple[int, int]]:
@@ -260,19 +278,27 @@ def run_chunk(pay: Mapping[str, Any], start: int, values: np.ndarray,
     y0 = np.stack([cols[f"initial.{k}"] for k in STATE], axis=1)
     record = pay["record"]
     out: dict[str, np.ndarray] = {"index": np.arange(start, start + m, dtype=np.int64)}
-    needs_run = any(r in record for r in ("final_state", "energy_drift", "max_abs_phi"))
+    needs_run = any(r in record for r in _INTEGRATED)
     status = np.zeros(m, dtype=np.int32)
+    forces = None
+    if pay.get("forces") is not None:
+        try:
+            forces = point_forces(pay["forces"], pay["variables"], values)
+        except ParameterError as exc:  # checked when loaded: a draw beyond 10 std
+            raise ConfigError(f"points {start} to {start + m - 1}: {exc}") from exc
     if needs_run:
-        res = _integrate(batch, y0, pay["solver"], workers)
+        res = _integrate(batch, y0, pay["solver"], workers, forces)
         status = res["status"]
         failed = status < 0
         if "final_state" in record:
             for j, name in enumerate(STATE):
                 out[f"{name}_final"] = np.where(failed, np.nan, res["final"][:, j])
-        if "energy_drift" in record:
-            out["energy_drift"] = np.where(failed, np.nan, res["energy_drift"])
-        if "max_abs_phi" in record:
-            out["max_abs_phi"] = np.where(failed, np.nan, res["max_abs_phi"])
+        for name in ("energy_drift", "energy_balance_error", "max_abs_theta", "max_abs_phi"):
+            if name in record:
+                out[name] = np.where(failed, np.nan, res[name])
+        if "max_torque" in record:
+            for name in ("max_torque_theta", "max_torque_phi"):
+                out[name] = np.where(failed, np.nan, res[name])
     params = [batch[i] for i in range(m)] if ("period" in record or "lyapunov" in record) \
         else []
     if "period" in record:
@@ -284,26 +310,43 @@ def run_chunk(pay: Mapping[str, Any], start: int, values: np.ndarray,
     return out
 
 
+#: The records computed from the one batch integration of a chunk.
+_INTEGRATED = ("final_state", "energy_drift", "energy_balance_error", "max_abs_theta",
+               "max_abs_phi", "max_torque")
+
+
 def _integrate(batch: Any, y0: np.ndarray, solver: Mapping[str, Any],
-               workers: int | None) -> dict[str, np.ndarray]:
-    """Final state, energy drift, max |phi| and status of each trajectory.
+               workers: int | None, forces: list[Any] | None = None
+               ) -> dict[str, np.ndarray]:
+    """Final state, energy drift, max |theta| and |phi| and status of each trajectory;
+    with ``forces`` (one per point) also the energy balance error and max |u| of
+    each joint.
 
     One :func:`simulate_batch` (each trajectory the bits of ``simulate`` on it
-    alone); the drift and max |phi| over the output samples, as
-    :attr:`Trajectory.energy_drift` takes them.
+    alone); the drift and the maxima over the output samples, as
+    :attr:`Trajectory.energy_drift` takes them; the balance error is the Dataset's
+    (:attr:`Trajectory.energy_balance_error`'s expression).
     """
     from spatial_pendulum.simulation.batch import simulate_batch
 
     kw = dict(solver)
     t_end = kw.pop("t_end")
-    ds = simulate_batch(batch, y0, t_end, workers=workers, **kw)
+    ds = simulate_batch(batch, y0, t_end, workers=workers, forces=forces, **kw)
     Y = np.stack([ds[k].values[:, -1] for k in STATE], axis=1)
     E = ds["energy"].values
     with np.errstate(invalid="ignore"):
-        drift = np.max(np.abs(E - E[:, :1]), axis=1)
-        max_phi = np.max(np.abs(ds["phi"].values), axis=1)
-    status = np.asarray(ds["status"].values, dtype=np.int32)
-    return {"final": Y, "energy_drift": drift, "max_abs_phi": max_phi, "status": status}
+        out = {"final": Y, "energy_drift": np.max(np.abs(E - E[:, :1]), axis=1),
+               "max_abs_theta": np.max(np.abs(ds["theta"].values), axis=1),
+               "max_abs_phi": np.max(np.abs(ds["phi"].values), axis=1),
+               "status": np.asarray(ds["status"].values, dtype=np.int32)}
+        if "energy_balance_error" in ds:
+            out["energy_balance_error"] = np.asarray(ds["energy_balance_error"].values)
+            out["max_torque_theta"] = np.max(np.abs(ds["torque_theta"].values), axis=1)
+            out["max_torque_phi"] = np.max(np.abs(ds["torque_phi"].values), axis=1)
+        elif forces is not None:  # forces of which none acts: the free pendulum's
+            out["energy_balance_error"] = out["energy_drift"]
+            out["max_torque_theta"] = out["max_torque_phi"] = np.zeros(Y.shape[0])
+    return out
 
 
 def _periods(params: list[Any], y0: np.ndarray) -> np.ndarray:
@@ -557,9 +600,23 @@ def to_dataset(defn: SweepDefinition, values: np.ndarray,
         data["energy_drift"] = ("trajectory", results["energy_drift"],
                                 {"units": "J", "long_name": "largest |E(t) - E(0)| over the "
                                                             "samples"})
+    if "energy_balance_error" in results:
+        data["energy_balance_error"] = (
+            "trajectory", results["energy_balance_error"],
+            {"units": "J", "long_name": "largest |E(t) - E(0) - (work - dissipation)| over "
+                                        "the samples"})
+    if "max_abs_theta" in results:
+        data["max_abs_theta"] = ("trajectory", results["max_abs_theta"],
+                                 {"units": "rad",
+                                  "long_name": "largest |theta| over the samples"})
     if "max_abs_phi" in results:
         data["max_abs_phi"] = ("trajectory", results["max_abs_phi"],
                                {"units": "rad", "long_name": "largest |phi| over the samples"})
+    for name, joint in (("max_torque_theta", "1 (theta)"), ("max_torque_phi", "2 (phi)")):
+        if name in results:
+            data[name] = ("trajectory", results[name],
+                          {"units": "N m", "long_name": f"largest |u| of joint {joint} over "
+                                                        "the samples"})
     if "period" in results:
         data["period"] = ("trajectory", results["period"],
                           {"units": "s", "long_name": "period of phi (exact reduction; NaN "
@@ -646,7 +703,8 @@ def write_sweep(defn: SweepDefinition, result: SweepResult, out_dir: Path) -> li
     ds = result.dataset
     status = ds["status"].values
     summary: dict[str, Any] = {"points": int(status.size), "failed": int((status < 0).sum())}
-    for name in ("energy_drift", "max_abs_phi", "period", "lambda_max"):
+    for name in ("energy_drift", "energy_balance_error", "max_abs_theta", "max_abs_phi",
+                 "max_torque_theta", "max_torque_phi", "period", "lambda_max"):
         if name in ds:
             a = ds[name].values
             summary[f"{name}_range"] = ([float(np.nanmin(a)), float(np.nanmax(a))]
