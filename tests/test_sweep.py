@@ -371,18 +371,20 @@ BAD = [
      "max_points, chunk, random, vary, lyapunov"),
     ('presett = "seed"\n[sweep]\n' + VARY,
      "unknown section or key presett; did you mean 'preset'? Valid keys: preset, config, "
-     "sweep, body1, body2, model, initial, solver"),
+     "sweep, body1, body2, model, initial, solver, joints, torque, torque2, control"),
     (BASE + '[sweep]\n[sweep.vary]\ninitial.ph = [0.1]\n',
      "[sweep.vary]: unknown key 'ph' in initial; did you mean 'phi'? Valid keys: theta, "
      "phi, theta_dot, phi_dot"),
     (BASE + '[sweep]\n[sweep.vary]\nsolver.dt = [0.1]\n',
-     "[sweep.vary]: unknown section solver; valid keys: body1, body2, model, initial"),
+     "[sweep.vary]: unknown section solver; valid keys: body1, body2, model, initial, "
+     "joints, torque, torque2"),
     (BASE + '[sweep]\n[sweep.vary]\ninitial.phi = {start = 0.1, stop = 1.0, n = 3}\n',
      "unknown key 'n' in [sweep.vary] initial.phi; did you mean 'num'? Valid keys: start, "
      "stop, num"),
     (BASE + '[sweep]\nrecord = ["period", "lyapnov"]\n' + VARY,
      "[sweep] record: unknown quantity 'lyapnov'; did you mean 'lyapunov'? Quantities: "
-     "final_state, energy_drift, max_abs_phi, period, lyapunov"),
+     "final_state, energy_drift, energy_balance_error, max_abs_theta, max_abs_phi, "
+     "max_torque, period, lyapunov"),
     # empty ranges
     (BASE + '[sweep]\n[sweep.vary]\ninitial.phi = {start = 0.5, stop = 0.5, num = 3}\n',
      "[sweep.vary] initial.phi is an empty range: start = stop = 0.5 with num = 3; give "
@@ -412,7 +414,8 @@ BAD = [
      "(float)"),
     (BASE + '[sweep]\nrecord = "period"\n' + VARY,
      "[sweep] record must be a non-empty list of names (of final_state, energy_drift, "
-     "max_abs_phi, period, lyapunov), got 'period'"),
+     "energy_balance_error, max_abs_theta, max_abs_phi, max_torque, period, lyapunov), "
+     "got 'period'"),
     (BASE + '[sweep]\nrandom = {samples = 3, seed = -1}\n[sweep.vary]\n'
             'initial.phi = {low = 0.1, high = 0.2}\n',
      "[sweep] random.seed must be an integer >= 0, got -1"),
@@ -434,9 +437,28 @@ BAD = [
      "the sweep has 2000000 points, more than [sweep] max_points = 1000000; raise "
      "max_points or pass --allow-large"),
     # what the sweep cannot do, and points the configuration refuses
-    (BASE + '[joints]\nb1 = 0.1\n[sweep]\n' + VARY,
-     "[joints]: sweeps integrate the free pendulum (no friction, torque or control); "
-     "remove the table"),
+    (BASE + '[joints]\nb1 = 0.1\n[sweep]\nrecord = ["energy_drift"]\n' + VARY,
+     "[sweep] record 'energy_drift' holds for the free pendulum only, but the base case "
+     "has forces on the joints: the torques' work and friction change the energy: record "
+     "'energy_balance_error', E(t) - E(0) - (work - dissipation)"),
+    (BASE + '[sweep]\nrecord = ["max_torque"]\n' + VARY,
+     "[sweep] record 'max_torque' needs forces on the joints ([joints], [torque]): no "
+     "torque acts on the free pendulum"),
+    (BASE + '[sweep]\n[sweep.vary]\njoints.b1 = [0.1]\n',
+     "[sweep.vary] joints.b1 varies a force on the joints, but the base case has none of "
+     "[joints], [torque], [torque2]: add [joints] to it"),
+    (BASE + '[joints]\n[sweep]\n[sweep.vary]\njoints.b1 = [0.0, -5e-324]\n',
+     "the point joints.b1 = -4.94066e-324: joints.b1 must be >= 0 N m s/rad, got -5e-324"),
+    (BASE + '[torque]\nkind = "constant"\nvalue = 1.0\n[sweep]\n[sweep.vary]\n'
+            'torque.limit = [0.0]\n',
+     "the point torque.limit = 0: [torque] limit must be > 0 N m, got 0.0"),
+    (BASE + '[joints]\n[sweep]\n[sweep.vary]\ntorque.value = [0.1]\n',
+     "the point torque.value = 0.1: [torque] value is not used by kind 'none'; its keys "
+     "are limit"),
+    (BASE + '[torque]\nkind = "feedback"\nlaw = "energy"\nenergy_gain = 1.0\n[sweep]\n'
+            '[sweep.vary]\ntorque."reference[0]" = [0.1]\n',
+     "[sweep.vary] torque.reference[0]: law 'energy' of [torque] reads reference[1] only "
+     "(the upright angle); vary torque.\"reference[1]\""),
     (BASE + '[sweep]\n[sweep.vary]\nbody1.mass = [1.0, -1.0]\n',
      "the point body1.mass = -1: body1.mass must be > 0 kg, got -1.0"),
     (BASE + '[sweep]\n', "[sweep] needs a table vary: the keys to vary, e.g. [sweep.vary] "
