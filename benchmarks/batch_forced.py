@@ -57,10 +57,10 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     for method, opts in (("rk4", {"dt": 1e-3}), ("dop853", {"rtol": 1e-10, "atol": 1e-10})):
         kw = {"method": method, "output_dt": 0.01, **opts}
 
-        def loop() -> list:
+        def loop(kw: dict = kw) -> list:
             return [sp.simulate(cfg.params, y0, args.t_end, forces=f, **kw) for f in forces]
 
-        def batch(workers: int):
+        def batch(workers: int, kw: dict = kw):
             return sp.simulate_batch(cfg.params, y0, args.t_end, forces=forces,
                                      workers=workers, **kw)
 

@@ -397,9 +397,9 @@ def _base_tables(data: dict[str, Any], base_dir: Path) -> dict[str, dict[str, An
                                   f"({', '.join(SCHEMA)})")
         folder = Path(name).parent
         for section in ("torque", "torque2"):  # a torque file: read from the sweep's folder
-            body = tables.get(section)
-            if isinstance(body, dict) and isinstance(body.get("file"), str):
-                body["file"] = str(folder / body["file"])
+            torque = tables.get(section)
+            if isinstance(torque, dict) and isinstance(torque.get("file"), str):
+                torque["file"] = str(folder / torque["file"])
     for section in BASE_SECTIONS:
         if section in data:
             own = _table(f"[{section}]", data[section])

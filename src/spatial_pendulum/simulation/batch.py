@@ -347,8 +347,9 @@ def simulate_batch(
     t_end, dt_out, grid = sampling(t_end, output_dt, t_eval)
     solver = solver_for(method, t_end, solver=solver, dt=dt, rtol=rtol, atol=atol,
                         max_steps=max_steps, **options)
-    acting = ([f if f is not None and f.acts else None for f in forces_list]
-              if forces_list is not None else [None])
+    acting: list[Forces | None] = (
+        [f if f is not None and f.acts else None for f in forces_list]
+        if forces_list is not None else [None])
     forced = any(f is not None for f in acting)
     if forced and solver.symplectic:
         raise SolverError(FORCED_SYMPLECTIC.format(method=solver.name))
