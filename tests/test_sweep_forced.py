@@ -316,3 +316,24 @@ def test_a_forced_sweep_on_a_dask_cluster_is_the_local_runs_bits(tmp_path, capsy
         assert np.array_equal(a[name].values, b[name].values,
                               equal_nan=a[name].dtype.kind == "f"), name
     assert a.attrs == b.attrs
+
+
+def test_a_torque_file_of_the_base_configuration_is_read_from_its_folder(tmp_path):
+    """config = "rig/run.toml" with [torque] file = "u.csv" beside it: the sweep reads
+    rig/u.csv (as the configuration alone does), and each point is simulate's."""
+    rig = tmp_path / "rig"
+    rig.mkdir()
+    write(rig / "u.csv", "0,0\n0.1,0.2\n0.3,-0.2\n")
+    write(rig / "run.toml", '[body1]\nmass = 1.0\nlength = 1.0\n[body2]\nmass = 1.0\n'
+                            'length = 1.0\n[torque]\nkind = "table"\nfile = "u.csv"\n'
+                            '[solver]\nmethod = "rk4"\ndt = 1e-2\nt_end = 0.3\n'
+                            'output_dt = 0.05\n')
+    sweep = write(tmp_path / "s.toml", 'config = "rig/run.toml"\n[sweep]\n[sweep.vary]\n'
+                                       'torque.limit = [0.1, 1.0]\n')
+    defn = load_sweep(sweep)
+    assert defn.base["torque"]["file"] == str(Path("rig") / "u.csv")
+    assert defn.config.forces.torque1.values == (0.0, 0.2, -0.2)
+    res = run_local(defn)
+    ds = xr.Dataset({k: ("trajectory", v) for k, v in res.items() if k != "index"})
+    assert_points_are_simulate(defn, ds, defn.record)
+    assert ds["max_torque_theta"].values.tolist() == [0.1, 0.2]
