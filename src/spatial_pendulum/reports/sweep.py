@@ -14,15 +14,15 @@ worker thread a few, which the scheduler reruns elsewhere if a worker dies.
 The quantities (:data:`~spatial_pendulum.io.sweep.RECORDS`), per trajectory:
 
 * ``final_state``: theta, phi, theta_dot, phi_dot at t_end (``theta_final`` ...);
-* ``energy_drift``: the largest |E(t) - E(0)| over the output samples [J] (the free
-  pendulum);
+* ``energy_drift``: the largest ``abs(E(t) - E(0))`` over the output samples [J] (the
+  free pendulum);
 * ``energy_balance_error``: with forces on the joints, the largest
-  |E(t) - E(0) - (work - dissipation)| over the output samples [J]
+  ``abs(E(t) - E(0) - (work - dissipation))`` over the output samples [J]
   (:attr:`Trajectory.energy_balance_error`);
-* ``max_abs_theta``, ``max_abs_phi``: the largest |theta|, |phi| over the output
-  samples [rad];
-* ``max_torque``: with forces, the largest |u| of each joint's applied torque over
-  the output samples [N m] (``max_torque_theta``, ``max_torque_phi``);
+* ``max_abs_theta``, ``max_abs_phi``: the largest ``abs(theta)``, ``abs(phi)`` over
+  the output samples [rad];
+* ``max_torque``: with forces, the largest ``abs(u)`` of each joint's applied torque
+  over the output samples [N m] (``max_torque_theta``, ``max_torque_phi``);
 * ``period``: the period of phi [s] from the exact reduction
   (:func:`spatial_pendulum.analysis.exact.orbit`) of the initial state, where it
   applies (a vertical axis, tilt 0 or 180 degrees, or g = 0): NaN elsewhere, at an
@@ -318,8 +318,9 @@ _INTEGRATED = ("final_state", "energy_drift", "energy_balance_error", "max_abs_t
 def _integrate(batch: Any, y0: np.ndarray, solver: Mapping[str, Any],
                workers: int | None, forces: list[Any] | None = None
                ) -> dict[str, np.ndarray]:
-    """Final state, energy drift, max |theta| and |phi| and status of each trajectory;
-    with ``forces`` (one per point) also the energy balance error and max |u| of
+    """Final state, energy drift, max ``abs(theta)`` and ``abs(phi)`` and status of each
+    trajectory; with ``forces`` (one per point) also the energy balance error and max
+    ``abs(u)`` of
     each joint.
 
     One :func:`simulate_batch` (each trajectory the bits of ``simulate`` on it
