@@ -320,8 +320,7 @@ def _integrate(batch: Any, y0: np.ndarray, solver: Mapping[str, Any],
                ) -> dict[str, np.ndarray]:
     """Final state, energy drift, max ``abs(theta)`` and ``abs(phi)`` and status of each
     trajectory; with ``forces`` (one per point) also the energy balance error and max
-    ``abs(u)`` of
-    each joint.
+    ``abs(u)`` of each joint.
 
     One :func:`simulate_batch` (each trajectory the bits of ``simulate`` on it
     alone); the drift and the maxima over the output samples, as
