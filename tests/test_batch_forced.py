@@ -278,3 +278,18 @@ def test_memory_cost_of_a_forced_batch():
     assert forced.nbytes - free.nbytes == 1000 * (101 * 4 + 2 * 16) * 8
     assert "10 values (the state, work, dissipation, energy, p_theta, torques)" in forced.detail
     assert "6 values (the state, energy, p_theta)" in free.detail
+
+
+def test_the_benchmark_runs_and_checks_its_bits():
+    """benchmarks/batch_forced.py on 4 gains over 0.2 s: it asserts the batch's final
+    states and torques equal to the loop's; its figures are ratios of the two."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "batch_forced.py"
+    spec = importlib.util.spec_from_file_location("batch_forced_benchmark", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    out = module.main(["--n", "4", "--t-end", "0.2", "--rounds", "1"])
+    for method in ("rk4", "dop853"):
+        assert out[f"{method}_ratio_1"] == out[f"{method}_loop_s"] / out[f"{method}_batch_1_s"]
