@@ -448,7 +448,7 @@ def simulate_batch(
             texts[i] = (_message(int(status[i]), float(t_run[i, 0]), float(t_run[i, 1]),
                                  int(k_out[i]), t_out)
                         if status[i] != OK else MESSAGES[OK])
-    forced_data = (_forced_data(groups, runs_forces, t_out, Y, E, P_full, k_out)
+    forced_data = (_forced_data(runs_forces, t_out, Y, E, P_full, k_out)
                    if forced else None)
     return _dataset(batch, n, Y0[:, :_N], t_out, Y, E, Pt, info, njev, k_out, t_run, solver,
                     t_end, dt_out, [str(t) for t in texts], forced_data)
@@ -476,9 +476,8 @@ def _compact(driver: Any, solver: Any, group: _Group, evfn: Any, Y0: np.ndarray,
     info[rows], k_out[rows], t_run[rows], njev[rows] = inf, k, tr, nj
 
 
-def _forced_data(groups: list[_Group], forces: list[Forces | None], t_out: np.ndarray,
-                 Y: np.ndarray, E: np.ndarray, P: np.ndarray,
-                 k_out: np.ndarray) -> dict[str, Any]:
+def _forced_data(forces: list[Forces | None], t_out: np.ndarray, Y: np.ndarray,
+                 E: np.ndarray, P: np.ndarray, k_out: np.ndarray) -> dict[str, Any]:
     """The work, dissipation, torques and energy balance error of every run, as a
     forced :class:`Trajectory` computes them from its samples (its functions, its
     expressions): the torques by ``forces.evaluate_torques``, the balance error
@@ -487,16 +486,11 @@ def _forced_data(groups: list[_Group], forces: list[Forces | None], t_out: np.nd
 
     n, S = Y.shape[0], Y.shape[1]
     U = np.full((n, S, 2), np.nan)
-    for group in groups:
-        for i in group.rows.tolist():
-            k = int(k_out[i])
-            f = forces[i]
-            U[i, :k] = (evaluate_torques(f, t_out[:k], Y[i, :k], P[i]) if f is not None
-                        else 0.0)
     W, D = Y[:, :, _N], Y[:, :, _N + 1]
     balance = np.zeros(n)
-    for i in range(n):
+    for i, f in enumerate(forces):
         k = int(k_out[i])
+        U[i, :k] = evaluate_torques(f, t_out[:k], Y[i, :k], P[i]) if f is not None else 0.0
         if k:
             b = (E[i, :k] - E[i, 0]) - (W[i, :k] - D[i, :k])
             balance[i] = float(np.max(np.abs(b)))
