@@ -163,7 +163,7 @@ CONFIG_CASES: list[tuple[str, str, str]] = [
      "output_dt, dt, rtol, atol, max_steps, newton_rtol, newton_atol, max_iter"),
     ("misspelt-section", toml() + "[solvers]\nt_end = 1.0\n",
      "unknown section [solvers]; did you mean 'solver'? Valid keys: body1, body2, model, "
-     "initial, solver, joints, torque, torque2, control"),
+     "initial, solver, joints, torque, torque2, motor, control"),
     ("unknown-key", toml(model='colour = "red"'),
      "unknown key 'colour' in [model]; valid keys: inertia, g, tilt, axis_angle"),
     ("quoted-key", toml(initial='"phi\\n" = 1.0'),

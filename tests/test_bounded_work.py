@@ -613,10 +613,11 @@ def test_a_failed_control_run_is_a_failed_run():
     from spatial_pendulum.model.forces import Forces
 
     cfg = load_config(FURUTA)
-    ctrl = C.lqr(C.plant(Model(cfg.params, Forces(cfg.forces.friction))), [1, 10, .1, .1], 400)
+    model = Model(cfg.params, Forces(cfg.forces.friction, motor=cfg.forces.motor))
+    ctrl = C.lqr(C.plant(model), [1, 10, .1, .1], 0.01)
     with pytest.raises(RunFailed, match=r"^the swing-up run failed: The step budget max_steps "
                                         r"was exhausted at t = .* \(1000 steps"):
-        C.swing_up(ctrl, [0.0, 0.05, 0.0, 0.0], 10.0, limit=0.05,
+        C.swing_up(ctrl, [0.0, 0.05, 0.0, 0.0], 10.0, limit=10.0,
                    solver=I.DOP853(rtol=1e-12, atol=1e-12, max_steps=1000))
 
 
@@ -625,7 +626,7 @@ def test_a_failed_control_run_is_a_failed_run():
      "spatial-pendulum: error: control: 1e+15 samples (1e+12 s every 0.001 s) x 16 values of "
      "8 bytes need 128 PB; the limit is "),
     pytest.param({"q": "q = [1e300, 10.0, 0.1, 0.1]"},
-                 "spatial-pendulum: error: q = [1e+300, 10.0, 0.1, 0.1] and r = [400.0] have "
+                 "spatial-pendulum: error: q = [1e+300, 10.0, 0.1, 0.1] and r = [0.01] have "
                  "no LQR solution (the Riccati equation: ", marks=pytest.mark.slow),
     pytest.param({"r": "r = 1e-300"},
                  "spatial-pendulum: error: q = [1.0, 10.0, 0.1, 0.1] and r = [1e-300] have "

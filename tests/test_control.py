@@ -29,9 +29,9 @@ QUBE = ROOT / "examples" / "furuta_qube_servo2.toml"
 
 @pytest.fixture(scope="module")
 def qube():
-    """The preset's configuration, its plant model (the motor's back EMF as friction)."""
+    """The preset's configuration, its plant model (the DC motor of [motor])."""
     cfg = load_config(QUBE)
-    return cfg, Model(cfg.params, F.Forces(cfg.forces.friction))
+    return cfg, Model(cfg.params, F.Forces(cfg.forces.friction, motor=cfg.forces.motor))
 
 
 @pytest.fixture(scope="module")
@@ -42,9 +42,14 @@ def qube_lqr(qube):
 
 def test_the_preset_has_the_motor_limits(qube):
     cfg, _ = qube
-    # k_t V_max / R_m and k_t k_m / R_m of Quanser's data (docs/control.md)
-    assert cfg.forces.torque1.limit == pytest.approx(0.042 * 10 / 8.4, rel=1e-15, abs=0)
-    assert cfg.forces.friction.b1 == pytest.approx(0.042 * 0.042 / 8.4, rel=1e-15, abs=0)
+    # Quanser's data (docs/control.md): R_m, k_t, k_m, +-10 V; the stall torque
+    # k_t V_max / R_m and the back EMF's damping k_t k_m / R_m follow
+    m = cfg.forces.motor
+    assert (m.resistance, m.torque_constant, m.back_emf_constant, m.voltage_limit) == (
+        8.4, 0.042, 0.042, 10.0)
+    assert m.torque_limit == pytest.approx(0.042 * 10 / 8.4, rel=1e-15, abs=0)
+    assert m.damping == pytest.approx(0.042 * 0.042 / 8.4, rel=1e-15, abs=0)
+    assert cfg.forces.friction.b1 == 0.0 and cfg.forces.command_limit == 10.0
     assert not cfg.forces.torque1.acts  # simulate runs the motor without a command
 
 
@@ -78,7 +83,10 @@ def test_a_and_b_against_finite_differences_and_sympy(qube, which, actuated):
     A_fd, B_fd = C.finite_difference_plant(pl)
     np.testing.assert_allclose(pl.A, A_fd, rtol=1e-7, atol=1e-7 * np.abs(pl.A).max())
     np.testing.assert_allclose(pl.B, B_fd, rtol=1e-8, atol=1e-8 * np.abs(pl.B).max())
-    A_s, B_s = symbolic_plant(model.params, pl.equilibrium.phi, (2.1e-4, 0.0), actuated)
+    # the motor: its back EMF the viscous k_t k_m / R_m on theta, d tau / dV = k_t / R_m
+    A_s, B_s = symbolic_plant(model.params, pl.equilibrium.phi, (0.042 * 0.042 / 8.4, 0.0),
+                              actuated)
+    B_s[:, 0] *= 0.042 / 8.4
     np.testing.assert_allclose(pl.A, A_s, rtol=1e-11, atol=1e-11 * np.abs(pl.A).max())
     np.testing.assert_allclose(pl.B, B_s, rtol=1e-11, atol=0)
     assert pl.equilibrium.phi == (math.pi if which == "inverted" else 0.0)
@@ -187,7 +195,7 @@ def test_lqr_closed_loop_is_stable_and_is_the_riccati_solution(qube_lqr):
 
 def test_lqr_rejects_a_disturbance_within_the_torque_limit(qube, qube_lqr):
     cfg, _ = qube
-    limit = cfg.forces.torque1.limit
+    limit = cfg.forces.command_limit
     eq = qube_lqr.plant.equilibrium
     run = C.simulate_lqr(qube_lqr, eq.y, 5.0, limit=limit,
                          disturbance=(0.5, [0.0, 0.0, 0.0, 1.0]))
@@ -196,21 +204,22 @@ def test_lqr_rejects_a_disturbance_within_the_torque_limit(qube, qube_lqr):
     assert np.max(np.abs(run.y[k:, 1] - math.pi)) > 0.01  # it was disturbed
     # and came back: measured max |y - y_eq| 6.8e-7 at t = 5 s, bound 1e-5 (margin ~15x)
     np.testing.assert_allclose(run.y[-1], eq.y, rtol=0, atol=1e-5)
-    # saturated: the clipped torque equals the limit (measured difference 0)
-    assert run.max_torque <= limit and run.max_torque == pytest.approx(limit, rel=1e-12, abs=0)
+    # saturated: the clipped voltage equals the limit (measured difference 0)
+    assert run.max_command <= limit and run.max_command == pytest.approx(limit, rel=1e-12,
+                                                                         abs=0)
     assert run.time_to_upright() is not None and run.time_to_upright() < 1.5
     assert run.energy_balance_error < 1e-11  # the impulse's work is counted
 
 
 def test_swing_up_reaches_upright_within_the_torque_limit(qube, qube_lqr):
     cfg, _ = qube
-    limit = cfg.forces.torque1.limit
+    limit = cfg.forces.command_limit
     sw = math.radians(cfg.control["switch_angle"])
     run = C.swing_up(qube_lqr, cfg.control["start"], 10.0, switch_angle=sw, limit=limit)
     assert run.switch_time is not None and 0 < run.switch_time < 5.0
     t_up = run.time_to_upright()
     assert t_up is not None and run.switch_time < t_up < 5.0
-    assert run.max_torque <= limit
+    assert run.max_command <= limit
     # at the event the pendulum enters the cone of the switch
     k = int(np.searchsorted(run.t, run.switch_time))
     assert run.t[k] == run.switch_time
@@ -223,7 +232,7 @@ def test_swing_up_reaches_upright_within_the_torque_limit(qube, qube_lqr):
 
 def test_swing_up_from_several_starts(qube_lqr):
     for phi0 in (0.01, -0.2, 0.5):
-        run = C.swing_up(qube_lqr, [0.0, phi0, 0.0, 0.0], 8.0, limit=0.05,
+        run = C.swing_up(qube_lqr, [0.0, phi0, 0.0, 0.0], 8.0, limit=10.0,
                          switch_angle=math.radians(20.0))
         assert run.time_to_upright() is not None, phi0
 
@@ -244,7 +253,8 @@ def test_control_command_writes_the_report_and_figures(tmp_path, capsys):
     ev = np.array(r["closed_loop_eigenvalues"])
     assert ev.shape == (4, 2) and np.all(ev[:, 0] < 0)
     assert r["swing_up"]["success"] is True and 0 < r["swing_up"]["time_to_upright"] < 5
-    assert r["swing_up"]["within_limit"] and r["swing_up"]["max_torque"] <= 0.05
+    assert r["swing_up"]["within_limit"] and r["disturbance"]["max_command"] <= 10.0
+    assert r["input"] == "voltage" and r["motor"]["voltage_limit"] == 10.0
     assert r["disturbance"]["rejected"] is True
     assert r["controllability_rank"] == 4
     assert r["finite_difference_error"]["A"] < 1e-6 * np.abs(np.array(r["A"])).max()
@@ -305,11 +315,13 @@ def test_the_lqr_gain_runs_in_a_configuration(tmp_path, qube_lqr, capsys):
     assert main(["simulate", str(cfg), "--out", str(out), "--quiet"]) == 0
     data = np.genfromtxt(out, delimiter=",", names=True)
     assert abs(data["phi"][-1] - math.pi) < 1e-6 and abs(data["phi"][0] - math.pi) > 0.09
-    assert np.max(np.abs(data["torque_theta"])) <= 0.05
+    # the motor's torque k_t (V - k_m w) / R_m with abs(V) <= 10 V (1e-15: rounding)
+    bound = 0.042 * (10.0 + 0.042 * np.abs(data["theta_dot"])) / 8.4
+    assert np.all(np.abs(data["torque_theta"]) <= bound + 1e-15)
     energy = text.replace("[initial]          # radians: released from rest 0.1 rad away "
                           "from upright\nphi = 3.0415926535897933", "[initial]\nphi = 0.05")
     energy = energy.replace(f'law = "state_feedback"\ngain = [{gain}]',
-                            'law = "energy"\nenergy_gain = 29286.0')
+                            'law = "energy"\nenergy_gain = 5857200.0')
     assert "phi = 0.05" in energy and 'law = "energy"' in energy
     cfg.write_text(energy)
     out2 = tmp_path / "energy.csv"

@@ -336,7 +336,7 @@ def test_a_sweep_config_with_a_top_level_key(tmp_path):
     assert str(info.value) == (
         f"{path}: config file {str(tmp_path / 'base.toml')!r} has a key foo = 1 at its top "
         "level; expected only the tables of a configuration (body1, body2, model, initial, "
-        "solver, joints, torque, torque2, control)")
+        "solver, joints, torque, torque2, motor, control)")
 
 
 @pytest.mark.parametrize(("kind", "said"), KINDS, ids=KIND_IDS)

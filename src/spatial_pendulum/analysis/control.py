@@ -12,7 +12,10 @@ forced equations ``M(phi) q'' = f(q, q') + Q(q', u)`` (``docs/theory.md``,
 friction's damping (generated: ``_equations.joint_forces_rates``: -b - Fc / vs on
 each joint, the smoothed Coulomb law's slope at rest) and E the columns of the
 actuated joints (joint 1, theta, alone by default: the underactuated Furuta
-pendulum). At rest the velocity terms of f and the derivative of M drop out:
+pendulum). With a DC motor on joint 1 (``Model.forces.motor``) its input is the
+voltage: B's column of joint 1 is scaled by k_t / R and the back EMF adds the
+damping -k_t k_e / R on theta_dot. At rest the velocity terms of f and the
+derivative of M drop out:
 both come from the symbolic model, and :func:`finite_difference_plant` checks them
 against central differences of the compiled forced field.
 
@@ -143,6 +146,18 @@ def _friction_of(model: Model) -> F.Friction:
     return model.forces.friction if model.forces is not None else F.Friction()
 
 
+def _motor_of(model: Model) -> Any:
+    """The model's DC motor on joint 1 (None: the input of joint 1 is its torque)."""
+    return model.forces.motor if model.forces is not None else None
+
+
+def _forces(model: Model, torque1: F.Torque, torque2: F.Torque | None = None) -> F.Forces:
+    """The model's friction and motor with these torque laws (joint 1's the motor's
+    voltage where it has one)."""
+    return F.Forces(_friction_of(model), torque1, torque2 or F.Torque(),
+                    motor=_motor_of(model))
+
+
 def plant(system: Model | PendulumParams, eq: Equilibrium | Which = "inverted",
           actuated: Sequence[int] = (0,)) -> Plant:
     """Linearise about ``eq`` (an Equilibrium, or "inverted" / "hanging") with the
@@ -173,10 +188,13 @@ def plant(system: Model | PendulumParams, eq: Equilibrium | Which = "inverted",
     Minv = np.linalg.inv(M)
     p = np.array([*model.params.vector, *_friction_of(model).vector()])
     d0, d1 = _eq.joint_forces_rates(y, p)
+    motor = _motor_of(model)
+    if motor is not None:  # tau = (k_t / R) V - (k_t k_e / R) theta_dot
+        d0 -= motor.damping
     A[2:, 2:] += Minv @ np.diag([d0, d1])
     B = np.zeros((4, len(act)))
     for j, k in enumerate(act):
-        B[2:, j] = Minv[:, k]
+        B[2:, j] = Minv[:, k] * (motor.gain if motor is not None and k == 0 else 1.0)
     return Plant(e, A, B, act, model)
 
 
@@ -206,13 +224,12 @@ def finite_difference_plant(pl: Plant, step: float = FD_STEP) -> tuple[np.ndarra
     equilibrium: a check of :func:`plant`, independent of the symbolic
     linearisation (errors O(step^2) plus rounding / step)."""
     model = pl.model
-    friction = _friction_of(model)
 
     def field(y: np.ndarray, u: np.ndarray) -> np.ndarray:
         torques = [F.Torque(), F.Torque()]
         for j, k in enumerate(pl.actuated):
             torques[k] = F.Torque("constant", value=float(u[j]))
-        sys_ = Model(model.params, F.Forces(friction, *torques)).forced_system(balance=False)
+        sys_ = Model(model.params, _forces(model, *torques)).forced_system(balance=False)
         return sys_(0.0, y)
 
     y0 = pl.equilibrium.y
@@ -300,11 +317,11 @@ def lqr(pl: Plant, q: Sequence[float] | np.ndarray, r: float | Sequence[float] |
             f"q = {np.diag(Q).tolist() if np.all(Q == np.diag(np.diag(Q))) else Q.tolist()!r} "
             f"and r = {np.diag(R).tolist()!r} have no LQR solution (the Riccati equation: "
             f"{' '.join(str(exc).split())}): choose weights of moderate ratios (the preset's: "
-            "q = [1, 10, 0.1, 0.1], r = 400)") from None
+            "q = [1, 10, 0.1, 0.1], r = 0.01)") from None
     if not (np.all(np.isfinite(K)) and np.all(np.isfinite(S))):
         raise ParameterError(f"q = {np.diag(Q).tolist()!r} and r = {np.diag(R).tolist()!r} "
                              "give a gain K that is not finite: choose weights of moderate "
-                             "ratios (the preset's: q = [1, 10, 0.1, 0.1], r = 400)")
+                             "ratios (the preset's: q = [1, 10, 0.1, 0.1], r = 0.01)")
     K = np.atleast_2d(np.asarray(K, dtype=float))
     ev = np.linalg.eigvals(pl.A - pl.B @ K)
     ev = ev[np.lexsort((ev.imag, ev.real))]
@@ -321,7 +338,7 @@ class ControlledRun:
     t : ndarray (n,)
     y : ndarray (n, 4)
     torque : ndarray (n, 2)
-        Applied torques (joint 1, joint 2) [N m].
+        Applied torques (joint 1, joint 2) [N m] (with a motor, its torque).
     work, dissipation : ndarray (n,)
         Work of the torques and energy dissipated since t = 0 [J].
     energy : ndarray (n,)
@@ -340,6 +357,9 @@ class ControlledRun:
     energy: np.ndarray
     switch_time: float | None = None
     events: dict[str, float] = field(default_factory=dict)
+    #: The commands (n, 2), saturated: the torques, or with a motor joint 1's voltage
+    #: [V] (None: the torques).
+    command: np.ndarray | None = None
 
     @property
     def energy_balance_error(self) -> float:
@@ -367,6 +387,12 @@ class ControlledRun:
     def max_torque(self) -> float:
         return float(np.max(np.abs(self.torque))) if self.torque.size else 0.0
 
+    @property
+    def max_command(self) -> float:
+        """max abs(command) of joint 1 [V with a motor, N m without]."""
+        u = self.torque if self.command is None else self.command
+        return float(np.max(np.abs(u[:, 0]))) if u.size else 0.0
+
 
 def _energy(y: np.ndarray, p: np.ndarray) -> np.ndarray:
     from spatial_pendulum.model.compiled import evaluate_invariants
@@ -387,7 +413,7 @@ def _run_pieces(pieces: list[tuple[Any, Any, np.ndarray]], forces: F.Forces
             t, y = t[1:], y[1:]
         ts.append(t)
         ys.append(y)
-        us.append(F.evaluate_torques(forces, t, y, system.p))
+        us.append(F.evaluate_commands(forces, t, y, system.p))
     t = np.concatenate(ts)
     y = np.concatenate(ys)
     return t, y, np.concatenate(us)
@@ -442,10 +468,13 @@ def _bounded(solver: Solver, t_span: float) -> Solver:
 def _result(pieces, forces, switch_time=None, events=None) -> ControlledRun:
     t, y, u = _run_pieces(pieces, forces)
     p = pieces[0][1].p
-    return ControlledRun(t=t, y=np.ascontiguousarray(y[:, :4]), torque=u,
+    torque = np.array(u)
+    if forces.motor is not None:
+        torque[:, 0] = forces.motor.torque(u[:, 0], y[:, 2])
+    return ControlledRun(t=t, y=np.ascontiguousarray(y[:, :4]), torque=torque,
                          work=np.array(y[:, 4]), dissipation=np.array(y[:, 5]),
                          energy=_energy(y, np.asarray(p)), switch_time=switch_time,
-                         events=dict(events or {}))
+                         events=dict(events or {}), command=u)
 
 
 def _check(sol: Any, what: str, run: Integrator) -> None:
@@ -499,7 +528,7 @@ def simulate_lqr(ctrl: LQR, y0: Sequence[float], t_end: float, *,
     torques = [F.Torque(), F.Torque()]
     for k in ctrl.plant.actuated:
         torques[k] = ctrl.torque(limit if k == 0 else None, k)
-    forces = F.Forces(_friction_of(model), *torques)
+    forces = _forces(model, *torques)
     system = Model(model.params, forces).forced_system()
     solver = _bounded(solver or DOP853(rtol=1e-10, atol=1e-10), t_end)
     grid = _grid(0.0, t_end, output_dt, "the LQR run")
@@ -537,7 +566,7 @@ def swing_up(ctrl: LQR, y0: Sequence[float], t_end: float, *, energy_gain: float
     eq = ctrl.plant.equilibrium
     k_e = default_energy_gain(model, limit, eq.phi) if energy_gain is None else energy_gain
     torque = F.Torque.swing_up(k_e, tuple(ctrl.K[0]), tuple(eq.y), switch_angle, limit)
-    forces = F.Forces(_friction_of(model), torque, F.Torque())
+    forces = _forces(model, torque)
     system = Model(model.params, forces).forced_system()
     solver = _bounded(solver or DOP853(rtol=1e-10, atol=1e-10), t_end)
     grid = _grid(0.0, t_end, output_dt, "the swing-up")

@@ -15,6 +15,8 @@ Optional sections, for forces on the joints (``docs/control.md``)::
     [torque]  kind = "none" | "constant" | "table" | "feedback", value, file, law,
               gain, reference, energy_gain, limit                  # joint 1 (theta)
     [torque2] the same keys, for an optional torque on joint 2 (phi)
+    [motor]   resistance, torque_constant, back_emf_constant, voltage_limit,
+              inductance (0 only)          # a DC motor on joint 1: [torque] is its voltage
     [control] equilibrium, q, r, energy_gain, switch_angle, start, t_end, disturbance
 
 ``com`` omitted -> length/2. Unknown keys are an error that names the key and the
@@ -46,6 +48,9 @@ from spatial_pendulum.io.files import decode_utf8, read_bytes_bounded, read_text
 from spatial_pendulum.model._equations import STATE
 from spatial_pendulum.model.compiled import Model
 from spatial_pendulum.model.forces import Forces, Friction, Torque
+from spatial_pendulum.model.motor import KEYS as MOTOR_KEYS
+from spatial_pendulum.model.motor import UNITS as MOTOR_UNITS
+from spatial_pendulum.model.motor import Motor
 from spatial_pendulum.model.params import Body1, Body2, PendulumParams, half_length, show
 
 SCHEMA: dict[str, tuple[str, ...]] = {
@@ -64,6 +69,7 @@ OPTIONAL_SECTIONS: dict[str, tuple[str, ...]] = {
     "joints": ("b1", "b2", "coulomb1", "coulomb2", "smoothing1", "smoothing2"),
     "torque": _TORQUE_KEYS,
     "torque2": _TORQUE_KEYS,
+    "motor": MOTOR_KEYS,
     "control": ("equilibrium", "q", "r", "energy_gain", "switch_angle", "start", "t_end",
                 "disturbance"),
 }
@@ -264,6 +270,8 @@ def _forces_inputs(forces: Forces) -> dict[str, Any]:
     fr = forces.friction
     out: dict[str, Any] = {"joints": dict(zip(OPTIONAL_SECTIONS["joints"], fr.vector(),
                                               strict=True))}
+    if forces.motor is not None:
+        out["motor"] = forces.motor.values()
     for section, torque in (("torque", forces.torque1), ("torque2", forces.torque2)):
         entry: dict[str, Any] = {"kind": torque.kind}
         if torque.limit is not None:
@@ -603,7 +611,7 @@ def _forces_and_control(data: dict[str, Any], values: dict[str, Mapping[str, Any
     settings; their values go into ``values``, the defaults into ``defaulted``.
     """
     forces = None
-    if any(s in data for s in ("joints", "torque", "torque2")):
+    if any(s in data for s in ("joints", "torque", "torque2", "motor")):
         joints = data.get("joints", {})
         if "joints" in data:
             vals = {k: (_number("joints", k, joints[k]) if k in joints else JOINTS_DEFAULTS[k])
@@ -624,13 +632,40 @@ def _forces_and_control(data: dict[str, Any], values: dict[str, Mapping[str, Any
             else:
                 torque = Torque()
             torques.append(torque)
-        forces = Forces(friction, torques[0], torques[1])
+        motor = None
+        if "motor" in data:
+            motor, values["motor"] = _motor(data["motor"])
+            defaulted += [f"motor.{k}" for k in values["motor"] if k not in data["motor"]]
+            if torques[0].limit is not None:
+                raise ConfigError("[torque] limit is not used with [motor]: the motor's "
+                                  "voltage is saturated at [motor] voltage_limit")
+        forces = Forces(friction, torques[0], torques[1], motor)
     control = None
     if "control" in data:
         control = _control(data["control"], forces)
         values["control"] = control
         defaulted += [f"control.{k}" for k in control if k not in data["control"]]
     return forces, (MappingProxyType(control) if control is not None else None)
+
+
+def _motor(given: Mapping[str, Any]) -> tuple[Motor, dict[str, float]]:
+    """Return the DC motor of [motor] and its values (inductance 0 where not given)."""
+    for key in MOTOR_KEYS[:4]:
+        if key not in given:
+            raise ConfigError(f"[motor] {key} is required ({MOTOR_UNITS[key]})")
+    vals = {k: _number("motor", k, given[k]) if k in given else 0.0 for k in MOTOR_KEYS}
+    for key in MOTOR_KEYS[:4]:
+        if not vals[key] > 0:
+            raise ConfigError(f"[motor] {key} must be > 0 {MOTOR_UNITS[key]}, got "
+                              f"{vals[key]!r}")
+    if vals["inductance"] != 0.0:
+        raise ConfigError("[motor] inductance must be 0 H: a motor with inductance (the "
+                          "current a state of its own) is not supported yet, got "
+                          f"{vals['inductance']!r}")
+    try:
+        return Motor(**vals), vals
+    except ParameterError as exc:
+        raise ConfigError(f"[motor] {exc}") from exc
 
 
 def control_settings(cfg: RunConfig) -> dict[str, Any]:
@@ -653,7 +688,7 @@ def _control(given: Mapping[str, Any], forces: Forces | None) -> dict[str, Any]:
     if any(v < 0 for v in q):
         raise ConfigError(f"[control] q must be >= 0 (weights of the state), got {list(q)}")
     out["q"] = q
-    limit = forces.torque1.limit if forces is not None else None
+    limit = forces.command_limit if forces is not None else None
     if "r" in given:
         r = _number("control", "r", given["r"])
         if not r > 0:

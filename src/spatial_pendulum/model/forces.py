@@ -23,10 +23,17 @@ torques ``W = int u . qd dt`` and the energy dissipated by friction
 ``D = int dissipation dt``, so that the energy balance ``E(t) - E(0) = W - D``
 holds to the integrator's tolerance (:attr:`Trajectory.energy_balance_error`).
 
+A DC motor on joint 1 (:class:`~spatial_pendulum.model.motor.Motor`, ``Forces.motor``)
+turns joint 1's torque law into the law of its voltage: the law's output, saturated
+at the motor's voltage limit, drives the torque ``k_t (V - k_e theta_dot) / R``, and
+the balance's work is then the electrical energy in, its dissipation the resistive
+loss besides friction (:mod:`spatial_pendulum.model.motor`).
+
 The parameter vector of the forced system is the model's (``_equations.PARAMETERS``)
 followed by the forces block: the six friction parameters
 (``_equations.FORCE_PARAMETERS``, at ``FIDX_*``), the indices of the two torque
-records, then the records (:func:`Forces.block`). Only the inputs function (and the
+records and of the motor's record (-1: no motor), then the records
+(:func:`Forces.block`). Only the inputs function (and the
 events of :mod:`spatial_pendulum.analysis.control`) read it.
 """
 
@@ -44,11 +51,14 @@ from spatial_pendulum.errors import ParameterError
 from spatial_pendulum.integrate.signatures import EVENT_SIGNATURE, RHS_SIGNATURE, Addressed
 from spatial_pendulum.integrate.system import compiled
 from spatial_pendulum.model import _equations as _eq
+from spatial_pendulum.model.motor import M_KE, M_KT, M_R, M_VLIM, Motor
 from spatial_pendulum.model.params import PendulumParams, show
 
 F0 = _eq.FORCES_OFFSET
 #: Index in p of the index of joint k's torque record (k = 0: theta, 1: phi).
 RECORD_SLOTS = (F0 + len(_eq.FORCE_PARAMETERS), F0 + len(_eq.FORCE_PARAMETERS) + 1)
+#: Index in p of the index of the motor's record (-1: no motor on joint 1).
+MOTOR_SLOT = RECORD_SLOTS[1] + 1
 #: Offsets within a torque record: kind, saturation limit (< 0: none), mode
 #: (swing-up: 0 energy law, 1 state feedback), then the kind's data.
 R_KIND, R_LIMIT, R_MODE, R_DATA = 0, 1, 2, 3
@@ -269,27 +279,43 @@ class Torque:
 @dataclass(frozen=True)
 class Forces:
     """Friction on both joints and the applied torques on joint 1 (theta, the arm's
-    motor: the underactuated Furuta pendulum) and, optionally, joint 2 (phi)."""
+    motor: the underactuated Furuta pendulum) and, optionally, joint 2 (phi).
+
+    ``motor``: a DC motor on joint 1 (None: ``torque1`` is a torque). With one,
+    ``torque1``'s law gives the motor's voltage [V], saturated at its
+    ``voltage_limit`` (module docstring)."""
 
     friction: Friction = field(default_factory=Friction)
     torque1: Torque = field(default_factory=Torque)
     torque2: Torque = field(default_factory=Torque)
+    motor: Motor | None = None
 
     def __post_init__(self) -> None:
         for name, cls in (("friction", Friction), ("torque1", Torque), ("torque2", Torque)):
             if not isinstance(getattr(self, name), cls):
                 raise ParameterError(f"{name} must be a {cls.__name__}, got "
                                      f"{type(getattr(self, name)).__name__}")
+        if self.motor is not None and not isinstance(self.motor, Motor):
+            raise ParameterError(f"motor must be a Motor or None, got "
+                                 f"{type(self.motor).__name__}")
 
     @property
     def acts(self) -> bool:
         """Whether any force acts: otherwise the model is the free pendulum (no
-        inputs function at all)."""
-        return self.friction.acts or self.torque1.acts or self.torque2.acts
+        inputs function at all). A motor always acts (its back EMF)."""
+        return (self.friction.acts or self.torque1.acts or self.torque2.acts
+                or self.motor is not None)
 
     def acts_on(self, joint: int) -> bool:
         """Whether a force acts on joint 0 (theta) or 1 (phi)."""
-        return self.friction.acts_on(joint) or (self.torque1, self.torque2)[joint].acts
+        return (self.friction.acts_on(joint) or (self.torque1, self.torque2)[joint].acts
+                or (joint == 0 and self.motor is not None))
+
+    @property
+    def command_limit(self) -> float | None:
+        """The saturation of joint 1's command: the motor's voltage limit [V], or
+        ``torque1``'s limit [N m] without a motor (None: none)."""
+        return self.motor.voltage_limit if self.motor is not None else self.torque1.limit
 
     @property
     def functions(self) -> tuple[Any, Any]:
@@ -300,8 +326,11 @@ class Forces:
         """The forces block that follows the model's parameter vector."""
         r1 = self.torque1.record()
         r2 = self.torque2.record()
-        start = RECORD_SLOTS[1] + 1
-        return [*self.friction.vector(), float(start), float(start + len(r1)), *r1, *r2]
+        start = MOTOR_SLOT + 1
+        rm = self.motor.record() if self.motor is not None else []
+        m = float(start + len(r1) + len(r2)) if rm else -1.0
+        return [*self.friction.vector(), float(start), float(start + len(r1)), m, *r1, *r2,
+                *rm]
 
     def vector(self, params: PendulumParams) -> np.ndarray:
         """The forced system's parameter vector: the model's, then :meth:`block`."""
@@ -423,15 +452,30 @@ def builtin_torque(t, y, p, joint):
 @nb.njit(cache=True, error_model="numpy")
 def apply_forces(t, y, p, out, u1, u2):
     """Adds M^-1 Q(u1, u2) to the accelerations out[2:4]; with the balance
-    components (y.size >= 6) writes their rates: the torques' power, dissipation."""
+    components (y.size >= 6) writes their rates: the torques' power, dissipation.
+    With a motor (p[MOTOR_SLOT] >= 0) u1 is its voltage, saturated at its limit:
+    the torque on joint 1 is k_t (V - k_e theta_dot) / R, the work's rate c V i and
+    the resistive loss c R i^2 joins the dissipation (c = k_t / k_e,
+    :mod:`spatial_pendulum.model.motor`)."""
+    m = int(p[MOTOR_SLOT])
+    loss = 0.0
+    if m >= 0:
+        v = saturate(u1, p[m + M_VLIM])
+        i = (v - p[m + M_KE] * y[2]) / p[m + M_R]
+        u1 = p[m + M_KT] * i
+        ratio = p[m + M_KT] / p[m + M_KE]
+        power1 = ratio * v * i
+        loss = ratio * p[m + M_R] * i * i
+    else:
+        power1 = u1 * y[2]
     q0, q1 = _joint_forces(y, p, u1, u2)
     a, b, c = _mass(y[1], p)
     det = a * c - b * b
     out[2] += (c * q0 - b * q1) / det
     out[3] += (a * q1 - b * q0) / det
     if y.size >= 6:
-        out[4] = u1 * y[2] + u2 * y[3]
-        out[5] = _dissipation(y, p)
+        out[4] = power1 + u2 * y[3]
+        out[5] = _dissipation(y, p) + loss
 
 
 @nb.njit(RHS_SIGNATURE, cache=True, error_model="numpy")
@@ -495,15 +539,29 @@ def compiled_inputs(forces: Forces) -> tuple[Any, Any]:
     return pair
 
 
-def evaluate_torques(forces: Forces, t: np.ndarray, Y: np.ndarray,
-                     p: np.ndarray) -> np.ndarray:
-    """The applied torques (u1, u2) [N m] at the samples ``t`` (n,), ``Y`` (n, >= 4)
-    of a system with parameter vector ``p`` (the forced system's)."""
+def evaluate_commands(forces: Forces, t: np.ndarray, Y: np.ndarray,
+                      p: np.ndarray) -> np.ndarray:
+    """The commands of the torque laws (u1, u2) at the samples ``t`` (n,), ``Y``
+    (n, >= 4) of a system with parameter vector ``p`` (the forced system's),
+    saturated: torques [N m], or with a motor joint 1's voltage [V]."""
     _, torques = compiled_inputs(forces)
     T = np.array(t, dtype=np.float64, order="C")  # writable copies: numba types
     Yc = np.array(Y, dtype=np.float64, order="C")  # read-only arrays apart
     out = np.empty((T.size, 2))
     torques(T, Yc, np.array(p, dtype=np.float64), out)
+    if forces.motor is not None:
+        out[:, 0] = forces.motor.voltage(out[:, 0])
+    return out
+
+
+def evaluate_torques(forces: Forces, t: np.ndarray, Y: np.ndarray,
+                     p: np.ndarray) -> np.ndarray:
+    """The applied torques (u1, u2) [N m] at the samples ``t`` (n,), ``Y`` (n, >= 4)
+    of a system with parameter vector ``p`` (the forced system's): with a motor,
+    its torque k_t (V - k_e theta_dot) / R on joint 1."""
+    out = evaluate_commands(forces, t, Y, p)
+    if forces.motor is not None:
+        out[:, 0] = forces.motor.torque(out[:, 0], np.asarray(Y)[:, 2])
     return out
 
 

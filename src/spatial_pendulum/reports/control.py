@@ -61,8 +61,8 @@ def design(cfg: Any) -> dict[str, Any]:
     # the swing-up's samples, refused before the design and the disturbance's run
     C.run_cost(t_end, output_dt, "control").check()
     forces = cfg.forces if cfg.forces is not None else Forces()
-    limit = forces.torque1.limit
-    model = Model(cfg.params, Forces(forces.friction))
+    limit = forces.command_limit  # with a [motor], its voltage limit
+    model = Model(cfg.params, Forces(forces.friction, motor=forces.motor))
     plant = C.plant(model, settings["equilibrium"])
     A_fd, B_fd = C.finite_difference_plant(plant)
     _, rank = plant.controllability()
@@ -83,6 +83,7 @@ def design(cfg: Any) -> dict[str, Any]:
         "time_to_recover": dist.time_to_upright(top),
         "final_state": [float(v) for v in dist.y[-1]],
         "max_torque": dist.max_torque,
+        "max_command": dist.max_command,
         "energy_balance_error": dist.energy_balance_error,
     }
     if settings["equilibrium"] == "inverted":
@@ -101,7 +102,7 @@ def design(cfg: Any) -> dict[str, Any]:
             "energy_gain": k_e,
             "switch_angle_deg": float(settings["switch_angle"]),
             "max_torque": sw.max_torque,
-            "within_limit": limit is None or sw.max_torque <= limit,
+            "within_limit": limit is None or sw.max_command <= limit,
             "energy_balance_error": sw.energy_balance_error,
             "final_state": [float(v) for v in sw.y[-1]],
         }
@@ -123,13 +124,17 @@ def design(cfg: Any) -> dict[str, Any]:
         "stable": ctrl.stable,
         "weights": {"q": [float(v) for v in settings["q"]], "r": float(settings["r"])},
         "torque_limit": limit,
+        "input": "voltage" if forces.motor is not None else "torque",
+        **({"motor": forces.motor.values()} if forces.motor is not None else {}),
         "actuated": ["theta"],
         "solver": solver.name,
         "swing_up": swing,
         "disturbance": disturbance,
         "units": {"A": "1/s, 1/s^2 (rows theta_dot, phi_dot, theta_ddot, phi_ddot)",
-                  "B": "1/(kg m^2)", "K": "N m/rad, N m s/rad", "eigenvalues": "1/s",
-                  "torque": "N m", "time": "s", "energy": "J"},
+                  **({"B": "N m/(V kg m^2)", "K": "V/rad, V s/rad", "command": "V"}
+                     if forces.motor is not None else
+                     {"B": "1/(kg m^2)", "K": "N m/rad, N m s/rad", "command": "N m"}),
+                  "eigenvalues": "1/s", "torque": "N m", "time": "s", "energy": "J"},
         "runs": runs,
     }
 
@@ -163,7 +168,9 @@ def write_study(cfg: Any, files: dict[str, Path], fmt: str = "png") -> dict[str,
     report["metadata"] = metadata(cfg.inputs(), {"command": "control"})
     inputs = {k: v for k, v in cfg.inputs().items() if k != "initial"}  # not the runs' starts
     caption = caption_text(run_caption(inputs))
-    limit = report["torque_limit"]
+    motor = cfg.forces.motor if cfg.forces is not None else None
+    # the figures show the torque: with a motor, its stall torque at the voltage limit
+    limit = motor.torque_limit if motor is not None else report["torque_limit"]
     top = report["equilibrium"]["phi"]
     with Transaction() as tx:
         for key, r in runs.items():

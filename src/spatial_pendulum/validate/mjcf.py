@@ -227,6 +227,10 @@ def build_mjcf(
     motors = ""
     if forces is not None:
         fr = forces.friction
+        if forces.motor is not None:
+            raise ParameterError("MuJoCo validation of a DC motor ([motor]) is not supported "
+                                 "yet: validate with the motor's torque as [torque] and its "
+                                 "back EMF as [joints] b1")
         if fr.coulomb1 or fr.coulomb2:
             raise ParameterError("MuJoCo has no smoothed Coulomb friction (its frictionloss "
                                  "is a constraint): validate with [joints] coulomb1 = "
