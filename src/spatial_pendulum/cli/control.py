@@ -66,6 +66,12 @@ def _table(r: dict[str, Any]) -> str:
              "upright") + f", max |u| {s['max_torque']:.4g} N m"
             + (f" (limit {lim:g})" if lim is not None else "")
             + f", energy balance error {s['energy_balance_error']:.2e} J")
+    if "digital" in r:  # [control] sample_time: the disturbance ran in the digital loop
+        g = r["digital"]
+        lines.append(f"digital loop every {g['sample_time']:g} s (delay {g['delay_samples']} "
+                     "samples): K_d = [" + ", ".join(f"{k:.6g}" for k in g["K_d"][0])
+                     + f"], max |z| {max(g['eigenvalue_magnitudes']):.6g}"
+                     + (" (stable)" if g["stable"] else " (UNSTABLE)"))
     return "\n".join(lines)
 
 

@@ -17,7 +17,8 @@ Optional sections, for forces on the joints (``docs/control.md``)::
     [torque2] the same keys, for an optional torque on joint 2 (phi)
     [motor]   resistance, torque_constant, back_emf_constant, voltage_limit,
               inductance (0 only)          # a DC motor on joint 1: [torque] is its voltage
-    [control] equilibrium, q, r, energy_gain, switch_angle, start, t_end, disturbance
+    [control] equilibrium, q, r, energy_gain, switch_angle, start, t_end, disturbance,
+              sample_time, encoder_counts, delay, rate_filter   # the last four: a digital loop
 
 ``com`` omitted -> length/2. Unknown keys are an error that names the key and the
 nearest valid one. Values must be TOML numbers (strings such as "pi/3" are refused).
@@ -73,6 +74,14 @@ OPTIONAL_SECTIONS: dict[str, tuple[str, ...]] = {
     "control": ("equilibrium", "q", "r", "energy_gain", "switch_angle", "start", "t_end",
                 "disturbance"),
 }
+#: The keys of [control] of a digital loop (``analysis.digital``): sample_time [s],
+#: encoder_counts [counts a revolution], delay [s], rate_filter [s].
+DIGITAL_KEYS = ("sample_time", "encoder_counts", "delay", "rate_filter")
+#: The most samples of delay (``analysis.digital.MAX_DELAY_SAMPLES``) and the
+#: tolerance of the delay as a whole number of samples.
+MAX_DELAY_SAMPLES = 100
+DELAY_TOLERANCE = 1e-9
+OPTIONAL_SECTIONS["control"] = (*OPTIONAL_SECTIONS["control"], *DIGITAL_KEYS)
 SCHEMA.update(OPTIONAL_SECTIONS)
 
 
@@ -714,6 +723,47 @@ def _control(given: Mapping[str, Any], forces: Forces | None) -> dict[str, Any]:
     out["t_end"] = t_end
     out["disturbance"] = _number("control", "disturbance",
                                  given.get("disturbance", CONTROL_DEFAULTS["disturbance"]))
+    out.update(_digital(given))
+    return out
+
+
+def _digital(given: Mapping[str, Any]) -> dict[str, Any]:
+    """Return the digital loop's keys of [control], checked (none without sample_time).
+
+    delay and rate_filter default to 0 where sample_time is given; encoder_counts
+    is left out where not given (the state measured exactly).
+    """
+    present = [k for k in DIGITAL_KEYS if k in given]
+    if not present:
+        return {}
+    if "sample_time" not in given:
+        raise ConfigError(f"[control] {present[0]} needs sample_time (the digital loop's "
+                          "sample interval, s)")
+    ts = _number("control", "sample_time", given["sample_time"])
+    if not ts > 0:
+        raise ConfigError(f"[control] sample_time must be > 0 s, got {ts!r}")
+    out: dict[str, Any] = {"sample_time": ts}
+    if "encoder_counts" in given:
+        n = given["encoder_counts"]
+        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+            raise ConfigError(f"[control] encoder_counts must be a positive integer (counts "
+                              f"per revolution), got {show(n)}")
+        out["encoder_counts"] = n
+    delay = _number("control", "delay", given.get("delay", 0.0))
+    if not delay >= 0:
+        raise ConfigError(f"[control] delay must be >= 0 s, got {delay!r}")
+    k = round(delay / ts)
+    if abs(delay / ts - k) > DELAY_TOLERANCE * max(1.0, delay / ts):
+        raise ConfigError(f"[control] delay must be a whole number of samples of sample_time "
+                          f"= {ts!r} s, got {delay!r} s ({delay / ts!r} samples)")
+    if k > MAX_DELAY_SAMPLES:
+        raise ConfigError(f"[control] delay must be at most {MAX_DELAY_SAMPLES} samples, got "
+                          f"{delay!r} s ({k} samples of {ts!r} s)")
+    out["delay"] = delay
+    tau = _number("control", "rate_filter", given.get("rate_filter", 0.0))
+    if not tau >= 0:
+        raise ConfigError(f"[control] rate_filter must be >= 0 s, got {tau!r}")
+    out["rate_filter"] = tau
     return out
 
 

@@ -51,6 +51,7 @@ def design(cfg: Any) -> dict[str, Any]:
     import numpy as np
 
     from spatial_pendulum.analysis import control as C
+    from spatial_pendulum.analysis.digital import DigitalLoop, dlqr, simulate_digital
     from spatial_pendulum.io.config import control_settings
     from spatial_pendulum.model.compiled import Model
     from spatial_pendulum.model.forces import Forces
@@ -70,9 +71,18 @@ def design(cfg: Any) -> dict[str, Any]:
     solver = _solver(cfg, t_end)
     eq = plant.equilibrium
     kick = float(settings["disturbance"])
-    dist = C.simulate_lqr(ctrl, list(eq.y), min(DISTURBANCE_RUN, max(t_end, 2 * DISTURBANCE_TIME)),
-                          limit=limit, disturbance=(DISTURBANCE_TIME, [0.0, 0.0, 0.0, kick]),
-                          solver=solver, output_dt=min(output_dt, 1e-2))
+    t_dist = min(DISTURBANCE_RUN, max(t_end, 2 * DISTURBANCE_TIME))
+    loop = DigitalLoop.from_settings(settings)  # [control] sample_time: a digital loop
+    digital = None
+    if loop is None:
+        dist = C.simulate_lqr(ctrl, list(eq.y), t_dist, limit=limit,
+                              disturbance=(DISTURBANCE_TIME, [0.0, 0.0, 0.0, kick]),
+                              solver=solver, output_dt=min(output_dt, 1e-2))
+    else:
+        digital = dlqr(plant, settings["q"], settings["r"], loop)
+        dist = simulate_digital(digital, None, list(eq.y), t_dist, loop, limit=limit,
+                                disturbance=(DISTURBANCE_TIME, [0.0, 0.0, 0.0, kick])
+                                ).controlled()
     runs: dict[str, Any] = {"disturbance": dist}
     top = eq.phi
     disturbance = {
@@ -130,6 +140,7 @@ def design(cfg: Any) -> dict[str, Any]:
         "solver": solver.name,
         "swing_up": swing,
         "disturbance": disturbance,
+        **({"digital": digital.summary()} if digital is not None else {}),
         "units": {"A": "1/s, 1/s^2 (rows theta_dot, phi_dot, theta_ddot, phi_ddot)",
                   **({"B": "N m/(V kg m^2)", "K": "V/rad, V s/rad", "command": "V"}
                      if forces.motor is not None else
