@@ -48,6 +48,13 @@ def linear_field(t, y, p, out):  # pragma: no cover - compiled
         out[i] = s
 
 
+@nb.njit(RHS_SIGNATURE)
+def held_field(t, y, p, out):  # pragma: no cover - compiled
+    """linear_field and a fifth component that integrates the held command."""
+    linear_field(t, y[:4], p, out[:4])
+    out[4] = p[20]
+
+
 def linear_system(A: np.ndarray, B: np.ndarray) -> System:
     return System(linear_field, 4, np.concatenate([A.ravel(), B[:, 0], [0.0]]), name="linear")
 
@@ -93,6 +100,21 @@ def test_the_hold_is_exact_on_a_linear_plant(qube, delay):
     assert worst < 1e-12
     assert run.t[-1] == pytest.approx(0.4) and run.t.size == 201
     assert np.max(np.abs(run.y[-1])) < 0.5 * np.max(np.abs(x0))  # the loop stabilises
+
+
+def test_the_command_is_held_constant_between_samples(qube):
+    """The integral of the command the plant sees over [t_k, t_{k+1}) is Ts times the
+    applied sample (RK4 integrates a constant exactly): the command changes only at
+    the sample times, as a zero-order hold."""
+    _, _, plant = qube
+    loop = D.DigitalLoop(TS, 1024, 2 * TS, 0.004, substeps=5)
+    ctrl = D.dlqr(plant, [1, 10, 0.1, 0.1], 0.01, loop)
+    system = System(held_field, 5, np.concatenate([plant.A.ravel(), plant.B[:, 0], [0.0]]))
+    run = D.run_loop(system, 20, [0.05, -0.02, 0.1, 0.3, 0.0], 0.2, loop, ctrl.K, np.zeros(4))
+    assert np.ptp(run.applied) > 1.0  # the command moved
+    # rounding of 5 RK4 steps of size Ts / 5 on a sum of 100 terms: 1e-15 of the sum
+    np.testing.assert_allclose(np.diff(run.y[:, 4]), TS * run.applied[:-1], rtol=1e-12,
+                               atol=1e-15)
 
 
 def test_the_delay_shifts_the_held_command_by_whole_samples(qube):

@@ -429,7 +429,7 @@ def run_loop(system: Any, slot: int, x0: Sequence[float], t_end: float, loop: Di
         raise ParameterError(f"t_end must be a finite number > 0 s, got {t_end!r}")
     n = intervals(t_end / ts)
     size = int(system.n)
-    Cost("the digital loop", "t_end or sample_time",
+    Cost("the digital loop", "[control] sample_time or the run's t_end",
          f"{n + 1:.3g} samples ({t_end:.3g} s every {ts:.3g} s) x {_PER_SAMPLE} values of "
          f"{FLOAT} bytes", nbytes=(n + 1) * (_PER_SAMPLE + size) * FLOAT,
          steps=n * loop.steps).check()
