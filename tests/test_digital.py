@@ -337,3 +337,35 @@ def test_the_control_command_runs_the_digital_loop(tmp_path, capsys):
     assert g["stable"] and max(g["eigenvalue_magnitudes"]) < 1.0
     assert r["disturbance"]["rejected"] is True and r["disturbance"]["max_command"] <= 10.0
     assert r["disturbance"]["energy_balance_error"] < 1e-11
+
+
+def test_simulate_digital_refuses_bad_arguments_in_one_line(qube):
+    _, model, plant = qube
+    loop = D.DigitalLoop(TS, delay=TS)
+    y = plant.equilibrium.y
+    cases = [
+        (lambda: D.simulate_digital(np.zeros(3), model, y, 1.0, loop),
+         "gain must be 4 finite numbers (or 4 + 1, the commands in flight of the delay)"),
+        (lambda: D.simulate_digital(np.zeros((2, 4)), model, y, 1.0, loop),
+         "the digital loop drives joint 1 alone: the gain must have one row"),
+        (lambda: D.simulate_digital(np.full(4, np.nan), model, y, 1.0, loop),
+         "gain must be 4 finite numbers"),
+        (lambda: D.simulate_digital(np.zeros(4), None, y, 1.0, loop),
+         "simulate_digital needs a model"),
+        (lambda: D.simulate_digital(np.zeros(4), model, y, 0.0, loop),
+         "t_end must be a finite number > 0 s, got 0.0"),
+        (lambda: D.simulate_digital(np.zeros(4), model, y, 1.0, loop, reference=[0.0]),
+         "reference must be 4 finite numbers"),
+        (lambda: D.simulate_digital(np.zeros(4), model, y[:3], 1.0, loop),
+         "the initial state must be 6 finite numbers"),
+        (lambda: D.simulate_digital(np.zeros(4), model, y, 1.0, loop, disturbance=(0.5, [1.0])),
+         "a disturbance adds 4 numbers to the state"),
+    ]
+    for call, message in cases:
+        with pytest.raises(ParameterError) as exc:
+            call()
+        assert str(exc.value).startswith(message) and "\n" not in str(exc.value), message
+    # one past: a continuous LQR's K (4 numbers) is accepted with a delay, and runs
+    ctrl = C.lqr(plant, [1, 10, 0.1, 0.1], 0.01)
+    run = D.simulate_digital(ctrl, None, y, 0.1, loop, limit=10.0)
+    assert run.samples.t.size == 51 and np.all(run.samples.applied[:1] == 0.0)
