@@ -38,6 +38,9 @@ def toml(**sections: str | None) -> str:
     return "".join(f"[{name}]\n{body}\n" for name, body in merged.items() if body is not None)
 
 
+#: A [motor] section (the QUBE-Servo 2's motor).
+MOTOR = "resistance = 8.4\ntorque_constant = 0.042\nback_emf_constant = 0.042\nvoltage_limit = 10.0"
+
 #: (id, TOML text, the exact message after "<file>: ")
 CONFIG_CASES: list[tuple[str, str, str]] = [
     # ---- non-numeric, non-finite, wrong types
@@ -215,6 +218,25 @@ CONFIG_CASES: list[tuple[str, str, str]] = [
      "[control] r must be > 0 (weight of the torque), got 0.0"),
     ("control-switch", toml(control="switch_angle = 200.0"),
      "[control] switch_angle must lie in (0, 180) degrees, got 200.0"),
+    ("motor-resistance", toml(motor=MOTOR.replace("8.4", "0.0")),
+     "[motor] resistance must be > 0 ohm, got 0.0"),
+    ("motor-missing", toml(motor=MOTOR.replace("\nvoltage_limit = 10.0", "")),
+     "[motor] voltage_limit is required (V)"),
+    ("motor-inductance", toml(motor=MOTOR + "\ninductance = 0.001"),
+     "[motor] inductance must be 0 H: a motor with inductance (the current a state of its "
+     "own) is not supported yet, got 0.001"),
+    ("motor-torque-limit", toml(motor=MOTOR, torque='kind = "none"\nlimit = 0.05'),
+     "[torque] limit is not used with [motor]: the motor's voltage is saturated at [motor] "
+     "voltage_limit"),
+    ("control-sample-time", toml(control="sample_time = 0.0"),
+     "[control] sample_time must be > 0 s, got 0.0"),
+    ("control-encoder", toml(control="sample_time = 0.002\nencoder_counts = 2048.0"),
+     "[control] encoder_counts must be a positive integer (counts per revolution), got 2048.0"),
+    ("control-delay", toml(control="sample_time = 0.002\ndelay = 0.003"),
+     "[control] delay must be a whole number of samples of sample_time = 0.002 s, got "
+     "0.003 s (1.5 samples)"),
+    ("control-no-sample-time", toml(control="encoder_counts = 2048"),
+     "[control] encoder_counts needs sample_time (the digital loop's sample interval, s)"),
 ]
 
 
