@@ -15,7 +15,10 @@ Optional sections, for forces on the joints (``docs/control.md``)::
     [torque]  kind = "none" | "constant" | "table" | "feedback", value, file, law,
               gain, reference, energy_gain, limit                  # joint 1 (theta)
     [torque2] the same keys, for an optional torque on joint 2 (phi)
-    [control] equilibrium, q, r, energy_gain, switch_angle, start, t_end, disturbance
+    [motor]   resistance, torque_constant, back_emf_constant, voltage_limit,
+              inductance (0 only)          # a DC motor on joint 1: [torque] is its voltage
+    [control] equilibrium, q, r, energy_gain, switch_angle, start, t_end, disturbance,
+              sample_time, encoder_counts, delay, rate_filter   # the last four: a digital loop
 
 ``com`` omitted -> length/2. Unknown keys are an error that names the key and the
 nearest valid one. Values must be TOML numbers (strings such as "pi/3" are refused).
@@ -46,6 +49,9 @@ from spatial_pendulum.io.files import decode_utf8, read_bytes_bounded, read_text
 from spatial_pendulum.model._equations import STATE
 from spatial_pendulum.model.compiled import Model
 from spatial_pendulum.model.forces import Forces, Friction, Torque
+from spatial_pendulum.model.motor import KEYS as MOTOR_KEYS
+from spatial_pendulum.model.motor import UNITS as MOTOR_UNITS
+from spatial_pendulum.model.motor import Motor
 from spatial_pendulum.model.params import Body1, Body2, PendulumParams, half_length, show
 
 SCHEMA: dict[str, tuple[str, ...]] = {
@@ -64,9 +70,18 @@ OPTIONAL_SECTIONS: dict[str, tuple[str, ...]] = {
     "joints": ("b1", "b2", "coulomb1", "coulomb2", "smoothing1", "smoothing2"),
     "torque": _TORQUE_KEYS,
     "torque2": _TORQUE_KEYS,
+    "motor": MOTOR_KEYS,
     "control": ("equilibrium", "q", "r", "energy_gain", "switch_angle", "start", "t_end",
                 "disturbance"),
 }
+#: The keys of [control] of a digital loop (``analysis.digital``): sample_time [s],
+#: encoder_counts [counts a revolution], delay [s], rate_filter [s].
+DIGITAL_KEYS = ("sample_time", "encoder_counts", "delay", "rate_filter")
+#: The most samples of delay (``analysis.digital.MAX_DELAY_SAMPLES``) and the
+#: tolerance of the delay as a whole number of samples.
+MAX_DELAY_SAMPLES = 100
+DELAY_TOLERANCE = 1e-9
+OPTIONAL_SECTIONS["control"] = (*OPTIONAL_SECTIONS["control"], *DIGITAL_KEYS)
 SCHEMA.update(OPTIONAL_SECTIONS)
 
 
@@ -264,6 +279,8 @@ def _forces_inputs(forces: Forces) -> dict[str, Any]:
     fr = forces.friction
     out: dict[str, Any] = {"joints": dict(zip(OPTIONAL_SECTIONS["joints"], fr.vector(),
                                               strict=True))}
+    if forces.motor is not None:
+        out["motor"] = forces.motor.values()
     for section, torque in (("torque", forces.torque1), ("torque2", forces.torque2)):
         entry: dict[str, Any] = {"kind": torque.kind}
         if torque.limit is not None:
@@ -603,7 +620,7 @@ def _forces_and_control(data: dict[str, Any], values: dict[str, Mapping[str, Any
     settings; their values go into ``values``, the defaults into ``defaulted``.
     """
     forces = None
-    if any(s in data for s in ("joints", "torque", "torque2")):
+    if any(s in data for s in ("joints", "torque", "torque2", "motor")):
         joints = data.get("joints", {})
         if "joints" in data:
             vals = {k: (_number("joints", k, joints[k]) if k in joints else JOINTS_DEFAULTS[k])
@@ -624,13 +641,40 @@ def _forces_and_control(data: dict[str, Any], values: dict[str, Mapping[str, Any
             else:
                 torque = Torque()
             torques.append(torque)
-        forces = Forces(friction, torques[0], torques[1])
+        motor = None
+        if "motor" in data:
+            motor, values["motor"] = _motor(data["motor"])
+            defaulted += [f"motor.{k}" for k in values["motor"] if k not in data["motor"]]
+            if torques[0].limit is not None:
+                raise ConfigError("[torque] limit is not used with [motor]: the motor's "
+                                  "voltage is saturated at [motor] voltage_limit")
+        forces = Forces(friction, torques[0], torques[1], motor)
     control = None
     if "control" in data:
         control = _control(data["control"], forces)
         values["control"] = control
         defaulted += [f"control.{k}" for k in control if k not in data["control"]]
     return forces, (MappingProxyType(control) if control is not None else None)
+
+
+def _motor(given: Mapping[str, Any]) -> tuple[Motor, dict[str, float]]:
+    """Return the DC motor of [motor] and its values (inductance 0 where not given)."""
+    for key in MOTOR_KEYS[:4]:
+        if key not in given:
+            raise ConfigError(f"[motor] {key} is required ({MOTOR_UNITS[key]})")
+    vals = {k: _number("motor", k, given[k]) if k in given else 0.0 for k in MOTOR_KEYS}
+    for key in MOTOR_KEYS[:4]:
+        if not vals[key] > 0:
+            raise ConfigError(f"[motor] {key} must be > 0 {MOTOR_UNITS[key]}, got "
+                              f"{vals[key]!r}")
+    if vals["inductance"] != 0.0:
+        raise ConfigError("[motor] inductance must be 0 H: a motor with inductance (the "
+                          "current a state of its own) is not supported yet, got "
+                          f"{vals['inductance']!r}")
+    try:
+        return Motor(**vals), vals
+    except ParameterError as exc:
+        raise ConfigError(f"[motor] {exc}") from exc
 
 
 def control_settings(cfg: RunConfig) -> dict[str, Any]:
@@ -653,7 +697,7 @@ def _control(given: Mapping[str, Any], forces: Forces | None) -> dict[str, Any]:
     if any(v < 0 for v in q):
         raise ConfigError(f"[control] q must be >= 0 (weights of the state), got {list(q)}")
     out["q"] = q
-    limit = forces.torque1.limit if forces is not None else None
+    limit = forces.command_limit if forces is not None else None
     if "r" in given:
         r = _number("control", "r", given["r"])
         if not r > 0:
@@ -679,6 +723,47 @@ def _control(given: Mapping[str, Any], forces: Forces | None) -> dict[str, Any]:
     out["t_end"] = t_end
     out["disturbance"] = _number("control", "disturbance",
                                  given.get("disturbance", CONTROL_DEFAULTS["disturbance"]))
+    out.update(_digital(given))
+    return out
+
+
+def _digital(given: Mapping[str, Any]) -> dict[str, Any]:
+    """Return the digital loop's keys of [control], checked (none without sample_time).
+
+    delay and rate_filter default to 0 where sample_time is given; encoder_counts
+    is left out where not given (the state measured exactly).
+    """
+    present = [k for k in DIGITAL_KEYS if k in given]
+    if not present:
+        return {}
+    if "sample_time" not in given:
+        raise ConfigError(f"[control] {present[0]} needs sample_time (the digital loop's "
+                          "sample interval, s)")
+    ts = _number("control", "sample_time", given["sample_time"])
+    if not ts > 0:
+        raise ConfigError(f"[control] sample_time must be > 0 s, got {ts!r}")
+    out: dict[str, Any] = {"sample_time": ts}
+    if "encoder_counts" in given:
+        n = given["encoder_counts"]
+        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+            raise ConfigError(f"[control] encoder_counts must be a positive integer (counts "
+                              f"per revolution), got {show(n)}")
+        out["encoder_counts"] = n
+    delay = _number("control", "delay", given.get("delay", 0.0))
+    if not delay >= 0:
+        raise ConfigError(f"[control] delay must be >= 0 s, got {delay!r}")
+    k = round(delay / ts)
+    if abs(delay / ts - k) > DELAY_TOLERANCE * max(1.0, delay / ts):
+        raise ConfigError(f"[control] delay must be a whole number of samples of sample_time "
+                          f"= {ts!r} s, got {delay!r} s ({delay / ts!r} samples)")
+    if k > MAX_DELAY_SAMPLES:
+        raise ConfigError(f"[control] delay must be at most {MAX_DELAY_SAMPLES} samples, got "
+                          f"{delay!r} s ({k} samples of {ts!r} s)")
+    out["delay"] = delay
+    tau = _number("control", "rate_filter", given.get("rate_filter", 0.0))
+    if not tau >= 0:
+        raise ConfigError(f"[control] rate_filter must be >= 0 s, got {tau!r}")
+    out["rate_filter"] = tau
     return out
 
 

@@ -51,6 +51,7 @@ def design(cfg: Any) -> dict[str, Any]:
     import numpy as np
 
     from spatial_pendulum.analysis import control as C
+    from spatial_pendulum.analysis.digital import DigitalLoop, dlqr, simulate_digital
     from spatial_pendulum.io.config import control_settings
     from spatial_pendulum.model.compiled import Model
     from spatial_pendulum.model.forces import Forces
@@ -61,8 +62,8 @@ def design(cfg: Any) -> dict[str, Any]:
     # the swing-up's samples, refused before the design and the disturbance's run
     C.run_cost(t_end, output_dt, "control").check()
     forces = cfg.forces if cfg.forces is not None else Forces()
-    limit = forces.torque1.limit
-    model = Model(cfg.params, Forces(forces.friction))
+    limit = forces.command_limit  # with a [motor], its voltage limit
+    model = Model(cfg.params, Forces(forces.friction, motor=forces.motor))
     plant = C.plant(model, settings["equilibrium"])
     A_fd, B_fd = C.finite_difference_plant(plant)
     _, rank = plant.controllability()
@@ -70,9 +71,18 @@ def design(cfg: Any) -> dict[str, Any]:
     solver = _solver(cfg, t_end)
     eq = plant.equilibrium
     kick = float(settings["disturbance"])
-    dist = C.simulate_lqr(ctrl, list(eq.y), min(DISTURBANCE_RUN, max(t_end, 2 * DISTURBANCE_TIME)),
-                          limit=limit, disturbance=(DISTURBANCE_TIME, [0.0, 0.0, 0.0, kick]),
-                          solver=solver, output_dt=min(output_dt, 1e-2))
+    t_dist = min(DISTURBANCE_RUN, max(t_end, 2 * DISTURBANCE_TIME))
+    loop = DigitalLoop.from_settings(settings)  # [control] sample_time: a digital loop
+    digital = None
+    if loop is None:
+        dist = C.simulate_lqr(ctrl, list(eq.y), t_dist, limit=limit,
+                              disturbance=(DISTURBANCE_TIME, [0.0, 0.0, 0.0, kick]),
+                              solver=solver, output_dt=min(output_dt, 1e-2))
+    else:
+        digital = dlqr(plant, settings["q"], settings["r"], loop)
+        dist = simulate_digital(digital, None, list(eq.y), t_dist, loop, limit=limit,
+                                disturbance=(DISTURBANCE_TIME, [0.0, 0.0, 0.0, kick])
+                                ).controlled()
     runs: dict[str, Any] = {"disturbance": dist}
     top = eq.phi
     disturbance = {
@@ -83,6 +93,7 @@ def design(cfg: Any) -> dict[str, Any]:
         "time_to_recover": dist.time_to_upright(top),
         "final_state": [float(v) for v in dist.y[-1]],
         "max_torque": dist.max_torque,
+        "max_command": dist.max_command,
         "energy_balance_error": dist.energy_balance_error,
     }
     if settings["equilibrium"] == "inverted":
@@ -101,7 +112,7 @@ def design(cfg: Any) -> dict[str, Any]:
             "energy_gain": k_e,
             "switch_angle_deg": float(settings["switch_angle"]),
             "max_torque": sw.max_torque,
-            "within_limit": limit is None or sw.max_torque <= limit,
+            "within_limit": limit is None or sw.max_command <= limit,
             "energy_balance_error": sw.energy_balance_error,
             "final_state": [float(v) for v in sw.y[-1]],
         }
@@ -123,13 +134,18 @@ def design(cfg: Any) -> dict[str, Any]:
         "stable": ctrl.stable,
         "weights": {"q": [float(v) for v in settings["q"]], "r": float(settings["r"])},
         "torque_limit": limit,
+        "input": "voltage" if forces.motor is not None else "torque",
+        **({"motor": forces.motor.values()} if forces.motor is not None else {}),
         "actuated": ["theta"],
         "solver": solver.name,
         "swing_up": swing,
         "disturbance": disturbance,
+        **({"digital": digital.summary()} if digital is not None else {}),
         "units": {"A": "1/s, 1/s^2 (rows theta_dot, phi_dot, theta_ddot, phi_ddot)",
-                  "B": "1/(kg m^2)", "K": "N m/rad, N m s/rad", "eigenvalues": "1/s",
-                  "torque": "N m", "time": "s", "energy": "J"},
+                  **({"B": "N m/(V kg m^2)", "K": "V/rad, V s/rad", "command": "V"}
+                     if forces.motor is not None else
+                     {"B": "1/(kg m^2)", "K": "N m/rad, N m s/rad", "command": "N m"}),
+                  "eigenvalues": "1/s", "torque": "N m", "time": "s", "energy": "J"},
         "runs": runs,
     }
 
@@ -163,7 +179,9 @@ def write_study(cfg: Any, files: dict[str, Path], fmt: str = "png") -> dict[str,
     report["metadata"] = metadata(cfg.inputs(), {"command": "control"})
     inputs = {k: v for k, v in cfg.inputs().items() if k != "initial"}  # not the runs' starts
     caption = caption_text(run_caption(inputs))
-    limit = report["torque_limit"]
+    motor = cfg.forces.motor if cfg.forces is not None else None
+    # the figures show the torque: with a motor, its stall torque at the voltage limit
+    limit = motor.torque_limit if motor is not None else report["torque_limit"]
     top = report["equilibrium"]["phi"]
     with Transaction() as tx:
         for key, r in runs.items():
