@@ -371,7 +371,7 @@ BAD = [
      "max_points, chunk, random, vary, lyapunov"),
     ('presett = "seed"\n[sweep]\n' + VARY,
      "unknown section or key presett; did you mean 'preset'? Valid keys: preset, config, "
-     "sweep, body1, body2, model, initial, solver, joints, torque, torque2, control"),
+     "sweep, body1, body2, model, initial, solver, joints, torque, torque2, motor, control"),
     (BASE + '[sweep]\n[sweep.vary]\ninitial.ph = [0.1]\n',
      "[sweep.vary]: unknown key 'ph' in initial; did you mean 'phi'? Valid keys: theta, "
      "phi, theta_dot, phi_dot"),
