@@ -18,13 +18,16 @@ against central differences of the compiled forced field.
 
 The controllers use python-control (``control`` on PyPI): ``control.ss`` for the
 state-space object, ``control.ctrb`` for the controllability matrix,
-``control.lqr`` for the Riccati solution. The swing-up is the energy law of
-:meth:`~spatial_pendulum.model.forces.Torque.energy` (after K. J. Astrom and K.
-Furuta, "Swinging up a pendulum by energy control", Automatica 36, 2000), switched
-to the LQR by a terminal event of the integration layer where the pendulum enters
-the cone |phi - pi| < switch_angle (:func:`~spatial_pendulum.model.forces.near_top`):
-the run goes on from the event's state with the record in feedback mode
-(``System.with_p``), from the arm angle where it is.
+``control.lqr`` for the Riccati solution. The swing-up is
+:meth:`~spatial_pendulum.model.forces.Torque.swing_up`, a pure law of the state: the
+energy pump (after K. J. Astrom and K. Furuta, "Swinging up a pendulum by energy
+control", Automatica 36, 2000) with a centring loop of the arm, both as a demand on
+the arm's acceleration met exactly by the torque (collocated partial feedback
+linearisation), outside the cone |phi - pi| < switch_angle, and the LQR about the
+arm's reference inside it. Its gains come from the rig's numbers, its torque limit
+and its arm travel (:func:`swing_up_gains`, derived in ``docs/control.md``); the
+entries into the cone are recorded by an event
+(:func:`~spatial_pendulum.model.forces.near_top`).
 """
 
 from __future__ import annotations
@@ -43,7 +46,7 @@ from spatial_pendulum.analysis.linear import Equilibrium, equilibria
 from spatial_pendulum.errors import ParameterError, RunFailed, SolverError
 from spatial_pendulum.integrate import DOP853, Event, Integrator, Solver
 from spatial_pendulum.integrate.budget import FLOAT, Cost, intervals
-from spatial_pendulum.integrate.signatures import MAX_STEPS, TERMINATED
+from spatial_pendulum.integrate.signatures import MAX_STEPS
 from spatial_pendulum.model import _equations as _eq
 from spatial_pendulum.model import forces as F
 from spatial_pendulum.model.compiled import Model
@@ -367,6 +370,11 @@ class ControlledRun:
     def max_torque(self) -> float:
         return float(np.max(np.abs(self.torque))) if self.torque.size else 0.0
 
+    @property
+    def max_abs_theta(self) -> float:
+        """The arm's largest excursion max abs(theta) [rad] (the travel it used)."""
+        return float(np.max(np.abs(self.y[:, 0]))) if self.y.size else 0.0
+
 
 def _energy(y: np.ndarray, p: np.ndarray) -> np.ndarray:
     from spatial_pendulum.model.compiled import evaluate_invariants
@@ -461,28 +469,114 @@ def _check(sol: Any, what: str, run: Integrator) -> None:
     raise RunFailed(text)
 
 
-def default_energy_gain(model: Model, limit: float | None, top: float = math.pi) -> float:
-    """A gain of the energy law that saturates the torque (|u| = limit) from 40 % of
-    the energy gap at the pendulum's natural rate: k = ENERGY_GAIN_FACTOR limit /
-    (dE |M12(0)| w0), dE = V(top) - V(hanging), w0 = sqrt(dE / (2 M22)). Without a
-    limit, dE / 2 (the torque of the pendulum's weight at its centre of mass) stands
-    for it. On the QUBE-Servo 2 preset, factors 2 to 5 of 10 catch the pendulum from
-    every start tried with a switch at 20 degrees; less stalls short of the top
-    (friction and the spinning arm take the energy), more arrives too fast for the
-    saturated LQR (docs/control.md)."""
+#: The swing-up's design numbers (:func:`swing_up_gains`, ``docs/control.md``): the
+#: pump's acceleration, a square wave at the pendulum's rate, would swing the arm
+#: +-PUMP_TRAVEL_FRACTION of the travel at small amplitude (about 2.2 times that
+#: near the top, where the swings slow down); its torque saturates from
+#: ENERGY_SATURATION of the energy gap at the natural rate; the centring is a
+#: second-order loop of the arm at CENTRE_RATIO of the natural rate, damping ratio
+#: CENTRE_DAMPING.
+PUMP_TRAVEL_FRACTION = 0.2
+ENERGY_SATURATION = 0.05
+CENTRE_RATIO = 1 / 1.5
+CENTRE_DAMPING = 0.7
+#: The arm's travel where none is given [rad]: half a turn either way (a free arm).
+DEFAULT_ARM_TRAVEL = math.pi
+#: Default LQR weights of (phi, theta_dot, phi_dot); theta's is 1 / arm_travel^2
+#: (Bryson's rule: the largest error the travel allows), r = 1 / limit^2.
+LQR_WEIGHTS = (10.0, 0.1, 0.1)
+
+
+def default_q(arm_travel: float = DEFAULT_ARM_TRAVEL) -> tuple[float, float, float, float]:
+    """The LQR's state weights where none are given: theta's 1 / arm_travel^2, so
+    that an arm caught anywhere within its travel asks for at most the torque of
+    a unit error under the other weights, and :data:`LQR_WEIGHTS`."""
+    return (1.0 / _travel(arm_travel) ** 2, *LQR_WEIGHTS)
+
+
+def _travel(arm_travel: Any) -> float:
+    if (isinstance(arm_travel, bool) or not isinstance(arm_travel, numbers.Real)
+            or not math.isfinite(float(arm_travel)) or not float(arm_travel) > 0):
+        raise ParameterError(f"arm_travel must be a finite number > 0 rad, got "
+                             f"{_short(arm_travel)}")
+    return float(arm_travel)
+
+
+@dataclass(frozen=True)
+class SwingUpGains:
+    """The swing-up's gains chosen from a rig's numbers (:func:`swing_up_gains`).
+
+    Attributes
+    ----------
+    energy_gain : float
+        k_E [s/(kg m^2)] of the pump ``k_E (E_top - E_2) (-M12 phi_dot)`` [N m].
+    pump_limit : float
+        The pump's torque bound [N m] (before the arm's inertia turns it into an
+        acceleration demand).
+    arm_inertia : float
+        J_a = det M(0) / M22 [kg m^2]: the arm's inertia against a torque with the
+        pendulum free to swing (theta_ddot = u / J_a at phi = 0).
+    centre_rate, centre_damping : float
+        w_a [1/s] and zeta of the arm's centring loop.
+    natural_rate : float
+        w0 = sqrt(dE / (2 M22)) [1/s], the pendulum's small swings.
+    energy_gap : float
+        dE = V(top) - V(hanging) [J].
+    arm_travel : float
+        The travel the gains were chosen for [rad].
+    """
+
+    energy_gain: float
+    pump_limit: float
+    arm_inertia: float
+    centre_rate: float
+    centre_damping: float
+    natural_rate: float
+    energy_gap: float
+    arm_travel: float
+
+
+def swing_up_gains(model: Model, limit: float | None, arm_travel: float = DEFAULT_ARM_TRAVEL,
+                   top: float = math.pi, energy_gain: float | None = None) -> SwingUpGains:
+    """The swing-up's gains from the rig's own numbers (derived in docs/control.md):
+
+    * ``dE = V(top) - V(hanging)``, ``w0 = sqrt(dE / (2 M22))``, and the arm's
+      inertia ``J_a = det M(0) / M22`` (``theta_ddot = u / J_a`` hanging);
+    * the pump's acceleration bound ``a_E = (16 / pi^2) f travel w0^2`` with f =
+      :data:`PUMP_TRAVEL_FRACTION`: a square wave of arm acceleration +-a at the
+      rate w0 swings the arm +-a pi^2 / (16 w0^2); its torque ``J_a a_E``, at most
+      ``limit``, is ``pump_limit``;
+    * ``k_E = pump_limit / (ENERGY_SATURATION dE abs(M12(0)) w0)``: the pump
+      saturates from that fraction of the gap at the natural rate (``energy_gain``
+      overrides it);
+    * the centring ``w_a = CENTRE_RATIO w0``, ``zeta = CENTRE_DAMPING``.
+    """
     from spatial_pendulum.model.compiled import potential
 
+    travel = _travel(arm_travel)
     pv = model.p
     v_hang = float(potential(np.array([0.0, 0.0, 0.0, 0.0]), pv))
     v_top = float(potential(np.array([0.0, top, 0.0, 0.0]), pv))
     dE = v_top - v_hang
-    _, b, c = _eq.mass_matrix(0.0, pv)
+    a, b, c = _eq.mass_matrix(0.0, pv)
     if dE <= 0 or b == 0:
         raise ParameterError("the energy swing-up needs a pendulum that gravity pulls down "
                              "(g > 0) and an arm that moves it (M12 != 0)")
     w0 = math.sqrt(dE / (2 * c))
-    u = limit if limit is not None else dE / 2
-    return ENERGY_GAIN_FACTOR * u / (dE * abs(b) * w0)
+    arm = (a * c - b * b) / c
+    pump = arm * 16.0 / math.pi ** 2 * PUMP_TRAVEL_FRACTION * travel * w0 ** 2
+    if limit is not None:
+        pump = min(pump, float(limit))
+    k_e = pump / (ENERGY_SATURATION * dE * abs(b) * w0) if energy_gain is None else energy_gain
+    return SwingUpGains(energy_gain=float(k_e), pump_limit=float(pump), arm_inertia=float(arm),
+                        centre_rate=CENTRE_RATIO * w0, centre_damping=CENTRE_DAMPING,
+                        natural_rate=w0, energy_gap=dE, arm_travel=travel)
+
+
+def default_energy_gain(model: Model, limit: float | None, top: float = math.pi,
+                        arm_travel: float = DEFAULT_ARM_TRAVEL) -> float:
+    """k_E of :func:`swing_up_gains` [s/(kg m^2)]."""
+    return swing_up_gains(model, limit, arm_travel, top).energy_gain
 
 
 def simulate_lqr(ctrl: LQR, y0: Sequence[float], t_end: float, *,
@@ -524,47 +618,69 @@ def simulate_lqr(ctrl: LQR, y0: Sequence[float], t_end: float, *,
 
 def swing_up(ctrl: LQR, y0: Sequence[float], t_end: float, *, energy_gain: float | None = None,
              switch_angle: float = math.radians(20.0), limit: float | None = None,
-             solver: Solver | None = None, output_dt: float = OUTPUT_DT) -> ControlledRun:
-    """Swing the pendulum up from ``y0`` with the energy law on joint 1 (saturated at
-    ``limit``) and hand over to the LQR ``ctrl`` of the inverted equilibrium where
-    the pendulum enters the cone |phi - pi| < ``switch_angle`` (a terminal event of
-    the integration layer; the feedback then takes the arm angle of the event as its
-    reference). The friction is the plant model's."""
+             arm_travel: float = DEFAULT_ARM_TRAVEL, arm_reference: float | None = None,
+             gains: SwingUpGains | None = None, solver: Solver | None = None,
+             output_dt: float = OUTPUT_DT) -> ControlledRun:
+    """Swing the pendulum up from ``y0`` with the torque of joint 1 (saturated at
+    ``limit``): :meth:`~spatial_pendulum.model.forces.Torque.swing_up`, the energy
+    pump with arm centring outside the cone ``abs(phi - pi) < switch_angle`` and the
+    LQR ``ctrl`` inside it, about the arm's reference ``arm_reference`` (default: the
+    equilibrium's theta, 0), a pure law of the state. Its gains are
+    :func:`swing_up_gains` of the plant's model for ``arm_travel`` (``energy_gain``
+    overrides k_E; ``gains`` all of them). The times where the pendulum enters the
+    cone are recorded (an event of the integration layer, not a switch): the first
+    is the run's ``switch_time``. The friction is the plant model's."""
     model = ctrl.plant.model
     if ctrl.plant.actuated != (0,):
         raise ParameterError("the swing-up drives joint 1 alone: design the LQR with "
                              "actuated=(0,)")
     eq = ctrl.plant.equilibrium
-    k_e = default_energy_gain(model, limit, eq.phi) if energy_gain is None else energy_gain
-    torque = F.Torque.swing_up(k_e, tuple(ctrl.K[0]), tuple(eq.y), switch_angle, limit)
+    g = gains or swing_up_gains(model, limit, arm_travel, eq.phi, energy_gain)
+    theta_ref = eq.theta if arm_reference is None else _angle("arm_reference", arm_reference)
+    torque = F.Torque.swing_up(g.energy_gain, tuple(ctrl.K[0]), (theta_ref, eq.phi, 0.0, 0.0),
+                               switch_angle, limit, arm_inertia=g.arm_inertia,
+                               pump_limit=g.pump_limit, centre_rate=g.centre_rate,
+                               centre_damping=g.centre_damping)
     forces = F.Forces(_friction_of(model), torque, F.Torque())
     system = Model(model.params, forces).forced_system()
     solver = _bounded(solver or DOP853(rtol=1e-10, atol=1e-10), t_end)
     grid = _grid(0.0, t_end, output_dt, "the swing-up")
     x0 = np.array([*y0, 0.0, 0.0], dtype=float)
-    pieces = []
+    run = Integrator(system, solver, x0, t_end, saveat=grid,
+                     events=[Event(F.near_top, direction=1, name="near the top")])
+    run.advance()
+    sol = run.solution()
+    _check(sol, "swing-up", run)
+    entries = np.asarray(sol.events[0].t)
     switch: float | None
-    if abs(_wrap(x0[1] - eq.phi)) < switch_angle:  # already in the cone: no event
-        switch, t_s, x_s = 0.0, 0.0, x0
+    if abs(_wrap(x0[1] - eq.phi)) < switch_angle:  # starts in the cone
+        switch = 0.0
     else:
-        run = Integrator(system, solver, x0, t_end, saveat=grid,
-                         events=[Event(F.near_top, direction=1, terminal=True,
-                                       name="near the top")])
-        run.advance()
-        sol = run.solution()
-        _check(sol, "swing-up", run)
-        pieces.append((sol, system, grid))
-        if sol.status != TERMINATED:
-            return _result(pieces, forces, None)
-        switch, t_s, x_s = float(run.t), float(run.t), np.array(run.y)
-    if t_s >= t_end:
-        return _result(pieces, forces, switch)
-    balance = system.with_p(F.switched(system.p, 0, x_s[0]))
-    rest = grid[grid > t_s]
-    run2 = Integrator(balance, solver, x_s, t_end, t0=t_s,
-                      saveat=np.concatenate([[t_s], rest]))
-    run2.advance()
-    sol2 = run2.solution()
-    _check(sol2, "balance", run2)
-    pieces.append((sol2, balance, rest))
-    return _result(pieces, forces, switch)
+        switch = float(entries[0]) if entries.size else None
+    return _result([(sol, system, grid)], forces, switch,
+                   {f"cone {i}": float(t) for i, t in enumerate(entries)})
+
+
+def _angle(name: str, value: Any) -> float:
+    if (isinstance(value, bool) or not isinstance(value, numbers.Real)
+            or not math.isfinite(float(value))):
+        raise ParameterError(f"{name} must be a finite angle in rad, got {_short(value)}")
+    return float(value)
+
+
+def pendulum_energy_fraction(run: ControlledRun, model: Model, top: float = math.pi
+                             ) -> np.ndarray:
+    """(E_2 - V(hanging)) / (V(top) - V(hanging)) at each sample of ``run``: the
+    pendulum's energy ``E_2 = M22 phi_dot^2 / 2 + V`` as a fraction of the gap that
+    the swing-up must close (1 at rest upright)."""
+    from spatial_pendulum.model.compiled import potential
+
+    pv = model.p
+    v_hang = float(potential(np.array([0.0, 0.0, 0.0, 0.0]), pv))
+    v_top = float(potential(np.array([0.0, top, 0.0, 0.0]), pv))
+    _, _, c = _eq.mass_matrix(0.0, pv)  # M22 does not depend on phi
+    still = np.array(run.y, dtype=float)
+    still[:, 2:] = 0.0
+    v = _energy(still, np.asarray(pv))  # at rest the energy is V
+    e2 = 0.5 * c * run.y[:, 3] ** 2 + v
+    return (e2 - v_hang) / (v_top - v_hang)

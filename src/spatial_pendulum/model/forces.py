@@ -50,7 +50,7 @@ F0 = _eq.FORCES_OFFSET
 #: Index in p of the index of joint k's torque record (k = 0: theta, 1: phi).
 RECORD_SLOTS = (F0 + len(_eq.FORCE_PARAMETERS), F0 + len(_eq.FORCE_PARAMETERS) + 1)
 #: Offsets within a torque record: kind, saturation limit (< 0: none), mode
-#: (swing-up: 0 energy law, 1 state feedback), then the kind's data.
+#: (0; unused by the package's kinds), then the kind's data.
 R_KIND, R_LIMIT, R_MODE, R_DATA = 0, 1, 2, 3
 #: Kinds of torque and their codes in a record.
 KINDS = {"none": 0, "constant": 1, "table": 2, "state_feedback": 3, "energy": 4,
@@ -64,6 +64,10 @@ BALANCE = ("work", "dissipation")
 #: Offsets of the data of the laws (after R_DATA): energy (swing-up) gain, switch
 #: angle, the gain K (4) and the reference state (4).
 D_ENERGY_GAIN, D_SWITCH, D_GAIN, D_REFERENCE = 0, 1, 2, 6
+#: Offsets of the swing-up's own gains (after R_DATA, following the reference):
+#: the arm's inertia J_a [kg m^2], the pump's torque bound [N m], the centring's
+#: rate w_a [1/s] and damping ratio zeta (:meth:`Torque.swing_up`).
+D_ARM_INERTIA, D_PUMP_LIMIT, D_CENTRE_RATE, D_CENTRE_DAMPING = 10, 11, 12, 13
 
 
 def _real(name: str, value: Any, *, minimum: float | None = None, strict: bool = False,
@@ -147,8 +151,8 @@ class Torque:
     ``values`` [N m]: linear between the rows, the end values held beyond them),
     "state_feedback" (u = -K (y - reference), angle errors wrapped to (-pi, pi]),
     "energy" (the energy-pumping law of the swing-up, see :meth:`energy`),
-    "swing_up" (the energy law, then state feedback once switched, see
-    :meth:`swing_up`), "function" (a numba-compiled ``law(t, y, p) -> float`` of
+    "swing_up" (the energy pump with arm centring outside the cone of the
+    top, state feedback inside it, see :meth:`swing_up`), "function" (a numba-compiled ``law(t, y, p) -> float`` of
     :data:`~spatial_pendulum.integrate.EVENT_SIGNATURE`). ``limit``: the
     saturation |u| <= limit [N m] (None: none), applied to every kind.
     """
@@ -161,6 +165,7 @@ class Torque:
     reference: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)
     energy_gain: float = 0.0
     switch_angle: float = 0.0
+    pump: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)
     limit: float | None = None
     function: Any = field(default=None, compare=False)
 
@@ -178,6 +183,12 @@ class Torque:
                                                       minimum=0.0))
         object.__setattr__(self, "switch_angle", _real("torque switch_angle",
                                                        self.switch_angle, minimum=0.0))
+        pump = _vector("torque pump", self.pump)
+        if self.kind == "swing_up" and not (pump[0] > 0 and all(v >= 0 for v in pump[1:])):
+            raise ParameterError(f"a swing-up's pump (arm inertia > 0 kg m^2, pump limit, "
+                                 f"centring rate, damping >= 0) must be positive, got "
+                                 f"{list(pump)}")
+        object.__setattr__(self, "pump", pump)
         if self.kind == "table":
             t = tuple(_real(f"torque table t[{i}]", v) for i, v in enumerate(self.times))
             u = tuple(_real(f"torque table u[{i}]", v) for i, v in enumerate(self.values))
@@ -231,12 +242,31 @@ class Torque:
 
     @classmethod
     def swing_up(cls, energy_gain: float, gain: Sequence[float], reference: Sequence[float],
-                 switch_angle: float, limit: float | None = None) -> Torque:
-        """The energy law towards ``reference[1]`` while the mode is 0, the state
-        feedback ``-gain . (y - reference)`` once the mode is 1 (set by
-        :func:`switched`, at the event |phi - reference[1]| = switch_angle)."""
+                 switch_angle: float, limit: float | None = None, *,
+                 arm_inertia: float, pump_limit: float, centre_rate: float,
+                 centre_damping: float) -> Torque:
+        """The swing-up of the arm's motor, a pure law of the state (no switch to set):
+
+        * inside the cone ``abs(phi - reference[1]) < switch_angle`` the state
+          feedback ``-gain . (y - reference)`` (phi's error wrapped, theta's not: the
+          arm is brought back to ``reference[0]``, not to the nearest turn);
+        * outside it, the energy pump with arm centring as a demand on the arm's
+          acceleration, ``v = clip(k_E (E_top - E_2) (-M12 phi_dot), pump_limit) / J_a
+          - w_a^2 (theta - theta_ref) - 2 zeta w_a theta_dot``, which the torque meets
+          exactly (collocated partial feedback linearisation): ``u = (det M / M22)
+          (v - theta_ddot_0)``, theta_ddot_0 the arm's acceleration without torque
+          (gravity, the pendulum's reaction, friction).
+
+        Every torque is saturated at ``limit``. Its record (after kind, limit, mode):
+        ``energy_gain`` k_E [s/(kg m^2)], ``switch_angle`` [rad], ``gain`` (4),
+        ``reference`` (4), then ``arm_inertia`` J_a [kg m^2] (the scale of the pump's
+        torque: det M(0) / M22), ``pump_limit`` [N m] (the pump's bound, J_a times
+        the arm's acceleration), ``centre_rate`` w_a [1/s] and ``centre_damping``
+        zeta (offsets ``D_*``). :func:`spatial_pendulum.analysis.control.swing_up_gains`
+        chooses them from a rig's numbers (``docs/control.md``)."""
         return cls("swing_up", energy_gain=energy_gain, gain=tuple(gain),
-                   reference=tuple(reference), switch_angle=switch_angle, limit=limit)
+                   reference=tuple(reference), switch_angle=switch_angle, limit=limit,
+                   pump=(arm_inertia, pump_limit, centre_rate, centre_damping))
 
     @classmethod
     def law(cls, function: Any, limit: float | None = None) -> Torque:
@@ -261,8 +291,11 @@ class Torque:
             return [*head, self.value]
         if self.kind == "table":
             return [*head, float(len(self.times)), *self.times, *self.values]
-        if self.kind in ("state_feedback", "energy", "swing_up"):
+        if self.kind in ("state_feedback", "energy"):
             return [*head, self.energy_gain, self.switch_angle, *self.gain, *self.reference]
+        if self.kind == "swing_up":
+            return [*head, self.energy_gain, self.switch_angle, *self.gain, *self.reference,
+                    *self.pump]
         return head
 
 
@@ -308,24 +341,12 @@ class Forces:
         return np.array([*params.vector, *self.block()], dtype=np.float64)
 
 
-def switched(p: np.ndarray, joint: int, theta: float) -> np.ndarray:
-    """A copy of the forced system's ``p`` with joint ``joint``'s swing-up record in
-    mode 1 (state feedback), its reference theta set to ``theta`` (where the arm
-    is when the feedback takes over: the inverted equilibria form a circle)."""
-    out = np.array(p, dtype=np.float64)
-    r = int(out[RECORD_SLOTS[joint]])
-    if int(out[r + R_KIND]) != KINDS["swing_up"]:
-        raise ParameterError(f"joint {joint + 1}'s torque is not a swing-up law")
-    out[r + R_MODE] = 1.0
-    out[r + R_DATA + D_REFERENCE] = float(theta)
-    return out
-
-
 # --------------------------------------------------------------------------- compiled
 _mass = nb.njit(cache=True, error_model="numpy")(_eq.mass_matrix)
 _potential = nb.njit(cache=True, error_model="numpy")(_eq.potential)
 _joint_forces = nb.njit(cache=True, error_model="numpy")(_eq.joint_forces)
 _dissipation = nb.njit(cache=True, error_model="numpy")(_eq.dissipation)
+_free_rhs = nb.njit(cache=True, error_model="numpy")(_eq.rhs)
 
 
 @nb.njit(cache=True)
@@ -361,6 +382,32 @@ def _energy_law(y, p, d):
     v_top = _potential(q, p)
     e2 = 0.5 * c * y[3] * y[3] + v
     return p[d + D_ENERGY_GAIN] * (v_top - e2) * (-b * y[3])
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _swing_up(t, y, p, d):
+    """The swing-up law of a record's data at ``d`` (:meth:`Torque.swing_up`)."""
+    ref = d + D_REFERENCE
+    e1 = _wrap(y[1] - p[ref + 1])
+    if abs(e1) < p[d + D_SWITCH]:
+        k = d + D_GAIN
+        return -(p[k] * (y[0] - p[ref]) + p[k + 1] * e1 + p[k + 2] * (y[2] - p[ref + 2])
+                 + p[k + 3] * (y[3] - p[ref + 3]))
+    a, b, c = _mass(y[1], p)
+    pump = _energy_law(y, p, d)
+    bound = p[d + D_PUMP_LIMIT]
+    if pump > bound:
+        pump = bound
+    elif pump < -bound:
+        pump = -bound
+    w = p[d + D_CENTRE_RATE]
+    v = (pump / p[d + D_ARM_INERTIA] - w * w * (y[0] - p[ref])
+         - 2.0 * p[d + D_CENTRE_DAMPING] * w * y[2])
+    out = np.empty(4)
+    _free_rhs(t, y, p, out)
+    q0, q1 = _joint_forces(y, p, 0.0, 0.0)
+    det = a * c - b * b
+    return det / c * (v - out[2] - (c * q0 - b * q1) / det)
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -411,10 +458,7 @@ def builtin_torque(t, y, p, joint):
     elif kind == 4:
         u = _energy_law(y, p, d)
     elif kind == 5:
-        if p[r + R_MODE] == 0.0:
-            u = _energy_law(y, p, d)
-        else:
-            u = _feedback(y, p, d)
+        u = _swing_up(t, y, p, d)
     else:
         return 0.0
     return saturate(u, p[r + R_LIMIT])
@@ -511,7 +555,7 @@ def evaluate_torques(forces: Forces, t: np.ndarray, Y: np.ndarray,
 def near_top(t, y, p):
     """Event of the swing-up of joint 1's record: switch_angle - |phi - phi_top|
     (phi_top = the record's reference phi), zero where the pendulum enters the
-    cone of the switch (direction +1)."""
+    cone of the state feedback (direction +1; recorded, the law needs no switch)."""
     r = int(p[RECORD_SLOTS[0]])
     d = r + R_DATA
     return p[d + D_SWITCH] - abs(_wrap(y[1] - p[d + D_REFERENCE + 1]))
