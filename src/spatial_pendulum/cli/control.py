@@ -22,13 +22,16 @@ def register(sub: argparse._SubParsersAction) -> None:
         "(python-control), and simulate it on the nonlinear pendulum with the friction of "
         "[joints] and the torque limit of [torque]: the LQR rejecting an impulse of "
         "[control] disturbance rad/s on phi_dot, and the energy-based swing-up from "
-        "[control] start, switched to the LQR within [control] switch_angle degrees of the "
-        "top. Writes the figures (angles, rates, torque) and the JSON report.",
+        "[control] start, with the arm kept within [control] arm_travel, handed to the LQR "
+        "within [control] switch_angle degrees of the top. Writes the figures (angles, "
+        "rates, torque), the swing-up's samples swing_up.csv and the JSON report; a "
+        "swing-up that fails within the limits exits with status 3 and writes nothing.",
     )
     p.add_argument("config", help="TOML run configuration (the [control] section: "
                    "docs/control.md; defaults without it)")
     p.add_argument("--out", required=True, metavar="DIR",
-                   help="folder for the figures swing_up.png and disturbance.png")
+                   help="folder for the figures swing_up.png and disturbance.png and the "
+                   "samples swing_up.csv")
     p.add_argument("--json", metavar="FILE",
                    help="write the design and the results as JSON (A, B, K, the closed "
                    "loop's eigenvalues, the swing-up's success and time to upright)")
@@ -61,10 +64,10 @@ def _table(r: dict[str, Any]) -> str:
     if s["success"] is not None:
         lim = r["torque_limit"]
         lines.append(
-            ("swing-up: upright from t = " + f"{s['time_to_upright']:.4g} s (switch to LQR at "
-             f"{s['switch_time']:.4g} s)" if s["success"] else "swing-up: FAILED to reach "
-             "upright") + f", max |u| {s['max_torque']:.4g} N m"
+            f"swing-up: upright from t = {s['time_to_upright']:.4g} s (in the LQR's cone "
+            f"from {s['switch_time']:.4g} s), max |u| {s['max_torque']:.4g} N m"
             + (f" (limit {lim:g})" if lim is not None else "")
+            + f", max |theta| {s['max_abs_theta']:.4g} rad (travel {s['arm_travel']:g})"
             + f", energy balance error {s['energy_balance_error']:.2e} J")
     return "\n".join(lines)
 

@@ -15,7 +15,8 @@ Optional sections, for forces on the joints (``docs/control.md``)::
     [torque]  kind = "none" | "constant" | "table" | "feedback", value, file, law,
               gain, reference, energy_gain, limit                  # joint 1 (theta)
     [torque2] the same keys, for an optional torque on joint 2 (phi)
-    [control] equilibrium, q, r, energy_gain, switch_angle, start, t_end, disturbance
+    [control] equilibrium, q, r, energy_gain, switch_angle, start, t_end, disturbance,
+              arm_travel, arm_reference
 
 ``com`` omitted -> length/2. Unknown keys are an error that names the key and the
 nearest valid one. Values must be TOML numbers (strings such as "pi/3" are refused).
@@ -65,7 +66,7 @@ OPTIONAL_SECTIONS: dict[str, tuple[str, ...]] = {
     "torque": _TORQUE_KEYS,
     "torque2": _TORQUE_KEYS,
     "control": ("equilibrium", "q", "r", "energy_gain", "switch_angle", "start", "t_end",
-                "disturbance"),
+                "disturbance", "arm_travel", "arm_reference"),
 }
 SCHEMA.update(OPTIONAL_SECTIONS)
 
@@ -111,13 +112,15 @@ TORQUE_LAWS: Mapping[str, tuple[tuple[str, ...], tuple[str, ...]]] = MappingProx
 #: Defaults of [control] (``docs/control.md``).
 CONTROL_DEFAULTS: Mapping[str, Any] = MappingProxyType({
     "equilibrium": "inverted",
-    "q": (1.0, 10.0, 0.1, 0.1),
+    "q": None,  # None: (1 / arm_travel^2, 10, 0.1, 0.1), filled in when loaded
     "r": None,  # None: 1 / limit^2 (or 1 without a limit), filled in when loaded
     "energy_gain": None,  # None: chosen from the limit, filled in by the control design
     "switch_angle": 20.0,
     "start": (0.0, 0.05, 0.0, 0.0),
     "t_end": 10.0,
     "disturbance": 1.0,
+    "arm_travel": math.pi,  # rad either way from arm_reference that the swing-up keeps
+    "arm_reference": 0.0,  # rad: the arm angle the swing-up centres on and the LQR holds
 })
 
 #: The largest magnitude of an angle of the state that a file may give [rad]: about
@@ -132,7 +135,7 @@ ANGLE_LIMIT = 1e6
 #: axis_angle, switch_angle) are bounded by their own ranges.
 ANGLE_KEYS: Mapping[str, tuple[str, ...]] = MappingProxyType({
     "initial": ("theta", "phi"),
-    "control": ("start[0]", "start[1]"),
+    "control": ("start[0]", "start[1]", "arm_travel", "arm_reference"),
     "torque": ("reference[0]", "reference[1]"),
     "torque2": ("reference[0]", "reference[1]"),
 })
@@ -649,7 +652,16 @@ def _control(given: Mapping[str, Any], forces: Forces | None) -> dict[str, Any]:
     out["equilibrium"] = _string("control", "equilibrium",
                                  given.get("equilibrium", CONTROL_DEFAULTS["equilibrium"]),
                                  ("inverted", "hanging"))
-    q = (_numbers("control", "q", given["q"], 4) if "q" in given else CONTROL_DEFAULTS["q"])
+    travel = _number("control", "arm_travel", given.get("arm_travel",
+                                                        CONTROL_DEFAULTS["arm_travel"]))
+    if not travel > 0:
+        raise ConfigError(f"[control] arm_travel must be > 0 rad (the arm's travel either "
+                          f"way), got {travel!r}")
+    out["arm_travel"] = travel
+    out["arm_reference"] = _number("control", "arm_reference",
+                                   given.get("arm_reference", CONTROL_DEFAULTS["arm_reference"]))
+    q = (_numbers("control", "q", given["q"], 4) if "q" in given
+         else (1.0 / travel**2, 10.0, 0.1, 0.1))
     if any(v < 0 for v in q):
         raise ConfigError(f"[control] q must be >= 0 (weights of the state), got {list(q)}")
     out["q"] = q

@@ -15,11 +15,14 @@ from typing import Any
 
 #: The figures, by name without the extension (that of the format).
 FIGURES = {"swing_up": "swing_up", "disturbance": "disturbance"}
+#: The swing-up run's samples, beside its figure; the columns of its header line.
+SWING_UP_CSV = "swing_up.csv"
+CSV_COLUMNS = ("t", "theta", "phi", "theta_dot", "phi_dot", "u")
 #: The disturbance: an impulse on phi_dot at this time of a run of this length [s].
 DISTURBANCE_TIME = 0.5
 DISTURBANCE_RUN = 5.0
 #: Titles of the figures.
-TITLES = {"swing_up": "Energy swing-up, then LQR near the top",
+TITLES = {"swing_up": "Energy swing-up with arm centring, LQR near the top",
           "disturbance": "LQR: an impulse on the pendulum's rate rejected"}
 
 
@@ -86,24 +89,36 @@ def design(cfg: Any) -> dict[str, Any]:
         "energy_balance_error": dist.energy_balance_error,
     }
     if settings["equilibrium"] == "inverted":
-        k_e = settings.get("energy_gain")
-        k_e = C.default_energy_gain(model, limit, top) if k_e is None else float(k_e)
-        sw = C.swing_up(ctrl, settings["start"], t_end, energy_gain=k_e,
+        travel = float(settings["arm_travel"])
+        ref = float(settings["arm_reference"])
+        gains = C.swing_up_gains(model, limit, travel, top, settings.get("energy_gain"))
+        sw = C.swing_up(ctrl, settings["start"], t_end, gains=gains,
                         switch_angle=math.radians(settings["switch_angle"]), limit=limit,
-                        solver=solver, output_dt=output_dt)
+                        arm_reference=ref, solver=solver, output_dt=output_dt)
         runs["swing_up"] = sw
-        t_up = sw.time_to_upright(top)
+        outcome = C.swing_up_outcome(sw, model, limit=limit, arm_travel=travel,
+                                     arm_reference=ref, top=top)
         swing: dict[str, Any] = {
-            "success": t_up is not None and sw.switch_time is not None,
-            "time_to_upright": t_up,
+            "success": outcome.success,
+            "time_to_upright": outcome.time_to_upright,
+            "max_torque": outcome.max_torque,
+            "max_abs_theta": outcome.max_abs_theta,
+            "arm_travel": travel,
+            "arm_reference": ref,
+            "energy_fraction": outcome.energy_fraction,
             "switch_time": sw.switch_time,
             "start": [float(v) for v in settings["start"]],
-            "energy_gain": k_e,
+            "energy_gain": gains.energy_gain,
+            "gains": {"energy_gain": gains.energy_gain, "pump_limit": gains.pump_limit,
+                      "arm_inertia": gains.arm_inertia, "centre_rate": gains.centre_rate,
+                      "centre_damping": gains.centre_damping,
+                      "natural_rate": gains.natural_rate, "energy_gap": gains.energy_gap},
             "switch_angle_deg": float(settings["switch_angle"]),
-            "max_torque": sw.max_torque,
             "within_limit": limit is None or sw.max_torque <= limit,
+            "within_travel": outcome.max_abs_theta <= travel,
             "energy_balance_error": sw.energy_balance_error,
             "final_state": [float(v) for v in sw.y[-1]],
+            "message": outcome.message,
         }
     else:
         swing = {"success": None, "time_to_upright": None,
@@ -142,6 +157,7 @@ def output_paths(out_dir: str | os.PathLike[str], json_path: str | None, *,
 
     out = Path(out_dir)
     files = {key: out / f"{stem}.{fmt}" for key, stem in FIGURES.items()}
+    files["swing_up_csv"] = out / SWING_UP_CSV
     check_output_dir(out, files=files.values(), force=force)
     if json_path:
         files["json"] = check_output_path(json_path, force=force, name="--json")
@@ -149,17 +165,25 @@ def output_paths(out_dir: str | os.PathLike[str], json_path: str | None, *,
 
 
 def write_study(cfg: Any, files: dict[str, Path], fmt: str = "png") -> dict[str, Any]:
-    """Run :func:`design` on ``cfg`` and write its figures and JSON report to
-    ``files`` (:func:`output_paths`) in one transaction; return the report (the
-    swing-up's figure is left out for the hanging equilibrium)."""
+    """Run :func:`design` on ``cfg`` and write its figures, the swing-up's samples
+    (``swing_up.csv``) and the JSON report to ``files`` (:func:`output_paths`) in one
+    transaction; return the report (the swing-up's figure and samples are left out
+    for the hanging equilibrium). A swing-up that fails (not upright to the end, or
+    beyond the torque limit or the arm travel) is :class:`RunFailed` with its one
+    line, before anything is written."""
     from spatial_pendulum.io.output import Transaction, metadata, png_metadata, write_json
     from spatial_pendulum.viz.common import caption_text, run_caption, save_figure
     from spatial_pendulum.viz.control import control_columns, control_figure
 
+    from spatial_pendulum.errors import RunFailed
+
     report = design(cfg)
     runs = report.pop("runs")
+    if report["swing_up"]["success"] is False:
+        raise RunFailed(report["swing_up"]["message"])
     if "swing_up" not in runs:
         files.pop("swing_up", None)
+        files.pop("swing_up_csv", None)
     report["metadata"] = metadata(cfg.inputs(), {"command": "control"})
     inputs = {k: v for k, v in cfg.inputs().items() if k != "initial"}  # not the runs' starts
     caption = caption_text(run_caption(inputs))
@@ -170,6 +194,17 @@ def write_study(cfg: Any, files: dict[str, Path], fmt: str = "png") -> dict[str,
             fig = control_figure(control_columns(r), limit=limit, switch_time=r.switch_time,
                                  top=top, title=TITLES[key], caption=caption)
             save_figure(fig, tx.path(files[key]), fmt, png_metadata(report["metadata"]))
+        if "swing_up_csv" in files:
+            _write_csv(tx.path(files["swing_up_csv"]), runs["swing_up"])
         if "json" in files:
             write_json(tx.path(files["json"]), report)
     return report
+
+
+def _write_csv(path: Path, run: Any) -> None:
+    """The swing-up's samples: t, the state and joint 1's torque u, a header line."""
+    import numpy as np
+
+    data = np.column_stack([run.t, run.y[:, :4], run.torque[:, 0]])
+    np.savetxt(path, data, delimiter=",", header=",".join(CSV_COLUMNS), comments="",
+               fmt="%.17g")
