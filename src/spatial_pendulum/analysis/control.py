@@ -684,3 +684,58 @@ def pendulum_energy_fraction(run: ControlledRun, model: Model, top: float = math
     v = _energy(still, np.asarray(pv))  # at rest the energy is V
     e2 = 0.5 * c * run.y[:, 3] ** 2 + v
     return (e2 - v_hang) / (v_top - v_hang)
+
+
+@dataclass(frozen=True)
+class SwingUpOutcome:
+    """What a swing-up run achieved against the rig's two limits.
+
+    Attributes
+    ----------
+    success : bool
+        Upright to the end of the run (:meth:`ControlledRun.time_to_upright`), the
+        torque within ``limit`` and the arm within ``arm_travel`` of its reference.
+    time_to_upright : float or None
+    max_torque : float
+        [N m]
+    max_abs_theta : float
+        max abs(theta - arm_reference) [rad]: the travel used.
+    energy_fraction : float
+        The pendulum's largest energy as a fraction of the gap
+        (:func:`pendulum_energy_fraction`; 1 at rest upright).
+    message : str
+        One line: why it failed ("" on success).
+    """
+
+    success: bool
+    time_to_upright: float | None
+    max_torque: float
+    max_abs_theta: float
+    energy_fraction: float
+    message: str
+
+
+def swing_up_outcome(run: ControlledRun, model: Model, *, limit: float | None,
+                     arm_travel: float, arm_reference: float = 0.0, top: float = math.pi
+                     ) -> SwingUpOutcome:
+    """Judge a swing-up ``run`` (:func:`swing_up`) against the torque ``limit`` and
+    the ``arm_travel`` about ``arm_reference``; the message of a failure names the
+    energy reached (a fraction of the gap), the travel used and the torque."""
+    t_up = run.time_to_upright(top)
+    used = float(np.max(np.abs(run.y[:, 0] - arm_reference))) if run.y.size else 0.0
+    energy = float(np.max(pendulum_energy_fraction(run, model, top)))
+    u = run.max_torque
+    torque_ok = limit is None or u <= limit
+    travel_ok = used <= arm_travel
+    ok = t_up is not None and torque_ok and travel_ok
+    message = ""
+    if not ok:
+        t_end = float(run.t[-1]) if run.t.size else 0.0
+        what = (f"the pendulum was not upright for good by t_end = {t_end:.4g} s"
+                if t_up is None else f"the pendulum was upright from t = {t_up:.4g} s")
+        lim = f" of its {limit:.4g} N m limit" if limit is not None else " (no limit)"
+        message = (f"the swing-up failed: {what}; its energy reached {energy:.3f} of the gap, "
+                   f"the arm used {used:.4g} rad of its {arm_travel:.4g} rad travel"
+                   f"{'' if travel_ok else ' (beyond it)'}, the torque {u:.4g} N m{lim}: "
+                   "raise the [torque] limit, [control] arm_travel or t_end")
+    return SwingUpOutcome(ok, t_up, u, used, energy, message)
