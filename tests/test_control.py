@@ -211,13 +211,15 @@ def test_swing_up_reaches_upright_within_the_torque_limit(qube, qube_lqr):
     t_up = run.time_to_upright()
     assert t_up is not None and run.switch_time < t_up < 5.0
     assert run.max_torque <= limit
-    # at the event the pendulum enters the cone of the switch
+    # the event (recorded, no longer a switch that splits the run: issue 24) lies
+    # between the samples where the pendulum enters the cone of the LQR
     k = int(np.searchsorted(run.t, run.switch_time))
-    assert run.t[k] == run.switch_time
-    assert abs(abs(math.remainder(run.y[k, 1] - math.pi, 2 * math.pi)) - sw) < 1e-8
-    # it stays up: at the end at rest upright (theta where the LQR caught it)
+    err = np.abs(np.remainder(run.y[:, 1], 2 * math.pi) - math.pi)
+    assert run.t[k - 1] < run.switch_time <= run.t[k] and err[k - 1] > sw >= err[k]
+    # it stays up: at the end at rest upright, the arm at its reference theta = 0
+    # (issue 24: no longer where the LQR caught it)
     assert abs(math.remainder(run.y[-1, 1] - math.pi, 2 * math.pi)) < 1e-6
-    assert np.max(np.abs(run.y[-1, 2:])) < 1e-6
+    assert abs(run.y[-1, 0]) < 1e-6 and np.max(np.abs(run.y[-1, 2:])) < 1e-6
     assert run.energy_balance_error < 1e-9
 
 

@@ -1,0 +1,289 @@
+"""The swing-up on the user's own rig (issue 24): the energy pump with arm centring
+and the LQR inside the cone of the top, gains from the rig's own numbers (never
+tuned per rig), kept within the torque limit and the arm travel on rigs that are
+not the example; an infeasible rig refused in one line with nothing written; and
+the mechanism: the law's torque gives the arm the acceleration it asks for, the
+default gains are the hand derivation's, the arm returns to its reference, the
+time to upright is the first sample of the last upright stretch."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from spatial_pendulum.analysis import control as C
+from spatial_pendulum.cli.main import main
+from spatial_pendulum.io.config import load_config
+from spatial_pendulum.model import forces as F
+from spatial_pendulum.model.compiled import Model
+from spatial_pendulum.model.params import Body1, Body2, PendulumParams
+
+ROOT = Path(__file__).resolve().parents[1]
+QUBE = ROOT / "examples" / "furuta_qube_servo2.toml"
+TRAVEL = 2.5  # rad either way: the cable or end stops of the users' rigs
+
+
+def _qube():
+    cfg = load_config(QUBE)
+    return cfg.params, cfg.forces.friction, cfg.forces.torque1.limit
+
+
+def _large():
+    """A larger, heavier rig with a stronger motor: the pendulum's weight torque
+    m2 g l2 / 2 = 0.39 N m, the motor 1 N m."""
+    return (PendulumParams.uniform_rods(mass1=0.4, length1=0.25, mass2=0.2, length2=0.4),
+            F.Friction(b1=5e-3), 1.0)
+
+
+def _unequal():
+    """Full rigid bodies: a long arm (centre of mass at 0.4 L1, a hub's 2e-5 kg m^2)
+    and a short cylindrical pendulum (radius 8 mm, centre of mass at 0.55 L2, Jx =
+    m r^2 / 2, Jy = Jz = m (3 r^2 + L^2) / 12), friction on both joints. Its
+    pendulum's weight reacts on the arm with (M12 / M22) m2 g xi2 = 0.18 N m: the
+    motor must exceed that (0.4 N m)."""
+    m1, L1, m2, L2, r = 0.15, 0.3, 0.08, 0.12, 0.008
+    jy = m2 * (3 * r**2 + L2**2) / 12
+    params = PendulumParams(Body1(m1, L1, 0.4 * L1, m1 * L1**2 / 12 + 2e-5),
+                            Body2(m2, L2, 0.55 * L2, (m2 * r**2 / 2, jy, jy)))
+    return params, F.Friction(b1=1e-3, b2=2e-5), 0.4
+
+
+def _long_pendulum():
+    """An arm shorter than a long, heavy pendulum (0.15 m against 0.5 m, 0.2 kg
+    against 0.3 kg), a 1.5 N m motor."""
+    return (PendulumParams.uniform_rods(mass1=0.2, length1=0.15, mass2=0.3, length2=0.5),
+            F.Friction(b1=2e-3), 1.5)
+
+
+RIGS = {"qube": _qube, "large": _large, "unequal": _unequal, "long pendulum": _long_pendulum}
+
+
+def _design(rig, travel=TRAVEL):
+    params, friction, limit = rig()
+    model = Model(params, F.Forces(friction))
+    ctrl = C.lqr(C.plant(model, "inverted"), C.default_q(travel), 1.0 / limit**2)
+    return model, ctrl, limit
+
+
+@pytest.mark.parametrize("name", list(RIGS))
+def test_the_swing_up_succeeds_within_both_limits_on_rigs_that_are_not_the_example(name):
+    model, ctrl, limit = _design(RIGS[name])
+    run = C.swing_up(ctrl, [0.0, 0.05, 0.0, 0.0], 10.0, limit=limit, arm_travel=TRAVEL)
+    out = C.swing_up_outcome(run, model, limit=limit, arm_travel=TRAVEL)
+    assert out.success, out.message
+    assert out.message == ""
+    # measured 1.16 s to 3.86 s and max abs(theta) 0.89 to 1.09 rad (docs/control.md)
+    assert out.time_to_upright is not None and out.time_to_upright < 6.0
+    assert out.max_abs_theta <= TRAVEL / 2  # the centring keeps half the travel spare
+    assert out.max_torque <= limit
+    # it used the motor: saturated at some point (the pump's or the PFL's demand)
+    assert out.max_torque == pytest.approx(limit, rel=1e-12, abs=0)
+    # the energy crossed the gap (overshoot of a few % at the catch)
+    assert 1.0 < out.energy_fraction < 1.1
+    # at rest upright with the arm at its reference at the end
+    assert abs(math.remainder(run.y[-1, 1] - math.pi, 2 * math.pi)) < 1e-3
+    assert abs(run.y[-1, 0]) < 2e-3
+    assert run.energy_balance_error < 1e-8
+
+
+def test_the_law_gives_the_arm_the_acceleration_it_asks_for():
+    """Outside the cone the torque meets the acceleration demand v of the pump and
+    the centring exactly (collocated feedback linearisation): the forced field's
+    theta_ddot, computed by the model's own equations with that torque, is v,
+    which the test forms by hand from the energy and the mass matrix. Inside the
+    cone the torque is -K (y - ref), theta's error not wrapped."""
+    model, ctrl, limit = _design(_unequal)
+    g = C.swing_up_gains(model, limit, TRAVEL)
+    ref = 0.4
+    torque = F.Torque.swing_up(g.energy_gain, tuple(ctrl.K[0]), (ref, math.pi, 0.0, 0.0),
+                               math.radians(20.0), None, arm_inertia=g.arm_inertia,
+                               pump_limit=g.pump_limit, centre_rate=g.centre_rate,
+                               centre_damping=g.centre_damping)
+    system = Model(model.params, F.Forces(model.forces.friction, torque)).forced_system()
+    pv = np.array(model.params.vector)
+    from spatial_pendulum.model._equations import mass_matrix, potential
+
+    for y in ([0.3, 1.2, 0.7, -2.0], [-0.9, -0.4, -1.5, 4.0], [1.1, 2.5, 0.2, 0.3]):
+        x = np.array([*y, 0.0, 0.0])
+        a, b, c = mass_matrix(y[1], pv)
+        e2 = 0.5 * c * y[3] ** 2 + potential([y[0], y[1], 0, 0], pv)
+        pump = g.energy_gain * (potential([y[0], math.pi, 0, 0], pv) - e2) * (-b * y[3])
+        pump = max(-g.pump_limit, min(g.pump_limit, pump))
+        v = (pump / g.arm_inertia - g.centre_rate**2 * (y[0] - ref)
+             - 2 * g.centre_damping * g.centre_rate * y[2])
+        # rounding of the field's M^-1 and of the cancellation: 1e-9 of its scale
+        scale = abs(v) + np.abs(system(0.0, x)).max()
+        assert system(0.0, x)[2] == pytest.approx(v, rel=0, abs=1e-9 * scale), y
+    # inside the cone: the LQR about theta = ref, an error of 2 pi + 0.5 not wrapped
+    y = np.array([ref + 2 * math.pi + 0.5, math.pi + 0.1, 0.2, -0.3, 0.0, 0.0])
+    u = F.evaluate_torques(F.Forces(model.forces.friction, torque), np.zeros(1), y[None],
+                           system.p)[0, 0]
+    expected = -(ctrl.K[0] @ np.array([2 * math.pi + 0.5, 0.1, 0.2, -0.3]))
+    assert u == pytest.approx(expected, rel=1e-14, abs=0)
+
+
+def test_the_default_gains_are_the_hand_derivation():
+    """Two uniform thin rods in the Furuta geometry: M22 = m2 l2^2 / 3, M12(0) =
+    L1 m2 l2 / 2, M11(0) = m1 L1^2 / 3 + m2 L1^2 (the hanging thin rod adds no
+    inertia about the vertical), dE = m2 g l2; then w0 = sqrt(dE / (2 M22)) =
+    sqrt(3 g / (2 l2)), J_a = M11 - M12^2 / M22, the pump's acceleration
+    16 / pi^2 f travel w0^2, its torque at most the limit, k_E = pump / (eta dE
+    M12 w0)."""
+    m1, L1, m2, l2, g0 = 0.4, 0.25, 0.2, 0.4, 9.81
+    model = Model(PendulumParams.uniform_rods(mass1=m1, length1=L1, mass2=m2, length2=l2))
+    M22, M12, M11 = m2 * l2**2 / 3, L1 * m2 * l2 / 2, m1 * L1**2 / 3 + m2 * L1**2
+    dE = m2 * g0 * l2
+    w0 = math.sqrt(3 * g0 / (2 * l2))
+    Ja = M11 - M12**2 / M22
+    for limit, travel in ((10.0, 2.5), (0.3, 2.5), (10.0, 1.0), (None, math.pi)):
+        pump = Ja * 16 / math.pi**2 * 0.2 * travel * w0**2
+        if limit is not None:
+            pump = min(pump, limit)
+        got = C.swing_up_gains(model, limit, travel)
+        # rounding of the generated mass matrix and potential: a few ulp
+        assert got.natural_rate == pytest.approx(w0, rel=1e-14)
+        assert got.arm_inertia == pytest.approx(Ja, rel=1e-13)
+        assert got.energy_gap == pytest.approx(dE, rel=1e-14)
+        assert got.pump_limit == pytest.approx(pump, rel=1e-13)
+        assert got.energy_gain == pytest.approx(pump / (0.05 * dE * M12 * w0), rel=1e-13)
+        assert got.centre_rate == pytest.approx(w0 / 1.5, rel=1e-14)
+        assert got.centre_damping == 0.7
+    # the limit binds at 0.3 N m (the travel's pump would ask for 0.52 N m) and not at 10
+    assert C.swing_up_gains(model, 0.3, 2.5).pump_limit == 0.3
+    assert C.swing_up_gains(model, 10.0, 2.5).pump_limit < 10.0
+    assert C.default_q(2.5) == (0.16, 10.0, 0.1, 0.1)
+
+
+def test_the_arm_returns_to_its_reference_and_the_samples_run_on_across_the_cone():
+    """With arm_reference = 0.3 rad the centring and then the LQR bring the arm to
+    0.3 (not to where it was at the catch); the samples are one run, strictly
+    increasing across the entry into the cone, whose time the event locates
+    between the samples where abs(phi - pi) crosses the switch angle."""
+    model, ctrl, limit = _design(_qube)
+    sw = math.radians(20.0)
+    run = C.swing_up(ctrl, [0.0, 0.05, 0.0, 0.0], 10.0, limit=limit, arm_travel=TRAVEL,
+                     arm_reference=0.3, switch_angle=sw)
+    assert np.all(np.diff(run.t) > 0)
+    assert run.t.size == 10001 and run.t[-1] == 10.0
+    t_s = run.switch_time
+    k = int(np.searchsorted(run.t, t_s))
+    err = np.abs(np.remainder(run.y[:, 1], 2 * math.pi) - math.pi)
+    assert err[k - 1] > sw >= err[k]  # entered the cone between these samples
+    assert np.all(err[:k] > sw)  # and not before
+    assert np.max(np.abs(run.y[:k, 0] - 0.3)) > 0.5  # the pump swung the arm about it
+    # the slowest closed-loop eigenvalue is -0.93 1/s at q_theta = 0.16: 8 s after
+    # the catch the arm's error has shrunk by e^-7.4; measured 1.3e-5 rad
+    slowest = -max(ev.real for ev in ctrl.closed_loop_eigenvalues)
+    assert slowest > 0.5
+    assert abs(run.y[-1, 0] - 0.3) < 1.0 * math.exp(-slowest * (10.0 - run.time_to_upright()))
+    out = C.swing_up_outcome(run, model, limit=limit, arm_travel=TRAVEL, arm_reference=0.3)
+    assert out.success and out.max_abs_theta == pytest.approx(
+        np.max(np.abs(run.y[:, 0] - 0.3)), rel=0, abs=0)
+
+
+def test_the_lqr_brings_a_balanced_arm_back_from_its_travel():
+    """Started upright with the arm at 2 rad (inside the cone: the LQR from t = 0),
+    the saturated loop with theta's weight 1 / travel^2 brings it back to 0 within
+    the travel: the reference is 0, not the arm's angle at the catch."""
+    model, ctrl, limit = _design(_qube)
+    run = C.swing_up(ctrl, [2.0, math.pi, 0.0, 0.0], 10.0, limit=limit, arm_travel=TRAVEL)
+    assert run.switch_time == 0.0
+    # the non-minimum-phase start: the arm moves out first to tip the pendulum
+    # towards the centre (measured 2.053 rad), then back, within the travel
+    assert 2.0 < run.max_abs_theta < TRAVEL
+    assert abs(run.y[-1, 0]) < 1e-3 and run.time_to_upright() < 1.0  # measured 0.248 s
+    assert C.swing_up_outcome(run, model, limit=limit, arm_travel=TRAVEL).success
+
+
+def test_the_time_to_upright_is_the_first_sample_of_the_last_upright_stretch():
+    model, ctrl, limit = _design(_large)
+    run = C.swing_up(ctrl, [0.0, 0.05, 0.0, 0.0], 6.0, limit=limit, arm_travel=TRAVEL)
+    t_up = run.time_to_upright()
+    k = int(np.flatnonzero(run.t == t_up)[0])
+    err = np.abs(np.remainder(run.y[:, 1], 2 * math.pi) - math.pi)
+    up = (err < math.radians(2.0)) & (np.abs(run.y[:, 3]) < 0.5)
+    assert not up[k - 1] and np.all(up[k:])
+
+
+def _refused(tmp_path, text, capsys):
+    cfg = tmp_path / "rig.toml"
+    cfg.write_text(text)
+    out, report = tmp_path / "out", tmp_path / "r.json"
+    code = main(["control", str(cfg), "--out", str(out), "--json", str(report)])
+    err = capsys.readouterr().err
+    assert code == 3, err
+    assert not out.exists() and not report.exists()  # nothing written, no folder
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["rig.toml"]
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    return lines[0]
+
+
+def test_an_infeasible_rig_is_refused_in_one_line_with_nothing_written(tmp_path, capsys):
+    """The QUBE with a 0.012 N m motor: the pendulum's weight torque is 0.0152 N m
+    and the pump stalls (measured 0.66 of the energy gap); the line names the
+    energy reached, the travel used and the limit."""
+    line = _refused(tmp_path, QUBE.read_text().replace("limit = 0.05 ", "limit = 0.012 "),
+                    capsys)
+    assert line.startswith("spatial-pendulum: failed: the swing-up failed: the pendulum was "
+                           "not upright for good by t_end = 10 s; its energy reached 0.")
+    assert "of the gap" in line and "rad of its 2.5 rad travel" in line
+    assert "of its 0.012 N m limit" in line
+
+
+def test_a_t_end_too_short_is_refused(tmp_path, capsys):
+    """0.5 s: the QUBE needs 1.28 s (its swing-up at 0.05 N m)."""
+    line = _refused(tmp_path, QUBE.read_text().replace("t_end = 10.0 ", "t_end = 0.5 "),
+                    capsys)
+    assert "by t_end = 0.5 s" in line
+
+
+def test_the_arm_travel_is_a_limit_of_success(qube_run=None):
+    """The same run judged against a travel one sample's excursion short of what it
+    used fails, at exactly what it used passes (the boundary)."""
+    model, ctrl, limit = _design(_qube)
+    run = C.swing_up(ctrl, [0.0, 0.05, 0.0, 0.0], 4.0, limit=limit, arm_travel=TRAVEL)
+    used = run.max_abs_theta
+    assert C.swing_up_outcome(run, model, limit=limit, arm_travel=used).success
+    past = C.swing_up_outcome(run, model, limit=limit, arm_travel=np.nextafter(used, 0))
+    assert not past.success and "(beyond it)" in past.message
+    # and the torque limit: just below the largest torque applied
+    below = C.swing_up_outcome(run, model, limit=np.nextafter(limit, 0), arm_travel=TRAVEL)
+    assert not below.success and "upright from t = " in below.message
+
+
+def test_the_command_writes_the_swing_up_samples_with_its_figures(tmp_path):
+    out, report = tmp_path / "out", tmp_path / "r.json"
+    assert main(["control", str(QUBE), "--out", str(out), "--json", str(report),
+                 "--quiet"]) == 0
+    r = json.loads(report.read_text())["swing_up"]
+    with open(out / "swing_up.csv") as fh:
+        assert fh.readline().strip() == "t,theta,phi,theta_dot,phi_dot,u"
+    data = np.loadtxt(out / "swing_up.csv", delimiter=",", skiprows=1)
+    assert data.shape == (10001, 6)
+    assert r["success"] is True and r["arm_travel"] == 2.5
+    # the JSON's figures are those of the samples written (17 digits: exact)
+    assert r["max_torque"] == np.max(np.abs(data[:, 5]))
+    assert r["max_abs_theta"] == np.max(np.abs(data[:, 1]))
+    assert r["time_to_upright"] in data[:, 0]
+    assert r["max_abs_theta"] <= 2.5 and r["max_torque"] <= 0.05
+
+
+def test_arm_travel_is_checked_in_the_configuration(tmp_path):
+    from spatial_pendulum.errors import ConfigError
+
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(QUBE.read_text().replace("arm_travel = 2.5 ", "arm_travel = 0.0 "))
+    with pytest.raises(ConfigError, match=r"c\.toml: \[control\] arm_travel must be > 0 rad \(the arm's "
+                                         r"travel either way\), got 0\.0$"):
+        load_config(cfg)
+    cfg.write_text(QUBE.read_text().replace("arm_travel = 2.5 ", "arm_travel = 1e-300 "))
+    assert load_config(cfg).control["arm_travel"] == 1e-300
+    text = QUBE.read_text().replace("q = [1.0, 10.0, 0.1, 0.1]   # weights of theta, phi, "
+                                    "theta_dot, phi_dot\n", "")
+    cfg.write_text(text)
+    assert load_config(cfg).control["q"] == pytest.approx((0.16, 10.0, 0.1, 0.1))
