@@ -615,9 +615,10 @@ def test_a_failed_control_run_is_a_failed_run():
     cfg = load_config(FURUTA)
     ctrl = C.lqr(C.plant(Model(cfg.params, Forces(cfg.forces.friction))), [1, 10, .1, .1], 400)
     with pytest.raises(RunFailed, match=r"^the swing-up run failed: The step budget max_steps "
-                                        r"was exhausted at t = .* \(1000 steps"):
+                                        r"was exhausted at t = .* \(100 steps"):
+        # 100 steps: the swing-up of issue 24 takes fewer than 1000 at 1e-12
         C.swing_up(ctrl, [0.0, 0.05, 0.0, 0.0], 10.0, limit=0.05,
-                   solver=I.DOP853(rtol=1e-12, atol=1e-12, max_steps=1000))
+                   solver=I.DOP853(rtol=1e-12, atol=1e-12, max_steps=100))
 
 
 @pytest.mark.parametrize(("replace", "expected"), [

@@ -109,7 +109,7 @@ def test_the_law_gives_the_arm_the_acceleration_it_asks_for():
 
     for y in ([0.3, 1.2, 0.7, -2.0], [-0.9, -0.4, -1.5, 4.0], [1.1, 2.5, 0.2, 0.3]):
         x = np.array([*y, 0.0, 0.0])
-        a, b, c = mass_matrix(y[1], pv)
+        _, b, c = mass_matrix(y[1], pv)
         e2 = 0.5 * c * y[3] ** 2 + potential([y[0], y[1], 0, 0], pv)
         pump = g.energy_gain * (potential([y[0], math.pi, 0, 0], pv) - e2) * (-b * y[3])
         pump = max(-g.pump_limit, min(g.pump_limit, pump))
@@ -124,6 +124,35 @@ def test_the_law_gives_the_arm_the_acceleration_it_asks_for():
                            system.p)[0, 0]
     expected = -(ctrl.K[0] @ np.array([2 * math.pi + 0.5, 0.1, 0.2, -0.3]))
     assert u == pytest.approx(expected, rel=1e-14, abs=0)
+    # between (1 - BLEND) and 1 of the switch angle a smoothstep s = 3 w^2 - 2 w^3 of
+    # w = (switch - err) / (BLEND switch): continuous at both edges, the mean of the
+    # two laws halfway (s(1/2) = 1/2)
+    forces = F.Forces(model.forces.friction, torque)
+    sw = math.radians(20.0)
+
+    def law(err, which=None):
+        x = np.array([[0.2, math.pi + err, 0.4, 1.5, 0.0, 0.0]])
+        if which == "lqr":
+            return -(ctrl.K[0] @ np.array([0.2 - ref, err, 0.4, 1.5]))
+        return F.evaluate_torques(forces, np.zeros(1), x, system.p)[0, 0]
+
+    edge_in, edge_out = (1 - F.BLEND) * sw, sw
+    assert law(edge_in) == pytest.approx(law(edge_in, "lqr"), rel=1e-14)
+    assert law(np.nextafter(edge_out, 0)) == pytest.approx(law(edge_out), rel=1e-9)
+    half = (edge_in + edge_out) / 2
+    # the pump's own value: the same record with a cone of 1e-9 rad (pump everywhere)
+    pump_only = F.Forces(model.forces.friction, F.Torque.swing_up(
+        g.energy_gain, tuple(ctrl.K[0]), (ref, math.pi, 0.0, 0.0), 1e-9, None,
+        arm_inertia=g.arm_inertia, pump_limit=g.pump_limit, centre_rate=g.centre_rate,
+        centre_damping=g.centre_damping))
+    x = np.array([[0.2, math.pi + half, 0.4, 1.5, 0.0, 0.0]])
+    pump = F.evaluate_torques(pump_only, np.zeros(1), x, pump_only.vector(model.params))[0, 0]
+    assert law(edge_out) == pytest.approx(
+        F.evaluate_torques(pump_only, np.zeros(1), np.array([[0.2, math.pi + edge_out, 0.4,
+                                                               1.5, 0, 0]]),
+                           pump_only.vector(model.params))[0, 0], rel=1e-14)
+    assert law(half) == pytest.approx(0.5 * law(half, "lqr") + 0.5 * pump, rel=1e-13)
+    assert abs(law(half, "lqr") - pump) > 0.01 * abs(pump)  # the two laws do differ there
 
 
 def test_the_default_gains_are_the_hand_derivation():
@@ -200,7 +229,7 @@ def test_the_lqr_brings_a_balanced_arm_back_from_its_travel():
 
 
 def test_the_time_to_upright_is_the_first_sample_of_the_last_upright_stretch():
-    model, ctrl, limit = _design(_large)
+    _, ctrl, limit = _design(_large)
     run = C.swing_up(ctrl, [0.0, 0.05, 0.0, 0.0], 6.0, limit=limit, arm_travel=TRAVEL)
     t_up = run.time_to_upright()
     k = int(np.flatnonzero(run.t == t_up)[0])
@@ -242,7 +271,7 @@ def test_a_t_end_too_short_is_refused(tmp_path, capsys):
     assert "by t_end = 0.5 s" in line
 
 
-def test_the_arm_travel_is_a_limit_of_success(qube_run=None):
+def test_the_arm_travel_is_a_limit_of_success():
     """The same run judged against a travel one sample's excursion short of what it
     used fails, at exactly what it used passes (the boundary)."""
     model, ctrl, limit = _design(_qube)
@@ -278,8 +307,8 @@ def test_arm_travel_is_checked_in_the_configuration(tmp_path):
 
     cfg = tmp_path / "c.toml"
     cfg.write_text(QUBE.read_text().replace("arm_travel = 2.5 ", "arm_travel = 0.0 "))
-    with pytest.raises(ConfigError, match=r"c\.toml: \[control\] arm_travel must be > 0 rad \(the arm's "
-                                         r"travel either way\), got 0\.0$"):
+    with pytest.raises(ConfigError, match=r"c\.toml: \[control\] arm_travel must be > 0 "
+                                          r"rad \(the arm's travel either way\), got 0\.0$"):
         load_config(cfg)
     cfg.write_text(QUBE.read_text().replace("arm_travel = 2.5 ", "arm_travel = 1e-300 "))
     assert load_config(cfg).control["arm_travel"] == 1e-300

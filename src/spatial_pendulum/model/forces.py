@@ -68,6 +68,9 @@ D_ENERGY_GAIN, D_SWITCH, D_GAIN, D_REFERENCE = 0, 1, 2, 6
 #: the arm's inertia J_a [kg m^2], the pump's torque bound [N m], the centring's
 #: rate w_a [1/s] and damping ratio zeta (:meth:`Torque.swing_up`).
 D_ARM_INERTIA, D_PUMP_LIMIT, D_CENTRE_RATE, D_CENTRE_DAMPING = 10, 11, 12, 13
+#: The swing-up hands over from the pump to the state feedback across this fraction
+#: of its switch angle (a smoothstep, from the switch angle in).
+BLEND = 0.25
 
 
 def _real(name: str, value: Any, *, minimum: float | None = None, strict: bool = False,
@@ -152,7 +155,8 @@ class Torque:
     "state_feedback" (u = -K (y - reference), angle errors wrapped to (-pi, pi]),
     "energy" (the energy-pumping law of the swing-up, see :meth:`energy`),
     "swing_up" (the energy pump with arm centring outside the cone of the
-    top, state feedback inside it, see :meth:`swing_up`), "function" (a numba-compiled ``law(t, y, p) -> float`` of
+    top, state feedback inside it, see :meth:`swing_up`), "function" (a
+    numba-compiled ``law(t, y, p) -> float`` of
     :data:`~spatial_pendulum.integrate.EVENT_SIGNATURE`). ``limit``: the
     saturation |u| <= limit [N m] (None: none), applied to every kind.
     """
@@ -247,9 +251,11 @@ class Torque:
                  centre_damping: float) -> Torque:
         """The swing-up of the arm's motor, a pure law of the state (no switch to set):
 
-        * inside the cone ``abs(phi - reference[1]) < switch_angle`` the state
-          feedback ``-gain . (y - reference)`` (phi's error wrapped, theta's not: the
-          arm is brought back to ``reference[0]``, not to the nearest turn);
+        * inside the cone ``abs(phi - reference[1]) < (1 - BLEND) switch_angle`` the
+          state feedback ``-gain . (y - reference)`` (phi's error wrapped, theta's
+          not: the arm is brought back to ``reference[0]``, not to the nearest turn);
+        * between that and ``switch_angle`` a smoothstep from the pump to the
+          feedback (the law is continuous: no sliding on the cone's edge);
         * outside it, the energy pump with arm centring as a demand on the arm's
           acceleration, ``v = clip(k_E (E_top - E_2) (-M12 phi_dot), pump_limit) / J_a
           - w_a^2 (theta - theta_ref) - 2 zeta w_a theta_dot``, which the torque meets
@@ -386,13 +392,21 @@ def _energy_law(y, p, d):
 
 @nb.njit(cache=True, error_model="numpy")
 def _swing_up(t, y, p, d):
-    """The swing-up law of a record's data at ``d`` (:meth:`Torque.swing_up`)."""
+    """The swing-up law of a record's data at ``d`` (:meth:`Torque.swing_up`): the
+    state feedback within (1 - BLEND) of the switch angle, the pump and the
+    centring outside the switch angle, a smoothstep between (continuous: no sliding
+    on the cone's edge, where the two laws may push opposite ways)."""
     ref = d + D_REFERENCE
     e1 = _wrap(y[1] - p[ref + 1])
-    if abs(e1) < p[d + D_SWITCH]:
+    switch = p[d + D_SWITCH]
+    w = (switch - abs(e1)) / (BLEND * switch)
+    u_lqr = 0.0
+    if w > 0.0:
         k = d + D_GAIN
-        return -(p[k] * (y[0] - p[ref]) + p[k + 1] * e1 + p[k + 2] * (y[2] - p[ref + 2])
-                 + p[k + 3] * (y[3] - p[ref + 3]))
+        u_lqr = -(p[k] * (y[0] - p[ref]) + p[k + 1] * e1 + p[k + 2] * (y[2] - p[ref + 2])
+                  + p[k + 3] * (y[3] - p[ref + 3]))
+        if w >= 1.0:
+            return u_lqr
     a, b, c = _mass(y[1], p)
     pump = _energy_law(y, p, d)
     bound = p[d + D_PUMP_LIMIT]
@@ -400,14 +414,18 @@ def _swing_up(t, y, p, d):
         pump = bound
     elif pump < -bound:
         pump = -bound
-    w = p[d + D_CENTRE_RATE]
-    v = (pump / p[d + D_ARM_INERTIA] - w * w * (y[0] - p[ref])
-         - 2.0 * p[d + D_CENTRE_DAMPING] * w * y[2])
+    rate = p[d + D_CENTRE_RATE]
+    v = (pump / p[d + D_ARM_INERTIA] - rate * rate * (y[0] - p[ref])
+         - 2.0 * p[d + D_CENTRE_DAMPING] * rate * y[2])
     out = np.empty(4)
     _free_rhs(t, y, p, out)
     q0, q1 = _joint_forces(y, p, 0.0, 0.0)
     det = a * c - b * b
-    return det / c * (v - out[2] - (c * q0 - b * q1) / det)
+    u_pump = det / c * (v - out[2] - (c * q0 - b * q1) / det)
+    if w <= 0.0:
+        return u_pump
+    s = w * w * (3.0 - 2.0 * w)
+    return s * u_lqr + (1.0 - s) * u_pump
 
 
 @nb.njit(cache=True, error_model="numpy")

@@ -171,11 +171,10 @@ def write_study(cfg: Any, files: dict[str, Path], fmt: str = "png") -> dict[str,
     for the hanging equilibrium). A swing-up that fails (not upright to the end, or
     beyond the torque limit or the arm travel) is :class:`RunFailed` with its one
     line, before anything is written."""
+    from spatial_pendulum.errors import RunFailed
     from spatial_pendulum.io.output import Transaction, metadata, png_metadata, write_json
     from spatial_pendulum.viz.common import caption_text, run_caption, save_figure
     from spatial_pendulum.viz.control import control_columns, control_figure
-
-    from spatial_pendulum.errors import RunFailed
 
     report = design(cfg)
     runs = report.pop("runs")
