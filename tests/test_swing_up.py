@@ -316,3 +316,36 @@ def test_arm_travel_is_checked_in_the_configuration(tmp_path):
                                     "theta_dot, phi_dot\n", "")
     cfg.write_text(text)
     assert load_config(cfg).control["q"] == pytest.approx((0.16, 10.0, 0.1, 0.1))
+
+
+def test_the_swing_up_law_runs_from_a_configuration(tmp_path):
+    """The law's record written out as `[torque] kind = "feedback", law = "swing_up"`
+    (K and the gains of `control --json`): `simulate` swings the preset up as
+    analysis.control.swing_up does, the same law on the same solver (DOP853 at
+    1e-12: the runs agree to the tolerance, 1e-8 rad over 5 s)."""
+    cfg = load_config(QUBE)
+    model = Model(cfg.params, F.Forces(cfg.forces.friction))
+    ctrl = C.lqr(C.plant(model, "inverted"), cfg.control["q"], cfg.control["r"])
+    g = C.swing_up_gains(model, 0.05, TRAVEL)
+    gain = ", ".join(repr(float(k)) for k in ctrl.K[0])
+    pump = ", ".join(repr(v) for v in (g.arm_inertia, g.pump_limit, g.centre_rate,
+                                       g.centre_damping))
+    text = QUBE.read_text().replace(
+        'kind = "none"', f'kind = "feedback"\nlaw = "swing_up"\ngain = [{gain}]\n'
+        f"energy_gain = {g.energy_gain!r}\npump = [{pump}]\nswitch_angle = 20.0")
+    text = text.replace("phi = 3.0415926535897933", "phi = 0.05")
+    path = tmp_path / "swing.toml"
+    path.write_text(text)
+    assert load_config(path).forces.torque1.kind == "swing_up"
+    out = tmp_path / "run.csv"
+    assert main(["simulate", str(path), "--out", str(out), "--quiet"]) == 0
+    data = np.genfromtxt(out, delimiter=",", names=True)
+    from spatial_pendulum.integrate import DOP853
+
+    ref = C.swing_up(ctrl, [0.0, 0.05, 0.0, 0.0], 5.0, limit=0.05, gains=g,
+                     solver=DOP853(rtol=1e-12, atol=1e-12))
+    assert data["t"].size == ref.t.size
+    np.testing.assert_allclose(data["theta"], ref.y[:, 0], rtol=0, atol=1e-8)
+    np.testing.assert_allclose(data["phi"], ref.y[:, 1], rtol=0, atol=1e-8)
+    np.testing.assert_allclose(data["torque_theta"], ref.torque[:, 0], rtol=0, atol=1e-8)
+    assert abs(math.remainder(data["phi"][-1] - math.pi, 2 * math.pi)) < 1e-6

@@ -13,7 +13,7 @@ Optional sections, for forces on the joints (``docs/control.md``)::
 
     [joints]  b1, b2, coulomb1, coulomb2, smoothing1, smoothing2   # friction, default 0
     [torque]  kind = "none" | "constant" | "table" | "feedback", value, file, law,
-              gain, reference, energy_gain, limit                  # joint 1 (theta)
+              gain, reference, energy_gain, limit, switch_angle, pump   # joint 1 (theta)
     [torque2] the same keys, for an optional torque on joint 2 (phi)
     [control] equilibrium, q, r, energy_gain, switch_angle, start, t_end, disturbance,
               arm_travel, arm_reference
@@ -57,7 +57,8 @@ SCHEMA: dict[str, tuple[str, ...]] = {
     "solver": ("method", "t_end", "output_dt",
                *dict.fromkeys(k for cls in SOLVERS.values() for k in cls.option_names())),
 }
-_TORQUE_KEYS = ("kind", "value", "file", "law", "gain", "reference", "energy_gain", "limit")
+_TORQUE_KEYS = ("kind", "value", "file", "law", "gain", "reference", "energy_gain", "limit",
+                "switch_angle", "pump")
 #: Sections that a configuration may leave out entirely: the forces on the joints
 #: and the control design. Where they are absent, the run is the free pendulum's,
 #: and its values (and the hash of its inputs) are what they were without them.
@@ -108,7 +109,10 @@ TORQUE_KINDS: Mapping[str, tuple[str, ...]] = MappingProxyType(
 TORQUE_LAWS: Mapping[str, tuple[tuple[str, ...], tuple[str, ...]]] = MappingProxyType({
     "state_feedback": (("gain",), ("reference",)),
     "energy": (("energy_gain",), ("reference",)),
+    "swing_up": (("gain", "energy_gain", "pump"), ("reference", "switch_angle")),
 })
+#: The default switch angle of [torque] law = "swing_up" [degrees] (that of [control]).
+SWING_UP_SWITCH_ANGLE = 20.0
 #: Defaults of [control] (``docs/control.md``).
 CONTROL_DEFAULTS: Mapping[str, Any] = MappingProxyType({
     "equilibrium": "inverted",
@@ -278,6 +282,9 @@ def _forces_inputs(forces: Forces) -> dict[str, Any]:
         elif torque.kind in ("state_feedback", "energy", "swing_up"):
             entry.update(gain=list(torque.gain), reference=list(torque.reference),
                          energy_gain=torque.energy_gain)
+            if torque.kind == "swing_up":
+                entry.update(pump=list(torque.pump),
+                             switch_angle=math.degrees(torque.switch_angle))
         elif torque.kind == "function":
             entry["function"] = getattr(torque.function, "__name__", "compiled law")
         out[section] = entry
@@ -592,9 +599,32 @@ def _torque(section: str, given: Mapping[str, Any], base: Path
         if k < 0:
             raise ConfigError(f"[{section}] energy_gain must be >= 0 s/(kg m^2), got {k!r}")
         values["energy_gain"] = k
+        if law == "swing_up":
+            return _swing_up_torque(section, given, values, reference, limit)
         return Torque.energy(k, reference[1], limit), values
     except ParameterError as exc:
         raise ConfigError(f"[{section}] {exc}") from exc
+
+
+def _swing_up_torque(section: str, given: Mapping[str, Any], values: dict[str, Any],
+                     reference: tuple[float, ...], limit: float | None
+                     ) -> tuple[Torque, dict[str, Any]]:
+    """Return the torque of [torque] law = "swing_up" and its values.
+
+    The record of :meth:`Torque.swing_up` written out (gain, energy_gain, pump =
+    [arm_inertia, pump_limit, centre_rate, centre_damping], switch_angle in degrees),
+    e.g. the ``gains`` and ``K`` of ``control --json``.
+    """
+    values["gain"] = _numbers(section, "gain", given["gain"], 4)
+    values["pump"] = _numbers(section, "pump", given["pump"], 4)
+    sw = _number(section, "switch_angle", given.get("switch_angle", SWING_UP_SWITCH_ANGLE))
+    if not 0 < sw < 180:
+        raise ConfigError(f"[{section}] switch_angle must lie in (0, 180) degrees, got {sw!r}")
+    values["switch_angle"] = sw
+    inertia, pump, rate, damping = values["pump"]
+    return Torque.swing_up(values["energy_gain"], values["gain"], reference, math.radians(sw),
+                           limit, arm_inertia=inertia, pump_limit=pump, centre_rate=rate,
+                           centre_damping=damping), values
 
 
 def _forces_and_control(data: dict[str, Any], values: dict[str, Mapping[str, Any]],
