@@ -188,9 +188,9 @@ CONFIG_CASES: list[tuple[str, str, str]] = [
     ("torque-key-unused", toml(torque='kind = "constant"\nvalue = 0.1\nfile = "u.csv"'),
      "[torque] file is not used by kind 'constant'; its keys are value, limit"),
     ("torque-law-missing", toml(torque='kind = "feedback"'),
-     "[torque] law is required by kind 'feedback' (one of state_feedback, energy)"),
+     "[torque] law is required by kind 'feedback' (one of state_feedback, energy, swing_up)"),
     ("torque-law", toml(torque='kind = "feedback"\nlaw = "lqr"'),
-     "[torque] law must be one of state_feedback, energy, got 'lqr'"),
+     "[torque] law must be one of state_feedback, energy, swing_up, got 'lqr'"),
     ("torque-gain-missing", toml(torque='kind = "feedback"\nlaw = "state_feedback"'),
      "[torque] gain is required by law 'state_feedback'"),
     ("torque-gain-short",
@@ -202,7 +202,7 @@ CONFIG_CASES: list[tuple[str, str, str]] = [
      "torque file 'missing.csv' does not exist"),
     ("torque-misspelt", toml(torque='kind = "constant"\nvalu = 0.1'),
      "unknown key 'valu' in [torque]; did you mean 'value'? Valid keys: kind, value, file, "
-     "law, gain, reference, energy_gain, limit"),
+     "law, gain, reference, energy_gain, limit, switch_angle, pump"),
     ("forced-midpoint", toml(joints="b1 = 0.1", solver='method = "midpoint"\ndt = 0.01'),
      "[solver] method 'midpoint' integrates the pendulum in canonical coordinates (q, p), "
      "which hold only without forces, but friction or a torque acts on a joint: use method "
@@ -215,6 +215,16 @@ CONFIG_CASES: list[tuple[str, str, str]] = [
      "[control] r must be > 0 (weight of the torque), got 0.0"),
     ("control-switch", toml(control="switch_angle = 200.0"),
      "[control] switch_angle must lie in (0, 180) degrees, got 200.0"),
+    ("control-travel", toml(control="arm_travel = 0.0"),
+     "[control] arm_travel must be > 0 rad (the arm's travel either way), got 0.0"),
+    ("control-reference", toml(control="arm_reference = 1e7"),
+     "[control] arm_reference must lie within +-1e+06 rad (the bound on angles: "
+     "docs/errors.md), got 10000000.0"),
+    ("torque-swing-up-pump", toml(torque='kind = "feedback"\nlaw = "swing_up"\n'
+                                         'gain = [0.0, 1.0, 0.0, 0.1]\nenergy_gain = 1.0\n'
+                                         'pump = [0.0, 0.01, 5.0, 0.7]'),
+     "[torque] a swing-up's pump (arm inertia > 0 kg m^2, pump limit, centring rate, "
+     "damping >= 0) must be positive, got [0.0, 0.01, 5.0, 0.7]"),
 ]
 
 
