@@ -329,8 +329,8 @@ class ControlledRun:
         Work of the torques and energy dissipated since t = 0 [J].
     energy : ndarray (n,)
     switch_time : float or None
-        When the swing-up handed over to the LQR (None: it did not; 0: it started
-        in the cone).
+        When the swing-up first entered the LQR's cone (None: it did not; 0: it
+        started in the cone).
     events : dict
         Other times of the run (a disturbance's).
     """

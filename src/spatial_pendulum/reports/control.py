@@ -2,9 +2,10 @@
 about the equilibrium of ``[control]`` with the torque of joint 1 as input, check A
 and B against finite differences, test controllability, design the LQR
 (python-control), simulate on the nonlinear pendulum within the ``[torque] limit``
-(a disturbance rejected by the LQR; the energy swing-up switched to the LQR near the
-top), and write the figures (:mod:`spatial_pendulum.viz.control`) and the JSON
-report together, or nothing (``docs/control.md``)."""
+(a disturbance rejected by the LQR; the swing-up, energy pump with arm centring and
+the LQR near the top, within the torque limit and ``[control] arm_travel``), and
+write the figures (:mod:`spatial_pendulum.viz.control`), the swing-up's samples and
+the JSON report together, or nothing (``docs/control.md``)."""
 
 from __future__ import annotations
 
