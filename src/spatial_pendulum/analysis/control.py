@@ -405,7 +405,7 @@ def _run_pieces(pieces: list[tuple[Any, Any, np.ndarray]], forces: F.Forces
 #: the torques (2), the pendulum's state (4), work, dissipation and energy (3).
 _PER_SAMPLE = 16
 #: The step budget of an adaptive control run: at most this many steps a second of
-#: simulated time (at least MIN_STEPS). The preset's swing-up takes about 300 a
+#: simulated time (at least MIN_STEPS). The preset's swing-up takes under 100 a
 #: second at rtol 1e-12; a bang-bang torque that chatters (an energy_gain or LQR
 #: weights far too large) would take 2.5e5 a second for hours: it fails instead in
 #: about a second of work (docs/control.md).
