@@ -51,7 +51,8 @@ def main() -> None:
         wall = time.perf_counter() - t0
         out = C.swing_up_outcome(run, model, limit=limit, arm_travel=TRAVEL)
         t_up = "-" if out.time_to_upright is None else f"{out.time_to_upright:.3f}"
-        print(f"| {name} | {limit:g} | {t_up} | {run.switch_time:.3f} | "
+        cone = "-" if run.switch_time is None else f"{run.switch_time:.3f}"
+        print(f"| {name} | {limit:g} | {t_up} | {cone} | "
               f"{out.max_abs_theta:.3f} | {out.max_torque:.3g} | {out.energy_fraction:.3f} | "
               f"{wall:.2f} |")
 
