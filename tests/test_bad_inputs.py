@@ -38,6 +38,9 @@ def toml(**sections: str | None) -> str:
     return "".join(f"[{name}]\n{body}\n" for name, body in merged.items() if body is not None)
 
 
+#: A [motor] section (the QUBE-Servo 2's motor).
+MOTOR = "resistance = 8.4\ntorque_constant = 0.042\nback_emf_constant = 0.042\nvoltage_limit = 10.0"
+
 #: (id, TOML text, the exact message after "<file>: ")
 CONFIG_CASES: list[tuple[str, str, str]] = [
     # ---- non-numeric, non-finite, wrong types
@@ -163,7 +166,7 @@ CONFIG_CASES: list[tuple[str, str, str]] = [
      "output_dt, dt, rtol, atol, max_steps, newton_rtol, newton_atol, max_iter"),
     ("misspelt-section", toml() + "[solvers]\nt_end = 1.0\n",
      "unknown section [solvers]; did you mean 'solver'? Valid keys: body1, body2, model, "
-     "initial, solver, joints, torque, torque2, control"),
+     "initial, solver, joints, torque, torque2, motor, control"),
     ("unknown-key", toml(model='colour = "red"'),
      "unknown key 'colour' in [model]; valid keys: inertia, g, tilt, axis_angle"),
     ("quoted-key", toml(initial='"phi\\n" = 1.0'),
@@ -225,6 +228,25 @@ CONFIG_CASES: list[tuple[str, str, str]] = [
                                          'pump = [0.0, 0.01, 5.0, 0.7]'),
      "[torque] a swing-up's pump (arm inertia > 0 kg m^2, pump limit, centring rate, "
      "damping >= 0) must be positive, got [0.0, 0.01, 5.0, 0.7]"),
+    ("motor-resistance", toml(motor=MOTOR.replace("8.4", "0.0")),
+     "[motor] resistance must be > 0 ohm, got 0.0"),
+    ("motor-missing", toml(motor=MOTOR.replace("\nvoltage_limit = 10.0", "")),
+     "[motor] voltage_limit is required (V)"),
+    ("motor-inductance", toml(motor=MOTOR + "\ninductance = 0.001"),
+     "[motor] inductance must be 0 H: a motor with inductance (the current a state of its "
+     "own) is not supported yet, got 0.001"),
+    ("motor-torque-limit", toml(motor=MOTOR, torque='kind = "none"\nlimit = 0.05'),
+     "[torque] limit is not used with [motor]: the motor's voltage is saturated at [motor] "
+     "voltage_limit"),
+    ("control-sample-time", toml(control="sample_time = 0.0"),
+     "[control] sample_time must be > 0 s, got 0.0"),
+    ("control-encoder", toml(control="sample_time = 0.002\nencoder_counts = 2048.0"),
+     "[control] encoder_counts must be a positive integer (counts per revolution), got 2048.0"),
+    ("control-delay", toml(control="sample_time = 0.002\ndelay = 0.003"),
+     "[control] delay must be a whole number of samples of sample_time = 0.002 s, got "
+     "0.003 s (1.5 samples)"),
+    ("control-no-sample-time", toml(control="encoder_counts = 2048"),
+     "[control] encoder_counts needs sample_time (the digital loop's sample interval, s)"),
 ]
 
 
