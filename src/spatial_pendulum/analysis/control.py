@@ -553,6 +553,9 @@ class SwingUpGains:
         dE = V(top) - V(hanging) [J].
     arm_travel : float
         The travel the gains were chosen for [rad].
+    torque_limit : float or None
+        The torque limit the pump was bounded by [N m] (with a motor its stall
+        torque, ``Forces.torque_limit``; None: none).
     """
 
     energy_gain: float
@@ -563,6 +566,7 @@ class SwingUpGains:
     natural_rate: float
     energy_gap: float
     arm_travel: float
+    torque_limit: float | None = None
 
 
 def swing_up_gains(model: Model, limit: float | None, arm_travel: float = DEFAULT_ARM_TRAVEL,
@@ -579,6 +583,11 @@ def swing_up_gains(model: Model, limit: float | None, arm_travel: float = DEFAUL
       saturates from that fraction of the gap at the natural rate (``energy_gain``
       overrides it);
     * the centring ``w_a = CENTRE_RATIO w0``, ``zeta = CENTRE_DAMPING``.
+
+    ``limit`` is a torque [N m]: with a motor its stall torque k_t V_max / R
+    (``Forces.torque_limit``, which :func:`swing_up` passes). The back EMF lowers
+    the torque at the arm's rate w to k_t (V_max - k_e abs(w)) / R; the gains do not
+    count it (docs/control.md, section 7).
     """
     from spatial_pendulum.model.compiled import potential
 
@@ -599,7 +608,8 @@ def swing_up_gains(model: Model, limit: float | None, arm_travel: float = DEFAUL
     k_e = pump / (ENERGY_SATURATION * dE * abs(b) * w0) if energy_gain is None else energy_gain
     return SwingUpGains(energy_gain=float(k_e), pump_limit=float(pump), arm_inertia=float(arm),
                         centre_rate=CENTRE_RATIO * w0, centre_damping=CENTRE_DAMPING,
-                        natural_rate=w0, energy_gap=dE, arm_travel=travel)
+                        natural_rate=w0, energy_gap=dE, arm_travel=travel,
+                        torque_limit=None if limit is None else float(limit))
 
 
 def default_energy_gain(model: Model, limit: float | None, top: float = math.pi,
@@ -651,7 +661,8 @@ def swing_up(ctrl: LQR, y0: Sequence[float], t_end: float, *, energy_gain: float
              gains: SwingUpGains | None = None, solver: Solver | None = None,
              output_dt: float = OUTPUT_DT) -> ControlledRun:
     """Swing the pendulum up from ``y0`` with the torque of joint 1 (saturated at
-    ``limit``): :meth:`~spatial_pendulum.model.forces.Torque.swing_up`, the energy
+    ``limit``; with a motor on joint 1 its voltage, ``limit`` in V, the LQR ``ctrl``
+    in volts and the pump's torque demand turned into the voltage that drives it): :meth:`~spatial_pendulum.model.forces.Torque.swing_up`, the energy
     pump with arm centring outside the cone ``abs(phi - pi) < switch_angle`` and the
     LQR ``ctrl`` inside it, about the arm's reference ``arm_reference`` (default: the
     equilibrium's theta, 0), a pure law of the state. Its gains are
@@ -664,7 +675,9 @@ def swing_up(ctrl: LQR, y0: Sequence[float], t_end: float, *, energy_gain: float
         raise ParameterError("the swing-up drives joint 1 alone: design the LQR with "
                              "actuated=(0,)")
     eq = ctrl.plant.equilibrium
-    g = gains or swing_up_gains(model, limit, arm_travel, eq.phi, energy_gain)
+    # the gains' torque limit: with a motor its stall torque at the voltage limit
+    torque_limit = _forces(model, F.Torque(limit=limit)).torque_limit
+    g = gains or swing_up_gains(model, torque_limit, arm_travel, eq.phi, energy_gain)
     theta_ref = eq.theta if arm_reference is None else _angle("arm_reference", arm_reference)
     torque = F.Torque.swing_up(g.energy_gain, tuple(ctrl.K[0]), (theta_ref, eq.phi, 0.0, 0.0),
                                switch_angle, limit, arm_inertia=g.arm_inertia,
@@ -723,10 +736,11 @@ class SwingUpOutcome:
     ----------
     success : bool
         Upright to the end of the run (:meth:`ControlledRun.time_to_upright`), the
-        torque within ``limit`` and the arm within ``arm_travel`` of its reference.
+        command within ``limit`` (the torque, or with a motor the voltage:
+        ``Forces.keeps_limit``) and the arm within ``arm_travel`` of its reference.
     time_to_upright : float or None
     max_torque : float
-        [N m]
+        [N m] (with a motor, the motor's torque)
     max_abs_theta : float
         max abs(theta - arm_reference) [rad]: the travel used.
     energy_fraction : float
@@ -734,6 +748,10 @@ class SwingUpOutcome:
         (:func:`pendulum_energy_fraction`; 1 at rest upright).
     message : str
         One line: why it failed ("" on success).
+    within_limit : bool
+        The command kept ``limit``.
+    max_command : float
+        max abs(command) of joint 1 [V with a motor, N m without].
     """
 
     success: bool
@@ -743,29 +761,35 @@ class SwingUpOutcome:
     energy_fraction: float
     message: str
     within_limit: bool = True
+    max_command: float = 0.0
 
 
 def swing_up_outcome(run: ControlledRun, model: Model, *, limit: float | None,
                      arm_travel: float, arm_reference: float = 0.0, top: float = math.pi
                      ) -> SwingUpOutcome:
-    """Judge a swing-up ``run`` (:func:`swing_up`) against the torque ``limit`` and
-    the ``arm_travel`` about ``arm_reference``; the message of a failure names the
-    energy reached (a fraction of the gap), the travel used and the torque."""
+    """Judge a swing-up ``run`` (:func:`swing_up`) against the command ``limit`` (a
+    torque [N m], or with the model's motor a voltage [V]: the forces decide,
+    ``Forces.keeps_limit``) and the ``arm_travel`` about ``arm_reference``; the
+    message of a failure names the energy reached (a fraction of the gap), the
+    travel used and the command."""
     t_up = run.time_to_upright(top)
     used = float(np.max(np.abs(run.y[:, 0] - arm_reference))) if run.y.size else 0.0
     energy = float(np.max(pendulum_energy_fraction(run, model, top)))
-    u = run.max_torque
-    torque_ok = limit is None or run.max_command <= limit
+    forces = _forces(model, F.Torque(limit=limit))
+    u = run.max_command
+    limit_ok = forces.keeps_limit(u)
     travel_ok = used <= arm_travel
-    ok = t_up is not None and torque_ok and travel_ok
+    ok = t_up is not None and limit_ok and travel_ok
     message = ""
     if not ok:
+        name, unit, key = forces.command
+        lim = forces.command_limit
         t_end = float(run.t[-1]) if run.t.size else 0.0
         what = (f"the pendulum was not upright for good by t_end = {t_end:.4g} s"
                 if t_up is None else f"the pendulum was upright from t = {t_up:.4g} s")
-        lim = f" of its {limit:.4g} N m limit" if limit is not None else " (no limit)"
+        of = f" of its {lim:.4g} {unit} limit" if lim is not None else " (no limit)"
         message = (f"the swing-up failed: {what}; its energy reached {energy:.3f} of the gap, "
                    f"the arm used {used:.4g} rad of its {arm_travel:.4g} rad travel"
-                   f"{'' if travel_ok else ' (beyond it)'}, the torque {u:.4g} N m{lim}: "
-                   "raise the [torque] limit, [control] arm_travel or t_end")
-    return SwingUpOutcome(ok, t_up, u, used, energy, message, torque_ok)
+                   f"{'' if travel_ok else ' (beyond it)'}, the {name} {u:.4g} {unit}{of}: "
+                   f"raise the {key}, [control] arm_travel or t_end")
+    return SwingUpOutcome(ok, t_up, run.max_torque, used, energy, message, limit_ok, u)

@@ -51,22 +51,24 @@ def _table(r: dict[str, Any]) -> str:
         f"differences: {r['finite_difference_error']['A']:.1e}, "
         f"{r['finite_difference_error']['B']:.1e}; controllability rank "
         f"{r['controllability_rank']} of 4",
-        "K = [" + ", ".join(f"{k:.6g}" for k in r["K"][0]) + "] (N m/rad, N m s/rad)",
+        "K = [" + ", ".join(f"{k:.6g}" for k in r["K"][0]) + f"] ({r['units']['K']})",
         f"closed loop eigenvalues: {ev} 1/s ({'stable' if r['stable'] else 'UNSTABLE'})",
     ]
+    unit = r["units"]["command"]  # V with a [motor], N m without
     d = r["disturbance"]
     rec = d["time_to_recover"]
     lines.append(
         f"disturbance {d['impulse_phi_dot']:g} rad/s on phi_dot at t = {d['time']:g} s: "
         + (f"rejected, upright again from t = {rec:.4g} s" if d["rejected"] else "NOT rejected")
-        + f", max |u| {d['max_torque']:.4g} N m")
+        + f", max |u| {d['max_command']:.4g} {unit}")
     s = r["swing_up"]
     if s["success"] is not None:
         lim = r["torque_limit"]
         lines.append(
             f"swing-up: upright from t = {s['time_to_upright']:.4g} s (in the LQR's cone "
-            f"from {s['switch_time']:.4g} s), max |u| {s['max_torque']:.4g} N m"
+            f"from {s['switch_time']:.4g} s), max |u| {s['max_command']:.4g} {unit}"
             + (f" (limit {lim:g})" if lim is not None else "")
+            + (f", max torque {s['max_torque']:.4g} N m" if unit != "N m" else "")
             + f", max |theta| {s['max_abs_theta']:.4g} rad (travel {s['arm_travel']:g})"
             + f", energy balance error {s['energy_balance_error']:.2e} J")
     if "digital" in r:  # [control] sample_time: the disturbance ran in the digital loop

@@ -273,7 +273,11 @@ class Torque:
           (v - theta_ddot_0)``, theta_ddot_0 the arm's acceleration without torque
           (gravity, the pendulum's reaction, friction).
 
-        Every torque is saturated at ``limit``. Its record (after kind, limit, mode):
+        With a motor on joint 1 (``Forces.motor``) the law gives the motor's voltage:
+        ``gain`` is then in volts (the LQR of the voltage plant), the pump's torque
+        demand is turned into the voltage that drives it, ``V = R u / k_t + k_e
+        theta_dot``, and ``limit`` (and the motor's voltage limit) saturates the
+        voltage. Every command is saturated at ``limit``. Its record (after kind, limit, mode):
         ``energy_gain`` k_E [s/(kg m^2)], ``switch_angle`` [rad], ``gain`` (4),
         ``reference`` (4), then ``arm_inertia`` J_a [kg m^2] (the scale of the pump's
         torque: det M(0) / M22), ``pump_limit`` [N m] (the pump's bound, J_a times
@@ -352,9 +356,37 @@ class Forces:
 
     @property
     def command_limit(self) -> float | None:
-        """The saturation of joint 1's command: the motor's voltage limit [V], or
+        """The saturation of joint 1's command: the motor's voltage limit [V] (or
+        ``torque1``'s limit where that is lower: both clip the voltage), or
         ``torque1``'s limit [N m] without a motor (None: none)."""
-        return self.motor.voltage_limit if self.motor is not None else self.torque1.limit
+        lim = self.torque1.limit
+        if self.motor is None:
+            return lim
+        return self.motor.voltage_limit if lim is None else min(lim, self.motor.voltage_limit)
+
+    @property
+    def torque_limit(self) -> float | None:
+        """The largest torque joint 1's command gives at rest [N m]: with a motor its
+        stall torque at :attr:`command_limit`, k_t V_max / R (at the arm's rate w
+        the back EMF lowers it to k_t (V_max - k_e abs(w)) / R); without one
+        ``torque1``'s limit (None: none)."""
+        lim = self.command_limit
+        return lim if self.motor is None or lim is None else self.motor.gain * lim
+
+    @property
+    def command(self) -> tuple[str, str, str]:
+        """What joint 1's command is: its name, its unit and the key of its limit
+        (a voltage with a motor, a torque without)."""
+        if self.motor is None:
+            return ("torque", "N m", "[torque] limit")
+        return ("voltage", "V", "[motor] voltage_limit")
+
+    def keeps_limit(self, max_command: float) -> bool:
+        """Whether a run whose joint-1 command reached ``max_command`` (V with a
+        motor, N m without: :attr:`ControlledRun.max_command`) kept
+        :attr:`command_limit` (always, without one)."""
+        lim = self.command_limit
+        return lim is None or max_command <= lim
 
     @property
     def functions(self) -> tuple[Any, Any]:
@@ -424,7 +456,14 @@ def _swing_up(t, y, p, d):
     """The swing-up law of a record's data at ``d`` (:meth:`Torque.swing_up`): the
     state feedback within (1 - BLEND) of the switch angle, the pump and the
     centring outside the switch angle, a smoothstep between (continuous: no sliding
-    on the cone's edge, where the two laws may push opposite ways)."""
+    on the cone's edge, where the two laws may push opposite ways).
+
+    With a motor (p[MOTOR_SLOT] >= 0) the law gives its voltage: the feedback's
+    gain is then in volts (the LQR of the voltage plant) and the pump's torque
+    demand u becomes the voltage that drives it, V = R u / k_t + k_e theta_dot (the
+    back EMF compensated: below the voltage limit the motor's torque is u exactly).
+    The blend is taken in volts; the map from torque to volts is affine, so that it
+    is the same blend of the two torque demands."""
     ref = d + D_REFERENCE
     e1 = _wrap(y[1] - p[ref + 1])
     switch = p[d + D_SWITCH]
@@ -451,6 +490,9 @@ def _swing_up(t, y, p, d):
     q0, q1 = _joint_forces(y, p, 0.0, 0.0)
     det = a * c - b * b
     u_pump = det / c * (v - out[2] - (c * q0 - b * q1) / det)
+    m = int(p[MOTOR_SLOT])
+    if m >= 0:  # the torque demand as the motor's voltage, its back EMF compensated
+        u_pump = p[m + M_R] * u_pump / p[m + M_KT] + p[m + M_KE] * y[2]
     if w <= 0.0:
         return u_pump
     s = w * w * (3.0 - 2.0 * w)

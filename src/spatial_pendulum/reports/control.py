@@ -103,7 +103,9 @@ def design(cfg: Any) -> dict[str, Any]:
     if settings["equilibrium"] == "inverted":
         travel = float(settings["arm_travel"])
         ref = float(settings["arm_reference"])
-        gains = C.swing_up_gains(model, limit, travel, top, settings.get("energy_gain"))
+        # the pump's torque bound: with a [motor] its stall torque at the voltage limit
+        gains = C.swing_up_gains(model, forces.torque_limit, travel, top,
+                                 settings.get("energy_gain"))
         sw = C.swing_up(ctrl, settings["start"], t_end, gains=gains,
                         switch_angle=math.radians(settings["switch_angle"]), limit=limit,
                         arm_reference=ref, solver=solver, output_dt=output_dt)
@@ -114,6 +116,7 @@ def design(cfg: Any) -> dict[str, Any]:
             "success": outcome.success,
             "time_to_upright": outcome.time_to_upright,
             "max_torque": outcome.max_torque,
+            "max_command": outcome.max_command,
             "max_abs_theta": outcome.max_abs_theta,
             "arm_travel": travel,
             "arm_reference": ref,
@@ -124,7 +127,8 @@ def design(cfg: Any) -> dict[str, Any]:
             "gains": {"energy_gain": gains.energy_gain, "pump_limit": gains.pump_limit,
                       "arm_inertia": gains.arm_inertia, "centre_rate": gains.centre_rate,
                       "centre_damping": gains.centre_damping,
-                      "natural_rate": gains.natural_rate, "energy_gap": gains.energy_gap},
+                      "natural_rate": gains.natural_rate, "energy_gap": gains.energy_gap,
+                      "torque_limit": gains.torque_limit},
             "switch_angle_deg": float(settings["switch_angle"]),
             "within_limit": outcome.within_limit,
             "within_travel": outcome.max_abs_theta <= travel,
@@ -150,7 +154,7 @@ def design(cfg: Any) -> dict[str, Any]:
         "stable": ctrl.stable,
         "weights": {"q": [float(v) for v in settings["q"]], "r": float(settings["r"])},
         "torque_limit": limit,
-        "input": "voltage" if forces.motor is not None else "torque",
+        "input": forces.command[0],
         **({"motor": forces.motor.values()} if forces.motor is not None else {}),
         "actuated": ["theta"],
         "solver": solver.name,
@@ -203,9 +207,8 @@ def write_study(cfg: Any, files: dict[str, Path], fmt: str = "png") -> dict[str,
     report["metadata"] = metadata(cfg.inputs(), {"command": "control"})
     inputs = {k: v for k, v in cfg.inputs().items() if k != "initial"}  # not the runs' starts
     caption = caption_text(run_caption(inputs))
-    motor = cfg.forces.motor if cfg.forces is not None else None
     # the figures show the torque: with a motor, its stall torque at the voltage limit
-    limit = motor.torque_limit if motor is not None else report["torque_limit"]
+    limit = cfg.forces.torque_limit if cfg.forces is not None else None
     top = report["equilibrium"]["phi"]
     with Transaction() as tx:
         for key, r in runs.items():
