@@ -25,7 +25,9 @@ QUBE = Path(__file__).resolve().parents[1] / "examples" / "furuta_qube_servo2.to
 
 def rigs():
     cfg = load_config(QUBE)
-    yield "QUBE-Servo 2 (the example)", cfg.params, cfg.forces.friction, 0.05
+    motor = cfg.forces.motor  # driven by a torque: the stall torque, the back EMF as b1
+    yield ("QUBE-Servo 2 (the example's motor as a torque)", cfg.params,
+           F.Friction(b1=motor.damping), motor.torque_limit)
     yield ("larger, heavier, 1 N m", PendulumParams.uniform_rods(
         mass1=0.4, length1=0.25, mass2=0.2, length2=0.4), F.Friction(b1=5e-3), 1.0)
     m1, L1, m2, L2, r = 0.15, 0.3, 0.08, 0.12, 0.008

@@ -4,7 +4,10 @@ tuned per rig), kept within the torque limit and the arm travel on rigs that are
 not the example; an infeasible rig refused in one line with nothing written; and
 the mechanism: the law's torque gives the arm the acceleration it asks for, the
 default gains are the hand derivation's, the arm returns to its reference, the
-time to upright is the first sample of the last upright stretch."""
+time to upright is the first sample of the last upright stretch. With a DC motor
+(the QUBE's [motor] and a made-up 24 V motor on the large rig) the law gives the
+voltage: the same success within the voltage limit, the torque demanded applied
+while the voltage is below its limit, a motor too weak refused."""
 
 from __future__ import annotations
 
@@ -28,8 +31,13 @@ TRAVEL = 2.5  # rad either way: the cable or end stops of the users' rigs
 
 
 def _qube():
+    """The example's QUBE-Servo 2 driven by a torque: its motor's stall torque k_t
+    V_max / R = 0.05 N m as the limit and its back EMF k_t k_e / R = 2.1e-4 N m s/rad
+    as viscous friction on the arm (the rig before [motor]; the motor's own runs
+    are MOTOR_RIGS')."""
     cfg = load_config(QUBE)
-    return cfg.params, cfg.forces.friction, cfg.forces.torque1.limit
+    motor = cfg.forces.motor
+    return cfg.params, F.Friction(b1=motor.damping), motor.torque_limit
 
 
 def _large():
@@ -253,15 +261,16 @@ def _refused(tmp_path, text, capsys):
 
 
 def test_an_infeasible_rig_is_refused_in_one_line_with_nothing_written(tmp_path, capsys):
-    """The QUBE with a 0.012 N m motor: the pendulum's weight torque is 0.0152 N m
-    and the pump stalls (measured 0.66 of the energy gap); the line names the
-    energy reached, the travel used and the limit."""
-    line = _refused(tmp_path, QUBE.read_text().replace("limit = 0.05 ", "limit = 0.012 "),
-                    capsys)
+    """The QUBE's motor at 2.4 V: a stall torque k_t V_max / R = 0.012 N m under the
+    pendulum's weight torque 0.0152 N m, and the pump stalls (measured 0.66 of the
+    energy gap); the line names the energy reached, the travel used and the
+    voltage limit, the key to raise."""
+    text = QUBE.read_text().replace("voltage_limit = 10.0 ", "voltage_limit = 2.4 ")
+    line = _refused(tmp_path, text.replace("r = 0.01 ", "r = 0.1736 "), capsys)
     assert line.startswith("spatial-pendulum: failed: the swing-up failed: the pendulum was "
                            "not upright for good by t_end = 10 s; its energy reached 0.")
     assert "of the gap" in line and "rad of its 2.5 rad travel" in line
-    assert "of its 0.012 N m limit" in line
+    assert "the voltage 2.4 V of its 2.4 V limit: raise the [motor] voltage_limit" in line
 
 
 def test_a_t_end_too_short_is_refused(tmp_path, capsys):
@@ -299,7 +308,11 @@ def test_the_command_writes_the_swing_up_samples_with_its_figures(tmp_path):
     assert r["max_torque"] == np.max(np.abs(data[:, 5]))
     assert r["max_abs_theta"] == np.max(np.abs(data[:, 1]))
     assert r["time_to_upright"] in data[:, 0]
-    assert r["max_abs_theta"] <= 2.5 and r["max_torque"] <= 0.05
+    # the QUBE's [motor]: the limit kept is the voltage's; the motor's torque may pass
+    # its stall torque 0.05 N m where the arm turns against the voltage (braking:
+    # k_t (V_max + k_e abs(w)) / R)
+    assert r["max_abs_theta"] <= 2.5 and r["max_command"] <= 10.0 and r["within_limit"]
+    assert r["gains"]["torque_limit"] == pytest.approx(0.042 * 10 / 8.4, rel=1e-15)
 
 
 def test_arm_travel_is_checked_in_the_configuration(tmp_path):
@@ -324,9 +337,9 @@ def test_the_swing_up_law_runs_from_a_configuration(tmp_path):
     analysis.control.swing_up does, the same law on the same solver (DOP853 at
     1e-12: the runs agree to the tolerance, 1e-8 rad over 5 s)."""
     cfg = load_config(QUBE)
-    model = Model(cfg.params, F.Forces(cfg.forces.friction))
+    model = cfg.model()  # the [motor]: K in volts, the law gives the voltage
     ctrl = C.lqr(C.plant(model, "inverted"), cfg.control["q"], cfg.control["r"])
-    g = C.swing_up_gains(model, 0.05, TRAVEL)
+    g = C.swing_up_gains(model, cfg.forces.torque_limit, TRAVEL)
     gain = ", ".join(repr(float(k)) for k in ctrl.K[0])
     pump = ", ".join(repr(v) for v in (g.arm_inertia, g.pump_limit, g.centre_rate,
                                        g.centre_damping))
@@ -342,10 +355,146 @@ def test_the_swing_up_law_runs_from_a_configuration(tmp_path):
     data = np.genfromtxt(out, delimiter=",", names=True)
     from spatial_pendulum.integrate import DOP853
 
-    ref = C.swing_up(ctrl, [0.0, 0.05, 0.0, 0.0], 5.0, limit=0.05, gains=g,
+    ref = C.swing_up(ctrl, [0.0, 0.05, 0.0, 0.0], 5.0, limit=10.0, gains=g,
                      solver=DOP853(rtol=1e-12, atol=1e-12))
     assert data["t"].size == ref.t.size
     np.testing.assert_allclose(data["theta"], ref.y[:, 0], rtol=0, atol=1e-8)
     np.testing.assert_allclose(data["phi"], ref.y[:, 1], rtol=0, atol=1e-8)
     np.testing.assert_allclose(data["torque_theta"], ref.torque[:, 0], rtol=0, atol=1e-8)
     assert abs(math.remainder(data["phi"][-1] - math.pi, 2 * math.pi)) < 1e-6
+
+
+# ---------------------------------------------------------------- with a DC motor
+def _qube_motor():
+    """The example as written: its [motor] (R = 8.4 ohm, k_t = k_e = 0.042, 10 V)."""
+    cfg = load_config(QUBE)
+    return cfg.params, cfg.forces.friction, cfg.forces.motor
+
+
+def _large_motor():
+    """The large rig on a 24 V motor of its own (made up, the size of a small
+    brushed servo motor): R = 2 ohm, k_t = k_e = 0.1 N m/A, a stall torque k_t V / R
+    = 1.2 N m against the pendulum's weight torque 0.39 N m, back EMF k_t k_e / R =
+    5e-3 N m s/rad; bearing friction b1 = 1e-3."""
+    from spatial_pendulum.model.motor import Motor
+
+    params, _, _ = _large()
+    return params, F.Friction(b1=1e-3), Motor(2.0, 0.1, 0.1, 24.0)
+
+
+MOTOR_RIGS = {"qube": _qube_motor, "large": _large_motor}
+
+
+def _design_motor(rig, travel=TRAVEL):
+    params, friction, motor = rig()
+    model = Model(params, F.Forces(friction, motor=motor))
+    # r = 1 / V_max^2: the LQR of the voltage plant, its K in V/rad, V s/rad
+    ctrl = C.lqr(C.plant(model, "inverted"), C.default_q(travel), 1.0 / motor.voltage_limit**2)
+    return model, ctrl, motor
+
+
+@pytest.mark.parametrize("name", list(MOTOR_RIGS))
+def test_the_swing_up_with_a_motor_succeeds_within_its_voltage_and_the_travel(name):
+    """The law gives the motor's voltage: the run stays within the voltage limit
+    (``Forces.keeps_limit`` on max_command) and the travel; the gains' torque
+    limit is the motor's stall torque."""
+    model, ctrl, motor = _design_motor(MOTOR_RIGS[name])
+    v_max = motor.voltage_limit
+    run = C.swing_up(ctrl, [0.0, 0.05, 0.0, 0.0], 10.0, limit=v_max, arm_travel=TRAVEL)
+    out = C.swing_up_outcome(run, model, limit=v_max, arm_travel=TRAVEL)
+    assert out.success, out.message
+    assert out.within_limit and out.max_command <= v_max
+    # it drove the motor to its limit (the pump's or the PFL's demand saturated)
+    assert out.max_command == pytest.approx(v_max, rel=1e-12, abs=0)
+    # measured: qube 1.29 s, max abs(theta) 1.08 rad; large (docs/control.md)
+    assert out.time_to_upright is not None and out.time_to_upright < 6.0
+    assert out.max_abs_theta <= TRAVEL / 2
+    assert 1.0 < out.energy_fraction < 1.1
+    assert abs(math.remainder(run.y[-1, 1] - math.pi, 2 * math.pi)) < 1e-3
+    assert abs(run.y[-1, 0]) < 2e-3
+    # the balance with the motor's work (electrical) and its Joule loss
+    assert run.energy_balance_error < 1e-8
+    g = C.swing_up_gains(model, motor.torque_limit, TRAVEL)
+    assert g.torque_limit == motor.gain * v_max
+    # the motor's torque is the run's torque: k_t (V - k_e theta_dot) / R of the command
+    np.testing.assert_array_equal(run.torque[:, 0], motor.torque(run.command[:, 0],
+                                                                 run.y[:, 2]))
+
+
+def test_with_a_motor_the_law_applies_the_torque_it_demands_below_the_voltage_limit():
+    """Outside the cone the law's torque demand u (the torque rig's law, the same
+    record without the motor and without a limit) becomes the voltage V = R u / k_t
+    + k_e theta_dot; below the voltage limit the motor's torque k_t (V - k_e
+    theta_dot) / R is u again (to rounding), above it the voltage is clipped.
+    Inside the cone the command is the LQR's voltage -K_V (y - ref) itself."""
+    model, ctrl, motor = _design_motor(_large_motor)
+    g = C.swing_up_gains(model, motor.torque_limit, TRAVEL)
+
+    def record(switch=math.radians(20.0)):
+        return F.Torque.swing_up(g.energy_gain, tuple(ctrl.K[0]), (0.0, math.pi, 0.0, 0.0),
+                                 switch, None, arm_inertia=g.arm_inertia,
+                                 pump_limit=g.pump_limit, centre_rate=g.centre_rate,
+                                 centre_damping=g.centre_damping)
+
+    with_motor = F.Forces(model.forces.friction, record(), motor=motor)
+    demand = F.Forces(model.forces.friction, record())  # torques, no motor, no limit
+    R, kt, ke = motor.resistance, motor.torque_constant, motor.back_emf_constant
+    states = np.array([[0.3, 1.2, 0.7, -2.0, 0, 0], [-0.9, -0.4, -1.5, 4.0, 0, 0],
+                       [1.1, 2.5, 0.2, 0.3, 0, 0], [0.1, 0.05, 6.0, 0.2, 0, 0],
+                       # the centring's damping asks for about -2 N m: -37 V, clipped
+                       [0.5, 1.0, 30.0, 0.5, 0, 0]])
+    t = np.zeros(len(states))
+    u = F.evaluate_torques(demand, t, states, demand.vector(model.params))[:, 0]
+    p = with_motor.vector(model.params)
+    volts = F.evaluate_commands(with_motor, t, states, p)[:, 0]
+    torque = F.evaluate_torques(with_motor, t, states, p)[:, 0]
+    wanted = R * u / kt + ke * states[:, 2]
+    below = np.abs(wanted) < motor.voltage_limit
+    assert below.sum() >= 2 and (~below).sum() >= 1  # both cases are tested
+    # the voltage: the round trip through R / k_t and k_t / R, a few ulp of V_max
+    np.testing.assert_allclose(volts[below], wanted[below], rtol=1e-13, atol=0)
+    np.testing.assert_allclose(torque[below], u[below], rtol=1e-12, atol=1e-15)
+    assert np.all(volts[~below] == np.sign(wanted[~below]) * motor.voltage_limit)
+    assert np.all(np.abs(torque[~below]) < np.abs(u[~below]))  # the motor falls short
+    # the forced field agrees: theta_ddot with the motor is that of the demand applied
+    sys_m = Model(model.params, with_motor).forced_system()
+    sys_u = Model(model.params, demand).forced_system()
+    for x in states[below]:
+        assert sys_m(0.0, x)[2] == pytest.approx(sys_u(0.0, x)[2], rel=1e-11)
+    # inside the cone: the LQR's volts, unconverted
+    x = np.array([[0.2, math.pi + 0.1, 0.2, -0.3, 0.0, 0.0]])
+    v = F.evaluate_commands(with_motor, np.zeros(1), x, p)[0, 0]
+    assert v == pytest.approx(-(ctrl.K[0] @ np.array([0.2, 0.1, 0.2, -0.3])), rel=1e-14)
+
+
+def test_the_voltage_limit_is_the_limit_of_success_with_a_motor():
+    """One place decides (``Forces.keeps_limit``): the run judged against exactly its
+    largest voltage passes, one ulp below fails, and the line names the voltage."""
+    model, ctrl, motor = _design_motor(_qube_motor)
+    run = C.swing_up(ctrl, [0.0, 0.05, 0.0, 0.0], 4.0, limit=motor.voltage_limit,
+                     arm_travel=TRAVEL)
+    top = run.max_command
+    assert top == motor.voltage_limit
+    assert C.swing_up_outcome(run, model, limit=top, arm_travel=TRAVEL).success
+    below = C.swing_up_outcome(run, model, limit=np.nextafter(top, 0), arm_travel=TRAVEL)
+    assert not below.success and not below.within_limit
+    assert f"the voltage 10 V of its {np.nextafter(top, 0):.4g} V limit: raise the [motor] " \
+           "voltage_limit" in below.message
+    forces = model.forces
+    assert forces.command == ("voltage", "V", "[motor] voltage_limit")
+    assert forces.keeps_limit(10.0) and not forces.keeps_limit(np.nextafter(10.0, 11))
+
+
+def test_a_motor_too_weak_is_refused_in_the_analysis():
+    """The large rig's motor at 6 V: a stall torque 0.3 N m under the pendulum's
+    weight torque 0.39 N m: the pump cannot lift it."""
+    from spatial_pendulum.model.motor import Motor
+
+    params, friction, _ = _large_motor()
+    model = Model(params, F.Forces(friction, motor=Motor(2.0, 0.1, 0.1, 6.0)))
+    ctrl = C.lqr(C.plant(model, "inverted"), C.default_q(TRAVEL), 1.0 / 6.0**2)
+    run = C.swing_up(ctrl, [0.0, 0.05, 0.0, 0.0], 10.0, limit=6.0, arm_travel=TRAVEL)
+    out = C.swing_up_outcome(run, model, limit=6.0, arm_travel=TRAVEL)
+    assert not out.success and out.time_to_upright is None
+    assert out.energy_fraction < 1.0
+    assert "of its 6 V limit: raise the [motor] voltage_limit" in out.message
