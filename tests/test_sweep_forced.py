@@ -32,9 +32,8 @@ config = "{ROOT / 'examples' / 'furuta_qube_servo2.toml'}"
 [torque]
 kind = "feedback"
 law = "state_feedback"
-gain = [-0.05, 0.611, -0.0274, 0.056]
+gain = [-10.0, 122.2, -5.479, 11.21]
 reference = [0.0, 3.141592653589793, 0.0, 0.0]
-limit = 0.05
 
 [solver]
 method = "rk4"
@@ -47,9 +46,9 @@ record = ["final_state", "energy_balance_error", "max_abs_theta", "max_abs_phi",
           "max_torque"]
 
 [sweep.vary]
-torque."gain[1]" = [0.3, 0.9]
-torque."gain[3]" = {{start = 0.02, stop = 0.08, num = 2}}
-joints.b1 = [0.0, 2.1e-4]
+torque."gain[1]" = [60.0, 180.0]
+torque."gain[3]" = {{start = 4.0, stop = 16.0, num = 2}}
+joints.b1 = [0.0, 1e-4]
 """
 
 #: The seed with friction and a constant torque on both joints, DOP853.
@@ -136,13 +135,22 @@ def test_a_gain_grid_on_the_qube_is_simulate_of_each_point(tmp_path, capsys):
     ds = load(tmp_path / "out" / "sweep.nc")
     defn = load_sweep(sweep)
     assert defn.forced and defn.shape == (2, 2, 2)
-    assert np.array_equal(ds["torque_gain_1"].values, np.repeat([0.3, 0.9], 4))
-    assert ds["torque_gain_1"].attrs["units"] == "N m/rad"
-    assert ds["torque_gain_3"].attrs["units"] == "N m s/rad"
+    assert np.array_equal(ds["torque_gain_1"].values, np.repeat([60.0, 180.0], 4))
+    # the QUBE's [motor]: the law gives the voltage, its gains in volts
+    assert ds["torque_gain_1"].attrs["units"] == "V/rad"
+    assert ds["torque_gain_3"].attrs["units"] == "V s/rad"
     assert ds["joints_b1"].attrs["units"] == "N m s/rad"
     assert_points_are_simulate(defn, ds, defn.record)
-    # the search found something: the torque saturated somewhere, the link stayed up
-    assert np.nanmax(ds["max_torque_theta"].values) == 0.05
+    # the search found something: the voltage saturated somewhere (the motor's
+    # torque there k_t (+-10 V - k_e theta_dot) / R to the bit), the link stayed up
+    motor = defn.config.forces.motor
+    saturated = 0
+    for i in range(ds.sizes["trajectory"]):
+        cfg = defn.point_config(i, defn.values())
+        tr = simulate(cfg.model(), cfg.y0, **cfg.simulate_kwargs())
+        at_limit = [tr.torque[:, 0] == motor.torque(v, tr.y[:, 2]) for v in (10.0, -10.0)]
+        saturated += int(np.any(at_limit[0] | at_limit[1]))
+    assert 0 < saturated
     assert (np.abs(ds["phi_final"].values - math.pi) < 0.2).any()
     assert (ds["energy_balance_error"].values < 1e-6).all()
 
@@ -165,7 +173,7 @@ def test_friction_constant_and_table_torques_varied(tmp_path, capsys):
 def test_chunks_and_a_random_sample_of_gains_change_no_bit():
     data = tomllib.loads(GAINS)
     data["sweep"]["random"] = {"samples": 5, "seed": 3}
-    data["sweep"]["vary"] = {"torque": {"gain[1]": {"low": 0.3, "high": 0.9},
+    data["sweep"]["vary"] = {"torque": {"gain[1]": {"low": 60.0, "high": 180.0},
                                         "reference[1]": {"mean": math.pi, "std": 0.01}}}
     defn = sweep_from_dict(data)
     one = run_local(defn, chunk=2)

@@ -169,6 +169,13 @@ class Variable:
     def unit(self) -> str:
         return VARIABLES[self.section][self.key]
 
+    def unit_for(self, forces: Any) -> str:
+        """The unit in a sweep whose base has ``forces``: [torque]'s numbers are
+        those of joint 1's command, volts with a motor (``Forces.command``)."""
+        if self.section == "torque" and forces is not None:
+            return self.unit.replace("N m", forces.command[1])
+        return self.unit
+
     def size(self) -> int:
         """Number of grid values (grid kinds only)."""
         if self.kind == "list":

@@ -588,7 +588,8 @@ def to_dataset(defn: SweepDefinition, values: np.ndarray,
                                              {"long_name": "index of the point"})}
     for j, v in enumerate(defn.variables):
         coords[v.coordinate] = ("trajectory", values[:, j],
-                                {"units": v.unit, "long_name": f"{v.name} (swept)"})
+                                {"units": v.unit_for(defn.config.forces),
+                                 "long_name": f"{v.name} (swept)"})
     data: dict[str, Any] = {}
     unit = dict(zip(STATE, UNITS_STATE, strict=True))
     for name in STATE:
