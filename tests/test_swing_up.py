@@ -430,9 +430,9 @@ def test_with_a_motor_the_law_applies_the_torque_it_demands_below_the_voltage_li
     model, ctrl, motor = _design_motor(_large_motor)
     g = C.swing_up_gains(model, motor.torque_limit, TRAVEL)
 
-    def record(switch=math.radians(20.0)):
+    def record():
         return F.Torque.swing_up(g.energy_gain, tuple(ctrl.K[0]), (0.0, math.pi, 0.0, 0.0),
-                                 switch, None, arm_inertia=g.arm_inertia,
+                                 math.radians(20.0), None, arm_inertia=g.arm_inertia,
                                  pump_limit=g.pump_limit, centre_rate=g.centre_rate,
                                  centre_damping=g.centre_damping)
 

@@ -662,7 +662,8 @@ def swing_up(ctrl: LQR, y0: Sequence[float], t_end: float, *, energy_gain: float
              output_dt: float = OUTPUT_DT) -> ControlledRun:
     """Swing the pendulum up from ``y0`` with the torque of joint 1 (saturated at
     ``limit``; with a motor on joint 1 its voltage, ``limit`` in V, the LQR ``ctrl``
-    in volts and the pump's torque demand turned into the voltage that drives it): :meth:`~spatial_pendulum.model.forces.Torque.swing_up`, the energy
+    in volts and the pump's torque demand turned into the voltage that drives it):
+    :meth:`~spatial_pendulum.model.forces.Torque.swing_up`, the energy
     pump with arm centring outside the cone ``abs(phi - pi) < switch_angle`` and the
     LQR ``ctrl`` inside it, about the arm's reference ``arm_reference`` (default: the
     equilibrium's theta, 0), a pure law of the state. Its gains are
