@@ -294,3 +294,43 @@ def test_the_benchmark_runs_and_checks_its_bits():
     out = module.main(["--n", "4", "--t-end", "0.2", "--rounds", "1"])
     for method in ("rk4", "dop853"):
         assert out[f"{method}_ratio_1"] == out[f"{method}_loop_s"] / out[f"{method}_batch_1_s"]
+
+
+@pytest.mark.parametrize("method", ["rk4", "dop853"])
+def test_a_motor_in_a_batch_is_simulate_to_the_bit(method, asym_params):
+    """A DC motor on joint 1 (made up: R = 2 ohm, k_t = k_e = 0.5, 24 V) with its
+    law's voltage: unpowered (the back EMF alone), a constant 30 V clipped at 24 V,
+    state feedback in volts, the swing-up law (its pump's torque turned into volts)
+    and friction besides; each run simulate's bits, the torque column the motor's
+    k_t (V - k_e theta_dot) / R."""
+    from spatial_pendulum.analysis import control as C
+    from spatial_pendulum.model.motor import Motor
+
+    motor = Motor(2.0, 0.5, 0.5, 24.0)
+    g = C.swing_up_gains(Model(_seed(), Forces(motor=motor)), motor.torque_limit, 2.5)
+    swing = Torque.swing_up(g.energy_gain, (-1.0, 50.0, -1.0, 5.0), (0.0, math.pi, 0, 0),
+                            math.radians(20.0), None, arm_inertia=g.arm_inertia,
+                            pump_limit=g.pump_limit, centre_rate=g.centre_rate,
+                            centre_damping=g.centre_damping)
+    forces = [Forces(motor=motor),
+              Forces(torque1=Torque.constant(30.0), motor=motor),
+              Forces(Friction(b1=0.01), Torque.state_feedback([-1.0, 50.0, -1.0, 5.0],
+                                                              [0.0, math.pi, 0.0, 0.0]),
+                     motor=motor),
+              Forces(Friction(b2=0.01), swing, motor=motor)]
+    params = [_seed(), _tilted(), asym_params, _seed()]
+    states = STATES[:4]
+    opts = METHODS[method]
+    ds = simulate_batch(params, states, T_END, method=method, output_dt=OUT_DT,
+                        forces=forces, **opts)
+    for i, (p, y0, f) in enumerate(zip(params, states, forces, strict=True)):
+        run = sp.simulate(p, y0, T_END, method=method, output_dt=OUT_DT, forces=f, **opts)
+        assert run.status == 0 and run.forced
+        assert_same_run(ds, i, run)
+    # the unpowered motor brakes the arm: torque -k_t k_e / R theta_dot
+    np.testing.assert_array_equal(ds.torque_theta.values[0],
+                                  motor.torque(0.0, ds.theta_dot.values[0]))
+    # 30 V clipped at 24 V
+    np.testing.assert_array_equal(ds.torque_theta.values[1],
+                                  motor.torque(24.0, ds.theta_dot.values[1]))
+    assert np.ptp(ds.torque_theta.values[3]) > 0.01  # the swing-up law acted
