@@ -22,13 +22,16 @@ def register(sub: argparse._SubParsersAction) -> None:
         "(python-control), and simulate it on the nonlinear pendulum with the friction of "
         "[joints] and the torque limit of [torque]: the LQR rejecting an impulse of "
         "[control] disturbance rad/s on phi_dot, and the energy-based swing-up from "
-        "[control] start, switched to the LQR within [control] switch_angle degrees of the "
-        "top. Writes the figures (angles, rates, torque) and the JSON report.",
+        "[control] start, with the arm kept within [control] arm_travel, handed to the LQR "
+        "within [control] switch_angle degrees of the top. Writes the figures (angles, "
+        "rates, torque), the swing-up's samples swing_up.csv and the JSON report; a "
+        "swing-up that fails within the limits exits with status 3 and writes nothing.",
     )
     p.add_argument("config", help="TOML run configuration (the [control] section: "
                    "docs/control.md; defaults without it)")
     p.add_argument("--out", required=True, metavar="DIR",
-                   help="folder for the figures swing_up.png and disturbance.png")
+                   help="folder for the figures swing_up.png and disturbance.png and the "
+                   "samples swing_up.csv")
     p.add_argument("--json", metavar="FILE",
                    help="write the design and the results as JSON (A, B, K, the closed "
                    "loop's eigenvalues, the swing-up's success and time to upright)")
@@ -48,23 +51,25 @@ def _table(r: dict[str, Any]) -> str:
         f"differences: {r['finite_difference_error']['A']:.1e}, "
         f"{r['finite_difference_error']['B']:.1e}; controllability rank "
         f"{r['controllability_rank']} of 4",
-        "K = [" + ", ".join(f"{k:.6g}" for k in r["K"][0]) + "] (N m/rad, N m s/rad)",
+        "K = [" + ", ".join(f"{k:.6g}" for k in r["K"][0]) + f"] ({r['units']['K']})",
         f"closed loop eigenvalues: {ev} 1/s ({'stable' if r['stable'] else 'UNSTABLE'})",
     ]
+    unit = r["units"]["command"]  # V with a [motor], N m without
     d = r["disturbance"]
     rec = d["time_to_recover"]
     lines.append(
         f"disturbance {d['impulse_phi_dot']:g} rad/s on phi_dot at t = {d['time']:g} s: "
         + (f"rejected, upright again from t = {rec:.4g} s" if d["rejected"] else "NOT rejected")
-        + f", max |u| {d['max_torque']:.4g} N m")
+        + f", max |u| {d['max_command']:.4g} {unit}")
     s = r["swing_up"]
     if s["success"] is not None:
         lim = r["torque_limit"]
         lines.append(
-            ("swing-up: upright from t = " + f"{s['time_to_upright']:.4g} s (switch to LQR at "
-             f"{s['switch_time']:.4g} s)" if s["success"] else "swing-up: FAILED to reach "
-             "upright") + f", max |u| {s['max_torque']:.4g} N m"
+            f"swing-up: upright from t = {s['time_to_upright']:.4g} s (in the LQR's cone "
+            f"from {s['switch_time']:.4g} s), max |u| {s['max_command']:.4g} {unit}"
             + (f" (limit {lim:g})" if lim is not None else "")
+            + (f", max torque {s['max_torque']:.4g} N m" if unit != "N m" else "")
+            + f", max |theta| {s['max_abs_theta']:.4g} rad (travel {s['arm_travel']:g})"
             + f", energy balance error {s['energy_balance_error']:.2e} J")
     if "digital" in r:  # [control] sample_time: the disturbance ran in the digital loop
         g = r["digital"]

@@ -13,11 +13,12 @@ Optional sections, for forces on the joints (``docs/control.md``)::
 
     [joints]  b1, b2, coulomb1, coulomb2, smoothing1, smoothing2   # friction, default 0
     [torque]  kind = "none" | "constant" | "table" | "feedback", value, file, law,
-              gain, reference, energy_gain, limit                  # joint 1 (theta)
+              gain, reference, energy_gain, limit, switch_angle, pump   # joint 1 (theta)
     [torque2] the same keys, for an optional torque on joint 2 (phi)
     [motor]   resistance, torque_constant, back_emf_constant, voltage_limit,
               inductance (0 only)          # a DC motor on joint 1: [torque] is its voltage
     [control] equilibrium, q, r, energy_gain, switch_angle, start, t_end, disturbance,
+              arm_travel, arm_reference,
               sample_time, encoder_counts, delay, rate_filter   # the last four: a digital loop
 
 ``com`` omitted -> length/2. Unknown keys are an error that names the key and the
@@ -62,7 +63,8 @@ SCHEMA: dict[str, tuple[str, ...]] = {
     "solver": ("method", "t_end", "output_dt",
                *dict.fromkeys(k for cls in SOLVERS.values() for k in cls.option_names())),
 }
-_TORQUE_KEYS = ("kind", "value", "file", "law", "gain", "reference", "energy_gain", "limit")
+_TORQUE_KEYS = ("kind", "value", "file", "law", "gain", "reference", "energy_gain", "limit",
+                "switch_angle", "pump")
 #: Sections that a configuration may leave out entirely: the forces on the joints
 #: and the control design. Where they are absent, the run is the free pendulum's,
 #: and its values (and the hash of its inputs) are what they were without them.
@@ -72,7 +74,7 @@ OPTIONAL_SECTIONS: dict[str, tuple[str, ...]] = {
     "torque2": _TORQUE_KEYS,
     "motor": MOTOR_KEYS,
     "control": ("equilibrium", "q", "r", "energy_gain", "switch_angle", "start", "t_end",
-                "disturbance"),
+                "disturbance", "arm_travel", "arm_reference"),
 }
 #: The keys of [control] of a digital loop (``analysis.digital``): sample_time [s],
 #: encoder_counts [counts a revolution], delay [s], rate_filter [s].
@@ -122,17 +124,22 @@ TORQUE_KINDS: Mapping[str, tuple[str, ...]] = MappingProxyType(
 TORQUE_LAWS: Mapping[str, tuple[tuple[str, ...], tuple[str, ...]]] = MappingProxyType({
     "state_feedback": (("gain",), ("reference",)),
     "energy": (("energy_gain",), ("reference",)),
+    "swing_up": (("gain", "energy_gain", "pump"), ("reference", "switch_angle")),
 })
+#: The default switch angle of [torque] law = "swing_up" [degrees] (that of [control]).
+SWING_UP_SWITCH_ANGLE = 20.0
 #: Defaults of [control] (``docs/control.md``).
 CONTROL_DEFAULTS: Mapping[str, Any] = MappingProxyType({
     "equilibrium": "inverted",
-    "q": (1.0, 10.0, 0.1, 0.1),
+    "q": None,  # None: (1 / arm_travel^2, 10, 0.1, 0.1), filled in when loaded
     "r": None,  # None: 1 / limit^2 (or 1 without a limit), filled in when loaded
     "energy_gain": None,  # None: chosen from the limit, filled in by the control design
     "switch_angle": 20.0,
     "start": (0.0, 0.05, 0.0, 0.0),
     "t_end": 10.0,
     "disturbance": 1.0,
+    "arm_travel": math.pi,  # rad either way from arm_reference that the swing-up keeps
+    "arm_reference": 0.0,  # rad: the arm angle the swing-up centres on and the LQR holds
 })
 
 #: The largest magnitude of an angle of the state that a file may give [rad]: about
@@ -147,7 +154,7 @@ ANGLE_LIMIT = 1e6
 #: axis_angle, switch_angle) are bounded by their own ranges.
 ANGLE_KEYS: Mapping[str, tuple[str, ...]] = MappingProxyType({
     "initial": ("theta", "phi"),
-    "control": ("start[0]", "start[1]"),
+    "control": ("start[0]", "start[1]", "arm_travel", "arm_reference"),
     "torque": ("reference[0]", "reference[1]"),
     "torque2": ("reference[0]", "reference[1]"),
 })
@@ -292,6 +299,9 @@ def _forces_inputs(forces: Forces) -> dict[str, Any]:
         elif torque.kind in ("state_feedback", "energy", "swing_up"):
             entry.update(gain=list(torque.gain), reference=list(torque.reference),
                          energy_gain=torque.energy_gain)
+            if torque.kind == "swing_up":
+                entry.update(pump=list(torque.pump),
+                             switch_angle=math.degrees(torque.switch_angle))
         elif torque.kind == "function":
             entry["function"] = getattr(torque.function, "__name__", "compiled law")
         out[section] = entry
@@ -606,9 +616,32 @@ def _torque(section: str, given: Mapping[str, Any], base: Path
         if k < 0:
             raise ConfigError(f"[{section}] energy_gain must be >= 0 s/(kg m^2), got {k!r}")
         values["energy_gain"] = k
+        if law == "swing_up":
+            return _swing_up_torque(section, given, values, reference, limit)
         return Torque.energy(k, reference[1], limit), values
     except ParameterError as exc:
         raise ConfigError(f"[{section}] {exc}") from exc
+
+
+def _swing_up_torque(section: str, given: Mapping[str, Any], values: dict[str, Any],
+                     reference: tuple[float, ...], limit: float | None
+                     ) -> tuple[Torque, dict[str, Any]]:
+    """Return the torque of [torque] law = "swing_up" and its values.
+
+    The record of :meth:`Torque.swing_up` written out (gain, energy_gain, pump =
+    [arm_inertia, pump_limit, centre_rate, centre_damping], switch_angle in degrees),
+    e.g. the ``gains`` and ``K`` of ``control --json``.
+    """
+    values["gain"] = _numbers(section, "gain", given["gain"], 4)
+    values["pump"] = _numbers(section, "pump", given["pump"], 4)
+    sw = _number(section, "switch_angle", given.get("switch_angle", SWING_UP_SWITCH_ANGLE))
+    if not 0 < sw < 180:
+        raise ConfigError(f"[{section}] switch_angle must lie in (0, 180) degrees, got {sw!r}")
+    values["switch_angle"] = sw
+    inertia, pump, rate, damping = values["pump"]
+    return Torque.swing_up(values["energy_gain"], values["gain"], reference, math.radians(sw),
+                           limit, arm_inertia=inertia, pump_limit=pump, centre_rate=rate,
+                           centre_damping=damping), values
 
 
 def _forces_and_control(data: dict[str, Any], values: dict[str, Mapping[str, Any]],
@@ -693,7 +726,16 @@ def _control(given: Mapping[str, Any], forces: Forces | None) -> dict[str, Any]:
     out["equilibrium"] = _string("control", "equilibrium",
                                  given.get("equilibrium", CONTROL_DEFAULTS["equilibrium"]),
                                  ("inverted", "hanging"))
-    q = (_numbers("control", "q", given["q"], 4) if "q" in given else CONTROL_DEFAULTS["q"])
+    travel = _number("control", "arm_travel", given.get("arm_travel",
+                                                        CONTROL_DEFAULTS["arm_travel"]))
+    if not travel > 0:
+        raise ConfigError(f"[control] arm_travel must be > 0 rad (the arm's travel either "
+                          f"way), got {travel!r}")
+    out["arm_travel"] = travel
+    out["arm_reference"] = _number("control", "arm_reference",
+                                   given.get("arm_reference", CONTROL_DEFAULTS["arm_reference"]))
+    q = (_numbers("control", "q", given["q"], 4) if "q" in given
+         else (1.0 / travel**2, 10.0, 0.1, 0.1))
     if any(v < 0 for v in q):
         raise ConfigError(f"[control] q must be >= 0 (weights of the state), got {list(q)}")
     out["q"] = q
