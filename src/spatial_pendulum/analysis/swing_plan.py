@@ -59,8 +59,14 @@ from spatial_pendulum.model.params import PendulumParams
 MAX_INTERVALS = 2000
 #: The most IPOPT iterations a plan may ask for.
 MAX_ITER = 5000
+#: Collocation intervals a small-oscillation period of the hanging pendulum where
+#: ``intervals`` is not given (the trapezoid's error: docs/swing_plan.md).
+NODES_PER_PERIOD = 60
 #: Weight of the rate of u in the objective, relative to u^2 (per s^2).
 RATE_WEIGHT = 1e-3
+#: Weight of the effort in the minimum-time objective (T / horizon + this x the
+#: effort objective): a regularisation that keeps the bang-bang plan smooth.
+TIME_EFFORT = 1e-2
 #: The weights of the tracking LQR (and the inverted LQR) where none are given:
 #: the control preset's.
 Q_DEFAULT = (1.0, 10.0, 0.1, 0.1)
@@ -187,23 +193,35 @@ def _fraction(name: str, value: Any) -> float:
 
 
 def plan_swing_up(system: Model | PendulumParams, limit: float, arm_travel: float,
-                  horizon: float, *, intervals: int = 200, reference: float | None = None,
+                  horizon: float, *, intervals: int | None = None,
+                  reference: float | None = None, objective: str = "effort",
                   torque_margin: float = 0.9, travel_margin: float = 0.9,
                   max_iter: int = 1000, tol: float = 1e-8) -> Plan:
-    """Plan a swing-up from rest hanging to rest upright in ``horizon`` seconds
-    within ``abs(u) <= torque_margin * limit`` and ``abs(theta - reference) <=
-    travel_margin * arm_travel`` (module docstring); the margins leave the tracking
-    feedback its headroom.
+    """Plan a swing-up from rest hanging to rest upright within ``abs(u) <=
+    torque_margin * limit`` and ``abs(theta - reference) <= travel_margin *
+    arm_travel`` (module docstring); the margins leave the tracking feedback its
+    headroom.
 
-    ``reference``: the arm angle of the start and of the end (default: the hanging
-    equilibrium's, 0). The work is bounded before it starts: ``intervals`` at most
-    :data:`MAX_INTERVALS`, ``max_iter`` at most :data:`MAX_ITER`. A request IPOPT
-    finds no plan for (a torque limit too small for the horizon, say) is a one-line
-    :class:`ParameterError`."""
+    ``objective``: "effort" (the horizon fixed, the least integral of u^2) or
+    "time" (the least final time T <= horizon, with a little of the effort as
+    regularisation; solved from the effort plan of the horizon). ``intervals``
+    (default: :data:`NODES_PER_PERIOD` a small-oscillation period of the hanging
+    pendulum over the horizon) at most :data:`MAX_INTERVALS`, ``max_iter`` (of
+    each IPOPT solve) at most :data:`MAX_ITER`: the work is bounded before it
+    starts. ``reference``: the arm angle of the start and of the end (default: the
+    hanging equilibrium's). A request IPOPT finds no plan for (a torque limit too
+    small for the horizon, say; IPOPT's verdict is local, from the guess of
+    :func:`_guess`) is a one-line :class:`ParameterError`."""
     model = C._model(system)
     limit = _positive("limit", limit, "N m")
     arm_travel = _positive("arm_travel", arm_travel, "rad")
     horizon = _positive("horizon", horizon, "s")
+    if objective not in ("effort", "time"):
+        raise ParameterError(f'objective must be "effort" or "time", got {objective!r}')
+    w0 = _hanging_rate(model)
+    if intervals is None:
+        intervals = min(MAX_INTERVALS, max(4, math.ceil(
+            NODES_PER_PERIOD * horizon * w0 / (2 * math.pi))))
     n = _count("intervals", intervals, 4, MAX_INTERVALS)
     max_iter = _count("max_iter", max_iter, 1, MAX_ITER)
     torque_margin = _fraction("torque_margin", torque_margin)
@@ -214,51 +232,95 @@ def plan_swing_up(system: Model | PendulumParams, limit: float, arm_travel: floa
     ref = hang.theta if reference is None else float(reference)
     ca = _casadi()
     start = time.perf_counter()
-    f = casadi_field(model).map(n + 1)
-    opti = ca.Opti()
-    X = opti.variable(4, n + 1)
-    U = opti.variable(1, n + 1)
-    h = horizon / n
-    dX = f(X, U)
-    opti.subject_to(X[:, 1:] - X[:, :-1] - h / 2 * (dX[:, 1:] + dX[:, :-1]) == 0)
-    opti.subject_to(X[:, 0] == ca.DM([ref, hang.phi, 0.0, 0.0]))
-    opti.subject_to(X[:, n] == ca.DM([ref, top, 0.0, 0.0]))
-    umax, amax = torque_margin * limit, travel_margin * arm_travel
-    opti.subject_to(opti.bounded(-umax, U, umax))
-    opti.subject_to(opti.bounded(ref - amax, X[0, :], ref + amax))
-    u2 = U ** 2
-    effort = h * (ca.sum2(u2) - (u2[0] + u2[n]) / 2)
-    rate = ca.sumsqr(U[1:] - U[:-1]) / h
-    opti.minimize((effort + RATE_WEIGHT * rate) / (umax ** 2 * horizon))
-    # the guess: phi growing in swings of the pendulum's small-oscillation period
-    s = np.linspace(0.0, 1.0, n + 1)
-    pl = C.plant(model, "hanging")
-    w0 = float(np.max(np.abs(np.linalg.eigvals(pl.A).imag))) or 2 * math.pi
-    phi_guess = hang.phi + (top - hang.phi) * s * (1 - np.cos(w0 * horizon * s)) / 2
-    phi_guess[-1] = top
-    opti.set_initial(X[1, :], phi_guess)
-    opti.set_initial(X[0, :], ref)
-    opti.set_initial(U, 0.0)
-    opti.solver("ipopt", {"print_time": False},
-                {"max_iter": max_iter, "tol": tol, "print_level": 0, "sb": "yes"})
-    try:
-        sol = opti.solve()
-        stats = opti.stats()
-    except RuntimeError:
-        stats = opti.stats()
-        raise ParameterError(
-            f"no swing-up within the torque limit {limit:.4g} N m and the arm travel "
-            f"{arm_travel:.4g} rad in {horizon:.4g} s (IPOPT: "
-            f"{stats.get('return_status', 'failed')} after {stats.get('iter_count', '?')} "
-            "iterations): lengthen the horizon, raise the limit or the travel") from None
+    problem = _Problem(ca, casadi_field(model).map(n + 1), n, horizon, ref, hang.phi, top,
+                       torque_margin * limit, travel_margin * arm_travel,
+                       {"max_iter": max_iter, "tol": tol, "constr_viol_tol": tol,
+                        "print_level": 0, "sb": "yes"})
+    what = (f"no swing-up within the torque limit {limit:.4g} N m and the arm travel "
+            f"{arm_travel:.4g} rad in {horizon:.4g} s")
+    xs, us, T, iters = problem.solve(_guess(n, ref, hang.phi, top, w0 * horizon), None,
+                                     what)
+    if objective == "time":
+        xs, us, T, more = problem.solve((xs, us), horizon, what)
+        iters += more
     elapsed = time.perf_counter() - start
-    xs = np.array(sol.value(X)).T
-    us = np.atleast_1d(np.array(sol.value(U))).ravel()
-    dxs = np.array(ca.evalf(f(ca.DM(xs.T), ca.DM(us[None, :]))))
+    h = T / n
+    dxs = np.array(ca.evalf(problem.f(ca.DM(xs.T), ca.DM(us[None, :]))))
     defect = np.max(np.abs(xs[1:].T - xs[:-1].T - h / 2 * (dxs[:, 1:] + dxs[:, :-1])))
     return Plan(t=h * np.arange(n + 1), y=xs, u=us, limit=limit, arm_travel=arm_travel,
-                reference=ref, defect=float(defect), iterations=int(stats["iter_count"]),
-                solve_time=elapsed)
+                reference=ref, defect=float(defect), iterations=iters, solve_time=elapsed)
+
+
+def _hanging_rate(model: Model) -> float:
+    """The fastest small-oscillation rate about the hanging equilibrium [rad/s]."""
+    w = np.abs(np.linalg.eigvals(C.plant(model, "hanging").A).imag)
+    return float(np.max(w)) if np.max(w) > 0 else 2 * math.pi
+
+
+def _guess(n: int, ref: float, phi0: float, top: float, cycles: float
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """The first guess: the arm at rest at ``ref``, phi swinging at the hanging rate
+    with an amplitude that grows linearly to the top (``cycles``: rate x horizon)."""
+    s = np.linspace(0.0, 1.0, n + 1)
+    x = np.zeros((n + 1, 4))
+    x[:, 0] = ref
+    x[:, 1] = phi0 + (top - phi0) * s * (1 - np.cos(cycles * s)) / 2
+    x[-1, 1] = top
+    return x, np.zeros(n + 1)
+
+
+class _Problem:
+    """The transcription (module docstring) of one request: :meth:`solve` with a
+    fixed horizon (minimum effort) or a free final time up to it (minimum time)."""
+
+    def __init__(self, ca: Any, f: Any, n: int, horizon: float, ref: float, phi0: float,
+                 top: float, umax: float, amax: float, options: dict[str, Any]):
+        self.ca, self.f, self.n, self.horizon = ca, f, n, horizon
+        self.ref, self.phi0, self.top, self.umax, self.amax = ref, phi0, top, umax, amax
+        self.options = options
+
+    def solve(self, guess: tuple[np.ndarray, np.ndarray], free: float | None, what: str
+              ) -> tuple[np.ndarray, np.ndarray, float, int]:
+        """(nodes (n + 1, 4), u (n + 1,), T, IPOPT's iterations); ``free``: the upper
+        bound of a free final time (None: T = the horizon, minimum effort)."""
+        ca, n = self.ca, self.n
+        opti = ca.Opti()
+        X = opti.variable(4, n + 1)
+        U = opti.variable(1, n + 1)
+        if free is not None:
+            T = opti.variable()
+            opti.subject_to(opti.bounded(0.05 * free, T, free))
+            opti.set_initial(T, free)
+        else:
+            T = self.horizon
+        h = T / n
+        dX = self.f(X, U)
+        opti.subject_to(X[:, 1:] - X[:, :-1] - h / 2 * (dX[:, 1:] + dX[:, :-1]) == 0)
+        opti.subject_to(X[:, 0] == ca.DM([self.ref, self.phi0, 0.0, 0.0]))
+        opti.subject_to(X[:, n] == ca.DM([self.ref, self.top, 0.0, 0.0]))
+        opti.subject_to(opti.bounded(-self.umax, U, self.umax))
+        opti.subject_to(opti.bounded(self.ref - self.amax, X[0, :], self.ref + self.amax))
+        u2 = U ** 2
+        effort = h * (ca.sum2(u2) - (u2[0] + u2[n]) / 2)
+        rate = ca.sumsqr(U[1:] - U[:-1]) / h
+        regular = (effort + RATE_WEIGHT * rate) / (self.umax ** 2 * self.horizon)
+        opti.minimize(regular if free is None else T / free + TIME_EFFORT * regular)
+        opti.set_initial(X, guess[0].T)
+        opti.set_initial(U, guess[1][None, :])
+        opti.solver("ipopt", {"print_time": False}, self.options)
+        try:
+            sol = opti.solve()
+        except RuntimeError:
+            stats = opti.stats()
+            raise ParameterError(
+                f"{what} (IPOPT, {'minimum time' if free else 'minimum effort'}: "
+                f"{stats.get('return_status', 'failed')} after "
+                f"{stats.get('iter_count', '?')} iterations): lengthen the horizon, raise "
+                "the limit or the travel") from None
+        xs = np.array(sol.value(X)).T
+        us = np.atleast_1d(np.array(sol.value(U))).ravel()
+        t_end = float(sol.value(T)) if free is not None else self.horizon
+        return xs, us, t_end, int(opti.stats()["iter_count"])
 
 
 # -------------------------------------------------------------------- tracking
@@ -396,6 +458,7 @@ def track(model: Model | PendulumParams, plan: Plan, t_end: float, *,
     system = base.with_p(np.concatenate([base.p, data, [float(base.p.size)]]))
     solver = C._bounded(solver or DOP853(rtol=1e-10, atol=1e-10), t_end)
     grid = C._grid(0.0, t_end, output_dt, "the planned swing-up")
+    grid[-1] = t_end  # not a rounding past it
     run = Integrator(system, solver, [*plan.y[0], 0.0, 0.0], t_end, saveat=grid)
     run.advance()
     sol = run.solution()
