@@ -72,7 +72,7 @@ def test_casadi_field_is_the_compiled_forced_field(rig, rng):
 
 
 def test_plan_within_both_limits_at_every_node(rig, plan):
-    model, limit = rig
+    _, limit = rig
     # the margins' bounds, to IPOPT's constraint tolerance (constr_viol_tol = tol =
     # 1e-8, absolute: Opti states the bounds as constraints); the limits themselves
     # hold with the margins' 10 %
@@ -114,7 +114,7 @@ def test_plan_integrated_by_the_package_matches_within_the_trapezoids_error(rig,
 
 
 def test_tracked_loop_ends_upright_within_both_limits(rig, plan, tracked):
-    model, limit = rig
+    _, limit = rig
     run = tracked.run
     assert tracked.success
     assert run.time_to_upright() is not None
@@ -128,7 +128,7 @@ def test_tracking_follows_the_plan_and_hands_over_to_the_lqr(rig, plan, tracked)
     """The mechanism: during the plan the state stays near the plan (the
     feedforward does the work, the time-varying LQR corrects), after it the torque
     is the inverted LQR's -K (y - y*), saturated, recomputed here."""
-    model, limit = rig
+    _, limit = rig
     run = tracked.run
     during = run.t <= plan.horizon
     y_plan = np.column_stack([np.interp(run.t[during], plan.t, plan.y[:, j])
