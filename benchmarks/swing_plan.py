@@ -85,12 +85,15 @@ def planner(model: Model, limit: float, travel: float) -> dict:
         return {"success": False, "why": f"no plan within {HORIZONS[-1]} s",
                 "compute_s": time.perf_counter() - t0}
     plan_s = time.perf_counter() - t0
+    t1 = time.perf_counter()
     res = SP.track(model, plan, plan.horizon + 2.0)
+    track_s = time.perf_counter() - t1
     wall = time.perf_counter() - t0
     return {"success": res.success, "time_to_upright": res.run.time_to_upright(),
             "max_arm": res.max_arm, "max_u_over_limit": res.run.max_torque / limit,
             "plan_horizon": plan.horizon, "intervals": plan.t.size - 1,
-            "iterations": plan.iterations, "plan_s": plan_s, "compute_s": wall}
+            "iterations": plan.iterations, "plan_s": plan_s, "track_s": track_s,
+            "compute_s": wall}
 
 
 def main() -> None:
