@@ -54,8 +54,8 @@ from spatial_pendulum.model import forces as F
 from spatial_pendulum.model.compiled import Model
 from spatial_pendulum.model.params import PendulumParams
 
-#: The most collocation intervals of a plan (its NLP has 5 (n + 1) unknowns, a
-#: sparse KKT system; 2000 intervals solve in tens of seconds).
+#: The most collocation intervals of a plan (its NLP has 5 (n + 1) unknowns and
+#: 4 n defects, a sparse KKT system; about 250 intervals solve in about 0.5 s).
 MAX_INTERVALS = 2000
 #: The most IPOPT iterations a plan may ask for.
 MAX_ITER = 5000
