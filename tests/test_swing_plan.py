@@ -160,6 +160,7 @@ def test_a_limit_far_too_small_is_refused_in_one_line(rig):
     ("max_iter", 0, "max_iter must be an integer in"),
     ("objective", "fast", "objective must be"),
     ("torque_margin", 1.5, "torque_margin must be"),
+    ("reference", math.nan, "reference must be a finite arm angle"),
 ])
 def test_bounds_are_checked_before_any_work(rig, name, value, message):
     model, limit = rig

@@ -229,6 +229,11 @@ def plan_swing_up(system: Model | PendulumParams, limit: float, arm_travel: floa
     tol = _positive("tol", tol, "1")
     hang = C.equilibrium(model, "hanging")
     top = C.equilibrium(model, "inverted").phi
+    if reference is not None and not (isinstance(reference, int | float)
+                                      and not isinstance(reference, bool)
+                                      and math.isfinite(reference)):
+        raise ParameterError(f"reference must be a finite arm angle [rad] or None, got "
+                             f"{reference!r}")
     ref = hang.theta if reference is None else float(reference)
     ca = _casadi()
     start = time.perf_counter()
