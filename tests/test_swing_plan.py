@@ -198,3 +198,17 @@ def test_track_refuses_a_run_shorter_than_the_plan(rig, plan):
     model, _ = rig
     with pytest.raises(ParameterError, match="at least the plan's horizon"):
         SP.track(model, plan, plan.horizon / 2)
+
+
+def test_effort_plan_of_a_fixed_horizon_about_another_reference(rig):
+    """The default objective keeps the horizon (t_end exactly 2 s) and the arm's
+    reference (theta = 0.5 rad at both ends, the travel about it); the tracked loop
+    balances about (0.5, pi)."""
+    model, limit = rig
+    plan = SP.plan_swing_up(model, limit, TRAVEL, 2.0, intervals=120, reference=0.5)
+    assert plan.t[-1] == pytest.approx(2.0, rel=1e-15)
+    np.testing.assert_allclose(plan.y[[0, -1], 0], 0.5, atol=1e-9)
+    assert np.all(np.abs(plan.y[:, 0] - 0.5) <= 0.9 * TRAVEL + 1e-8)
+    res = SP.track(model, plan, 3.5)
+    assert res.success
+    np.testing.assert_allclose(res.run.y[-1, :2], [0.5, math.pi], atol=0.02)
