@@ -6,9 +6,9 @@ arm, 0.01 to 0.1 kg and 0.08 to 0.4 m of the link), each with the torque limit
 ``factor`` x the pendulum's reaction on the arm, max(M12 / M22, 1) m2 g xi2, for
 each of ``--factors``, and the arm travel ``--travel`` rad; light viscous friction.
 
-* the energy law: ``control.swing_up`` (the default gain of ``default_energy_gain``,
-  switch at 20 degrees, the LQR of the weights ``swing_plan.Q_DEFAULT`` /
-  ``R_DEFAULT``) from (0, 0.1, 0, 0) (it needs the link off the hanging rest) over
+* the energy law: ``control.swing_up`` with the package's defaults (the gains of
+  ``swing_up_gains`` from the rig and its travel, switch at 20 degrees, the LQR of
+  ``default_q(travel)`` and r = 1 / limit^2) from (0, 0.1, 0, 0) (it needs the link off the hanging rest) over
   ``--t-end`` s; it succeeds where it ends upright with abs(theta) within the travel;
 * the planner: ``swing_plan.plan_swing_up`` (minimum time, the horizons 2, 4, 8 s
   in turn until one is feasible) then ``track`` for 2 s past the plan, from rest
@@ -60,10 +60,12 @@ def reaction(model: Model) -> float:
 
 
 def energy_law(model: Model, limit: float, travel: float, t_end: float) -> dict:
-    ctrl = C.lqr(C.plant(model), SP.Q_DEFAULT, SP.R_DEFAULT)
+    # the package's own defaults for the energy law: the LQR of default_q(travel) and
+    # r = 1 / limit^2, the gains of swing_up_gains from the rig, the travel kept
+    ctrl = C.lqr(C.plant(model), C.default_q(travel), 1.0 / limit**2)
     t0 = time.perf_counter()
     try:
-        run = C.swing_up(ctrl, [0.0, 0.1, 0.0, 0.0], t_end, limit=limit)
+        run = C.swing_up(ctrl, [0.0, 0.1, 0.0, 0.0], t_end, limit=limit, arm_travel=travel)
     except RunFailed as exc:
         return {"success": False, "why": str(exc)[:80], "compute_s": time.perf_counter() - t0}
     wall = time.perf_counter() - t0
