@@ -201,6 +201,38 @@ def test_the_delayed_design_is_the_augmented_system(qube):
     assert ctrl.stable and ctrl.K.shape == (1, 6)
 
 
+def test_the_arm_angle_is_not_wrapped_and_the_pendulum_angle_is(qube):
+    """The law reads the arm's absolute angle (a rig with a cable must come back to
+    its reference, not the nearest turn) and the pendulum's error wrapped to
+    (-pi, pi]: at sample 0, with the whole state measured, u_0 = -k0 (theta_0 -
+    ref) - k1 wrap(phi_0 - pi), from a start 4 rad round the arm and phi = -pi + 0.1
+    (the upright, 0.1 rad past it, a turn below pi)."""
+    _, model, _ = qube
+    k = np.array([0.25, 0.5, 0.0, 0.0])  # V/rad: u_0 well inside the 10 V limit
+    loop = D.DigitalLoop(TS, None, 0.0, 0.0)
+    y0 = [4.0, -math.pi + 0.1, 0.0, 0.0]
+    s = D.simulate_digital(k, model, y0, 4 * TS, loop).samples
+    wrapped_phi = 0.1  # (-pi + 0.1) - pi + 2 pi, by hand
+    assert s.command[0] == pytest.approx(-(0.25 * 4.0 + 0.5 * wrapped_phi), rel=1e-15)
+    # wrapping theta too would have given -(0.25 (4 - 2 pi) + 0.05) = +0.521 V
+    assert s.command[0] < 0
+
+
+def test_without_a_limit_the_motors_voltage_limit_clips_the_commands(qube):
+    """limit=None takes the model's own (Forces.command_limit: the motor's 10 V), so
+    that the commands recorded and held are the voltages the motor gets: a gain that
+    demands 40 V at sample 0 records exactly 10 V, and a limit given still rules."""
+    _, model, _ = qube
+    assert model.forces.command_limit == 10.0
+    loop = D.DigitalLoop(TS, None, 0.0, 0.0)
+    y0 = [-0.4, math.pi, 0.0, 0.0]
+    s = D.simulate_digital(np.array([100.0, 0.0, 0.0, 0.0]), model, y0, 2 * TS, loop).samples
+    assert s.command[0] == 10.0 and s.applied[0] == 10.0  # -100 * -0.4 = 40 V demanded
+    s = D.simulate_digital(np.array([100.0, 0.0, 0.0, 0.0]), model, y0, 2 * TS, loop,
+                           limit=6.0).samples
+    assert s.command[0] == 6.0
+
+
 @pytest.mark.parametrize("counts", [1, 1000, 2048])
 def test_the_encoder_angles_are_exact_multiples_of_the_count(qube, counts):
     _, _, plant = qube

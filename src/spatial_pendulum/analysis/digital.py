@@ -15,8 +15,10 @@ The loop, every ``sample_time`` Ts, at t_k = k Ts:
    (``rate_filter``; 0: the backward difference alone; its cut-off is 1 / tau rad/s).
    On a ramp m = a t it gives v_k = a (1 - alpha^k), alpha = tau / (tau + Ts).
    Without an encoder the whole state is measured exactly (angles and rates).
-2. **Compute.** ``u_k = -K (z_k - z*)``, z_k the measured state (the angle errors
-   wrapped to (-pi, pi]) followed, with a delay, by the commands still in flight,
+2. **Compute.** ``u_k = -K (z_k - z*)``, z_k the measured state (the pendulum's
+   angle error wrapped to (-pi, pi]; the arm's not: its encoder reads the arm's
+   absolute angle, and a rig with a cable or end stops must be brought back to its
+   reference, not to the nearest turn) followed, with a delay, by the commands still in flight,
    saturated at ``limit``.
 3. **Hold.** The command applied over [t_k, t_{k+1}) is ``u_{k-d}``, d = delay / Ts
    (a whole number of samples: the computation and transport delay; 0 before the
@@ -329,7 +331,7 @@ def _sampled(field, x, p, slot, k0, k1, n_last, ts, steps, gain, ref, delay, q, 
         else:
             r0 = x[2]
             r1 = x[3]
-        u = -(gain[0] * _wrap(m0 - ref[0]) + gain[1] * _wrap(m1 - ref[1])
+        u = -(gain[0] * (m0 - ref[0]) + gain[1] * _wrap(m1 - ref[1])
               + gain[2] * (r0 - ref[2]) + gain[3] * (r1 - ref[3]))
         for j in range(4, ng):
             u -= gain[j] * mem[4 + j - 4]
@@ -518,8 +520,11 @@ def simulate_digital(ctrl: DigitalLQR | LQR | Any, model: Model | None, y0: Sequ
     continuous K is then sampled, or a gain of 4 + d numbers) on the nonlinear
     pendulum ``model`` (None: the controller's plant model) with its friction and
     motor (the command then its voltage), from ``y0`` (4 numbers) to ``t_end``,
-    saturated at ``limit``; ``disturbance = (t_d, dy)`` adds dy to the state at the
-    sample of t_d, the jump of the energy added to the work (the balance closes)."""
+    saturated at ``limit`` (None: the model's own, ``Forces.command_limit``: a
+    motor's voltage limit or joint 1's torque limit, so that the commands recorded
+    and held are those that reach the plant); ``disturbance = (t_d, dy)`` adds dy
+    to the state at the sample of t_d, the jump of the energy added to the work (the
+    balance closes)."""
     plant = getattr(ctrl, "plant", None)
     model = model if model is not None else (plant.model if plant is not None else None)
     if not isinstance(model, Model):
@@ -528,6 +533,8 @@ def simulate_digital(ctrl: DigitalLQR | LQR | Any, model: Model | None, y0: Sequ
         reference = plant.equilibrium.y if plant is not None else (0.0, math.pi, 0.0, 0.0)
     gain = ctrl.K if isinstance(ctrl, DigitalLQR | LQR) else ctrl
     fr = model.forces if model.forces is not None else F.Forces()
+    if limit is None:
+        limit = fr.command_limit
     forces = F.Forces(fr.friction, F.Torque.constant(0.0), motor=fr.motor)
     system = Model(model.params, forces).forced_system()
     p = np.asarray(system.p)
