@@ -8,7 +8,8 @@ each of ``--factors``, and the arm travel ``--travel`` rad; light viscous fricti
 
 * the energy law: ``control.swing_up`` with the package's defaults (the gains of
   ``swing_up_gains`` from the rig and its travel, switch at 20 degrees, the LQR of
-  ``default_q(travel)`` and r = 1 / limit^2) from (0, 0.1, 0, 0) (it needs the link off the hanging rest) over
+  ``default_q(travel)`` and r = 1 / limit^2) from (0, 0.1, 0, 0) (it needs the link
+  off the hanging rest) over
   ``--t-end`` s; it succeeds where it ends upright with abs(theta) within the travel;
 * the planner: ``swing_plan.plan_swing_up`` (minimum time, the horizons 2, 4, 8 s
   in turn until one is feasible) then ``track`` for 2 s past the plan, from rest

@@ -331,6 +331,25 @@ def test_arm_travel_is_checked_in_the_configuration(tmp_path):
     assert load_config(cfg).control["q"] == pytest.approx((0.16, 10.0, 0.1, 0.1))
 
 
+def test_the_configurations_default_q_is_the_packages(tmp_path):
+    """One source of the default weights: [control]'s q where none is given is
+    C.default_q of the file's travel, exactly, for a travel other than the default
+    (2.5 and 0.7 rad here; the default's pi), and the travel's default is the
+    package's."""
+    base = QUBE.read_text().replace("q = [1.0, 10.0, 0.1, 0.1]   # weights of theta, phi, "
+                                    "theta_dot, phi_dot\n", "")
+    cfg = tmp_path / "c.toml"
+    for travel in (2.5, 0.7):
+        cfg.write_text(base.replace("arm_travel = 2.5 ", f"arm_travel = {travel} "))
+        control = load_config(cfg).control
+        assert control["arm_travel"] == travel != C.DEFAULT_ARM_TRAVEL
+        assert control["q"] == C.default_q(travel)
+    cfg.write_text(base.replace("arm_travel = 2.5 ", "# arm_travel = 2.5 "))
+    control = load_config(cfg).control
+    assert control["arm_travel"] == C.DEFAULT_ARM_TRAVEL == math.pi
+    assert control["q"] == C.default_q()
+
+
 def test_the_swing_up_law_runs_from_a_configuration(tmp_path):
     """The law's record written out as `[torque] kind = "feedback", law = "swing_up"`
     (K and the gains of `control --json`): `simulate` swings the preset up as

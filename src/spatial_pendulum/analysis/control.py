@@ -50,6 +50,7 @@ from spatial_pendulum.errors import ParameterError, RunFailed, SolverError
 from spatial_pendulum.integrate import DOP853, Event, Integrator, Solver
 from spatial_pendulum.integrate.budget import FLOAT, Cost, intervals
 from spatial_pendulum.integrate.signatures import MAX_STEPS
+from spatial_pendulum.io.config import DEFAULT_ARM_TRAVEL, LQR_WEIGHTS
 from spatial_pendulum.model import _equations as _eq
 from spatial_pendulum.model import forces as F
 from spatial_pendulum.model.compiled import Model
@@ -509,17 +510,13 @@ PUMP_TRAVEL_FRACTION = 0.2
 ENERGY_SATURATION = 0.05
 CENTRE_RATIO = 1 / 1.5
 CENTRE_DAMPING = 0.7
-#: The arm's travel where none is given [rad]: half a turn either way (a free arm).
-DEFAULT_ARM_TRAVEL = math.pi
-#: Default LQR weights of (phi, theta_dot, phi_dot); theta's is 1 / arm_travel^2
-#: (Bryson's rule: the largest error the travel allows), r = 1 / limit^2.
-LQR_WEIGHTS = (10.0, 0.1, 0.1)
 
 
 def default_q(arm_travel: float = DEFAULT_ARM_TRAVEL) -> tuple[float, float, float, float]:
     """The LQR's state weights where none are given: theta's 1 / arm_travel^2, so
     that an arm caught anywhere within its travel asks for at most the torque of
-    a unit error under the other weights, and :data:`LQR_WEIGHTS`."""
+    a unit error under the other weights, and ``LQR_WEIGHTS`` (both defaults are
+    defined once, in ``io.config``, which [control]'s defaults use too)."""
     return (1.0 / _travel(arm_travel) ** 2, *LQR_WEIGHTS)
 
 

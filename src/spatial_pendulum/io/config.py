@@ -128,6 +128,12 @@ TORQUE_LAWS: Mapping[str, tuple[tuple[str, ...], tuple[str, ...]]] = MappingProx
 })
 #: The default switch angle of [torque] law = "swing_up" [degrees] (that of [control]).
 SWING_UP_SWITCH_ANGLE = 20.0
+#: The arm's travel where none is given [rad]: half a turn either way (a free arm).
+DEFAULT_ARM_TRAVEL = math.pi
+#: Default LQR weights of (phi, theta_dot, phi_dot); theta's is 1 / arm_travel^2
+#: (Bryson's rule: the largest error the travel allows), r = 1 / limit^2. The one
+#: source of both [control]'s defaults and analysis.control.default_q.
+LQR_WEIGHTS = (10.0, 0.1, 0.1)
 #: Defaults of [control] (``docs/control.md``).
 CONTROL_DEFAULTS: Mapping[str, Any] = MappingProxyType({
     "equilibrium": "inverted",
@@ -138,7 +144,7 @@ CONTROL_DEFAULTS: Mapping[str, Any] = MappingProxyType({
     "start": (0.0, 0.05, 0.0, 0.0),
     "t_end": 10.0,
     "disturbance": 1.0,
-    "arm_travel": math.pi,  # rad either way from arm_reference that the swing-up keeps
+    "arm_travel": DEFAULT_ARM_TRAVEL,  # rad either way from arm_reference that the swing-up keeps
     "arm_reference": 0.0,  # rad: the arm angle the swing-up centres on and the LQR holds
 })
 
@@ -735,7 +741,7 @@ def _control(given: Mapping[str, Any], forces: Forces | None) -> dict[str, Any]:
     out["arm_reference"] = _number("control", "arm_reference",
                                    given.get("arm_reference", CONTROL_DEFAULTS["arm_reference"]))
     q = (_numbers("control", "q", given["q"], 4) if "q" in given
-         else (1.0 / travel**2, 10.0, 0.1, 0.1))
+         else (1.0 / travel**2, *LQR_WEIGHTS))
     if any(v < 0 for v in q):
         raise ConfigError(f"[control] q must be >= 0 (weights of the state), got {list(q)}")
     out["q"] = q
