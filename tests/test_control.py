@@ -204,9 +204,17 @@ def test_lqr_rejects_a_disturbance_within_the_torque_limit(qube, qube_lqr):
     assert np.max(np.abs(run.y[k:, 1] - math.pi)) > 0.01  # it was disturbed
     # and came back: measured max |y - y_eq| 6.8e-7 at t = 5 s, bound 1e-5 (margin ~15x)
     np.testing.assert_allclose(run.y[-1], eq.y, rtol=0, atol=1e-5)
-    # saturated: the clipped voltage equals the limit (measured difference 0)
-    assert run.max_command <= limit and run.max_command == pytest.approx(limit, rel=1e-12,
-                                                                         abs=0)
+    # max_command <= limit holds by construction (the command is recorded after its
+    # clip); the mechanism instead: the LQR's unclipped demand -K (y - y_eq) [V],
+    # recomputed from the samples, passed the limit, and there the recorded command
+    # is sign(demand) x limit exactly, elsewhere the demand (to rounding: the sum's
+    # order); the clip was exercised (some sample at the limit exactly)
+    demand = -(run.y - eq.y) @ qube_lqr.K[0]
+    over = np.abs(demand) > limit
+    cmd = run.command[:, 0]
+    assert over.any() and np.any(np.abs(cmd) == limit)
+    np.testing.assert_array_equal(cmd[over], np.sign(demand[over]) * limit)
+    np.testing.assert_allclose(cmd[~over], demand[~over], rtol=1e-12, atol=1e-12 * limit)
     assert run.time_to_upright() is not None and run.time_to_upright() < 1.5
     assert run.energy_balance_error < 1e-11  # the impulse's work is counted
 
@@ -219,7 +227,9 @@ def test_swing_up_reaches_upright_within_the_torque_limit(qube, qube_lqr):
     assert run.switch_time is not None and 0 < run.switch_time < 5.0
     t_up = run.time_to_upright()
     assert t_up is not None and run.switch_time < t_up < 5.0
-    assert run.max_command <= limit
+    # the clip was exercised (max_command <= limit holds by construction: the
+    # command is recorded after its saturation): some sample at the limit exactly
+    assert np.any(np.abs(run.command[:, 0]) == limit)
     # the event (recorded, no longer a switch that splits the run: issue 24) lies
     # between the samples where the pendulum enters the cone of the LQR
     k = int(np.searchsorted(run.t, run.switch_time))
@@ -255,7 +265,11 @@ def test_control_command_writes_the_report_and_figures(tmp_path, capsys):
     ev = np.array(r["closed_loop_eigenvalues"])
     assert ev.shape == (4, 2) and np.all(ev[:, 0] < 0)
     assert r["swing_up"]["success"] is True and 0 < r["swing_up"]["time_to_upright"] < 5
-    assert r["swing_up"]["within_limit"] and r["disturbance"]["max_command"] <= 10.0
+    # within_limit is true by construction (the run's command is clipped); the
+    # limit reported is the motor's voltage, in the units' V
+    assert r["swing_up"]["within_limit"] and r["command_limit"] == 10.0
+    assert r["units"]["command_limit"] == "V" and r["units"]["command"] == "V"
+    assert r["torque_limit"] == pytest.approx(0.042 * 10.0 / 8.4, rel=1e-15)  # stall, N m
     assert r["input"] == "voltage" and r["motor"]["voltage_limit"] == 10.0
     assert r["disturbance"]["rejected"] is True
     assert r["controllability_rank"] == 4

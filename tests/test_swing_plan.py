@@ -114,12 +114,24 @@ def test_plan_integrated_by_the_package_matches_within_the_trapezoids_error(rig,
 
 
 def test_tracked_loop_ends_upright_within_both_limits(rig, plan, tracked):
+    from spatial_pendulum.analysis import control as C
+
     _, limit = rig
     run = tracked.run
     assert tracked.success
     assert run.time_to_upright() is not None
     assert np.max(np.abs(run.y[:, 0])) <= TRAVEL
-    assert run.max_torque <= limit
+    # judged as every swing-up is (control.swing_up_outcome), against the plan's
+    # limit, travel and reference
+    out = C.swing_up_outcome(run, rig[0], limit=limit, arm_travel=TRAVEL,
+                             arm_reference=plan.reference)
+    assert tracked.outcome == out and out.within_limit and out.within_travel
+    assert tracked.max_arm == out.arm_travel_used
+    # the torque's limit holds by construction (clipped before it is recorded), so
+    # <= limit says nothing; strictly below it says the clip never acted: the plan's
+    # torque margin left the tracking feedback its headroom, the command recorded is
+    # the law's own demand all along
+    assert run.max_command < limit
     np.testing.assert_allclose(run.y[-1], [0.0, math.pi, 0.0, 0.0], atol=0.02)
     assert run.switch_time == pytest.approx(plan.horizon)
 

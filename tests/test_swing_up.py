@@ -77,6 +77,27 @@ def _design(rig, travel=TRAVEL):
     return model, ctrl, limit
 
 
+def _assert_clipped(run, model, ctrl, limit, ref=0.0):
+    """The saturation's mechanism on a torque rig's swing-up (``max_torque <= limit``
+    holds by construction: the command is recorded after ``forces.saturate``): the
+    law's unclipped demand, the same record without a limit evaluated on the run's
+    samples, passed the limit; there the recorded command is sign(demand) x limit
+    exactly, elsewhere the demand itself (the same compiled law, bit for bit)."""
+    g = C.swing_up_gains(model, limit, TRAVEL)
+    record = F.Torque.swing_up(g.energy_gain, tuple(ctrl.K[0]), (ref, math.pi, 0.0, 0.0),
+                               math.radians(20.0), None, arm_inertia=g.arm_inertia,
+                               pump_limit=g.pump_limit, centre_rate=g.centre_rate,
+                               centre_damping=g.centre_damping)
+    free = F.Forces(model.forces.friction, record)
+    y = np.column_stack([run.y, np.zeros((run.t.size, 2))])
+    demand = F.evaluate_commands(free, run.t, y, free.vector(model.params))[:, 0]
+    cmd = run.command[:, 0]
+    over = np.abs(demand) > limit
+    assert over.any() and np.any(np.abs(cmd) == limit)  # the clip was exercised
+    np.testing.assert_array_equal(cmd[over], np.sign(demand[over]) * limit)
+    np.testing.assert_array_equal(cmd[~over], demand[~over])
+
+
 @pytest.mark.parametrize("name", list(RIGS))
 def test_the_swing_up_succeeds_within_both_limits_on_rigs_that_are_not_the_example(name):
     model, ctrl, limit = _design(RIGS[name])
@@ -87,9 +108,10 @@ def test_the_swing_up_succeeds_within_both_limits_on_rigs_that_are_not_the_examp
     # measured 1.16 s to 3.86 s and max abs(theta) 0.89 to 1.09 rad (docs/control.md)
     assert out.time_to_upright is not None and out.time_to_upright < 6.0
     assert out.max_abs_theta <= TRAVEL / 2  # the centring keeps half the travel spare
-    assert out.max_torque <= limit
-    # it used the motor: saturated at some point (the pump's or the PFL's demand)
-    assert out.max_torque == pytest.approx(limit, rel=1e-12, abs=0)
+    assert out.within_travel and out.arm_travel_used == out.max_abs_theta  # reference 0
+    # it used the motor: the pump's or the PFL's demand passed the limit and was
+    # clipped to it exactly (out.within_limit is true by construction)
+    _assert_clipped(run, model, ctrl, limit)
     # the energy crossed the gap (overshoot of a few % at the catch)
     assert 1.0 < out.energy_fraction < 1.1
     # at rest upright with the arm at its reference at the end
@@ -218,8 +240,10 @@ def test_the_arm_returns_to_its_reference_and_the_samples_run_on_across_the_cone
     assert slowest > 0.5
     assert abs(run.y[-1, 0] - 0.3) < 1.0 * math.exp(-slowest * (10.0 - run.time_to_upright()))
     out = C.swing_up_outcome(run, model, limit=limit, arm_travel=TRAVEL, arm_reference=0.3)
-    assert out.success and out.max_abs_theta == pytest.approx(
-        np.max(np.abs(run.y[:, 0] - 0.3)), rel=0, abs=0)
+    # the travel used is about the reference; max_abs_theta about 0 (they differ)
+    assert out.success and out.within_travel
+    assert out.arm_travel_used == np.max(np.abs(run.y[:, 0] - 0.3))
+    assert out.max_abs_theta == np.max(np.abs(run.y[:, 0])) != out.arm_travel_used
 
 
 def test_the_lqr_brings_a_balanced_arm_back_from_its_travel():
@@ -299,19 +323,27 @@ def test_the_command_writes_the_swing_up_samples_with_its_figures(tmp_path):
     assert main(["control", str(QUBE), "--out", str(out), "--json", str(report),
                  "--quiet"]) == 0
     r = json.loads(report.read_text())["swing_up"]
-    with open(out / "swing_up.csv") as fh:
-        assert fh.readline().strip() == "t,theta,phi,theta_dot,phi_dot,u"
+    with open(out / "swing_up.csv") as fh:  # the QUBE's [motor]: V, the voltage, too
+        assert fh.readline().strip() == "t,theta,phi,theta_dot,phi_dot,u,V"
     data = np.loadtxt(out / "swing_up.csv", delimiter=",", skiprows=1)
-    assert data.shape == (10001, 6)
+    assert data.shape == (10001, 7)
     assert r["success"] is True and r["arm_travel"] == 2.5
     # the JSON's figures are those of the samples written (17 digits: exact)
     assert r["max_torque"] == np.max(np.abs(data[:, 5]))
+    assert r["max_command"] == np.max(np.abs(data[:, 6]))
     assert r["max_abs_theta"] == np.max(np.abs(data[:, 1]))
+    assert r["arm_travel_used"] == np.max(np.abs(data[:, 1] - r["arm_reference"]))
     assert r["time_to_upright"] in data[:, 0]
-    # the QUBE's [motor]: the limit kept is the voltage's; the motor's torque may pass
+    # u is the motor's torque of V: k_t (V - k_e theta_dot) / R (rounding of the
+    # three products and the difference: a few ulp of 0.05 N m)
+    np.testing.assert_allclose(data[:, 5], 0.042 * (data[:, 6] - 0.042 * data[:, 3]) / 8.4,
+                               rtol=0, atol=1e-16)
+    # the QUBE's [motor]: the limit kept is the voltage's, reached exactly (the clip
+    # exercised; within_limit is true by construction); the motor's torque may pass
     # its stall torque 0.05 N m where the arm turns against the voltage (braking:
     # k_t (V_max + k_e abs(w)) / R)
-    assert r["max_abs_theta"] <= 2.5 and r["max_command"] <= 10.0 and r["within_limit"]
+    assert r["arm_travel_used"] <= 2.5 and r["within_travel"] and r["within_limit"]
+    assert r["max_command"] == 10.0
     assert r["gains"]["torque_limit"] == pytest.approx(0.042 * 10 / 8.4, rel=1e-15)
 
 
@@ -422,9 +454,10 @@ def test_the_swing_up_with_a_motor_succeeds_within_its_voltage_and_the_travel(na
     run = C.swing_up(ctrl, [0.0, 0.05, 0.0, 0.0], 10.0, limit=v_max, arm_travel=TRAVEL)
     out = C.swing_up_outcome(run, model, limit=v_max, arm_travel=TRAVEL)
     assert out.success, out.message
-    assert out.within_limit and out.max_command <= v_max
-    # it drove the motor to its limit (the pump's or the PFL's demand saturated)
-    assert out.max_command == pytest.approx(v_max, rel=1e-12, abs=0)
+    # within_limit is true by construction (the voltage is clipped before it is
+    # recorded); the mechanism: the demand saturated and the clip gave the limit
+    # exactly (the demand itself: test_with_a_motor_the_law_applies_the_torque_...)
+    assert out.within_limit and np.any(np.abs(run.command[:, 0]) == v_max)
     # measured: qube 1.29 s, max abs(theta) 1.08 rad; large (docs/control.md)
     assert out.time_to_upright is not None and out.time_to_upright < 6.0
     assert out.max_abs_theta <= TRAVEL / 2

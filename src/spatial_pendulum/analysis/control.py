@@ -67,7 +67,9 @@ ENERGY_GAIN_FACTOR = 25.0
 FD_STEP = 1e-6
 
 
-def _model(system: Model | PendulumParams) -> Model:
+def controlled_model(system: Model | PendulumParams) -> Model:
+    """The :class:`Model` of ``system`` (a Model as it is, PendulumParams without
+    forces); anything else is a one-line :class:`ParameterError`."""
     if isinstance(system, Model):
         return system
     if isinstance(system, PendulumParams):
@@ -86,7 +88,7 @@ def equilibrium(system: Model | PendulumParams, which: Which = "inverted") -> Eq
     of :func:`~spatial_pendulum.analysis.linear.equilibria`."""
     if which not in ("inverted", "hanging"):
         raise ParameterError(f'which must be "inverted" or "hanging", got {which!r}')
-    eqs = equilibria(_model(system).params)
+    eqs = equilibria(controlled_model(system).params)
     return eqs[-1] if which == "inverted" else eqs[0]
 
 
@@ -155,9 +157,9 @@ def _motor_of(model: Model) -> Any:
     return model.forces.motor if model.forces is not None else None
 
 
-def _forces(model: Model, torque1: F.Torque, torque2: F.Torque | None = None) -> F.Forces:
-    """The model's friction and motor with these torque laws (joint 1's the motor's
-    voltage where it has one)."""
+def run_forces(model: Model, torque1: F.Torque, torque2: F.Torque | None = None) -> F.Forces:
+    """The forces of a controlled run: the model's friction and motor with these
+    torque laws (joint 1's the motor's voltage where it has one)."""
     return F.Forces(_friction_of(model), torque1, torque2 or F.Torque(),
                     motor=_motor_of(model))
 
@@ -173,7 +175,7 @@ def plant(system: Model | PendulumParams, eq: Equilibrium | Which = "inverted",
     :class:`ParameterError` naming it, what was expected and what came; a state
     ``eq`` that is no equilibrium is a :class:`SolverError`, as in
     :func:`~spatial_pendulum.analysis.linear.linearize`."""
-    model = _model(system)
+    model = controlled_model(system)
     if not (isinstance(eq, Equilibrium) or (isinstance(eq, str)
                                             and eq in ("inverted", "hanging"))):
         raise ParameterError(f'eq must be an Equilibrium, "inverted" or "hanging", got '
@@ -233,7 +235,7 @@ def finite_difference_plant(pl: Plant, step: float = FD_STEP) -> tuple[np.ndarra
         torques = [F.Torque(), F.Torque()]
         for j, k in enumerate(pl.actuated):
             torques[k] = F.Torque("constant", value=float(u[j]))
-        sys_ = Model(model.params, _forces(model, *torques)).forced_system(balance=False)
+        sys_ = Model(model.params, run_forces(model, *torques)).forced_system(balance=False)
         return sys_(0.0, y)
 
     y0 = pl.equilibrium.y
@@ -393,7 +395,8 @@ class ControlledRun:
 
     @property
     def max_abs_theta(self) -> float:
-        """The arm's largest excursion max abs(theta) [rad] (the travel it used)."""
+        """The arm's largest excursion max abs(theta) [rad] (the travel it used
+        about 0; about another reference: ``SwingUpOutcome.arm_travel_used``)."""
         return float(np.max(np.abs(self.y[:, 0]))) if self.y.size else 0.0
 
     @property
@@ -455,15 +458,16 @@ def run_cost(t_span: float, output_dt: float, what: str = "control") -> Cost:
                 f"{_PER_SAMPLE} values of {FLOAT} bytes", nbytes=samples * _PER_SAMPLE * FLOAT)
 
 
-def _grid(t0: float, t_end: float, output_dt: float, what: str = "control") -> np.ndarray:
-    """The sample times of a run, refused (their memory) before they are made."""
+def sample_grid(t0: float, t_end: float, output_dt: float, what: str = "control") -> np.ndarray:
+    """The sample times of a run from ``t0`` to ``t_end`` about every ``output_dt``,
+    refused (their memory, :func:`run_cost`) before they are made."""
     run_cost(t_end - t0, output_dt, what).check()
     n = intervals((t_end - t0) / output_dt)
     assert isinstance(n, int)
     return t0 + (t_end - t0) * np.arange(n + 1) / n
 
 
-def _bounded(solver: Solver, t_span: float) -> Solver:
+def bounded_solver(solver: Solver, t_span: float) -> Solver:
     """``solver`` with its step budget ``max_steps`` cut to :data:`STEPS_PER_SECOND`
     a second of ``t_span`` (fixed-step methods: their steps are known and checked)."""
     if solver.fixed_step or not hasattr(solver, "max_steps"):
@@ -474,7 +478,10 @@ def _bounded(solver: Solver, t_span: float) -> Solver:
     return dataclasses.replace(solver, max_steps=most)  # type: ignore[call-arg]
 
 
-def _result(pieces, forces, switch_time=None, events=None) -> ControlledRun:
+def controlled_run(pieces, forces, switch_time=None, events=None) -> ControlledRun:
+    """The :class:`ControlledRun` of the integrated ``pieces`` (solution, system,
+    sample times) under ``forces``: the commands recorded as evaluated (saturated),
+    the torque applied (the motor's from its voltage), work, dissipation, energy."""
     t, y, u = _run_pieces(pieces, forces)
     p = pieces[0][1].p
     torque = np.array(u)
@@ -486,16 +493,19 @@ def _result(pieces, forces, switch_time=None, events=None) -> ControlledRun:
                          events=dict(events or {}), command=u)
 
 
-def _check(sol: Any, what: str, run: Integrator) -> None:
+#: What a run that exhausts its step budget advises where its caller says nothing.
+CHATTER_ADVICE = "lower [control] energy_gain or the LQR's weights q / r"
+
+
+def check_run(sol: Any, what: str, run: Integrator, advice: str = CHATTER_ADVICE) -> None:
     """A failed run is :class:`RunFailed` (the command line's status 3), the step
-    budget's with what exhausts it."""
+    budget's with what exhausts it and ``advice``, what its caller may change."""
     if sol.success:
         return
     text = f"the {what} run failed: {sol.message.rstrip('.')}"
     if sol.status == MAX_STEPS:
         text += (f" ({run.solver.max_steps} steps, at most {STEPS_PER_SECOND} a second of "  # type: ignore[attr-defined]
-                 "the run): the torque chatters, a bang-bang law; lower [control] "
-                 "energy_gain or the LQR's weights q / r")
+                 f"the run): the torque chatters, a bang-bang law; {advice}")
     raise RunFailed(text)
 
 
@@ -629,10 +639,10 @@ def simulate_lqr(ctrl: LQR, y0: Sequence[float], t_end: float, *,
     torques = [F.Torque(), F.Torque()]
     for k in ctrl.plant.actuated:
         torques[k] = ctrl.torque(limit if k == 0 else None, k)
-    forces = _forces(model, *torques)
+    forces = run_forces(model, *torques)
     system = Model(model.params, forces).forced_system()
-    solver = _bounded(solver or DOP853(rtol=1e-10, atol=1e-10), t_end)
-    grid = _grid(0.0, t_end, output_dt, "the LQR run")
+    solver = bounded_solver(solver or DOP853(rtol=1e-10, atol=1e-10), t_end)
+    grid = sample_grid(0.0, t_end, output_dt, "the LQR run")
     run = Integrator(system, solver, [*y0, 0.0, 0.0], t_end, saveat=grid)
     events: dict[str, float] = {}
     if disturbance is not None:
@@ -648,8 +658,8 @@ def simulate_lqr(ctrl: LQR, y0: Sequence[float], t_end: float, *,
         events["disturbance"] = float(run.t)
     run.advance()
     sol = run.solution()
-    _check(sol, "LQR", run)
-    return _result([(sol, system, grid)], forces, events=events)
+    check_run(sol, "LQR", run)
+    return controlled_run([(sol, system, grid)], forces, events=events)
 
 
 def swing_up(ctrl: LQR, y0: Sequence[float], t_end: float, *, energy_gain: float | None = None,
@@ -674,30 +684,30 @@ def swing_up(ctrl: LQR, y0: Sequence[float], t_end: float, *, energy_gain: float
                              "actuated=(0,)")
     eq = ctrl.plant.equilibrium
     # the gains' torque limit: with a motor its stall torque at the voltage limit
-    torque_limit = _forces(model, F.Torque(limit=limit)).torque_limit
+    torque_limit = run_forces(model, F.Torque(limit=limit)).torque_limit
     g = gains or swing_up_gains(model, torque_limit, arm_travel, eq.phi, energy_gain)
     theta_ref = eq.theta if arm_reference is None else _angle("arm_reference", arm_reference)
     torque = F.Torque.swing_up(g.energy_gain, tuple(ctrl.K[0]), (theta_ref, eq.phi, 0.0, 0.0),
                                switch_angle, limit, arm_inertia=g.arm_inertia,
                                pump_limit=g.pump_limit, centre_rate=g.centre_rate,
                                centre_damping=g.centre_damping)
-    forces = _forces(model, torque)
+    forces = run_forces(model, torque)
     system = Model(model.params, forces).forced_system()
-    solver = _bounded(solver or DOP853(rtol=1e-10, atol=1e-10), t_end)
-    grid = _grid(0.0, t_end, output_dt, "the swing-up")
+    solver = bounded_solver(solver or DOP853(rtol=1e-10, atol=1e-10), t_end)
+    grid = sample_grid(0.0, t_end, output_dt, "the swing-up")
     x0 = np.array([*y0, 0.0, 0.0], dtype=float)
     run = Integrator(system, solver, x0, t_end, saveat=grid,
                      events=[Event(F.near_top, direction=1, name="near the top")])
     run.advance()
     sol = run.solution()
-    _check(sol, "swing-up", run)
+    check_run(sol, "swing-up", run)
     entries = np.asarray(sol.events[0].t)
     switch: float | None
     if abs(_wrap(x0[1] - eq.phi)) < switch_angle:  # starts in the cone
         switch = 0.0
     else:
         switch = float(entries[0]) if entries.size else None
-    return _result([(sol, system, grid)], forces, switch,
+    return controlled_run([(sol, system, grid)], forces, switch,
                    {f"cone {i}": float(t) for i, t in enumerate(entries)})
 
 
@@ -740,16 +750,24 @@ class SwingUpOutcome:
     max_torque : float
         [N m] (with a motor, the motor's torque)
     max_abs_theta : float
-        max abs(theta - arm_reference) [rad]: the travel used.
+        max abs(theta) [rad] (as :attr:`ControlledRun.max_abs_theta`).
     energy_fraction : float
         The pendulum's largest energy as a fraction of the gap
         (:func:`pendulum_energy_fraction`; 1 at rest upright).
     message : str
         One line: why it failed ("" on success).
     within_limit : bool
-        The command kept ``limit``.
+        The command kept ``limit``. A run of this package records its command
+        after the saturation (``forces.saturate``, a motor's voltage limit), so
+        this is true by construction where ``limit`` is the run's own; it guards
+        a ``limit`` handed here that differs from the run's, and a user's law.
     max_command : float
         max abs(command) of joint 1 [V with a motor, N m without].
+    within_travel : bool
+        The arm kept ``arm_travel`` of ``arm_reference``:
+        ``arm_travel_used <= arm_travel``.
+    arm_travel_used : float
+        max abs(theta - arm_reference) [rad]: the travel used.
     """
 
     success: bool
@@ -760,6 +778,8 @@ class SwingUpOutcome:
     message: str
     within_limit: bool = True
     max_command: float = 0.0
+    within_travel: bool = True
+    arm_travel_used: float = 0.0
 
 
 def swing_up_outcome(run: ControlledRun, model: Model, *, limit: float | None,
@@ -773,7 +793,7 @@ def swing_up_outcome(run: ControlledRun, model: Model, *, limit: float | None,
     t_up = run.time_to_upright(top)
     used = float(np.max(np.abs(run.y[:, 0] - arm_reference))) if run.y.size else 0.0
     energy = float(np.max(pendulum_energy_fraction(run, model, top)))
-    forces = _forces(model, F.Torque(limit=limit))
+    forces = run_forces(model, F.Torque(limit=limit))
     u = run.max_command
     limit_ok = forces.keeps_limit(u)
     travel_ok = used <= arm_travel
@@ -790,4 +810,5 @@ def swing_up_outcome(run: ControlledRun, model: Model, *, limit: float | None,
                    f"the arm used {used:.4g} rad of its {arm_travel:.4g} rad travel"
                    f"{'' if travel_ok else ' (beyond it)'}, the {name} {u:.4g} {unit}{of}: "
                    f"raise the {key}, [control] arm_travel or t_end")
-    return SwingUpOutcome(ok, t_up, run.max_torque, used, energy, message, limit_ok, u)
+    return SwingUpOutcome(ok, t_up, run.max_torque, run.max_abs_theta, energy, message,
+                          limit_ok, u, travel_ok, used)

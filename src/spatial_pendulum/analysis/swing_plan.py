@@ -67,10 +67,8 @@ RATE_WEIGHT = 1e-3
 #: Weight of the effort in the minimum-time objective (T / horizon + this x the
 #: effort objective): a regularisation that keeps the bang-bang plan smooth.
 TIME_EFFORT = 1e-2
-#: The weights of the tracking LQR (and the inverted LQR) where none are given:
-#: the control preset's.
-Q_DEFAULT = (1.0, 10.0, 0.1, 0.1)
-R_DEFAULT = 1.0
+#: What a tracked run that exhausts its step budget advises (``control.check_run``).
+TRACK_ADVICE = "lower the LQR's weights q / r of track"
 
 
 def _casadi() -> Any:
@@ -212,7 +210,7 @@ def plan_swing_up(system: Model | PendulumParams, limit: float, arm_travel: floa
     hanging equilibrium's). A request IPOPT finds no plan for (a torque limit too
     small for the horizon, say; IPOPT's verdict is local, from the guess of
     :func:`_guess`) is a one-line :class:`ParameterError`."""
-    model = C._model(system)
+    model = C.controlled_model(system)
     limit = _positive("limit", limit, "N m")
     arm_travel = _positive("arm_travel", arm_travel, "rad")
     horizon = _positive("horizon", horizon, "s")
@@ -418,59 +416,67 @@ class PlannedSwingUp:
         The time-varying LQR's gains at the plan's nodes.
     lqr : LQR
         The inverted LQR after the plan.
+    outcome : SwingUpOutcome
+        The tracked run judged as every swing-up is (``control.swing_up_outcome``)
+        against the plan's limit, travel and reference.
     """
 
     plan: Plan
     run: C.ControlledRun
     gains: np.ndarray
     lqr: C.LQR
+    outcome: C.SwingUpOutcome
 
     @property
     def max_arm(self) -> float:
-        """max abs(theta - reference) of the tracked run [rad]."""
-        return float(np.max(np.abs(self.run.y[:, 0] - self.plan.reference)))
+        """max abs(theta - reference) of the tracked run [rad]
+        (``outcome.arm_travel_used``)."""
+        return self.outcome.arm_travel_used
 
     @property
     def success(self) -> bool:
         """Upright at the end, the arm within its travel and the torque within its
-        limit all along the tracked run."""
-        top = self.lqr.plant.equilibrium.phi
-        return (self.run.time_to_upright(top) is not None
-                and self.max_arm <= self.plan.arm_travel
-                and self.run.max_torque <= self.plan.limit * (1 + 1e-12))
+        limit all along the tracked run: ``outcome.success``."""
+        return self.outcome.success
 
 
 def track(model: Model | PendulumParams, plan: Plan, t_end: float, *,
-          q: Sequence[float] = Q_DEFAULT, r: float = R_DEFAULT,
+          q: Sequence[float] | None = None, r: float | None = None,
           solver: Solver | None = None, output_dt: float = C.OUTPUT_DT) -> PlannedSwingUp:
     """Track ``plan`` on the nonlinear pendulum of ``model`` from its start to
     ``t_end`` (at least the plan's horizon): feedforward plus the time-varying LQR
     of weights ``q``, ``r`` during the plan, the inverted LQR about (reference, top)
-    after it, the torque saturated at the plan's limit."""
-    model = C._model(model)
+    after it, the torque saturated at the plan's limit. The weights default to the
+    package's (those of [control]): ``q = control.default_q(plan.arm_travel)``,
+    ``r = 1 / plan.limit^2``."""
+    model = C.controlled_model(model)
     t_end = _positive("t_end", t_end, "s")
     if t_end < plan.horizon:
         raise ParameterError(f"t_end must be at least the plan's horizon "
                              f"{plan.horizon:.4g} s, got {t_end!r}")
     inverted = C.plant(model, "inverted")
-    final = C.lqr(inverted, q, r)
+    final = C.lqr(inverted, C.default_q(plan.arm_travel) if q is None else q,
+                  1.0 / plan.limit**2 if r is None else r)
     K = tracking_gains(model, plan, final)
     y_f = np.array([plan.reference, inverted.equilibrium.phi, 0.0, 0.0])
-    forces = C._forces(model, F.Torque.law(_tracking_law, limit=plan.limit))
+    forces = C.run_forces(model, F.Torque.law(_tracking_law, limit=plan.limit))
     base = Model(model.params, forces).forced_system()
     data = np.concatenate([[float(plan.t.size)], plan.t, plan.y.ravel(), plan.u,
                            K.ravel(), final.K[0], y_f])
     system = base.with_p(np.concatenate([base.p, data, [float(base.p.size)]]))
-    solver = C._bounded(solver or DOP853(rtol=1e-10, atol=1e-10), t_end)
-    grid = C._grid(0.0, t_end, output_dt, "the planned swing-up")
+    solver = C.bounded_solver(solver or DOP853(rtol=1e-10, atol=1e-10), t_end)
+    grid = C.sample_grid(0.0, t_end, output_dt, "the planned swing-up")
     grid[-1] = t_end  # not a rounding past it
     run = Integrator(system, solver, [*plan.y[0], 0.0, 0.0], t_end, saveat=grid)
     run.advance()
     sol = run.solution()
-    C._check(sol, "planned swing-up", run)
-    result = C._result([(sol, system, grid)], forces, plan.horizon)
+    C.check_run(sol, "planned swing-up", run, TRACK_ADVICE)
+    result = C.controlled_run([(sol, system, grid)], forces, plan.horizon)
     K.flags.writeable = False
-    return PlannedSwingUp(plan, result, K, final)
+    outcome = C.swing_up_outcome(result, model, limit=plan.limit, arm_travel=plan.arm_travel,
+                                 arm_reference=plan.reference,
+                                 top=inverted.equilibrium.phi)
+    return PlannedSwingUp(plan, result, K, final, outcome)
 
 
 def swing_up_planned(system: Model | PendulumParams, limit: float, arm_travel: float,

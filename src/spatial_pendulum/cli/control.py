@@ -20,7 +20,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "inverted) with the torque on joint 1 as input, check A and B against finite "
         "differences, test controllability, design the LQR with the weights of [control] "
         "(python-control), and simulate it on the nonlinear pendulum with the friction of "
-        "[joints] and the torque limit of [torque]: the LQR rejecting an impulse of "
+        "[joints] and the command limit (the torque limit of [torque], or with a [motor] "
+        "its voltage limit): the LQR rejecting an impulse of "
         "[control] disturbance rad/s on phi_dot, and the energy-based swing-up from "
         "[control] start, with the arm kept within [control] arm_travel, handed to the LQR "
         "within [control] switch_angle degrees of the top. Writes the figures (angles, "
@@ -63,13 +64,14 @@ def _table(r: dict[str, Any]) -> str:
         + f", max |u| {d['max_command']:.4g} {unit}")
     s = r["swing_up"]
     if s["success"] is not None:
-        lim = r["torque_limit"]
+        lim = r["command_limit"]
         lines.append(
             f"swing-up: upright from t = {s['time_to_upright']:.4g} s (in the LQR's cone "
             f"from {s['switch_time']:.4g} s), max |u| {s['max_command']:.4g} {unit}"
             + (f" (limit {lim:g})" if lim is not None else "")
             + (f", max torque {s['max_torque']:.4g} N m" if unit != "N m" else "")
-            + f", max |theta| {s['max_abs_theta']:.4g} rad (travel {s['arm_travel']:g})"
+            + f", arm travel used {s['arm_travel_used']:.4g} rad of {s['arm_travel']:g}"
+            + f" (max |theta| {s['max_abs_theta']:.4g} rad)"
             + f", energy balance error {s['energy_balance_error']:.2e} J")
     if "digital" in r:  # [control] sample_time: the disturbance ran in the digital loop
         g = r["digital"]

@@ -19,6 +19,8 @@ FIGURES = {"swing_up": "swing_up", "disturbance": "disturbance"}
 #: The swing-up run's samples, beside its figure; the columns of its header line.
 SWING_UP_CSV = "swing_up.csv"
 CSV_COLUMNS = ("t", "theta", "phi", "theta_dot", "phi_dot", "u")
+#: The column added with a [motor]: the voltage commanded [V] (u is the motor's torque).
+CSV_VOLTAGE = "V"
 #: The disturbance: an impulse on phi_dot at this time of a run of this length [s].
 DISTURBANCE_TIME = 0.5
 DISTURBANCE_RUN = 5.0
@@ -118,6 +120,7 @@ def design(cfg: Any) -> dict[str, Any]:
             "max_torque": outcome.max_torque,
             "max_command": outcome.max_command,
             "max_abs_theta": outcome.max_abs_theta,
+            "arm_travel_used": outcome.arm_travel_used,
             "arm_travel": travel,
             "arm_reference": ref,
             "energy_fraction": outcome.energy_fraction,
@@ -131,7 +134,7 @@ def design(cfg: Any) -> dict[str, Any]:
                       "torque_limit": gains.torque_limit},
             "switch_angle_deg": float(settings["switch_angle"]),
             "within_limit": outcome.within_limit,
-            "within_travel": outcome.max_abs_theta <= travel,
+            "within_travel": outcome.within_travel,
             "energy_balance_error": sw.energy_balance_error,
             "final_state": [float(v) for v in sw.y[-1]],
             "message": outcome.message,
@@ -153,7 +156,8 @@ def design(cfg: Any) -> dict[str, Any]:
         "controllable": rank == 4,
         "stable": ctrl.stable,
         "weights": {"q": [float(v) for v in settings["q"]], "r": float(settings["r"])},
-        "torque_limit": limit,
+        "command_limit": limit,
+        "torque_limit": forces.torque_limit,
         "input": forces.command[0],
         **({"motor": forces.motor.values()} if forces.motor is not None else {}),
         "actuated": ["theta"],
@@ -165,6 +169,8 @@ def design(cfg: Any) -> dict[str, Any]:
                   **({"B": "N m/(V kg m^2)", "K": "V/rad, V s/rad", "command": "V"}
                      if forces.motor is not None else
                      {"B": "1/(kg m^2)", "K": "N m/rad, N m s/rad", "command": "N m"}),
+                  "command_limit": "V" if forces.motor is not None else "N m",
+                  "torque_limit": "N m (with a motor its stall torque at the voltage limit)",
                   "eigenvalues": "1/s", "torque": "N m", "time": "s", "energy": "J"},
         "runs": runs,
     }
@@ -216,16 +222,23 @@ def write_study(cfg: Any, files: dict[str, Path], fmt: str = "png") -> dict[str,
                                  top=top, title=TITLES[key], caption=caption)
             save_figure(fig, tx.path(files[key]), fmt, png_metadata(report["metadata"]))
         if "swing_up_csv" in files:
-            _write_csv(tx.path(files["swing_up_csv"]), runs["swing_up"])
+            _write_csv(tx.path(files["swing_up_csv"]), runs["swing_up"],
+                       motor=cfg.forces is not None and cfg.forces.motor is not None)
         if "json" in files:
             write_json(tx.path(files["json"]), report)
     return report
 
 
-def _write_csv(path: Path, run: Any) -> None:
-    """The swing-up's samples: t, the state and joint 1's torque u, a header line."""
+def _write_csv(path: Path, run: Any, motor: bool = False) -> None:
+    """The swing-up's samples: t, the state and joint 1's torque u, a header line;
+    with a motor (``motor``) a last column V, the voltage commanded."""
     import numpy as np
 
-    data = np.column_stack([run.t, run.y[:, :4], run.torque[:, 0]])
-    np.savetxt(path, data, delimiter=",", header=",".join(CSV_COLUMNS), comments="",
+    columns = [run.t, run.y[:, :4], run.torque[:, 0]]
+    names: tuple[str, ...] = CSV_COLUMNS
+    if motor:
+        columns.append(run.command[:, 0])
+        names = (*CSV_COLUMNS, CSV_VOLTAGE)
+    data = np.column_stack(columns)
+    np.savetxt(path, data, delimiter=",", header=",".join(names), comments="",
                fmt="%.17g")
