@@ -226,8 +226,16 @@ CONFIG_CASES: list[tuple[str, str, str]] = [
     ("torque-swing-up-pump", toml(torque='kind = "feedback"\nlaw = "swing_up"\n'
                                          'gain = [0.0, 1.0, 0.0, 0.1]\nenergy_gain = 1.0\n'
                                          'pump = [0.0, 0.01, 5.0, 0.7]'),
-     "[torque] a swing-up's pump (arm inertia > 0 kg m^2, pump limit, centring rate, "
-     "damping >= 0) must be positive, got [0.0, 0.01, 5.0, 0.7]"),
+     "[torque] a swing-up's pump [arm inertia, pump limit, centring rate, damping] "
+     "needs the arm inertia > 0 kg m^2 and the others >= 0: its arm inertia is 0.0, "
+     "got [0.0, 0.01, 5.0, 0.7]"),
+    ("torque-swing-up-pump-damping", toml(torque='kind = "feedback"\nlaw = "swing_up"\n'
+                                                 'gain = [0.0, 1.0, 0.0, 0.1]\n'
+                                                 'energy_gain = 1.0\n'
+                                                 'pump = [0.001, 0.0, 5.0, -0.7]'),
+     "[torque] a swing-up's pump [arm inertia, pump limit, centring rate, damping] "
+     "needs the arm inertia > 0 kg m^2 and the others >= 0: its damping is -0.7, "
+     "got [0.001, 0.0, 5.0, -0.7]"),
     ("motor-resistance", toml(motor=MOTOR.replace("8.4", "0.0")),
      "[motor] resistance must be > 0 ohm, got 0.0"),
     ("motor-missing", toml(motor=MOTOR.replace("\nvoltage_limit = 10.0", "")),

@@ -624,8 +624,8 @@ def test_a_failed_control_run_is_a_failed_run():
 
 @pytest.mark.parametrize(("replace", "expected"), [
     ({"t_end": "t_end = 1e12"},
-     "spatial-pendulum: error: control: 1e+15 samples (1e+12 s every 0.001 s) x 16 values of "
-     "8 bytes need 128 PB; the limit is "),
+     "spatial-pendulum: error: control: 1e+15 samples (1e+12 s every 0.001 s) x 18 values of "
+     "8 bytes need 144 PB; the limit is "),
     pytest.param({"q": "q = [1e300, 10.0, 0.1, 0.1]"},
                  "spatial-pendulum: error: q = [1e+300, 10.0, 0.1, 0.1] and r = [0.01] have "
                  "no LQR solution (the Riccati equation: ", marks=pytest.mark.slow),

@@ -550,3 +550,27 @@ def test_a_motor_too_weak_is_refused_in_the_analysis():
     assert not out.success and out.time_to_upright is None
     assert out.energy_fraction < 1.0
     assert "of its 6 V limit: raise the [motor] voltage_limit" in out.message
+
+
+def test_swing_up_csv_has_the_voltage_column_with_a_motor_only(tmp_path):
+    """swing_up.csv: t, the state, u (joint 1's torque) and, with a [motor], V (the
+    command recorded, the voltage), each column the run's own array, 17 digits."""
+    from types import SimpleNamespace
+
+    from spatial_pendulum.reports.control import _write_csv
+
+    t = np.array([0.0, 0.5, 1.0])
+    y = np.array([[0.1, 0.2, 0.3, 0.4], [0.5, 0.6, 0.7, 0.8], [0.9, 1.0, 1.1, 1.2]]) / 3
+    run = SimpleNamespace(t=t, y=y, torque=np.array([[0.01, 0], [-0.02, 0], [0.03, 0]]),
+                          command=np.array([[2.0 / 3, 0], [-10.0, 0], [10.0, 0]]))
+    for motor, header, cols in ((True, "t,theta,phi,theta_dot,phi_dot,u,V", 7),
+                                (False, "t,theta,phi,theta_dot,phi_dot,u", 6)):
+        path = tmp_path / f"{motor}.csv"
+        _write_csv(path, run, motor=motor)
+        assert path.read_text().splitlines()[0] == header
+        data = np.loadtxt(path, delimiter=",", skiprows=1)
+        assert data.shape == (3, cols)
+        np.testing.assert_array_equal(data[:, 1:5], y)  # 17 digits: exact
+        np.testing.assert_array_equal(data[:, 5], run.torque[:, 0])
+        if motor:
+            np.testing.assert_array_equal(data[:, 6], run.command[:, 0])

@@ -431,9 +431,10 @@ def _run_pieces(pieces: list[tuple[Any, Any, np.ndarray]], forces: F.Forces
     return t, y, np.concatenate(us)
 
 
-#: Floats a sample of a controlled run holds: the time, the integrated state (6),
-#: the torques (2), the pendulum's state (4), work, dissipation and energy (3).
-_PER_SAMPLE = 16
+#: Floats a sample of a controlled run holds while it is made: the time, the
+#: integrated state (6), the commands (2, ``ControlledRun.command``), the torques
+#: (2), the pendulum's state (4), work, dissipation and energy (3).
+_PER_SAMPLE = 18
 #: The step budget of an adaptive control run: at most this many steps a second of
 #: simulated time (at least MIN_STEPS). The preset's swing-up takes under 100 a
 #: second at rtol 1e-12; a bang-bang torque that chatters (an energy_gain or LQR

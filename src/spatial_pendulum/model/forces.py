@@ -199,8 +199,11 @@ class Torque:
                                                        self.switch_angle, minimum=0.0))
         pump = _vector("torque pump", self.pump)
         if self.kind == "swing_up" and not (pump[0] > 0 and all(v >= 0 for v in pump[1:])):
-            raise ParameterError(f"a swing-up's pump (arm inertia > 0 kg m^2, pump limit, "
-                                 f"centring rate, damping >= 0) must be positive, got "
+            names = ("arm inertia", "pump limit", "centring rate", "damping")
+            k = next(i for i, v in enumerate(pump) if not (v > 0 if i == 0 else v >= 0))
+            raise ParameterError(f"a swing-up's pump [arm inertia, pump limit, centring "
+                                 f"rate, damping] needs the arm inertia > 0 kg m^2 and the "
+                                 f"others >= 0: its {names[k]} is {pump[k]!r}, got "
                                  f"{list(pump)}")
         object.__setattr__(self, "pump", pump)
         if self.kind == "table":
