@@ -212,6 +212,32 @@ def test_track_refuses_a_run_shorter_than_the_plan(rig, plan):
         SP.track(model, plan, plan.horizon / 2)
 
 
+def test_a_tracked_run_out_of_steps_advises_the_trackers_weights(rig, plan):
+    """control.check_run with the planner's advice: a tracked run that exhausts its
+    step budget (10 steps here, the solver's own, under the 10 000 a second that
+    bounded_solver allows) names track's weights, not [control] energy_gain."""
+    from spatial_pendulum.errors import RunFailed
+
+    with pytest.raises(RunFailed) as err:
+        SP.track(rig[0], plan, plan.horizon + 1.0, solver=DOP853(max_steps=10))
+    text = str(err.value)
+    assert text.startswith("the planned swing-up run failed: ")
+    assert text.endswith(SP.TRACK_ADVICE) and "energy_gain" not in text
+
+
+def test_track_defaults_to_the_packages_weights(rig, plan):
+    """Without q, r the tracker's final LQR is the package's: default_q of the plan's
+    travel and r = 1 / limit^2 (those of [control]), the same gains as given."""
+    from spatial_pendulum.analysis import control as C
+
+    model, limit = rig
+    ref = C.lqr(C.plant(model, "inverted"), C.default_q(TRAVEL), 1.0 / limit**2)
+    given = SP.track(model, plan, plan.horizon, q=C.default_q(TRAVEL), r=1.0 / limit**2)
+    default = SP.track(model, plan, plan.horizon)
+    np.testing.assert_array_equal(default.lqr.K, ref.K)
+    np.testing.assert_array_equal(default.gains, given.gains)
+
+
 def test_effort_plan_of_a_fixed_horizon_about_another_reference(rig):
     """The default objective keeps the horizon (t_end exactly 2 s) and the arm's
     reference (theta = 0.5 rad at both ends, the travel about it); the tracked loop

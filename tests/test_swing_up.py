@@ -574,3 +574,20 @@ def test_swing_up_csv_has_the_voltage_column_with_a_motor_only(tmp_path):
         np.testing.assert_array_equal(data[:, 5], run.torque[:, 0])
         if motor:
             np.testing.assert_array_equal(data[:, 6], run.command[:, 0])
+
+
+def test_the_report_about_another_arm_reference(tmp_path, capsys):
+    """arm_reference = 0.3 rad: the JSON's max_abs_theta is max abs(theta) (the
+    issue's key, as ControlledRun's), arm_travel_used max abs(theta - 0.3), the
+    travel judged and printed; both from the samples written (17 digits: exact)."""
+    cfg, out, report = tmp_path / "c.toml", tmp_path / "out", tmp_path / "r.json"
+    cfg.write_text(QUBE.read_text().replace("arm_travel = 2.5 ",
+                                            "arm_reference = 0.3\narm_travel = 2.5 "))
+    assert main(["control", str(cfg), "--out", str(out), "--json", str(report)]) == 0
+    r = json.loads(report.read_text())["swing_up"]
+    theta = np.loadtxt(out / "swing_up.csv", delimiter=",", skiprows=1)[:, 1]
+    assert r["arm_reference"] == 0.3 and r["success"] is True
+    assert r["max_abs_theta"] == np.max(np.abs(theta))
+    assert r["arm_travel_used"] == np.max(np.abs(theta - 0.3)) != r["max_abs_theta"]
+    assert r["within_travel"] is (r["arm_travel_used"] <= 2.5) is True
+    assert f"arm travel used {r['arm_travel_used']:.4g} rad of 2.5" in capsys.readouterr().out
