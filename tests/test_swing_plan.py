@@ -250,3 +250,109 @@ def test_effort_plan_of_a_fixed_horizon_about_another_reference(rig):
     res = SP.track(model, plan, 3.5)
     assert res.success
     np.testing.assert_allclose(res.run.y[-1, :2], [0.5, math.pi], atol=0.02)
+
+
+# ------------------------------------------------------------- the control command
+WEAK = """\
+[body1]
+mass = 0.095
+length = 0.085
+
+[body2]
+mass = 0.024
+length = 0.129
+
+[joints]
+b1 = 1e-5
+b2 = 1e-6
+
+[torque]
+kind = "none"
+limit = {limit!r}
+
+[control]
+arm_travel = 2.5
+t_end = 6.0
+{extra}
+
+[solver]
+method = "dop853"
+rtol = 1e-10
+atol = 1e-10
+"""
+
+
+def _weak(tmp_path, rig, extra):
+    _, limit = rig  # the same rig as a file: uniform rods, 1.5 x the reaction
+    cfg = tmp_path / "weak.toml"
+    cfg.write_text(WEAK.format(limit=limit, extra=extra))
+    return cfg, limit
+
+
+def test_the_control_command_plans_the_swing_up_the_energy_law_cannot(tmp_path, rig, capsys):
+    """At 1.5 x the reaction the energy law stalls (exit 3, one line naming the
+    planner, nothing written); [control] swing_up = "plan" swings the same rig up
+    within both limits: the run starts at rest hanging (the plan's start, not
+    [control] start), the inverted LQR takes over at the plan's end (switch_time is
+    the plan's horizon, within plan_horizon), and the CSV is the reported run."""
+    import json
+
+    from spatial_pendulum.cli.main import main
+
+    cfg, limit = _weak(tmp_path, rig, "")
+    out = tmp_path / "energy"
+    assert main(["control", str(cfg), "--out", str(out)]) == 3
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].endswith('or plan it within both limits: [control] '
+                                             'swing_up = "plan"')
+    assert not out.exists()
+    cfg, limit = _weak(tmp_path, rig, 'swing_up = "plan"\nplan_horizon = 3.0')
+    out, report = tmp_path / "plan", tmp_path / "plan.json"
+    assert main(["control", str(cfg), "--out", str(out), "--json", str(report)]) == 0
+    assert "(planned, " in capsys.readouterr().out
+    s = json.loads(report.read_text())["swing_up"]
+    assert s["method"] == "plan" and s["success"] is True
+    # rest hanging: the plan's first node, an equality IPOPT meets to constr_viol_tol
+    np.testing.assert_allclose(s["start"], np.zeros(4), rtol=0, atol=1e-8)
+    assert s["switch_time"] == s["plan_horizon"] <= 3.0
+    assert s["max_command"] < limit and s["arm_travel_used"] < 2.5
+    rows = np.loadtxt(out / "swing_up.csv", delimiter=",", skiprows=1)
+    assert np.array_equal(rows[0, 1:5], s["start"])  # the run starts at the plan's start
+    assert np.max(np.abs(rows[:, 5])) == s["max_command"]  # u: the run's own torque
+    assert np.max(np.abs(rows[:, 1])) == s["max_abs_theta"]
+
+
+@pytest.mark.parametrize(("extra", "ok", "message"), [
+    ('swing_up = "plan"\nplan_horizon = 6.0', True, None),  # at t_end
+    ('swing_up = "plan"\nplan_horizon = 6.000000000000001', False,
+     r"\[control\] plan_horizon must lie in \(0, t_end = 6\.0\] s, got 6\.000000000000001"),
+    ('swing_up = "plan"\nplan_horizon = 0.0', False, r"plan_horizon must lie in \(0, t_end"),
+    ("plan_horizon = 2.0", False, r'plan_horizon needs swing_up = "plan"'),
+    ('swing_up = "bang"', False, r"\[control\] swing_up must be one of energy, plan, got "
+                                 r"'bang'"),
+])
+def test_control_swing_up_keys_are_checked_at_and_past_their_limits(tmp_path, rig, extra,
+                                                                     ok, message):
+    from spatial_pendulum.errors import ConfigError
+    from spatial_pendulum.io.config import load_config
+
+    cfg, _ = _weak(tmp_path, rig, extra)
+    if ok:
+        assert load_config(cfg).control["plan_horizon"] == 6.0
+    else:
+        with pytest.raises(ConfigError, match=message):
+            load_config(cfg)
+
+
+def test_a_planned_swing_up_needs_a_torque_limit_and_no_motor(tmp_path, rig):
+    from spatial_pendulum.errors import ConfigError
+    from spatial_pendulum.io.config import load_config
+
+    cfg, limit = _weak(tmp_path, rig, 'swing_up = "plan"')
+    cfg.write_text(cfg.read_text().replace(f"limit = {limit!r}\n", ""))
+    with pytest.raises(ConfigError, match=r'swing_up = "plan" needs a \[torque\] limit'):
+        load_config(cfg)
+    cfg.write_text(cfg.read_text() + "\n[motor]\nresistance = 8.4\ntorque_constant = 0.042\n"
+                   "back_emf_constant = 0.042\nvoltage_limit = 10.0\n")
+    with pytest.raises(ConfigError, match=r"the planner does not model a \[motor\] yet"):
+        load_config(cfg)

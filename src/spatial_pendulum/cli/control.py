@@ -66,8 +66,10 @@ def _table(r: dict[str, Any]) -> str:
     if s["success"] is not None:
         lim = r["command_limit"]
         lines.append(
-            f"swing-up: upright from t = {s['time_to_upright']:.4g} s (in the LQR's cone "
-            f"from {s['switch_time']:.4g} s), max |u| {s['max_command']:.4g} {unit}"
+            f"swing-up: upright from t = {s['time_to_upright']:.4g} s "
+            + (f"(planned, {s['plan_intervals']} intervals; the inverted LQR from "
+               if s["method"] == "plan" else "(in the LQR's cone from ")
+            + f"{s['switch_time']:.4g} s), max |u| {s['max_command']:.4g} {unit}"
             + (f" (limit {lim:g})" if lim is not None else "")
             + (f", max torque {s['max_torque']:.4g} N m" if unit != "N m" else "")
             + f", arm travel used {s['arm_travel_used']:.4g} rad of {s['arm_travel']:g}"

@@ -74,7 +74,7 @@ OPTIONAL_SECTIONS: dict[str, tuple[str, ...]] = {
     "torque2": _TORQUE_KEYS,
     "motor": MOTOR_KEYS,
     "control": ("equilibrium", "q", "r", "energy_gain", "switch_angle", "start", "t_end",
-                "disturbance", "arm_travel", "arm_reference"),
+                "disturbance", "arm_travel", "arm_reference", "swing_up", "plan_horizon"),
 }
 #: The keys of [control] of a digital loop (``analysis.digital``): sample_time [s],
 #: encoder_counts [counts a revolution], delay [s], rate_filter [s].
@@ -146,7 +146,12 @@ CONTROL_DEFAULTS: Mapping[str, Any] = MappingProxyType({
     "disturbance": 1.0,
     "arm_travel": DEFAULT_ARM_TRAVEL,  # rad either way from arm_reference that the swing-up keeps
     "arm_reference": 0.0,  # rad: the arm angle the swing-up centres on and the LQR holds
+    "swing_up": "energy",  # or "plan": the collocation planner (analysis.swing_plan)
+    "plan_horizon": 4.0,  # s: the planner's longest swing-up (swing_up = "plan")
 })
+#: The swing-ups of [control] swing_up: the energy law (analysis.control.swing_up) or
+#: the planned one (analysis.swing_plan: CasADi collocation, the extra ``plan``).
+SWING_UPS = ("energy", "plan")
 
 #: The largest magnitude of an angle of the state that a file may give [rad]: about
 #: 160 000 turns. The trigonometry reduces an angle modulo 2 pi, exactly, but a
@@ -771,8 +776,36 @@ def _control(given: Mapping[str, Any], forces: Forces | None) -> dict[str, Any]:
     out["t_end"] = t_end
     out["disturbance"] = _number("control", "disturbance",
                                  given.get("disturbance", CONTROL_DEFAULTS["disturbance"]))
+    out.update(_planned(given, forces, t_end))
     out.update(_digital(given))
     return out
+
+
+def _planned(given: Mapping[str, Any], forces: Forces | None, t_end: float
+             ) -> dict[str, Any]:
+    """Return [control] swing_up and, for the planner, plan_horizon, checked.
+
+    The planner drives a torque within a limit (no [motor] yet) over at most t_end.
+    """
+    how = _string("control", "swing_up", given.get("swing_up", CONTROL_DEFAULTS["swing_up"]),
+                  SWING_UPS)
+    if how != "plan":
+        if "plan_horizon" in given:
+            raise ConfigError('[control] plan_horizon needs swing_up = "plan" (the planner\'s '
+                              "horizon, s)")
+        return {"swing_up": how}
+    if forces is not None and forces.motor is not None:
+        raise ConfigError('[control] swing_up = "plan" plans a torque: the planner does not '
+                          'model a [motor] yet; remove [motor] or use swing_up = "energy"')
+    if forces is None or forces.command_limit is None:
+        raise ConfigError('[control] swing_up = "plan" needs a [torque] limit (N m): the '
+                          "planner keeps it")
+    horizon = _number("control", "plan_horizon",
+                      given.get("plan_horizon", CONTROL_DEFAULTS["plan_horizon"]))
+    if not 0 < horizon <= t_end:
+        raise ConfigError(f"[control] plan_horizon must lie in (0, t_end = {t_end!r}] s, "
+                          f"got {horizon!r}")
+    return {"swing_up": how, "plan_horizon": horizon}
 
 
 def _digital(given: Mapping[str, Any]) -> dict[str, Any]:

@@ -105,16 +105,31 @@ def design(cfg: Any) -> dict[str, Any]:
     if settings["equilibrium"] == "inverted":
         travel = float(settings["arm_travel"])
         ref = float(settings["arm_reference"])
-        # the pump's torque bound: with a [motor] its stall torque at the voltage limit
-        gains = C.swing_up_gains(model, forces.torque_limit, travel, top,
-                                 settings.get("energy_gain"))
-        sw = C.swing_up(ctrl, settings["start"], t_end, gains=gains,
-                        switch_angle=math.radians(settings["switch_angle"]), limit=limit,
-                        arm_reference=ref, solver=solver, output_dt=output_dt)
+        if settings["swing_up"] == "plan":
+            assert limit is not None  # [control] swing_up = "plan" needs one (io.config)
+            sw, outcome, how = _planned(model, settings, limit, t_end, solver, output_dt)
+        else:
+            # the pump's torque bound: with a [motor] its stall torque at the voltage limit
+            gains = C.swing_up_gains(model, forces.torque_limit, travel, top,
+                                     settings.get("energy_gain"))
+            sw = C.swing_up(ctrl, settings["start"], t_end, gains=gains,
+                            switch_angle=math.radians(settings["switch_angle"]), limit=limit,
+                            arm_reference=ref, solver=solver, output_dt=output_dt)
+            outcome = C.swing_up_outcome(sw, model, limit=limit, arm_travel=travel,
+                                         arm_reference=ref, top=top)
+            how = {
+                "start": [float(v) for v in settings["start"]],
+                "energy_gain": gains.energy_gain,
+                "gains": {"energy_gain": gains.energy_gain, "pump_limit": gains.pump_limit,
+                          "arm_inertia": gains.arm_inertia, "centre_rate": gains.centre_rate,
+                          "centre_damping": gains.centre_damping,
+                          "natural_rate": gains.natural_rate,
+                          "energy_gap": gains.energy_gap, "torque_limit": gains.torque_limit},
+                "switch_angle_deg": float(settings["switch_angle"]),
+            }
         runs["swing_up"] = sw
-        outcome = C.swing_up_outcome(sw, model, limit=limit, arm_travel=travel,
-                                     arm_reference=ref, top=top)
         swing: dict[str, Any] = {
+            "method": settings["swing_up"],
             "success": outcome.success,
             "time_to_upright": outcome.time_to_upright,
             "max_torque": outcome.max_torque,
@@ -125,19 +140,15 @@ def design(cfg: Any) -> dict[str, Any]:
             "arm_reference": ref,
             "energy_fraction": outcome.energy_fraction,
             "switch_time": sw.switch_time,
-            "start": [float(v) for v in settings["start"]],
-            "energy_gain": gains.energy_gain,
-            "gains": {"energy_gain": gains.energy_gain, "pump_limit": gains.pump_limit,
-                      "arm_inertia": gains.arm_inertia, "centre_rate": gains.centre_rate,
-                      "centre_damping": gains.centre_damping,
-                      "natural_rate": gains.natural_rate, "energy_gap": gains.energy_gap,
-                      "torque_limit": gains.torque_limit},
-            "switch_angle_deg": float(settings["switch_angle"]),
+            **how,
             "within_limit": outcome.within_limit,
             "within_travel": outcome.within_travel,
             "energy_balance_error": sw.energy_balance_error,
             "final_state": [float(v) for v in sw.y[-1]],
-            "message": outcome.message,
+            "message": outcome.message + (
+                '; or plan it within both limits: [control] swing_up = "plan"'
+                if not outcome.success and settings["swing_up"] == "energy"
+                and forces.motor is None and limit is not None else ""),
         }
     else:
         swing = {"success": None, "time_to_upright": None,
@@ -174,6 +185,28 @@ def design(cfg: Any) -> dict[str, Any]:
                   "eigenvalues": "1/s", "torque": "N m", "time": "s", "energy": "J"},
         "runs": runs,
     }
+
+
+def _planned(model: Any, settings: dict[str, Any], limit: float, t_end: float, solver: Any,
+             output_dt: float) -> tuple[Any, Any, dict[str, Any]]:
+    """The planned swing-up of ``[control] swing_up = "plan"``: the least time within
+    ``plan_horizon`` (``analysis.swing_plan``, from rest hanging), tracked to
+    ``t_end``; (its run, its outcome, the report's entries of the plan). A request
+    with no plan within the limits is :class:`RunFailed` (the command's status 3)."""
+    from spatial_pendulum.analysis import swing_plan as SP
+    from spatial_pendulum.errors import ParameterError, RunFailed
+
+    try:
+        plan = SP.plan_swing_up(model, limit, float(settings["arm_travel"]),
+                                float(settings["plan_horizon"]),
+                                reference=float(settings["arm_reference"]), objective="time")
+    except ParameterError as exc:  # the settings are checked: no plan within the limits
+        raise RunFailed(f"the swing-up failed: {exc}") from None
+    planned = SP.track(model, plan, t_end, q=settings["q"], r=settings["r"], solver=solver,
+                       output_dt=output_dt)
+    how = {"start": [float(v) for v in plan.y[0]], "plan_horizon": plan.horizon,
+           "plan_intervals": int(plan.t.size - 1), "plan_iterations": int(plan.iterations)}
+    return planned.run, planned.outcome, how
 
 
 def output_paths(out_dir: str | os.PathLike[str], json_path: str | None, *,
