@@ -18,7 +18,7 @@ Optional sections, for forces on the joints (``docs/control.md``)::
     [motor]   resistance, torque_constant, back_emf_constant, voltage_limit,
               inductance (0 only)          # a DC motor on joint 1: [torque] is its voltage
     [control] equilibrium, q, r, energy_gain, switch_angle, start, t_end, disturbance,
-              arm_travel, arm_reference,
+              arm_travel, arm_reference, swing_up ("energy" | "plan"), plan_horizon,
               sample_time, encoder_counts, delay, rate_filter   # the last four: a digital loop
 
 ``com`` omitted -> length/2. Unknown keys are an error that names the key and the
