@@ -289,14 +289,11 @@ class LQR:
                                        limit)
 
 
-def lqr(pl: Plant, q: Sequence[float] | np.ndarray, r: float | Sequence[float] | np.ndarray
-        ) -> LQR:
-    """The LQR of ``pl`` (``control.lqr``) with state weights ``q`` (4 numbers: the
-    diagonal, or a 4 x 4 matrix) and torque weight ``r`` (a number, m numbers or an
-    m x m matrix)."""
-    import control
-
-    m = pl.B.shape[1]
+def weights(q: Sequence[float] | np.ndarray, r: float | Sequence[float] | np.ndarray,
+            m: int) -> tuple[np.ndarray, np.ndarray]:
+    """The LQR's weight matrices (Q 4 x 4, R m x m) from ``q`` (4 numbers: the
+    diagonal, or 4 x 4) and ``r`` (a number, m numbers or m x m), checked: the one
+    reading of the weights of :func:`lqr` and of the digital loop's ``dlqr``."""
     Q = np.asarray(q, dtype=float)
     Q = np.diag(Q) if Q.ndim == 1 else Q
     R = np.asarray(r, dtype=float)
@@ -306,6 +303,18 @@ def lqr(pl: Plant, q: Sequence[float] | np.ndarray, r: float | Sequence[float] |
                              f"shapes {Q.shape} and {R.shape}")
     if not (np.all(np.isfinite(Q)) and np.all(np.isfinite(R))):
         raise ParameterError(f"q and r must be finite, got q = {Q.tolist()!r}, r = {R.tolist()!r}")
+    return Q, R
+
+
+def lqr(pl: Plant, q: Sequence[float] | np.ndarray, r: float | Sequence[float] | np.ndarray
+        ) -> LQR:
+    """The LQR of ``pl`` (``control.lqr``) with state weights ``q`` (4 numbers: the
+    diagonal, or a 4 x 4 matrix) and torque weight ``r`` (a number, m numbers or an
+    m x m matrix)."""
+    import control
+
+    m = pl.B.shape[1]
+    Q, R = weights(q, r, m)
     _, rank = pl.controllability()
     if rank < 4:
         raise ParameterError(

@@ -56,13 +56,14 @@ from typing import Any
 import numba as nb
 import numpy as np
 
+from spatial_pendulum.analysis import control as C
 from spatial_pendulum.analysis.control import LQR, ControlledRun, Plant
 from spatial_pendulum.errors import ParameterError, RunFailed
 from spatial_pendulum.integrate.budget import FLOAT, Cost, intervals
 from spatial_pendulum.io.config import DELAY_TOLERANCE, MAX_DELAY_SAMPLES
 from spatial_pendulum.model import forces as F
 from spatial_pendulum.model.compiled import Model, evaluate_invariants
-from spatial_pendulum.model.forces import saturate
+from spatial_pendulum.model.forces import saturate, wrap
 
 #: The largest RK4 step between samples [s]: ``substeps`` = ceil(Ts / MAX_SUBSTEP)
 #: by default (0.25 ms: 8 steps a sample at 500 Hz; the QUBE's fastest closed-loop
@@ -254,12 +255,9 @@ def dlqr(pl: Plant, q: Sequence[float] | np.ndarray, r: float, loop: DigitalLoop
     m = pl.B.shape[1]
     Ad, Bd = discretise(pl.A, pl.B, loop.sample_time, d)
     qv = np.asarray(q, dtype=float)
-    Qx = np.diag(qv) if qv.ndim == 1 else qv
-    if Qx.shape != (4, 4) or not np.all(np.isfinite(Qx)):
-        raise ParameterError(f"q must be 4 finite weights (or 4 x 4), got {qv.tolist()!r}")
+    Qx, R = C.weights(q, r, m)  # the continuous LQR's checks and shapes
     Q = np.zeros((4 + d * m, 4 + d * m))
     Q[:4, :4] = Qx
-    R = np.eye(m) * float(r)
     try:
         K, S, _ = control.dlqr(Ad, Bd, Q, R)
     except (np.linalg.LinAlgError, ValueError, ArithmeticError) as exc:
@@ -273,15 +271,6 @@ def dlqr(pl: Plant, q: Sequence[float] | np.ndarray, r: float, loop: DigitalLoop
 
 
 # ------------------------------------------------------------------ the loop
-@nb.njit(cache=True)
-def _wrap(a):
-    two_pi = 2.0 * math.pi
-    r = a + math.pi - two_pi * math.floor((a + math.pi) / two_pi)
-    if r == 0.0:
-        r = two_pi
-    return r - math.pi
-
-
 @nb.njit(cache=True)
 def quantise(angle, q):
     """The encoder's angle: the nearest multiple of q (q = 0: the angle)."""
@@ -331,7 +320,7 @@ def _sampled(field, x, p, slot, k0, k1, n_last, ts, steps, gain, ref, delay, q, 
         else:
             r0 = x[2]
             r1 = x[3]
-        u = -(gain[0] * (m0 - ref[0]) + gain[1] * _wrap(m1 - ref[1])
+        u = -(gain[0] * (m0 - ref[0]) + gain[1] * wrap(m1 - ref[1])
               + gain[2] * (r0 - ref[2]) + gain[3] * (r1 - ref[3]))
         for j in range(4, ng):
             u -= gain[j] * mem[4 + j - 4]

@@ -420,13 +420,16 @@ _free_rhs = nb.njit(cache=True, error_model="numpy")(_eq.rhs)
 
 
 @nb.njit(cache=True)
-def _wrap(a):
+def wrap(a):
     """a in (-pi, pi]."""
     two_pi = 2.0 * math.pi
     r = a + math.pi - two_pi * math.floor((a + math.pi) / two_pi)  # in [0, 2 pi)
     if r == 0.0:
         r = two_pi
     return r - math.pi
+
+
+_wrap = wrap  # the laws below call it by its short name
 
 
 @nb.njit(cache=True, error_model="numpy")
