@@ -11,7 +11,7 @@ CLI = Path(__file__).resolve().parent.parent / "src" / "spatial_pendulum" / "cli
 #: "-" written "_": cli/chaos_map.py is "chaos-map").
 EXPECTED = {"simulate", "plot", "paper", "equations", "validate", "exact", "accuracy",
             "animate", "explore", "lyapunov", "poincare", "divergence", "chaos-map",
-            "control", "identify", "sweep"}
+            "control", "identify", "sweep", "orbits"}
 
 
 def _module(command: str) -> str:

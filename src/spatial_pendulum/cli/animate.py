@@ -40,15 +40,19 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="camera elevation in degrees above the x0-y0 plane (default 20)")
     p.add_argument("--force", action="store_true", help="overwrite existing outputs")
     p.add_argument("--quiet", action="store_true", help="print nothing on success")
+    from spatial_pendulum.cli.orbits import add_orbit_options
+
+    add_orbit_options(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> None:
     import sys
 
+    from spatial_pendulum.cli.orbits import orbit_of
     from spatial_pendulum.reports.animation import animate, describe, parse_size
 
-    result = animate(args.source, out=args.out, html=args.html, force=args.force,
+    result = animate(args.source, orbit=orbit_of(args), out=args.out, html=args.html, force=args.force,
                      fps=args.fps, speed=args.speed, trace=args.trace,
                      size=parse_size(args.size), azimuth=args.azimuth,
                      elevation=args.elevation,

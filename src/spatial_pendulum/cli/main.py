@@ -38,6 +38,7 @@ COMMANDS = (
     "spatial_pendulum.cli.poincare",
     "spatial_pendulum.cli.divergence",
     "spatial_pendulum.cli.chaos_map",
+    "spatial_pendulum.cli.orbits",
     "spatial_pendulum.cli.sweep",
     "spatial_pendulum.cli.animate",
     "spatial_pendulum.cli.explore",

@@ -32,6 +32,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="run even beyond the limits on steps (1e10) and output size (10 GB) "
                         "that otherwise refuse a runaway run up front")
     p.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    from spatial_pendulum.cli.orbits import add_orbit_options
+
+    add_orbit_options(p)
     p.set_defaults(func=run)
 
 
@@ -61,8 +64,10 @@ def run(args: argparse.Namespace) -> None:
     from spatial_pendulum.io.output import check_netcdf_backend, check_output_path
     from spatial_pendulum.io.runs import metadata_path, run_and_write
 
+    from spatial_pendulum.cli.orbits import with_orbit
+
     fmt = output_format(args.out, args.format)
-    cfg = load_config(args.config)
+    cfg = with_orbit(load_config(args.config), args)
     out = check_output_path(args.out, force=args.force)
     meta = check_output_path(metadata_path(Path(out)), force=args.force, name="metadata file")
     if fmt == "netcdf":

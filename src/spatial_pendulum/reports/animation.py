@@ -19,12 +19,15 @@ import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from spatial_pendulum.errors import ConfigError
 from spatial_pendulum.model.params import PendulumParams
+
+if TYPE_CHECKING:
+    from spatial_pendulum.io.orbitfile import OrbitPoint
 
 #: Video formats by the extension of ``--out``.
 VIDEO_FORMATS = ("mp4", "gif")
@@ -91,11 +94,14 @@ def params_from_inputs(inputs: Mapping[str, Any], where: str) -> PendulumParams:
 
 
 def load_source(path: str | os.PathLike[str], *, progress: bool = False,
-                check: Callable[[float, float], object] | None = None) -> Source:
+                check: Callable[[float, float], object] | None = None,
+                orbit: OrbitPoint | None = None) -> Source:
     """The run to animate: a run file (``.csv``, ``.nc``) with its metadata, or a
     configuration (``.toml``) simulated here. ``check(t0, t1)``, if given, is called
     with the run's time span before the run (a configuration: 0 to its t_end) and
-    again with the samples' span."""
+    again with the samples' span. ``orbit`` (a configuration only): run that
+    periodic orbit for one period instead of the configuration's initial state
+    (:func:`~spatial_pendulum.io.orbitfile.orbit_config`)."""
     check = check or (lambda t0, t1: None)
     from spatial_pendulum.io.runfile import CSV_SUFFIXES, NETCDF_SUFFIXES, read_run
 
@@ -107,15 +113,23 @@ def load_source(path: str | os.PathLike[str], *, progress: bool = False,
         from spatial_pendulum.io.runs import run_config
 
         cfg = load_config(p)
+        if orbit is not None:
+            from spatial_pendulum.io.orbitfile import orbit_config
+
+            cfg = orbit_config(cfg, orbit)
         check(0.0, float(cfg.solver["t_end"]))
         traj = run_config(cfg, progress=progress)
         if not traj.success:
             raise RunFailed(f"{traj.message[:1].lower()}{traj.message[1:].rstrip('.')}; "
                             "no output written")
         check(float(traj.t[0]), float(traj.t[-1]))
+        what = p.name if orbit is None else f"{p.name}, {orbit.family} point {orbit.point}"
         return Source(cfg.params, traj.columns(), str(p), cfg.inputs(),
-                      f"{p.name}: {traj.t.size} samples, t = {traj.t[0]:g} to "
+                      f"{what}: {traj.t.size} samples, t = {traj.t[0]:g} to "
                       f"{traj.t[-1]:g} s")
+    if orbit is not None:
+        raise ConfigError(f"--orbit runs an orbit in a configuration's pendulum; SOURCE "
+                          f"must be a configuration (.toml), got {str(p)!r}")
     if suffix in CSV_SUFFIXES + NETCDF_SUFFIXES:
         run = read_run(p)
         inputs = None if run.metadata is None else run.metadata.get("inputs")
@@ -223,13 +237,16 @@ def animate(source_path: str | os.PathLike[str], *, out: str | os.PathLike[str] 
             html: str | os.PathLike[str] | None = None, force: bool = False,
             fps: float = 25.0, speed: float = 1.0, trace: float = 1.0,
             size: tuple[int, int] = (640, 480), azimuth: float = 35.0,
-            elevation: float = 20.0, progress: bool = False) -> AnimationResult:
+            elevation: float = 20.0, progress: bool = False,
+            orbit: OrbitPoint | None = None) -> AnimationResult:
     """Animate the run or configuration ``source_path``: a video at ``out`` (``.mp4``
     or ``.gif``) and/or a self-contained page at ``html``.
 
     Checks come first: the options, the extensions, the output paths (an existing
     file needs ``force``), the frame count; then the source is read (or simulated),
-    and every output is written in one transaction.
+    and every output is written in one transaction. ``orbit``: a periodic orbit of
+    an ``orbits`` JSON (:func:`~spatial_pendulum.io.orbitfile.read_orbit`) run for
+    one period in the configuration ``source_path``'s pendulum.
 
     Raises
     ------
@@ -277,7 +294,7 @@ def animate(source_path: str | os.PathLike[str], *, out: str | os.PathLike[str] 
             return 0  # a page alone: no frames
         return check_frames(video_fmt, t0, t1, fps=fps, speed=speed, size=size)
 
-    src = load_source(source_path, progress=progress, check=frames)
+    src = load_source(source_path, progress=progress, check=frames, orbit=orbit)
     t = src.columns["t"]
     camera = Camera(azimuth, elevation)
     n_frames = frames(float(t[0]), float(t[-1]))

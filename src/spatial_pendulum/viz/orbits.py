@@ -1,0 +1,146 @@
+"""The bifurcation diagram of families of periodic orbits
+(:mod:`spatial_pendulum.orbits`): each family's period against its energy above a
+reference (the stable equilibrium), its stable stretches drawn solid and its
+unstable ones dashed, its bifurcations marked by kind.
+
+Conventions (``ax=None`` / ``fig=None``, Agg canvas, no pyplot):
+:mod:`~spatial_pendulum.viz.common`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from spatial_pendulum.viz.common import new_axes
+
+if TYPE_CHECKING:
+    from spatial_pendulum.orbits.continuation import Family
+
+#: Line styles of a family's stretches: stable orbits solid, unstable ones dashed.
+STABLE_STYLE = "-"
+UNSTABLE_STYLE = "--"
+ENERGY_LABEL = "energy above the stable equilibrium [J]"
+PERIOD_LABEL = "period $T$ [s]"
+
+
+@dataclass(frozen=True)
+class KindStyle:
+    """How a bifurcation of one kind is marked: its marker and its legend's words."""
+
+    marker: str
+    label: str
+
+
+#: The marker of each kind of bifurcation that
+#: :class:`~spatial_pendulum.orbits.continuation.Bifurcation` reports (its ``kind``),
+#: a figure's choice; a kind not listed is drawn with :data:`OTHER_KIND`'s marker
+#: and its own name.
+KIND_STYLES = {
+    "fold": KindStyle("s", "fold (multiplier +1)"),
+    "branch-point": KindStyle("D", "branch point (multiplier +1)"),
+    "period-doubling": KindStyle("o", "period doubling (multiplier -1)"),
+}
+OTHER_KIND = KindStyle("X", "")
+
+
+def kind_style(kind: str) -> KindStyle:
+    """The marker and legend label of a bifurcation of ``kind``."""
+    style = KIND_STYLES.get(kind)
+    return style if style is not None else KindStyle(OTHER_KIND.marker, kind)
+
+
+@dataclass(frozen=True)
+class Diagram:
+    """What :func:`plot_bifurcation_diagram` drew: the stretches of the families
+    (Line2D, in the order of the families, ``stable`` telling which), the markers of
+    the bifurcations (by kind: one Line2D per family that has one of that kind) and
+    the legend."""
+
+    stretches: tuple[Any, ...]
+    stable: tuple[bool, ...]
+    markers: dict[str, list[Any]]
+    legend: Any
+
+
+def stretches(stable: Sequence[bool]) -> list[tuple[int, int, bool]]:
+    """The runs of equal stability of a family's points as (start, stop, stable),
+    ``stop`` exclusive; each run after the first starts one point early, on the last
+    point of the run before, so that the drawn curve has no gap where the stability
+    changes."""
+    runs: list[tuple[int, int, bool]] = []
+    start = 0
+    for i in range(1, len(stable) + 1):
+        if i == len(stable) or stable[i] != stable[start]:
+            runs.append((max(start - 1, 0) if runs else start, i, bool(stable[start])))
+            start = i
+    return runs
+
+
+def _energies(orbits: Sequence[Any], reference: float, name: str) -> np.ndarray:
+    if any(o.energy is None for o in orbits):
+        raise ValueError(f"family {name!r}: an orbit has no energy (a system without "
+                         "one); the diagram plots period against energy")
+    return np.array([o.energy for o in orbits], dtype=float) - float(reference)
+
+
+def plot_bifurcation_diagram(families: Sequence[Family], reference_energy: float, *,
+                             ax: Any = None) -> Diagram:
+    """The families' periods [s] against their energies above ``reference_energy``
+    [J] (the stable equilibrium's), in ``ax`` (default: a new figure's).
+
+    One colour per family; its stable stretches solid (:data:`STABLE_STYLE`), its
+    unstable ones dashed (:data:`UNSTABLE_STYLE`); each bifurcation marked at its
+    orbit by the marker of its kind (:data:`KIND_STYLES`), filled with the family's
+    colour. The legend names the families, the two line styles and the kinds that
+    occur.
+
+    Returns
+    -------
+    Diagram
+        The artists drawn.
+    """
+    from matplotlib.lines import Line2D
+
+    ax = new_axes(ax, figsize=(7.5, 5.0))
+    colours = [f"C{i % 10}" for i in range(len(families))]
+    drawn: list[Any] = []
+    flags: list[bool] = []
+    points: dict[str, list[tuple[float, float, str]]] = {}
+    for family, colour in zip(families, colours, strict=True):
+        orbits = list(family.orbits)
+        if not orbits:
+            continue
+        e = _energies(orbits, reference_energy, family.name)
+        t = np.array([o.period for o in orbits], dtype=float)
+        for start, stop, stable in stretches([o.stable for o in orbits]):
+            (line,) = ax.plot(e[start:stop], t[start:stop], color=colour, lw=1.4,
+                              ls=STABLE_STYLE if stable else UNSTABLE_STYLE)
+            drawn.append(line)
+            flags.append(stable)
+        for b in family.bifurcations:
+            be = _energies([b.orbit], reference_energy, family.name)[0]
+            points.setdefault(b.kind, []).append((be, float(b.orbit.period), colour))
+    markers: dict[str, list[Any]] = {}
+    for kind, where in points.items():
+        style = kind_style(kind)
+        for colour in dict.fromkeys(p[2] for p in where):
+            mine = [p for p in where if p[2] == colour]
+            (mark,) = ax.plot([p[0] for p in mine], [p[1] for p in mine], ls="",
+                              marker=style.marker, ms=7, color=colour,
+                              markeredgecolor="black", markeredgewidth=0.8, zorder=3)
+            markers.setdefault(kind, []).append(mark)
+    handles = [Line2D([], [], color=c, lw=1.4, label=f.name)
+               for f, c in zip(families, colours, strict=True)]
+    handles += [Line2D([], [], color="0.2", ls=STABLE_STYLE, label="stable"),
+                Line2D([], [], color="0.2", ls=UNSTABLE_STYLE, label="unstable")]
+    handles += [Line2D([], [], ls="", marker=kind_style(k).marker, color="0.5",
+                       markeredgecolor="black", label=kind_style(k).label) for k in points]
+    legend = ax.legend(handles=handles, fontsize="small", loc="best")
+    ax.set_xlabel(ENERGY_LABEL)
+    ax.set_ylabel(PERIOD_LABEL)
+    ax.grid(True, alpha=0.3)
+    return Diagram(tuple(drawn), tuple(flags), markers, legend)
