@@ -23,6 +23,7 @@ LAYERS = (
     ("io", ("io",)),
     ("analysis", ("analysis",)),
     ("chaos", ("chaos",)),
+    ("orbits", ("orbits",)),
     ("validate", ("validate",)),
     ("viz", ("viz",)),
     ("reports", ("reports",)),
