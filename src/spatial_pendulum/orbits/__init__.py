@@ -1,10 +1,19 @@
 """Periodic orbits of any :class:`~spatial_pendulum.integrate.System`: multiple
 shooting with the Floquet multipliers from the tangent dynamics
 (:mod:`~spatial_pendulum.orbits.shooting`), and the continuation of their families
-with the detection of bifurcations (:mod:`~spatial_pendulum.orbits.continuation`).
-See ``docs/orbits.md``.
+with the detection of bifurcations and branch switching
+(:mod:`~spatial_pendulum.orbits.continuation`). See ``docs/orbits.md``.
 """
 
+from spatial_pendulum.orbits.continuation import (
+    Bifurcation,
+    Family,
+    continue_energy,
+    continue_parameter,
+    normal_mode_families,
+    pendulum_builder,
+    switch_branch,
+)
 from spatial_pendulum.orbits.shooting import (
     Energy,
     PeriodicOrbit,
@@ -14,9 +23,16 @@ from spatial_pendulum.orbits.shooting import (
 )
 
 __all__ = [
+    "Bifurcation",
     "Energy",
+    "Family",
     "PeriodicOrbit",
+    "continue_energy",
+    "continue_parameter",
+    "normal_mode_families",
     "normal_mode_guess",
+    "pendulum_builder",
     "periodic_orbit",
     "section_guess",
+    "switch_branch",
 ]

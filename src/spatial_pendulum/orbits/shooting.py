@@ -30,8 +30,8 @@ quadrature on the tangent run's samples (``Phi(h, s) = Q(h) Q(s)^-1``, :data:`NO
 nodes per segment). The residuals are evaluated on the field itself (lambda = 0,
 where every periodic orbit of the unfolded field lies): Newton's correction of
 lambda is then second order in the error, and is reported (``PeriodicOrbit.
-unfolding``) and checked (the orbit is accepted when it is below ``tol`` relative to
-T abs(grad H)).
+unfolding``) and checked (the orbit is accepted when the drift it stands for,
+``lambda T abs(grad H)``, a displacement in the state's units, is below ``tol``).
 
 Newton's steps are least-squares steps of minimum norm (the singular values below
 :data:`RANK_RTOL` of the largest dropped): a symmetry that the conditions above do
@@ -328,7 +328,7 @@ class _Equations:
     residual: np.ndarray      # all equations
     jacobian: np.ndarray      # d residual / d (x_0 .. x_{m-1}, T[, lambda])
     periodicity: float        # max abs of the matching residuals
-    lam_scale: float          # T abs(grad H(x_0))^2 (the lambda column's size), 1 without H
+    lam_scale: float          # T abs(grad H(x_0)): lambda times it is a displacement
 
 
 def _equations(shooter: _Shooter, xs: np.ndarray, T: float, x_ref: np.ndarray,
@@ -364,8 +364,7 @@ def _equations(shooter: _Shooter, xs: np.ndarray, T: float, x_ref: np.ndarray,
             r[m * n + 1] = value
             J[m * n + 1, :n] = dx
             J[m * n + 1, m * n] = dT
-        g = shooter.energy.gradient(xs[0])
-        lam_scale = T * float(g @ g) or 1.0
+        lam_scale = T * float(np.linalg.norm(shooter.energy.gradient(xs[0]))) or 1.0
     return _Equations(r, J, periodicity, lam_scale)
 
 
@@ -397,7 +396,8 @@ def periodic_orbit(system: System, state_guess: Any, period_guess: float, *,
         Shooting segments, 1 to :data:`MAX_SEGMENTS` (more for unstable orbits).
     tol : float
         Converged when the matching residuals are below ``tol`` (absolute, in the
-        state's units) and the unfolding's correction below ``tol`` relative.
+        state's units) and the unfolding's drift below ``tol``; or when they stall
+        below ``10 tol`` (the floor of the integration's own error).
     max_iter : int
         Newton iterations, 1 to :data:`MAX_ITER`.
     solver : integrate.Solver, optional
@@ -447,19 +447,32 @@ def periodic_orbit(system: System, state_guess: Any, period_guess: float, *,
     elif energy_level is not None:
         raise ParameterError("energy_level needs energy (the system's Energy)")
     xs = _initial_segments(shooter, y0, T, m)
-    return _correct(shooter, xs, T, condition, tol, max_iter)
+    return _correct(shooter, xs, T, condition, tol, max_iter).orbit
+
+
+@dataclass(frozen=True)
+class Solved:
+    """A converged shooting: the orbit, its segment starts and period, and the
+    Jacobian of the matching and phase equations there (rows m n + 1), whose null
+    space is the family's tangent."""
+
+    orbit: PeriodicOrbit
+    xs: np.ndarray
+    T: float
+    jacobian: np.ndarray
+    iterations: int
 
 
 def _correct(shooter: _Shooter, xs: np.ndarray, T: float,
              condition: Callable[[np.ndarray, float], tuple[float, np.ndarray, float]] | None,
              tol: float, max_iter: int,
-             extra: Callable[[np.ndarray], tuple[float, np.ndarray]] | None = None
-             ) -> PeriodicOrbit:
+             extra: Callable[[np.ndarray], tuple[float, np.ndarray]] | None = None,
+             x_ref: np.ndarray | None = None) -> Solved:
     """Newton on the shooting equations from (xs, T); ``extra(z) -> (value, gradient)``
     is one more equation in the unknowns z = (xs, T, lambda) (the pseudo-arclength
     condition of a continuation), which replaces ``condition``."""
     m, n = xs.shape
-    x_ref = xs[0].copy()
+    x_ref = xs[0].copy() if x_ref is None else np.array(x_ref, dtype=np.float64)
     f_ref = shooter.field(x_ref)
     if not np.any(f_ref):
         raise ParameterError(f"the state guess {x_ref.tolist()} is an equilibrium (the "
@@ -467,6 +480,7 @@ def _correct(shooter: _Shooter, xs: np.ndarray, T: float,
     f_ref = f_ref / float(np.linalg.norm(f_ref))
     ham = shooter.energy is not None
     lam = math.inf if ham else 0.0
+    previous = math.inf
     for it in range(1, max_iter + 1):
         eq = _equations(shooter, xs, T, x_ref, f_ref, condition)
         r, J = eq.residual, eq.jacobian
@@ -482,10 +496,14 @@ def _correct(shooter: _Shooter, xs: np.ndarray, T: float,
         step = _newton_step(J, r)
         if ham:
             lam = abs(float(step[m * n + 1]))
-        converged = (eq.periodicity <= tol and lam * eq.lam_scale <= tol * max(1.0, T)
+        converged = (eq.periodicity <= tol and lam * eq.lam_scale <= tol
                      and float(np.abs(r).max()) <= tol * 10)
-        if converged:
-            return _orbit(shooter, xs, T, eq.periodicity, lam, it)
+        # the floor of the flow's own error: Newton stalls within 10 tol
+        stalled = eq.periodicity <= 10 * tol and eq.periodicity > 0.5 * previous
+        previous = eq.periodicity
+        if converged or stalled:
+            return Solved(_orbit(shooter, xs, T, eq.periodicity, lam, it), xs, T,
+                          eq.jacobian[:m * n + 1], it)
         xs = xs + step[:m * n].reshape(m, n)
         T = T + float(step[m * n])
         if not (T > 0 and math.isfinite(T) and np.all(np.isfinite(xs))):

@@ -1,0 +1,611 @@
+"""Families of periodic orbits: pseudo-arclength continuation, bifurcations and
+branch switching.
+
+**In energy.** With the unfolding (:mod:`~spatial_pendulum.orbits.shooting`) the
+matching and phase equations G(z) = 0 in z = (x_0 .. x_{m-1}, T, lambda) are m n + 1
+equations in m n + 2 unknowns: their solutions form a curve, the family, along
+which the energy varies. Each step predicts ``z + ds t`` along the unit tangent t
+(the null vector of G's Jacobian, from its SVD, oriented as the previous one) and
+corrects by Newton on G(z) = 0 with ``t . (z - z_prev) = ds`` (Keller's
+pseudo-arclength condition), so a fold in energy is passed like any other point.
+The step ``ds`` grows by 1.5 after a correction in at most 3 iterations, is halved
+after a failed one (or a turn of the tangent by more than 30 degrees), and the
+continuation stops at ``energy_max``, after ``max_points`` or when ``ds`` falls
+below ``step * 2**-10``.
+
+**In a parameter at fixed energy.** The unknowns gain the parameter mu and the
+equations ``H_mu(x_0) = E``; the columns in mu are central differences of the flow
+and of H (the system rebuilt per value by the caller's ``build(mu)``).
+
+**Bifurcations.** With two degrees of freedom the monodromy of a Hamiltonian orbit
+has the trivial pair (1, 1) and a nontrivial pair (mu, 1/mu), so its trace minus 2,
+``s = mu + 1/mu``, tells them apart: the orbit is stable for s in (-2, 2). The test
+functions are ``s - 2`` (a multiplier pair at +1: a fold where the energy turns
+along the family, a branch point otherwise) and ``s + 2`` (at -1: a period
+doubling); and, as an option, ``s + 1`` and ``s`` (the resonances 1:3 and 1:4). A
+sign change between two points is located by the Illinois variant of the secant
+method in the arclength from the first, each trial a corrected orbit. A pair can
+also pass through -1 along the unit circle (its angle through pi: the orbit stays
+stable and a period-doubled family branches off, as on the plane double
+pendulum's normal-mode families): then ``s + 2 = (angle - pi)^2`` touches 0
+without a sign change, and a local minimum of s next to -2 is located by Brent's
+method in the arclength and accepted as a period doubling where it reaches -2
+(:data:`TOUCH_TOL`).
+
+**Branch switching.** At a bifurcation the Jacobian of G (for a period doubling:
+of G on the doubled orbit, twice the segments over 2T) has a two-dimensional null
+space, the old family's tangent and the new one's; the predictor goes along the
+second (the first removed), the corrector's arclength condition keeps it off the
+old family. Doedel, Keller and Kernevez, Int. J. Bifurcation Chaos 1 (1991) and
+Munoz-Almaraz et al., Physica D 181 (2003) describe both.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+
+from spatial_pendulum.errors import ParameterError, RunFailed
+from spatial_pendulum.integrate import Solver, System
+from spatial_pendulum.model.compiled import Model
+from spatial_pendulum.orbits.shooting import (
+    MAX_SEGMENTS,
+    Energy,
+    PeriodicOrbit,
+    Solved,
+    _correct,
+    _integer,
+    _positive,
+    _Shooter,
+    normal_mode_guess,
+    periodic_orbit,
+)
+
+__all__ = ["MAX_POINTS", "Bifurcation", "Family", "continue_energy", "continue_parameter",
+           "normal_mode_families", "pendulum_builder", "switch_branch"]
+
+BifurcationKind = Literal["fold", "branch-point", "period-doubling", "resonance-1:3",
+                          "resonance-1:4"]
+#: The most points one continuation may compute (bounded work).
+MAX_POINTS = 2000
+#: A bifurcation is located when its test function (s is of order 1) is below this,
+#: or its bracket below this times the step. Next to a branch point the corrector's
+#: solutions scatter by about 1e-5 in s (the two families cross there), so the
+#: location is no better than that there.
+LOCATE_TOL = 1e-7
+#: A local minimum of s within this of -2 is examined as a passage through -1.
+TOUCH_WINDOW = 0.05
+#: The located minimum is a passage through -1 where s + 2 is below this: s + 2 =
+#: (angle - pi)^2 there, and the minimum is located in the arclength to 1e-9 of the
+#: span, so a passage gives s + 2 of order 1e-12 plus the multipliers' error (about
+#: 1e-9 near a double multiplier: the square root of the monodromy's error); an
+#: angle that turns back before pi stays above (angle - pi)^2.
+TOUCH_TOL = 1e-7
+#: Secant iterations of the location.
+LOCATE_ITER = 30
+
+
+@dataclass(frozen=True)
+class Bifurcation:
+    """A bifurcation located on a family.
+
+    Attributes
+    ----------
+    kind : {"fold", "branch-point", "period-doubling", "resonance-1:3", "resonance-1:4"}
+    orbit : PeriodicOrbit
+        The orbit at the bifurcation.
+    index : int
+        The family's point after which it lies (between ``orbits[index]`` and
+        ``orbits[index + 1]``).
+    """
+
+    kind: BifurcationKind
+    orbit: PeriodicOrbit
+    index: int
+    #: The family's tangent there (internal, for branch switching).
+    tangent: np.ndarray | None = field(default=None, repr=False, compare=False)
+    segments: int = 1
+
+    def to_dict(self, reference_energy: float = 0.0) -> dict[str, Any]:
+        """``{"kind", "energy", "period", "state"}``, energy relative to the reference."""
+        return {"kind": self.kind, "energy": _relative(self.orbit, reference_energy),
+                "period": float(self.orbit.period),
+                "state": [float(v) for v in self.orbit.state]}
+
+
+def _relative(orbit: PeriodicOrbit, reference: float) -> float | None:
+    return None if orbit.energy is None else float(orbit.energy - reference)
+
+
+@dataclass(frozen=True)
+class Family:
+    """A family of periodic orbits, in the order of the continuation.
+
+    Attributes
+    ----------
+    name : str
+    orbits : tuple of PeriodicOrbit
+    bifurcations : tuple of Bifurcation
+        In the order met.
+    parameter : tuple of float
+        The continuation parameter at each orbit where it is a model parameter
+        (:func:`continue_parameter`), empty otherwise.
+    stop : str
+        Why the continuation ended.
+    """
+
+    name: str
+    orbits: tuple[PeriodicOrbit, ...]
+    bifurcations: tuple[Bifurcation, ...] = ()
+    parameter: tuple[float, ...] = ()
+    stop: str = ""
+
+    def to_dict(self, reference_energy: float = 0.0) -> dict[str, Any]:
+        """The family as JSON data, energies in J above ``reference_energy``:
+        ``{"name", "points": [{"energy", "period", "state", "multipliers", "stable"}],
+        "bifurcations": [{"kind", "energy", "period", "state"}]}``."""
+        points = []
+        for o in self.orbits:
+            d = o.to_dict()
+            points.append({"energy": _relative(o, reference_energy), "period": d["period"],
+                           "state": d["state"], "multipliers": d["multipliers"],
+                           "stable": d["stable"]})
+        return {"name": self.name, "points": points,
+                "bifurcations": [b.to_dict(reference_energy) for b in self.bifurcations]}
+
+    @property
+    def energies(self) -> np.ndarray:
+        return np.array([math.nan if o.energy is None else o.energy for o in self.orbits])
+
+    @property
+    def periods(self) -> np.ndarray:
+        return np.array([o.period for o in self.orbits])
+
+
+# ------------------------------------------------------------------ test functions
+def _tests(orbit: PeriodicOrbit, resonances: bool) -> dict[BifurcationKind, float]:
+    s = orbit.trace
+    out: dict[BifurcationKind, float] = {"fold": s - 2.0, "period-doubling": s + 2.0}
+    if resonances:
+        out["resonance-1:3"] = s + 1.0
+        out["resonance-1:4"] = s
+    return out
+
+
+# ------------------------------------------------------------------ the stepper
+@dataclass
+class _Point:
+    solved: Solved
+    tangent: np.ndarray  # unit, in z = (xs, T, lambda)
+    ds: float = 0.0      # the arclength step that reached it
+
+    @property
+    def z(self) -> np.ndarray:
+        return np.concatenate([self.solved.xs.reshape(-1), [self.solved.T, 0.0]])
+
+
+def _null_vectors(J: np.ndarray, k: int) -> np.ndarray:
+    _, _, Vt = np.linalg.svd(J)
+    return Vt[-k:][::-1]  # the smallest singular value's first
+
+
+def _tangent(solved: Solved, previous: np.ndarray | None, energy: Energy,
+             direction: int) -> np.ndarray:
+    t = _null_vectors(solved.jacobian, 1)[0]
+    if previous is not None:
+        return t if t @ previous >= 0 else -t
+    n = solved.xs.shape[1]
+    dE = float(energy.gradient(solved.xs[0]) @ t[:n])
+    if dE == 0.0:
+        dE = float(t[solved.xs.size])  # the period's change
+    return t if dE * direction >= 0 else -t
+
+
+def _split(z: np.ndarray, m: int, n: int) -> tuple[np.ndarray, float]:
+    return z[:m * n].reshape(m, n).copy(), float(z[m * n])
+
+
+def _corrector(shooter: _Shooter, start: np.ndarray, tangent: np.ndarray, ds: float,
+               tol: float, max_iter: int, m: int, n: int) -> Solved:
+    """Newton on G = 0 and ``tangent . (z - start) = ds`` from ``start + ds tangent``."""
+    z0 = start + ds * tangent
+    xs, T = _split(z0, m, n)
+
+    def arclength(z: np.ndarray) -> tuple[float, np.ndarray]:
+        return float(tangent @ (z - start)) - ds, tangent
+
+    return _correct(shooter, xs, T, None, tol, max_iter, extra=arclength,
+                    x_ref=start[:n])
+
+
+def _start(shooter: _Shooter, orbit: PeriodicOrbit, m: int, tol: float,
+           max_iter: int) -> Solved:
+    if not isinstance(orbit, PeriodicOrbit):
+        raise ParameterError(f"orbit must be a PeriodicOrbit, got {type(orbit).__name__}")
+    from spatial_pendulum.orbits.shooting import _initial_segments
+
+    level = shooter.energy.value(orbit.state) if shooter.energy is not None else 0.0
+    xs = _initial_segments(shooter, np.array(orbit.state), orbit.period, m)
+    energy = shooter.energy
+    assert energy is not None
+
+    def condition(x0: np.ndarray, T: float) -> tuple[float, np.ndarray, float]:
+        return energy.value(x0) - level, energy.gradient(x0), 0.0
+
+    return _correct(shooter, xs, orbit.period, condition, tol, max_iter)
+
+
+def continue_energy(system: System, orbit: PeriodicOrbit, *, energy: Energy,
+                    energy_max: float, step: float = 0.02, step_max: float = 0.2,
+                    max_points: int = 200, segments: int = 1, direction: int = 1,
+                    period_max: float | None = None, tol: float = 1e-11,
+                    max_iter: int = 8, resonances: bool = False,
+                    solver: Solver | None = None, name: str = "family") -> Family:
+    """Continue the family of ``orbit`` in energy up to ``energy_max`` [J, absolute].
+
+    Parameters
+    ----------
+    system : integrate.System
+    orbit : PeriodicOrbit
+        The first member (from :func:`~spatial_pendulum.orbits.periodic_orbit`).
+    energy : Energy
+        The system's energy (the family exists because it is conserved).
+    energy_max : float
+        Stop at the first point above it [J, absolute].
+    step, step_max : float
+        The first and the largest arclength step, in the norm of z = (x_0 .. x_{m-1},
+        T, lambda) (rad, rad/s, s).
+    max_points : int
+        At most this many orbits, 1 to :data:`MAX_POINTS`.
+    segments : int
+        Shooting segments.
+    direction : {1, -1}
+        Start towards higher (1) or lower (-1) energy.
+    period_max : float, optional
+        Stop where the period exceeds it (default 20 times the first), e.g. on
+        the way to a separatrix.
+    resonances : bool
+        Also locate the multipliers at the cube and fourth roots of unity.
+    name : str
+
+    Returns
+    -------
+    Family
+        With the bifurcations located between its points (module docstring).
+    """
+    shooter = _Shooter.of(system, solver, energy)
+    if energy is None:
+        raise ParameterError("continue_energy needs energy (the system's Energy)")
+    m = _integer("segments", segments, 1, MAX_SEGMENTS)
+    max_points = _integer("max_points", max_points, 1, MAX_POINTS)
+    step = _positive("step", step)
+    step_max = max(step, _positive("step_max", step_max))
+    if direction not in (1, -1) or isinstance(direction, bool):
+        raise ParameterError(f"direction must be 1 or -1, got {direction!r}")
+    e_max = float(energy_max)
+    if not math.isfinite(e_max):
+        raise ParameterError(f"energy_max must be finite, got {energy_max!r}")
+    first = _start(shooter, orbit, m, tol, max_iter * 2)
+    t_max = (20.0 * first.T if period_max is None else _positive("period_max", period_max))
+    n = system.n
+    point = _Point(first, _tangent(first, None, energy, direction))
+    points = [point]
+    bifurcations: list[Bifurcation] = []
+    ds = step
+    stop = "max_points"
+    while len(points) < max_points:
+        if ds < step * 2.0**-10:
+            stop = f"the step fell below {step * 2.0**-10:.3g} at energy " \
+                   f"{points[-1].solved.orbit.energy:.6g} J"
+            break
+        try:
+            solved = _corrector(shooter, point.z, point.tangent, ds, tol, max_iter, m, n)
+        except RunFailed:
+            ds *= 0.5
+            continue
+        t_new = _tangent(solved, point.tangent, energy, direction)
+        if float(t_new @ point.tangent) < math.cos(math.radians(30.0)):
+            ds *= 0.5
+            continue
+        new = _Point(solved, t_new, ds)
+        bifurcations.extend(_detect(shooter, point, new, ds, len(points) - 1, tol,
+                                    max_iter, m, n, resonances))
+        points.append(new)
+        point = new
+        if len(points) >= 3:
+            touch = _touch(shooter, points[-3], points[-2], points[-1], tol, max_iter, m,
+                           len(points) - 3)
+            if touch is not None:
+                bifurcations.append(touch)
+        if solved.iterations <= 3:
+            ds = min(step_max, ds * 1.5)
+        o = solved.orbit
+        assert o.energy is not None
+        if o.energy > e_max:
+            stop = "energy_max"
+            break
+        if o.period > t_max:
+            stop = f"the period exceeded {t_max:.6g} s"
+            break
+    return Family(name, tuple(p.solved.orbit for p in points), tuple(bifurcations), (), stop)
+
+
+def _detect(shooter: _Shooter, a: _Point, b: _Point, ds: float, index: int, tol: float,
+            max_iter: int, m: int, n: int, resonances: bool) -> list[Bifurcation]:
+    ta = _tests(a.solved.orbit, resonances)
+    tb = _tests(b.solved.orbit, resonances)
+    found = []
+    for kind, va in ta.items():
+        vb = tb[kind]
+        if va == 0.0 or va * vb >= 0.0:
+            continue
+        solved, tangent = _locate(shooter, a, ds, kind, va, vb, tol, max_iter, m, n,
+                                  resonances)
+        if kind == "fold":
+            dEa = float(shooter.energy.gradient(a.solved.xs[0]) @ a.tangent[:n])  # type: ignore[union-attr]
+            dEb = float(shooter.energy.gradient(b.solved.xs[0]) @ b.tangent[:n])  # type: ignore[union-attr]
+            kind = "fold" if dEa * dEb < 0 else "branch-point"
+        found.append(Bifurcation(kind, solved.orbit, index, tangent, m))  # type: ignore[arg-type]
+    return found
+
+
+def _touch(shooter: _Shooter, a: _Point, b: _Point, c: _Point, tol: float,
+           max_iter: int, m: int, index: int) -> Bifurcation | None:
+    """A period doubling where the nontrivial pair passes through -1 on the unit
+    circle (its angle through pi): s has a minimum of exactly -2 there, no sign
+    change. Where s at b is a local minimum within :data:`TOUCH_WINDOW` of -2, the
+    minimum is located (bounded Brent in the arclength from a) and accepted when
+    ``s + 2 <= TOUCH_TOL``."""
+    sa, sb, sc = a.solved.orbit.trace, b.solved.orbit.trace, c.solved.orbit.trace
+    if not (sb < sa and sb < sc and -2.0 < sb < -2.0 + TOUCH_WINDOW):
+        return None
+    from scipy.optimize import minimize_scalar
+
+    n = a.solved.xs.shape[1]
+    span = b.ds + c.ds
+    cache: dict[float, Solved] = {}
+
+    def s_of(sigma: float) -> float:
+        solved = _corrector(shooter, a.z, a.tangent, float(sigma), tol, 4 * max_iter, m, n)
+        cache[float(sigma)] = solved
+        return solved.orbit.trace
+
+    try:
+        res = minimize_scalar(s_of, bounds=(0.0, span), method="bounded",
+                              options={"xatol": 1e-9 * span, "maxiter": 60})
+    except RunFailed:
+        return None
+    sigma = float(res.x)
+    solved = cache.get(sigma) or _corrector(shooter, a.z, a.tangent, sigma, tol,
+                                            4 * max_iter, m, n)
+    if solved.orbit.trace + 2.0 > TOUCH_TOL:
+        return None
+    t = _null_vectors(solved.jacobian, 1)[0]
+    t = t if t @ a.tangent >= 0 else -t
+    return Bifurcation("period-doubling", solved.orbit, index if sigma < b.ds else index + 1,
+                       t, m)
+
+
+def _locate(shooter: _Shooter, a: _Point, ds: float, kind: BifurcationKind, va: float,
+            vb: float, tol: float, max_iter: int, m: int, n: int,
+            resonances: bool) -> tuple[Solved, np.ndarray]:
+    """The zero of the test function ``kind`` in the arclength in (0, ds) from a
+    (Illinois)."""
+    lo, hi, flo, fhi = 0.0, ds, va, vb
+    best: tuple[Solved, float] | None = None
+    side = 0
+    for _ in range(LOCATE_ITER):
+        s = (lo * fhi - hi * flo) / (fhi - flo)
+        if not lo < s < hi:
+            s = 0.5 * (lo + hi)
+        try:
+            solved = _corrector(shooter, a.z, a.tangent, s, tol, max_iter, m, n)
+        except RunFailed:  # next to a branch point Newton converges linearly
+            solved = _corrector(shooter, a.z, a.tangent, s, tol, 4 * max_iter, m, n)
+        f = _tests(solved.orbit, resonances)[kind]
+        best = (solved, f)
+        if abs(f) <= LOCATE_TOL or hi - lo <= LOCATE_TOL * ds:
+            break
+        if f * flo > 0:
+            lo, flo = s, f
+            if side == -1:
+                fhi *= 0.5
+            side = -1
+        else:
+            hi, fhi = s, f
+            if side == 1:
+                flo *= 0.5
+            side = 1
+    assert best is not None
+    t = _null_vectors(best[0].jacobian, 1)[0]
+    return best[0], (t if t @ a.tangent >= 0 else -t)
+
+
+# ------------------------------------------------------------------ branch switching
+def switch_branch(system: System, bifurcation: Bifurcation, *, energy: Energy,
+                  amplitude: float = 1e-3, tol: float = 1e-11, max_iter: int = 12,
+                  solver: Solver | None = None) -> PeriodicOrbit:
+    """The first orbit of the family that bifurcates at ``bifurcation``: for a period
+    doubling the orbit of period about 2 T, for a branch point the other family of
+    period about T (module docstring). ``amplitude`` is the predictor's arclength
+    along the new family's tangent. Continue it with :func:`continue_energy`.
+    """
+    if not isinstance(bifurcation, Bifurcation):
+        raise ParameterError(f"bifurcation must be a Bifurcation, got "
+                             f"{type(bifurcation).__name__}")
+    if bifurcation.kind not in ("period-doubling", "branch-point"):
+        raise ParameterError(f"switch_branch follows a period doubling or a branch point, "
+                             f"got a {bifurcation.kind}")
+    amplitude = _positive("amplitude", amplitude)
+    shooter = _Shooter.of(system, solver, energy)
+    orbit = bifurcation.orbit
+    m = bifurcation.segments
+    double = bifurcation.kind == "period-doubling"
+    m2 = 2 * m if double else m
+    n = system.n
+    from spatial_pendulum.orbits.shooting import _initial_segments
+
+    T2 = orbit.period * (2 if double else 1)
+    if m2 > MAX_SEGMENTS:
+        raise ParameterError(f"the doubled orbit needs {m2} segments, more than "
+                             f"{MAX_SEGMENTS}")
+    xs = _initial_segments(shooter, np.array(orbit.state), T2, m2)
+    level = orbit.energy if orbit.energy is not None else energy.value(orbit.state)
+
+    def condition(x0: np.ndarray, T: float) -> tuple[float, np.ndarray, float]:
+        return energy.value(x0) - level, energy.gradient(x0), 0.0
+
+    base = _correct(shooter, xs, T2, condition, tol, max_iter)
+    old = bifurcation.tangent
+    if old is None:
+        raise ParameterError("the bifurcation carries no tangent: locate it with "
+                             "continue_energy")
+    if double:  # the old family's tangent on the doubled orbit
+        old = np.concatenate([np.tile(old[:m * n], 2), [2.0 * old[m * n], old[m * n + 1]]])
+    old = old / np.linalg.norm(old)
+    null = _null_vectors(base.jacobian, 2)
+    t = null[0] - (null[0] @ old) * old
+    if np.linalg.norm(t) < 0.5:  # the smallest is the old tangent: the other one
+        t = null[1] - (null[1] @ old) * old
+    t = t / np.linalg.norm(t)
+    z = np.concatenate([base.xs.reshape(-1), [base.T, 0.0]])
+    solved = _corrector(shooter, z, t, amplitude, tol, max_iter, m2, n)
+    return solved.orbit
+
+
+# ------------------------------------------------------------------ in a parameter
+def continue_parameter(build: Callable[[float], tuple[System, Energy]],
+                       orbit: PeriodicOrbit, *, start: float, end: float,
+                       step: float = 0.02, max_points: int = 200, segments: int = 1,
+                       tol: float = 1e-10, max_iter: int = 10,
+                       solver: Solver | None = None, name: str = "family",
+                       relative_step: float = 1e-6) -> Family:
+    """Continue ``orbit`` in a model parameter mu from ``start`` to ``end`` at the
+    fixed energy ``orbit.energy`` (see module docstring).
+
+    ``build(mu) -> (system, energy)`` rebuilds the system per value
+    (:func:`pendulum_builder` for the pendulum's). The parameter's columns are
+    central differences with step ``relative_step * max(1, abs(mu))``. Natural
+    steps in mu of ``step`` (halved on failure, never past ``end``), each corrected
+    at fixed energy; ``Family.parameter`` holds mu per orbit.
+    """
+    if not callable(build):
+        raise ParameterError(f"build must be a function of the parameter, got {build!r}")
+    if not isinstance(orbit, PeriodicOrbit) or orbit.energy is None:
+        raise ParameterError("orbit must be a PeriodicOrbit with an energy")
+    m = _integer("segments", segments, 1, MAX_SEGMENTS)
+    max_points = _integer("max_points", max_points, 1, MAX_POINTS)
+    step = _positive("step", step)
+    a, b = float(start), float(end)
+    if not (math.isfinite(a) and math.isfinite(b)) or a == b:
+        raise ParameterError(f"start and end must be finite and differ, got {start!r}, "
+                             f"{end!r}")
+    sign = 1.0 if b > a else -1.0
+    level = float(orbit.energy)
+    mu = a
+    current = orbit
+    orbits = [orbit]
+    values = [mu]
+    h = step
+    stop = "end"
+    while len(orbits) < max_points and sign * (b - mu) > 0:
+        trial = mu + sign * min(h, abs(b - mu))
+        system, energy = build(trial)
+        try:
+            new = periodic_orbit(system, current.state, current.period, energy=energy,
+                                 energy_level=level, segments=m, tol=tol,
+                                 max_iter=max_iter, solver=solver)
+        except RunFailed:
+            h *= 0.5
+            if h < step * 2.0**-10:
+                stop = f"the step fell below {step * 2.0**-10:.3g} at {mu:.6g}"
+                break
+            continue
+        if abs(new.period - current.period) > 0.2 * current.period:
+            h *= 0.5  # jumped to another family
+            continue
+        mu, current = trial, new
+        orbits.append(new)
+        values.append(mu)
+        h = min(step, h * 1.5)
+    else:
+        stop = "end" if sign * (b - mu) <= 0 else "max_points"
+    return Family(name, tuple(orbits), (), tuple(values), stop)
+
+
+def pendulum_builder(model: Model, parameter: str) -> Callable[[float], tuple[System, Energy]]:
+    """``build(value) -> (system, energy)`` of ``model`` with one parameter changed:
+    ``"tilt"``, ``"axis_angle"``, ``"g"`` (the fields of PendulumParams) or
+    ``"body1.mass"``-style fields of a body (as stored; a rod's moments are not
+    recomputed from its mass)."""
+    import dataclasses
+
+    params = model.params
+    names = [f.name for f in dataclasses.fields(params)]
+    owner, _, attr = parameter.rpartition(".")
+    if owner:
+        if owner not in ("body1", "body2") or attr not in \
+                [f.name for f in dataclasses.fields(getattr(params, owner))]:
+            raise ParameterError(f"parameter must be a field of PendulumParams or of "
+                                 f"body1/body2, got {parameter!r}")
+    elif attr not in names:
+        raise ParameterError(f"parameter must be one of {names} or body1.<field>, "
+                             f"body2.<field>, got {parameter!r}")
+
+    def build(value: float) -> tuple[System, Energy]:
+        if owner:
+            body = dataclasses.replace(getattr(params, owner), **{attr: value})
+            p = dataclasses.replace(params, **{owner: body})
+        else:
+            p = dataclasses.replace(params, **{attr: value})
+        mdl = Model(p)
+        return mdl.system(), Energy.of_model(mdl)
+
+    return build
+
+
+# ------------------------------------------------------------------ normal modes
+def normal_mode_families(model: Model, energy_max: float, *, start_energy: float = 1e-3,
+                         step: float = 0.02, step_max: float = 0.2,
+                         max_points: int = 200, segments: int = 1,
+                         equilibrium: Any = None, resonances: bool = False
+                         ) -> tuple[Family, ...]:
+    """The families of the normal modes of ``model``'s stable equilibrium (default
+    the hanging one), each continued from ``start_energy`` up to ``energy_max`` J
+    above it. Named ``"mode 0"``, ``"mode 1"`` (ascending linear frequency).
+
+    The reference energy of :meth:`Family.to_dict` is the equilibrium's potential,
+    ``linearize(model).equilibrium.potential``.
+    """
+    from spatial_pendulum.analysis.linear import linearize
+
+    if not isinstance(model, Model):
+        raise ParameterError(f"model must be a Model, got {type(model).__name__}")
+    e_max = _positive("energy_max", energy_max)
+    e0 = _positive("start_energy", start_energy)
+    if e0 >= e_max:
+        raise ParameterError(f"start_energy ({e0:g} J) must be below energy_max "
+                             f"({e_max:g} J)")
+    lin = linearize(model, equilibrium)
+    if not lin.stable:
+        raise ParameterError("the equilibrium is unstable: its normal modes are not all "
+                             "oscillations")
+    energy = Energy.of_model(model)
+    system = model.system()
+    ref = lin.equilibrium.potential
+    families = []
+    for k, kind in enumerate(lin.kinds):
+        if kind != "oscillatory":
+            continue
+        y0, T = normal_mode_guess(model, k, e0, equilibrium=lin.equilibrium)
+        orbit = periodic_orbit(system, y0, T, energy=energy, segments=segments)
+        families.append(continue_energy(system, orbit, energy=energy,
+                                        energy_max=ref + e_max, step=step,
+                                        step_max=step_max, max_points=max_points,
+                                        segments=segments, resonances=resonances,
+                                        name=f"mode {k}"))
+    return tuple(families)
