@@ -118,26 +118,26 @@ def test_an_orbit_without_an_energy_is_refused_by_the_diagram():
 
 
 # ------------------------------------------------------------------ --energy-max
-def test_the_energy_limit_is_ten_potential_ranges_at_and_one_past_it():
+def test_the_energy_range_runs_from_the_first_orbits_to_ten_potential_ranges():
     """The rods' double pendulum: V from -2 g (hanging: m1 c1 + m2 (l1 + c2) = 2 kg m)
-    to +2 g (both rods up): a range of 4 g J, the limit 40 g."""
+    to +2 g (both rods up): a range of 4 g J, the limit 40 g, the first orbits at
+    2.5e-5 of the range. At each end and one past it."""
     from spatial_pendulum.io.config import load_config
     from spatial_pendulum.model.compiled import Model
-    from spatial_pendulum.reports.orbits import check_energy_max, energy_max_limit
+    from spatial_pendulum.reports.orbits import EnergyRange
 
-    model = Model(load_config(RODS).params)
-    limit, spread = energy_max_limit(model)
-    assert spread == pytest.approx(4 * G, rel=1e-12)  # equilibria from Newton: ~1e-15
-    assert limit == 10 * spread
-    assert check_energy_max(model, limit) == limit
-    assert check_energy_max(model, None) == 0.5 * spread  # the default
-    for bad in (math.nextafter(limit, math.inf), 0.0, -1.0, math.nan, math.inf):
+    r = EnergyRange.of(Model(load_config(RODS).params))
+    assert r.spread == pytest.approx(4 * G, rel=1e-12)  # equilibria from Newton: ~1e-15
+    assert (r.limit, r.start) == (10 * r.spread, 2.5e-5 * r.spread)
+    assert r.check(r.limit) == r.limit
+    assert r.check(math.nextafter(r.start, math.inf)) > r.start
+    assert r.check(None) == 0.5 * r.spread  # the default
+    for bad in (math.nextafter(r.limit, math.inf), r.start, 0.0, -1.0, math.nan, math.inf):
         with pytest.raises(ConfigError, match=r"^--energy-max must be a finite number in "
-                           rf"\(0, {limit:.6g}\] J above the stable equilibrium "
-                           rf"\(10 times this pendulum's potential range, {spread:.6g} J\), "
-                           f"got {bad!r}"):
-            check_energy_max(model, bad)
-    assert check_energy_max(model, 5e-324) == 5e-324  # the least positive number passes
+                           rf"\({r.start:.6g}, {r.limit:.6g}\] J above the stable equilibrium "
+                           r"\(from the first orbits' energy to 10 times this pendulum's "
+                           rf"potential range, {r.spread:.6g} J\), got {bad!r}$"):
+            r.check(bad)
 
 
 def test_a_pendulum_without_gravity_has_no_families():
@@ -154,14 +154,15 @@ def test_a_pendulum_without_gravity_has_no_families():
         check_energy_max(model, 1.0)
 
 
-@pytest.mark.parametrize("value", ["0", "-1", "nan", "393", "inf"])
+@pytest.mark.parametrize("value", ["0", "-1", "nan", "393", "inf", "0.0005"])
 def test_a_bad_energy_max_is_one_line_and_writes_nothing(value, tmp_path, capsys):
     out, record = tmp_path / "out", tmp_path / "o.json"
     code, _, err = run(capsys, "orbits", RODS, "--out", out, "--json", record,
                        "--energy-max", value)
     assert code == 2
     assert one_line(err).startswith("spatial-pendulum: error: --energy-max must be a finite "
-                                    "number in (0, 392.4] J above the stable equilibrium")
+                                    "number in (0.000981, 392.4] J above the stable "
+                                    "equilibrium")
     assert err.rstrip().endswith(f"got {float(value)!r}")
     assert not out.exists() and not record.exists()
 
@@ -296,3 +297,252 @@ def test_orbit_options_need_each_other(tmp_path, capsys):
     assert one_line(err) == ("spatial-pendulum: error: --orbit needs --point K, the index of "
                              "the orbit in its family")
     assert not out.exists()
+
+
+# ------------------------------------------------------------------ the command
+#: --energy-max of the command's runs [J]: far enough up the rods' families (4 g =
+#: 39.24 J of potential range) for the first period doubling of mode 1 (near 1.9 J).
+E_MAX = 3.0
+POINT_KEYS = {"energy", "period", "state", "multipliers", "stable"}
+BIFURCATION_KEYS = {"kind", "energy", "period", "state"}
+KINDS = {"fold", "branch-point", "period-doubling"}
+
+
+@pytest.fixture(scope="module")
+def orbits_run(tmp_path_factory):
+    """The command as a process on the rods' double pendulum: (process, JSON path,
+    figure path)."""
+    folder = tmp_path_factory.mktemp("orbits")
+    record, out = folder / "orbits.json", folder / "out"
+    proc = cli("orbits", RODS, "--out", out, "--json", record, "--energy-max", E_MAX)
+    return proc, record, out / "bifurcation_diagram.png"
+
+
+def _linear_periods():
+    """The rods' linear periods from the absolute angles a1 = theta, a2 = theta + phi
+    (uniform rods of 1 kg and 1 m): T = (4/3 a1'^2 + 1/3 a2'^2 + a1' a2') / 2 and
+    V = g (3/2 a1^2 + 1/2 a2^2) / 2 to second order, so omega^2 are the
+    eigenvalues of M^-1 K with M = [[4/3, 1/2], [1/2, 1/3]], K = g diag(3/2, 1/2)."""
+    M = np.array([[4 / 3, 1 / 2], [1 / 2, 1 / 3]])
+    K = G * np.diag([1.5, 0.5])
+    omega = np.sqrt(np.sort(np.linalg.eigvals(np.linalg.solve(M, K)).real))
+    return 2 * math.pi / omega  # mode 0 (the slow one) first
+
+
+def test_the_command_writes_the_issues_schema(orbits_run):
+    proc, record, figure = orbits_run
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr == ""  # no progress off a terminal
+    assert f"wrote {record}, {figure}" in proc.stdout
+    data = json.loads(record.read_text())
+    assert set(data) == {"families", "reference_energy", "equilibrium", "energy_max", "units",
+                         "metadata"}
+    assert [f["name"] for f in data["families"]] == ["mode 0", "mode 1"]
+    for fam in data["families"]:
+        assert set(fam) == {"name", "points", "bifurcations"}
+        assert len(fam["points"]) >= 3
+        for p in fam["points"]:
+            assert set(p) == POINT_KEYS
+            assert len(p["state"]) == 4 and all(isinstance(v, float) for v in p["state"])
+            assert len(p["multipliers"]) == 4 and all(len(m) == 2 for m in p["multipliers"])
+            assert isinstance(p["stable"], bool) and p["period"] > 0
+            # stable: every multiplier on the unit circle (the core's 1e-5)
+            assert p["stable"] == (max(math.hypot(*m) for m in p["multipliers"]) <= 1 + 1e-5)
+        for b in fam["bifurcations"]:
+            assert set(b) == BIFURCATION_KEYS and b["kind"] in KINDS
+    kinds = [b["kind"] for f in data["families"] for b in f["bifurcations"]]
+    assert "period-doubling" in kinds  # mode 1's, below E_MAX
+    assert data["energy_max"] == E_MAX
+    meta = data["metadata"]
+    assert meta["inputs"]["command"] == "orbits"
+    assert meta["inputs"]["settings"]["energy_max"] == E_MAX
+    assert meta["inputs"]["config"]["model"]["tilt"] == 90.0
+    from PIL import Image
+
+    with Image.open(figure) as im:
+        assert json.loads(im.text["Description"])["input_sha256"] == meta["input_sha256"]
+
+
+def test_energies_are_above_the_stable_equilibrium(orbits_run):
+    """The reference is the hanging rods' energy, -(m1 c1 + m2 (l1 + c2)) g = -2 g;
+    each point's energy is its state's energy (an independent formula, tests/helpers)
+    less that, to the shooting's tolerance on the energy condition."""
+    from helpers import independent_energy_p_theta
+    from spatial_pendulum.io.config import load_config
+
+    _, record, _ = orbits_run
+    data = json.loads(record.read_text())
+    assert data["reference_energy"] == pytest.approx(-2 * G, rel=1e-14)
+    assert data["equilibrium"] == pytest.approx({"theta": 0.0, "phi": 0.0}, abs=1e-12)
+    params = load_config(RODS).params
+    for fam in data["families"]:
+        states = [p["state"] for p in fam["points"]] + [b["state"] for b in fam["bifurcations"]]
+        energies = [p["energy"] for p in fam["points"]] + [b["energy"] for b in
+                                                            fam["bifurcations"]]
+        absolute, _ = independent_energy_p_theta(params, np.array(states))
+        # a few ulp of 20 J: the two formulas round differently
+        np.testing.assert_allclose(absolute + 2 * G, energies, rtol=0, atol=1e-12)
+        e = np.array([p["energy"] for p in fam["points"]])
+        # the first orbit: 2.5e-5 of the 4 g range up (start_energy), as the shooting
+        # keeps the energy of its linear guess, whose nonlinear potential is off by
+        # O(a^2) relative, a ~ 0.01 rad the amplitude (measured 9e-6)
+        assert e[0] == pytest.approx(2.5e-5 * 4 * G, rel=1e-4)
+        # continued to E_MAX: the last point the first past it, by less than a step
+        assert e[-2] <= E_MAX < e[-1] < E_MAX + 1.0
+
+
+def test_the_smallest_orbits_have_the_linear_periods(orbits_run):
+    """The period grows linearly in the energy near 0 (T = T0 + c E + O(E^2)): the
+    line through a family's first two orbits (1e-3 and a few 1e-3 J up) meets E = 0
+    at the linear period, to the neglected c2 E1 E2 (measured slopes change by under
+    1 % over the next orbits: below 1e-6 relative); the first orbit alone is off by
+    c E, 2e-4 relative on mode 1, which is why the line is drawn."""
+    _, record, _ = orbits_run
+    data = json.loads(record.read_text())
+    at_zero = []
+    for fam in data["families"]:
+        (e1, t1), (e2, t2) = ((p["energy"], p["period"]) for p in fam["points"][:2])
+        assert t2 > t1  # the pendulum softens: longer periods higher up
+        at_zero.append(t1 - e1 * (t2 - t1) / (e2 - e1))
+    np.testing.assert_allclose(at_zero, _linear_periods(), rtol=1e-6)  # measured 1e-7
+
+
+def test_every_state_is_on_its_orbit(orbits_run):
+    """Each point's state, run for its period by scipy's DOP853 (an independent
+    integrator) on the compiled field, returns to itself: the shooting's residual
+    (below its tol, 1e-11) plus scipy's global error at rtol = atol = 1e-12 over a
+    period (about 100 steps: ~1e-10), grown by at most the largest multiplier."""
+    from scipy.integrate import solve_ivp
+
+    from spatial_pendulum.io.config import load_config
+    from spatial_pendulum.model.compiled import Model
+
+    _, record, _ = orbits_run
+    data = json.loads(record.read_text())
+    model = Model(load_config(RODS).params)
+    worst = 0.0
+    for fam in data["families"]:
+        for p in fam["points"]:
+            y0 = np.array(p["state"])
+            sol = solve_ivp(lambda t, y: model.acceleration(y), (0.0, p["period"]), y0,
+                            method="DOP853", rtol=1e-12, atol=1e-12)
+            grow = max(math.hypot(*m) for m in p["multipliers"])
+            miss = float(np.abs(sol.y[:, -1] - y0).max())
+            assert miss <= 1e-9 * grow, (fam["name"], p["energy"], miss)
+            # and it moved: half a period away it is elsewhere
+            half = solve_ivp(lambda t, y: model.acceleration(y), (0.0, p["period"] / 2), y0,
+                             method="DOP853", rtol=1e-10, atol=1e-10)
+            assert np.abs(half.y[:, -1] - y0).max() > 1e-3
+            worst = max(worst, miss)
+    assert worst > 0
+
+
+def test_the_figure_draws_what_the_json_holds(tmp_path):
+    """The job's figure: as many stretches as the JSON's runs of equal stability,
+    solid where stable and dashed where not, a marker per bifurcation kind found."""
+    from spatial_pendulum.io.config import load_config
+    from spatial_pendulum.reports.orbits import figure, orbit_study
+    from spatial_pendulum.viz.orbits import KIND_STYLES, stretches
+
+    study = orbit_study(load_config(RODS), E_MAX)
+    fig = figure(study)
+    ax = fig.axes[0]
+    lines = [ln for ln in ax.get_lines() if ln.get_linestyle() != "None"]
+    marks = [ln for ln in ax.get_lines() if ln.get_linestyle() == "None"]
+    runs = [r for f in study.families for r in stretches([o.stable for o in f.orbits])]
+    assert [ln.get_linestyle() for ln in lines] == ["-" if r[2] else "--" for r in runs]
+    assert "--" in [ln.get_linestyle() for ln in lines] or all(r[2] for r in runs)
+    found = {b.kind for f in study.families for b in f.bifurcations}
+    assert {m.get_marker() for m in marks} == {KIND_STYLES[k].marker for k in found}
+    # every point of a family is drawn, at its energy above the equilibrium
+    x = np.concatenate([ln.get_xdata() for ln in lines[:len(stretches(
+        [o.stable for o in study.families[0].orbits]))]])
+    e0 = np.array([o.energy for o in study.families[0].orbits]) - study.reference_energy
+    assert set(np.round(x, 12)) == set(np.round(e0, 12))
+
+
+def test_a_failed_continuation_writes_nothing(tmp_path, capsys, monkeypatch):
+    import spatial_pendulum.orbits.continuation as continuation
+    from spatial_pendulum.errors import RunFailed
+
+    def fails(*args, **kwargs):
+        raise RunFailed("the shooting did not converge in 20 Newton iterations")
+
+    monkeypatch.setattr(continuation, "normal_mode_families", fails)
+    out, record = tmp_path / "out", tmp_path / "o.json"
+    code, _, err = run(capsys, "orbits", RODS, "--out", out, "--json", record)
+    assert code == 3
+    assert one_line(err) == ("spatial-pendulum: failed: the shooting did not converge in 20 "
+                             "Newton iterations")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_failed_figure_leaves_no_json(tmp_path, capsys, monkeypatch):
+    """The JSON and the figure are one transaction: the figure's failure, after the
+    JSON was written to its temporary file, leaves neither (nor a temporary file)."""
+    import spatial_pendulum.viz.common as common
+
+    def broken(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(common, "save_figure", broken)
+    out, record = tmp_path / "out", tmp_path / "o.json"
+    code, _, err = run(capsys, "orbits", RODS, "--out", out, "--json", record,
+                       "--energy-max", "0.5")
+    assert code != 0 and "No space left on device" in one_line(err)
+    assert sorted(p.name for p in tmp_path.rglob("*")) == [], list(tmp_path.rglob("*"))
+
+
+# ------------------------------------------------------------------ simulate/animate an orbit
+def test_simulate_runs_one_period_of_an_orbit_of_the_file(orbits_run, tmp_path, capsys):
+    """``simulate CONFIG --orbit FILE --family NAME --point K``: the run starts on the
+    file's state and ends at its period, back on the state, to the issue's 1e-10
+    (the shooting's residual, below 1e-11, plus DOP853's error at the rods' rtol =
+    atol = 1e-12 over one period, measured 4e-12 on mode 1)."""
+    _, record, _ = orbits_run
+    data = json.loads(record.read_text())
+    k = len(data["families"][1]["points"]) - 1  # the last point passes (one past: above)
+    p = data["families"][1]["points"][k]
+    out = tmp_path / "orbit.csv"
+    code, _, err = run(capsys, "simulate", RODS, "--orbit", record, "--family", "mode 1",
+                            "--point", k, "--out", out)
+    assert code == 0, err
+    rows = np.loadtxt(out, delimiter=",", skiprows=1)
+    assert rows.shape == (1001, 7)  # the default 1000 intervals over the period
+    assert rows[0, 0] == 0.0 and rows[-1, 0] == p["period"]
+    np.testing.assert_array_equal(rows[0, 1:5], p["state"])
+    assert np.abs(rows[-1, 1:5] - rows[0, 1:5]).max() <= 1e-10
+    assert np.abs(rows[500, 1:5] - rows[0, 1:5]).max() > 1e-3  # it went round
+    meta = json.loads((tmp_path / "orbit.csv.json").read_text())
+    assert meta["inputs"]["initial"] == dict(zip(("theta", "phi", "theta_dot", "phi_dot"),
+                                                 p["state"], strict=True))
+    assert meta["inputs"]["solver"]["t_end"] == p["period"]
+    # one past the last point is refused, naming the range
+    code, _, err = run(capsys, "simulate", RODS, "--orbit", record, "--family", "mode 1",
+                       "--point", k + 1, "--out", tmp_path / "x.csv")
+    assert code == 2
+    assert one_line(err) == (f"spatial-pendulum: error: --point must be an index of family "
+                             f"'mode 1''s {k + 1} points (0 to {k}), got {k + 1}")
+    # the orbit of another pendulum is refused
+    code, _, err = run(capsys, "simulate", PAPER, "--orbit", record, "--family", "mode 1",
+                       "--point", 0, "--out", tmp_path / "x.csv")
+    assert code == 2 and "was computed for another pendulum than" in one_line(err)
+    assert not (tmp_path / "x.csv").exists()
+
+
+def test_animate_plays_one_period_of_an_orbit(orbits_run, tmp_path):
+    from spatial_pendulum.io.orbitfile import read_orbit
+    from spatial_pendulum.reports.animation import animate
+
+    _, record, _ = orbits_run
+    orbit = read_orbit(record, family="mode 0", point=1)
+    page = tmp_path / "orbit.html"
+    result = animate(RODS, html=page, orbit=orbit)
+    t = result.source.columns["t"]
+    assert t[0] == 0.0 and t[-1] == orbit.period
+    assert result.source.title.startswith("double_pendulum_rods.toml, mode 0 point 1: ")
+    assert result.source.inputs["initial"]["theta"] == orbit.state[0]
+    assert page.is_file() and "mode 0 point 1" in page.read_text()
+    with pytest.raises(ConfigError, match=r"^--orbit runs an orbit in a configuration's "
+                       "pendulum; SOURCE must be a configuration"):
+        animate(tmp_path / "run.csv", html=tmp_path / "x.html", orbit=orbit)

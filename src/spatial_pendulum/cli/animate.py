@@ -52,8 +52,8 @@ def run(args: argparse.Namespace) -> None:
     from spatial_pendulum.cli.orbits import orbit_of
     from spatial_pendulum.reports.animation import animate, describe, parse_size
 
-    result = animate(args.source, orbit=orbit_of(args), out=args.out, html=args.html, force=args.force,
-                     fps=args.fps, speed=args.speed, trace=args.trace,
+    result = animate(args.source, orbit=orbit_of(args), out=args.out, html=args.html,
+                     force=args.force, fps=args.fps, speed=args.speed, trace=args.trace,
                      size=parse_size(args.size), azimuth=args.azimuth,
                      elevation=args.elevation,
                      progress=not args.quiet and sys.stderr.isatty())

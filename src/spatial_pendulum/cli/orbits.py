@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+
 def add_orbit_options(p: argparse.ArgumentParser) -> None:
     """--orbit FILE, --family NAME, --point K: a periodic orbit of the JSON of
     ``orbits`` as the run's initial state and one period as its t_end."""

@@ -59,12 +59,11 @@ def run(args: argparse.Namespace) -> None:
     import math
     from pathlib import Path
 
+    from spatial_pendulum.cli.orbits import with_orbit
     from spatial_pendulum.integrate import SOLVERS
     from spatial_pendulum.io.config import load_config
     from spatial_pendulum.io.output import check_netcdf_backend, check_output_path
     from spatial_pendulum.io.runs import metadata_path, run_and_write
-
-    from spatial_pendulum.cli.orbits import with_orbit
 
     fmt = output_format(args.out, args.format)
     cfg = with_orbit(load_config(args.config), args)

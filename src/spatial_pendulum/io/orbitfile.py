@@ -118,24 +118,30 @@ def read_orbit(path: str | os.PathLike[str], *, family: str | None = None,
             or not all(_finite(v) for v in state)):
         raise ConfigError(f"{what}: \"state\" must be 4 finite numbers [theta, phi, "
                           f"theta_dot, phi_dot], got {_short(state)}")
-    period = rec.get("period")
-    if not (_finite(period) and period > 0):
+    period = _number(rec.get("period"))
+    if period is None or not period > 0:
         raise ConfigError(f"{what}: \"period\" must be a finite number > 0 s, got "
-                          f"{_short(period)}")
-    energy = rec.get("energy")
+                          f"{_short(rec.get('period'))}")
+    energy = _number(rec.get("energy"))
     stable = rec.get("stable")
     meta = data.get("metadata")
     inputs = meta.get("inputs") if isinstance(meta, dict) else None
     config = inputs.get("config") if isinstance(inputs, dict) else None
     return OrbitPoint(name, point, tuple(float(v) for v in state),  # type: ignore[arg-type]
-                      float(period), float(energy) if _finite(energy) else None,
+                      period, energy,
                       stable if isinstance(stable, bool) else None,
                       config if isinstance(config, dict) else None, str(path))
 
 
 def _finite(value: Any) -> bool:
-    return (isinstance(value, int | float) and not isinstance(value, bool)
-            and math.isfinite(value))
+    return _number(value) is not None
+
+
+def _number(value: Any) -> float | None:
+    """``value`` as a float where it is a finite JSON number (not a bool), else None."""
+    if isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value):
+        return float(value)
+    return None
 
 
 def _short(value: Any) -> str:

@@ -91,41 +91,62 @@ ENERGY_MAX_FACTOR = 10.0
 #: The default ``energy_max``, in the same units: half way up to the highest
 #: equilibrium, below the first separatrix, where the periods grow without bound.
 ENERGY_MAX_DEFAULT = 0.5
+#: The energy of each family's first orbit, in the same units (``start_energy`` of
+#: ``normal_mode_families``): amplitudes of about 1 % of a radian, where the
+#: periods are the linear ones to about 1e-4; ``energy_max`` must lie above it.
+START_FRACTION = 2.5e-5
 
 
-def energy_max_limit(model: Any) -> tuple[float, float]:
-    """(the largest ``energy_max`` [J], the potential's range [J]) of ``model``: the
-    range is the highest equilibrium's potential less the lowest's."""
-    from spatial_pendulum.analysis.linear import equilibria
+@dataclass(frozen=True)
+class EnergyRange:
+    """The energies [J above the stable equilibrium] of a pendulum's families: the
+    first orbits' ``start``, the largest ``energy_max`` (``limit``) and the
+    potential's range ``spread`` they are counted in."""
 
-    found = equilibria(model)
-    spread = float(max(e.potential for e in found) - min(e.potential for e in found))
-    return ENERGY_MAX_FACTOR * spread, spread
+    start: float
+    limit: float
+    spread: float
+
+    @classmethod
+    def of(cls, model: Any) -> EnergyRange:
+        """The range of ``model``: its potential's range is the highest equilibrium's
+        potential less the lowest's."""
+        from spatial_pendulum.analysis.linear import equilibria
+
+        found = equilibria(model)
+        spread = float(max(e.potential for e in found) - min(e.potential for e in found))
+        return cls(START_FRACTION * spread, ENERGY_MAX_FACTOR * spread, spread)
+
+    def check(self, value: Any = None) -> float:
+        """``value`` as a float in (``start``, ``limit``] (None:
+        :data:`ENERGY_MAX_DEFAULT` times the range), or a one-line ConfigError naming
+        ``--energy-max``, the interval and what came."""
+        import math
+
+        from spatial_pendulum.errors import ConfigError
+
+        if not self.spread > 0:
+            raise ConfigError("the potential energy is the same in every configuration "
+                              "(g = 0): no stable equilibrium whose normal modes the "
+                              "families continue")
+        if value is None:
+            return ENERGY_MAX_DEFAULT * self.spread
+        try:
+            e = float(value)
+        except (TypeError, ValueError):
+            e = math.nan
+        if not (math.isfinite(e) and self.start < e <= self.limit):
+            raise ConfigError(
+                f"--energy-max must be a finite number in ({self.start:.6g}, "
+                f"{self.limit:.6g}] J above the stable equilibrium (from the first orbits' "
+                f"energy to {ENERGY_MAX_FACTOR:g} times this pendulum's potential range, "
+                f"{self.spread:.6g} J), got {value!r}")
+        return e
 
 
 def check_energy_max(model: Any, value: Any = None) -> float:
-    """``value`` as a float in (0, :func:`energy_max_limit`] (None:
-    :data:`ENERGY_MAX_DEFAULT` times the potential's range), or a one-line
-    ConfigError naming ``--energy-max``, the range and what came."""
-    import math
-
-    from spatial_pendulum.errors import ConfigError
-
-    limit, spread = energy_max_limit(model)
-    if not spread > 0:
-        raise ConfigError("the potential energy is the same in every configuration (g = 0): "
-                          "no stable equilibrium whose normal modes the families continue")
-    if value is None:
-        return ENERGY_MAX_DEFAULT * spread
-    try:
-        e = float(value)
-    except (TypeError, ValueError):
-        e = math.nan
-    if not (math.isfinite(e) and 0 < e <= limit):
-        raise ConfigError(f"--energy-max must be a finite number in (0, {limit:.6g}] J above "
-                          f"the stable equilibrium ({ENERGY_MAX_FACTOR:g} times this "
-                          f"pendulum's potential range, {spread:.6g} J), got {value!r}")
-    return e
+    """``EnergyRange.of(model).check(value)``."""
+    return EnergyRange.of(model).check(value)
 
 
 def orbit_study(cfg: RunConfig, energy_max: float | None = None) -> OrbitStudy:
@@ -147,15 +168,16 @@ def orbit_study(cfg: RunConfig, energy_max: float | None = None) -> OrbitStudy:
         raise ConfigError(f"{cfg.source}: forces act on the joints; periodic-orbit families "
                           "are those of the free pendulum (leave out [joints], [torque], "
                           "[motor], ...)")
-    from spatial_pendulum.analysis.linear import hanging_equilibrium
+    from spatial_pendulum.analysis.linear import linearize
     from spatial_pendulum.model.compiled import Model
     from spatial_pendulum.orbits.continuation import normal_mode_families
 
     model = Model(cfg.params)
-    energy_max = check_energy_max(model, energy_max)
-    eq = hanging_equilibrium(model)
-    families = tuple(normal_mode_families(model, energy_max))
-    return OrbitStudy(families, eq, float(model.energy(eq.y)), float(energy_max), cfg.source)
+    energies = EnergyRange.of(model)
+    energy_max = energies.check(energy_max)
+    families = tuple(normal_mode_families(model, energy_max, start_energy=energies.start))
+    eq = linearize(model).equilibrium  # the families' (the hanging one)
+    return OrbitStudy(families, eq, float(eq.potential), float(energy_max), cfg.source)
 
 
 def record(study: OrbitStudy, meta: Mapping[str, Any]) -> dict[str, Any]:
@@ -169,9 +191,8 @@ def record(study: OrbitStudy, meta: Mapping[str, Any]) -> dict[str, Any]:
 
 def figure(study: OrbitStudy) -> Any:
     """The bifurcation diagram of a study, titled with its configuration."""
-    from spatial_pendulum.viz.orbits import plot_bifurcation_diagram
-
     from spatial_pendulum.viz.chaos import figure as titled
+    from spatial_pendulum.viz.orbits import plot_bifurcation_diagram
 
     fig, ax = titled(f"Normal-mode families of {study.source}",
                      f"continued up to {study.energy_max:g} J above the stable equilibrium "

@@ -43,6 +43,8 @@ KIND_STYLES = {
     "fold": KindStyle("s", "fold (multiplier +1)"),
     "branch-point": KindStyle("D", "branch point (multiplier +1)"),
     "period-doubling": KindStyle("o", "period doubling (multiplier -1)"),
+    "resonance-1:3": KindStyle("^", "resonance 1:3"),
+    "resonance-1:4": KindStyle("v", "resonance 1:4"),
 }
 OTHER_KIND = KindStyle("X", "")
 
