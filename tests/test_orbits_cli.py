@@ -221,8 +221,8 @@ def test_read_orbit_picks_the_family_and_point(tmp_path):
     # the last index passes, one past it and a negative one are refused
     assert read_orbit(f, family="mode 1", point=1).point == 1
     for k in (2, -1):
-        with pytest.raises(ConfigError, match=r"^--point must be an index of family 'mode 1''s "
-                           rf"2 points \(0 to 1\), got {k}$"):
+        with pytest.raises(ConfigError, match=r"^--point must be an index of the 2 points of "
+                           rf"family 'mode 1' \(0 to 1\), got {k}$"):
             read_orbit(f, family="mode 1", point=k)
 
 
@@ -521,8 +521,8 @@ def test_simulate_runs_one_period_of_an_orbit_of_the_file(orbits_run, tmp_path, 
     code, _, err = run(capsys, "simulate", RODS, "--orbit", record, "--family", "mode 1",
                        "--point", k + 1, "--out", tmp_path / "x.csv")
     assert code == 2
-    assert one_line(err) == (f"spatial-pendulum: error: --point must be an index of family "
-                             f"'mode 1''s {k + 1} points (0 to {k}), got {k + 1}")
+    assert one_line(err) == (f"spatial-pendulum: error: --point must be an index of the "
+                             f"{k + 1} points of family 'mode 1' (0 to {k}), got {k + 1}")
     # the orbit of another pendulum is refused
     code, _, err = run(capsys, "simulate", PAPER, "--orbit", record, "--family", "mode 1",
                        "--point", 0, "--out", tmp_path / "x.csv")
@@ -546,3 +546,83 @@ def test_animate_plays_one_period_of_an_orbit(orbits_run, tmp_path):
     with pytest.raises(ConfigError, match=r"^--orbit runs an orbit in a configuration's "
                        "pendulum; SOURCE must be a configuration"):
         animate(tmp_path / "run.csv", html=tmp_path / "x.html", orbit=orbit)
+
+
+# ------------------------------------------------------------------ the catalogue
+def _two_families():
+    from spatial_pendulum.io.config import load_config
+
+    fam = [{"name": f"mode {i}", "points": [_point(), _point()], "bifurcations": []}
+           for i in (0, 1)]
+    return {"families": fam, "metadata": {"inputs": {"config": load_config(RODS).inputs()}}}
+
+
+_ORBIT = ("--orbit", "o.json")
+_RODS = "examples/double_pendulum_rods.toml"
+#: (argv, the orbit file's content or None, the exact message after "error: "), as
+#: docs/errors.md quotes them (its section "Periodic orbits").
+CATALOGUE = [
+    (("orbits", _RODS, "--out", "out", "--json", "o.json", "--energy-max", "0"), None,
+     "--energy-max must be a finite number in (0.000981, 392.4] J above the stable "
+     "equilibrium (from the first orbits' energy to 10 times this pendulum's potential "
+     "range, 39.24 J), got 0.0"),
+    (("orbits", "g0.toml", "--out", "out", "--json", "o.json"), None,
+     "the potential energy is the same in every configuration (g = 0): no stable "
+     "equilibrium whose normal modes the families continue"),
+    (("orbits", "f.toml", "--out", "out", "--json", "o.json"), None,
+     "f.toml: forces act on the joints; periodic-orbit families are those of the free "
+     "pendulum (leave out [joints], [torque], [motor], ...)"),
+    (("orbits", _RODS, "--out", "out", "--json", "out/bifurcation_diagram.png"), None,
+     "--json 'out/bifurcation_diagram.png' is the figure's file; choose another name"),
+    (("simulate", _RODS, "--out", "r.csv", "--point", "3"), None,
+     "--point choose an orbit of --orbit FILE; give --orbit too"),
+    (("simulate", _RODS, "--out", "r.csv", *_ORBIT), "two",
+     "--orbit needs --point K, the index of the orbit in its family"),
+    (("simulate", _RODS, "--out", "r.csv", *_ORBIT, "--family", "mode 3", "--point", "0"),
+     "two", "--family: orbit file 'o.json' has no family 'mode 3'; its families: mode 0, "
+     "mode 1"),
+    (("simulate", _RODS, "--out", "r.csv", *_ORBIT, "--point", "0"), "two",
+     "orbit file 'o.json' holds 2 families; choose one with --family: mode 0, mode 1"),
+    (("simulate", _RODS, "--out", "r.csv", *_ORBIT, "--family", "mode 1", "--point", "2"),
+     "two", "--point must be an index of the 2 points of family 'mode 1' (0 to 1), got 2"),
+    (("simulate", _RODS, "--out", "r.csv", *_ORBIT, "--point", "0"), {"exponents": []},
+     "orbit file 'o.json' has no list of \"families\" (is it the --json of "
+     "spatial-pendulum orbits?)"),
+    (("simulate", _RODS, "--out", "r.csv", *_ORBIT, "--point", "0"),
+     {"families": [{"name": "m", "points": [{"period": 0.0, "state": [0, 0, 0, 0]}]}]},
+     "orbit file 'o.json': family 'm', point 0: \"period\" must be a finite number > 0 s, "
+     "got 0.0"),
+    (("simulate", "examples/paper.toml", "--out", "r.csv", *_ORBIT, "--family", "mode 1",
+      "--point", "0"), "two",
+     "--orbit: o.json was computed for another pendulum than examples/paper.toml (they "
+     "differ in [model] tilt, [model] axis_angle); give the configuration the orbits were "
+     "computed from"),
+    (("simulate", "f.toml", "--out", "r.csv", *_ORBIT, "--family", "mode 1", "--point", "0"),
+     "two", "--orbit: f.toml has forces on the joints; the orbit belongs to the free "
+     "pendulum (leave out [joints], [torque], ...)"),
+    (("animate", "run.csv", "--html", "x.html", *_ORBIT, "--family", "mode 1", "--point",
+      "0"), "two", "--orbit runs an orbit in a configuration's pendulum; SOURCE must be a "
+     "configuration (.toml), got 'run.csv'"),
+]
+
+
+@pytest.mark.parametrize("argv, content, message", CATALOGUE,
+                         ids=[f"{c[0][0]}-{i}" for i, c in enumerate(CATALOGUE)])
+def test_the_catalogue_of_errors(argv, content, message, tmp_path, capsys, monkeypatch):
+    """Each message exactly, one line, exit 2, nothing written; and docs/errors.md
+    quotes it."""
+    import shutil
+
+    shutil.copytree(ROOT / "examples", tmp_path / "examples")
+    monkeypatch.chdir(tmp_path)
+    rods = RODS.read_text()
+    Path("g0.toml").write_text(rods.replace("g = 9.81", "g = 0.0"))
+    Path("f.toml").write_text(rods + "\n[joints]\nb1 = 0.1\n")
+    if content is not None:
+        Path("o.json").write_text(json.dumps(_two_families() if content == "two" else content))
+    before = sorted(p.name for p in tmp_path.iterdir())
+    code, _, err = run(capsys, *argv)
+    assert code == 2
+    assert one_line(err) == f"spatial-pendulum: error: {message}"
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+    assert f"`{message}`" in (ROOT / "docs" / "errors.md").read_text(encoding="utf-8")

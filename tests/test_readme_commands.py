@@ -41,5 +41,6 @@ def test_usage_lines_run_in_order(tmp_path):
         assert "Traceback" not in proc.stderr
     for name in ("run.csv", "run.csv.json", "run.nc", "run.nc.json", "run.pdf", "double.csv",
                  "out/paper", "out/validate.json", "out/exact.json", "out/accuracy",
-                 "out/control.json", "out/control/swing_up.png", "out/sweep/sweep.nc"):
+                 "out/control.json", "out/control/swing_up.png", "out/sweep/sweep.nc",
+                 "out/orbits.json", "out/orbits/bifurcation_diagram.png", "orbit.csv"):
         assert (tmp_path / name).exists(), name

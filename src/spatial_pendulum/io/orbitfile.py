@@ -107,8 +107,8 @@ def read_orbit(path: str | os.PathLike[str], *, family: str | None = None,
         raise ConfigError(f"{where}: family {name!r} has no list of \"points\"")
     if isinstance(point, bool) or not isinstance(point, int) or not 0 <= point < len(points):
         valid = f"0 to {len(points) - 1}" if points else "none"
-        raise ConfigError(f"--point must be an index of family {name!r}'s {len(points)} "
-                          f"points ({valid}), got {point!r}")
+        raise ConfigError(f"--point must be an index of the {len(points)} points of family "
+                          f"{name!r} ({valid}), got {point!r}")
     rec = points[point]
     what = f"{where}: family {name!r}, point {point}"
     if not isinstance(rec, dict):
