@@ -11,6 +11,7 @@ from spatial_pendulum.orbits.continuation import (
     continue_energy,
     continue_parameter,
     normal_mode_families,
+    orbit_at_energy,
     pendulum_builder,
     switch_branch,
 )
@@ -31,6 +32,7 @@ __all__ = [
     "continue_parameter",
     "normal_mode_families",
     "normal_mode_guess",
+    "orbit_at_energy",
     "pendulum_builder",
     "periodic_orbit",
     "section_guess",

@@ -66,10 +66,15 @@ from spatial_pendulum.orbits.shooting import (
 )
 
 __all__ = ["MAX_POINTS", "Bifurcation", "Family", "continue_energy", "continue_parameter",
-           "normal_mode_families", "pendulum_builder", "switch_branch"]
+           "normal_mode_families", "orbit_at_energy", "pendulum_builder",
+           "switch_branch"]
 
 BifurcationKind = Literal["fold", "branch-point", "period-doubling", "resonance-1:3",
                           "resonance-1:4"]
+#: Singular values of G's Jacobian below this times the largest span its null
+#: space (the tangent's; a symmetry adds a direction). Regular points have one
+#: of order 1e-2 relative or more, a symmetry's is a rounding error (1e-12).
+NULL_RTOL = 1e-8
 #: The most points one continuation may compute (bounded work).
 MAX_POINTS = 2000
 #: A bifurcation is located when its test function (s is of order 1) is below this,
@@ -193,16 +198,34 @@ def _null_vectors(J: np.ndarray, k: int) -> np.ndarray:
     return Vt[-k:][::-1]  # the smallest singular value's first
 
 
+def _null_space(J: np.ndarray) -> np.ndarray:
+    """Rows: an orthonormal basis of the null space of J (rows < columns), its
+    singular values below :data:`NULL_RTOL` of the largest counted as zero."""
+    _, sv, Vt = np.linalg.svd(J)
+    rank = int(np.sum(sv > NULL_RTOL * sv[0]))
+    return Vt[rank:]
+
+
 def _tangent(solved: Solved, previous: np.ndarray | None, energy: Energy,
              direction: int) -> np.ndarray:
-    t = _null_vectors(solved.jacobian, 1)[0]
-    if previous is not None:
-        return t if t @ previous >= 0 else -t
+    """The family's unit tangent. Where a symmetry leaves more null directions (a
+    vertical axis: the turn about it), the one nearest the previous tangent, or at
+    the start the one along which the energy changes most (a symmetry's keeps it)."""
+    null = _null_space(solved.jacobian)
     n = solved.xs.shape[1]
-    dE = float(energy.gradient(solved.xs[0]) @ t[:n])
-    if dE == 0.0:
-        dE = float(t[solved.xs.size])  # the period's change
-    return t if dE * direction >= 0 else -t
+    if previous is not None:
+        t = null.T @ (null @ previous)
+    else:
+        g = np.zeros(null.shape[1])
+        g[:n] = energy.gradient(solved.xs[0])
+        t = null.T @ (null @ g)
+        if not np.any(t):
+            t = null[0]
+        t = t * direction
+    norm = float(np.linalg.norm(t))
+    if norm == 0.0:
+        raise RunFailed("the family's tangent vanished")
+    return t / norm
 
 
 def _split(z: np.ndarray, m: int, n: int) -> tuple[np.ndarray, float]:
@@ -568,6 +591,26 @@ def pendulum_builder(model: Model, parameter: str) -> Callable[[float], tuple[Sy
     return build
 
 
+def orbit_at_energy(system: System, family: Family, energy_level: float, *,
+                    energy: Energy, segments: int = 1, tol: float = 1e-11,
+                    max_iter: int = 20, solver: Solver | None = None) -> PeriodicOrbit:
+    """The member of ``family`` at ``energy_level`` [J, absolute], corrected at that
+    energy from the family's orbit nearest in energy (which must lie within the
+    family's range of energies)."""
+    if not isinstance(family, Family) or not family.orbits:
+        raise ParameterError("family must be a Family with orbits")
+    E = family.energies
+    level = float(energy_level)
+    if not (math.isfinite(level) and np.nanmin(E) <= level <= np.nanmax(E)):
+        raise ParameterError(f"energy_level must lie in the family's range "
+                             f"[{np.nanmin(E):.6g}, {np.nanmax(E):.6g}] J, got "
+                             f"{energy_level!r}")
+    near = family.orbits[int(np.nanargmin(np.abs(E - level)))]
+    return periodic_orbit(system, near.state, near.period, energy=energy,
+                          energy_level=level, segments=segments, tol=tol,
+                          max_iter=max_iter, solver=solver)
+
+
 # ------------------------------------------------------------------ normal modes
 def normal_mode_families(model: Model, energy_max: float, *, start_energy: float = 1e-3,
                          step: float = 0.02, step_max: float = 0.2,
@@ -602,7 +645,8 @@ def normal_mode_families(model: Model, energy_max: float, *, start_energy: float
         if kind != "oscillatory":
             continue
         y0, T = normal_mode_guess(model, k, e0, equilibrium=lin.equilibrium)
-        orbit = periodic_orbit(system, y0, T, energy=energy, segments=segments)
+        orbit = periodic_orbit(system, y0, T, energy=energy, energy_level=ref + e0,
+                               segments=segments)
         families.append(continue_energy(system, orbit, energy=energy,
                                         energy_max=ref + e_max, step=step,
                                         step_max=step_max, max_points=max_points,

@@ -75,6 +75,9 @@ STABILITY_TOL = 1e-5
 #: The most Newton iterations and segments a call may ask for (bounded work).
 MAX_ITER = 100
 MAX_SEGMENTS = 64
+#: A guess whose field is below this (max abs, state units per second) is an
+#: equilibrium: a rest state's accelerations are rounding errors, about 1e-15.
+EQUILIBRIUM_SPEED = 1e-10
 #: Gauss-Legendre nodes per segment of the lambda column's quadrature.
 NODES = 12
 #: Singular values of the Newton matrix below this times the largest are dropped.
@@ -474,10 +477,11 @@ def _correct(shooter: _Shooter, xs: np.ndarray, T: float,
     m, n = xs.shape
     x_ref = xs[0].copy() if x_ref is None else np.array(x_ref, dtype=np.float64)
     f_ref = shooter.field(x_ref)
-    if not np.any(f_ref):
+    if not float(np.abs(f_ref).max()) > EQUILIBRIUM_SPEED:
         raise ParameterError(f"the state guess {x_ref.tolist()} is an equilibrium (the "
                              f"field vanishes): start a periodic orbit away from it")
-    f_ref = f_ref / float(np.linalg.norm(f_ref))
+    speed = float(np.linalg.norm(f_ref))
+    f_ref = f_ref / speed
     ham = shooter.energy is not None
     lam = math.inf if ham else 0.0
     previous = math.inf
@@ -502,6 +506,10 @@ def _correct(shooter: _Shooter, xs: np.ndarray, T: float,
         stalled = eq.periodicity <= 10 * tol and eq.periodicity > 0.5 * previous
         previous = eq.periodicity
         if converged or stalled:
+            if np.linalg.norm(shooter.field(xs[0])) < 1e-6 * speed:
+                raise RunFailed(f"the shooting converged to an equilibrium "
+                                f"({xs[0].tolist()}), not a periodic orbit: start closer "
+                                f"to the orbit (continue its family to this energy)")
             return Solved(_orbit(shooter, xs, T, eq.periodicity, lam, it), xs, T,
                           eq.jacobian[:m * n + 1], it)
         xs = xs + step[:m * n].reshape(m, n)

@@ -1,0 +1,293 @@
+"""Periodic orbits, their multipliers, families and bifurcations (spatial_pendulum.orbits),
+against references that are not the package's output: the linear frequencies of
+analysis.linear, the exact reduction's quadrature (analysis/exact.py), scipy's
+DOP853 on the model's right-hand side (the return over a period, and the monodromy
+by central differences of its flows), and the theory of Hamiltonian multipliers."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from spatial_pendulum.analysis import exact
+from spatial_pendulum.analysis.linear import linearize
+from spatial_pendulum.errors import ParameterError, RunFailed
+from spatial_pendulum.io.cases import PRESETS, paper_config
+from spatial_pendulum.model.compiled import Model
+from spatial_pendulum.model.params import PendulumParams
+from spatial_pendulum.orbits import (
+    Energy,
+    Family,
+    PeriodicOrbit,
+    continue_energy,
+    continue_parameter,
+    normal_mode_families,
+    normal_mode_guess,
+    orbit_at_energy,
+    pendulum_builder,
+    periodic_orbit,
+    switch_branch,
+)
+from spatial_pendulum.orbits.shooting import MAX_ITER, MAX_SEGMENTS, STABILITY_TOL
+
+
+def _model(preset: str) -> Model:
+    return PRESETS[preset].config().model()
+
+
+def _flow(model: Model, y0, t: float) -> np.ndarray:
+    """scipy's DOP853 at rtol 1e-13 on the model's right-hand side: an engine
+    independent of the package's solvers and of its tangent dynamics."""
+    sol = solve_ivp(lambda _t, y: model.acceleration(y), (0.0, t), np.array(y0, float),
+                    method="DOP853", rtol=1e-13, atol=1e-13)
+    assert sol.success
+    return sol.y[:, -1]
+
+
+def _monodromy_fd(model: Model, orbit: PeriodicOrbit, h: float = 1e-5) -> np.ndarray:
+    """The monodromy by central differences of scipy's flows: error O(h^2 abs(phi''')) +
+    O(1e-13 / h), about 1e-8 for h = 1e-5."""
+    M = np.empty((4, 4))
+    for j in range(4):
+        e = np.zeros(4)
+        e[j] = h
+        M[:, j] = (_flow(model, orbit.state + e, orbit.period)
+                   - _flow(model, orbit.state - e, orbit.period)) / (2 * h)
+    return M
+
+
+def _orbit(model: Model, mode: int, dE: float, **kw) -> PeriodicOrbit:
+    """The normal mode's orbit dE above the equilibrium: from the linear guess at
+    small dE, else continued there from 0.1 J."""
+    energy = Energy.of_model(model)
+    if dE <= 1.0:
+        y0, T = normal_mode_guess(model, mode, dE)
+        return periodic_orbit(model.system(), y0, T, energy=energy, **kw)
+    ref = linearize(model).equilibrium.potential
+    start = _orbit(model, mode, 0.1)
+    family = continue_energy(model.system(), start, energy=energy, energy_max=ref + dE,
+                             step=0.05, step_max=0.3)
+    return orbit_at_energy(model.system(), family, ref + dE, energy=energy, **kw)
+
+
+# ---------------------------------------------------------------- small amplitudes
+@pytest.mark.parametrize("preset", ["double-physical", "tilted"])
+@pytest.mark.parametrize("mode", [0, 1])
+def test_small_amplitude_periods_are_the_linear_ones(preset, mode):
+    """T(E) = T0 (1 + c A^2 + O(A^4)), A the largest joint angle's amplitude (the
+    mode's M-orthonormal coordinate sqrt(2 dE) / omega times the mode shape's
+    largest entry): the nonlinear terms of the equations are trigonometric in the
+    angles (sin A = A (1 - A^2 / 6), cos phi in the mass matrix), of order A^2
+    relative with coefficients below 1 (the simple pendulum's is 1/16), so
+    abs(T - T0) / T0 <= A^2 at small A. The mechanism: the shift is linear in dE
+    (quadrupling dE quadruples it, to O(a^2) relative)."""
+    model = _model(preset)
+    lin = linearize(model)
+    omega = float(lin.frequencies[mode])
+    T0 = 2 * math.pi / omega
+    shifts = []
+    for dE in (1e-6, 4e-6):
+        orbit = _orbit(model, mode, dE)
+        # the largest joint angle's amplitude [rad]
+        A = math.sqrt(2 * dE) / omega * float(np.abs(lin.mode_shapes[:, mode]).max())
+        assert abs(orbit.period - T0) / T0 <= A * A
+        assert orbit.energy == pytest.approx(lin.equilibrium.potential + dE, abs=1e-12)
+        shifts.append(orbit.period - T0)
+    # the shifts are ~1e-7 relative, the shooting's errors ~1e-12: a ratio to 1e-3
+    assert shifts[1] / shifts[0] == pytest.approx(4.0, rel=1e-3)
+
+
+# ---------------------------------------------------------------- the vertical axis
+@pytest.mark.parametrize("dE", [0.2, 2.0, 8.0])
+def test_vertical_axis_periods_are_the_exact_quadrature(dE):
+    """The seed (vertical fixed axis): the orbits through a state at rest have
+    p_theta = 0, and theta returns with phi (its advance is minus the integral of
+    B/A dphi over a closed path in phi: 0), so they are periodic with the period of
+    the reduced motion, the exact reduction's quadrature (accurate to rounding).
+    Theta's shift is a symmetry the phase condition leaves: the minimum-norm Newton
+    steps cope with the extra singular direction."""
+    model = paper_config().model()
+    lin = linearize(model)
+    mode = lin.kinds.index("oscillatory")
+    orbit = _orbit(model, mode, dE)
+    # the reduction is given a state a quarter period on (scipy's flow), away from
+    # the turning point where the shooting's state lies: exact.orbit's bracketing
+    # of the turning points fails at 8 J from a state at one (phi_dot ~ 1e-14)
+    reference = exact.orbit(model, _flow(model, orbit.state, orbit.period / 4))
+    assert reference.motion == "libration"
+    assert model.p_theta(orbit.state) == pytest.approx(0.0, abs=1e-12)
+    assert orbit.period == pytest.approx(reference.period, rel=1e-10, abs=0)
+    # theta cyclic and p_theta conserved: all four multipliers at 1 (two Jordan
+    # blocks: within sqrt of the monodromy's error, about 1e-6)
+    assert np.abs(orbit.multipliers - 1.0).max() < 1e-5
+
+
+# ---------------------------------------------------------------- the return
+@pytest.mark.parametrize(("preset", "mode", "dE"),
+                         [("double-physical", 0, 3.0), ("double-physical", 1, 12.0),
+                          ("tilted", 0, 2.0), ("tilted", 1, 5.0)])
+def test_an_orbit_returns_to_itself_over_its_period(preset, mode, dE):
+    """scipy's DOP853 at rtol 1e-13 (its own error over a period about 1e-12) brings
+    the state back to itself within 1e-10; a period wrong by 1e-6 relative misses
+    by more than 1e-7 (the field's speed is of order 1), so the period is pinned."""
+    model = _model(preset)
+    orbit = _orbit(model, mode, dE)
+    assert orbit.residual < 1e-10
+    assert np.abs(_flow(model, orbit.state, orbit.period) - orbit.state).max() < 1e-10
+    off = np.abs(_flow(model, orbit.state, orbit.period * (1 + 1e-6)) - orbit.state).max()
+    assert off > 1e-7
+
+
+# ---------------------------------------------------------------- multipliers
+@pytest.mark.parametrize(("mode", "dE", "stable"), [(0, 3.0, True), (1, 12.0, False)])
+def test_multipliers_come_in_reciprocal_pairs_and_two_are_one(mode, dE, stable):
+    """The monodromy of a Hamiltonian orbit is symplectic (in canonical coordinates;
+    the multipliers do not depend on them): mu and 1/mu pair up, det = 1, and the
+    field and the energy's gradient give the pair at 1 (a Jordan block, so computed
+    within sqrt(eps_M) ~ 1e-6 of 1, eps_M ~ 1e-12 the monodromy's error). The
+    reference: the monodromy by central differences of scipy's flows (error ~1e-8),
+    whose trace matches the package's."""
+    model = _model("double-physical")
+    orbit = _orbit(model, mode, dE)
+    mu = orbit.multipliers
+    near_one = np.abs(mu - 1.0) < 1e-5
+    assert near_one.sum() == 2
+    pair = mu[~near_one]
+    assert abs(pair[0] * pair[1] - 1.0) < 1e-9 * max(1.0, float(np.abs(pair).max()))
+    assert orbit.monodromy is not None
+    assert abs(np.linalg.det(orbit.monodromy) - 1.0) < 1e-9 * np.abs(pair).max() ** 2
+    assert orbit.stable is stable
+    if stable:
+        assert np.abs(np.abs(pair) - 1.0).max() < 1e-9
+    else:
+        assert np.abs(pair).max() > 1 + 100 * STABILITY_TOL
+    M_fd = _monodromy_fd(model, orbit)
+    assert orbit.trace == pytest.approx(np.trace(M_fd) - 2.0, abs=1e-6 * np.abs(M_fd).max())
+
+
+# ---------------------------------------------------------------- a period doubling
+def test_period_doubling_on_the_plane_double_pendulum_and_its_family():
+    """The in-phase family of the plane double pendulum with point masses (tilt 90
+    deg, axis angle 0): its nontrivial pair passes through -1 near 6.62 J above the
+    hanging state. Located: the trace of scipy's central-difference monodromy there
+    is -2 (the pair at -1) to its own error. Switched: the new family has period
+    2 T at the bifurcation, and its orbits are not the old ones run twice (half its
+    period does not bring them back) while its full period does (scipy, 1e-9)."""
+    model = _model("double-mathematical")
+    energy = Energy.of_model(model)
+    system = model.system()
+    ref = linearize(model).equilibrium.potential
+    first = _orbit(model, 0, 1.0)
+    family = continue_energy(system, first, energy=energy, energy_max=ref + 8.0, step=0.03,
+                             step_max=0.1)
+    doublings = [b for b in family.bifurcations if b.kind == "period-doubling"]
+    assert len(doublings) == 1
+    pd = doublings[0]
+    E_pd = pd.orbit.energy - ref
+    assert 6.0 < E_pd < 7.2
+    # it lies between the points of its index, where the trace is above -2
+    i = pd.index
+    assert family.orbits[i].energy <= pd.orbit.energy <= family.orbits[i + 1].energy
+    assert family.orbits[i].trace > -2 and family.orbits[i + 1].trace > -2
+    s_fd = np.trace(_monodromy_fd(model, pd.orbit)) - 2.0
+    assert s_fd == pytest.approx(-2.0, abs=1e-6)
+    # the multipliers there: a pair at -1 (a double one: within sqrt of the error)
+    assert np.sort(np.abs(pd.orbit.multipliers + 1.0))[:2].max() < 1e-4
+
+    new = switch_branch(system, pd, energy=energy, amplitude=1e-2)
+    assert new.period == pytest.approx(2 * pd.orbit.period, rel=1e-5)
+    branch = continue_energy(system, new, energy=energy, energy_max=ref + E_pd + 1.0,
+                             step=0.03, step_max=0.1, segments=2, max_points=60)
+    assert branch.stop == "energy_max"
+    last = branch.orbits[-1]
+    assert last.energy - ref > E_pd + 1.0
+    assert np.abs(_flow(model, last.state, last.period) - last.state).max() < 1e-9
+    half = np.abs(_flow(model, last.state, last.period / 2) - last.state).max()
+    assert half > 1e-2
+    # the periods leave 2 T continuously
+    periods = branch.periods
+    assert np.abs(np.diff(periods)).max() < 0.01 * periods[0]
+
+
+def test_a_branch_point_on_the_antiphase_family_is_a_sign_change_of_s_minus_2():
+    """The anti-phase family of the plane double pendulum with rods turns unstable
+    where its nontrivial pair meets +1 (s crosses 2) near 8 J: located with s = 2
+    to the location's tolerance, the energy still increasing there (a branch point,
+    not a fold); the points on either side read s < 2 and s > 2."""
+    model = _model("double-physical")
+    families = normal_mode_families(model, 10.0, step=0.05, step_max=0.3)
+    assert [f.name for f in families] == ["mode 0", "mode 1"]
+    bps = [b for b in families[1].bifurcations if b.kind == "branch-point"]
+    assert len(bps) == 1
+    b = bps[0]
+    assert b.orbit.trace == pytest.approx(2.0, abs=1e-4)
+    assert families[1].orbits[b.index].trace < 2 < families[1].orbits[b.index + 1].trace
+    assert not families[1].orbits[-1].stable
+
+
+# ---------------------------------------------------------------- data
+def test_family_to_dict_is_the_issue_json_and_an_orbit_reads_back():
+    model = _model("double-physical")
+    ref = linearize(model).equilibrium.potential
+    families = normal_mode_families(model, 0.5, step=0.05)
+    d = families[0].to_dict(ref)
+    assert set(d) == {"name", "points", "bifurcations"}
+    p = d["points"][0]
+    assert set(p) == {"energy", "period", "state", "multipliers", "stable"}
+    assert len(p["state"]) == 4 and len(p["multipliers"]) == 4
+    assert all(len(m) == 2 for m in p["multipliers"])
+    assert p["energy"] == pytest.approx(1e-3, abs=1e-12)  # the start, J above
+    assert d["points"][-1]["energy"] > 0.5
+    back = PeriodicOrbit.from_dict(families[0].orbits[-1].to_dict())
+    assert back.period == families[0].orbits[-1].period
+    from spatial_pendulum.simulation.simulate import simulate
+
+    run = simulate(model.params, y0=back.state, t_end=back.period, method="dop853",
+                   rtol=1e-12, atol=1e-12)
+    assert np.abs(run.y[-1] - back.state).max() < 1e-8
+
+
+def test_continuation_in_tilt_at_fixed_energy():
+    """From the plane double pendulum (tilt 90 deg) towards tilt 80 deg at fixed
+    energy: every orbit keeps the energy and returns over its period (scipy)."""
+    model = _model("double-physical")
+    orbit = _orbit(model, 0, 1.0)
+    build = pendulum_builder(model, "tilt")
+    fam = continue_parameter(build, orbit, start=math.pi / 2, end=math.radians(80.0),
+                             step=0.05)
+    assert isinstance(fam, Family) and fam.stop == "end"
+    assert fam.parameter[-1] == pytest.approx(math.radians(80.0), abs=1e-15)
+    last = fam.orbits[-1]
+    assert last.energy == pytest.approx(orbit.energy, abs=1e-10)
+    tilted = Model(pendulum_builder_params(model, math.radians(80.0)))
+    assert np.abs(_flow(tilted, last.state, last.period) - last.state).max() < 1e-9
+
+
+def pendulum_builder_params(model: Model, tilt: float) -> PendulumParams:
+    import dataclasses
+
+    return dataclasses.replace(model.params, tilt=tilt)
+
+
+# ---------------------------------------------------------------- bad input
+def test_bad_input_is_one_line():
+    model = _model("double-physical")
+    y0, T = normal_mode_guess(model, 0, 0.1)
+    system, energy = model.system(), Energy.of_model(model)
+    periodic_orbit(system, y0, T, energy=energy, segments=MAX_SEGMENTS, max_iter=MAX_ITER)
+    for kw in ({"segments": 0}, {"segments": MAX_SEGMENTS + 1}, {"max_iter": 0},
+               {"max_iter": MAX_ITER + 1}, {"tol": -1.0}, {"fix": "phase"}):
+        with pytest.raises(ParameterError) as err:
+            periodic_orbit(system, y0, T, energy=energy, **kw)
+        assert "\n" not in str(err.value) and next(iter(kw)) in str(err.value)
+    with pytest.raises(ParameterError, match="period_guess"):
+        periodic_orbit(system, y0, 0.0, energy=energy)
+    with pytest.raises(ParameterError, match="state_guess"):
+        periodic_orbit(system, y0[:3], T, energy=energy)
+    with pytest.raises(ParameterError, match="equilibrium"):
+        periodic_orbit(system, linearize(model).equilibrium.y, T, energy=energy)
+    with pytest.raises(RunFailed, match="did not converge in 1 Newton"):
+        periodic_orbit(system, y0 * 3, T, energy=energy, max_iter=1)
