@@ -580,11 +580,10 @@ def pendulum_builder(model: Model, parameter: str) -> Callable[[float], tuple[Sy
                              f"body2.<field>, got {parameter!r}")
 
     def build(value: float) -> tuple[System, Energy]:
+        changes: dict[str, Any] = {attr: float(value)}
         if owner:
-            body = dataclasses.replace(getattr(params, owner), **{attr: value})
-            p = dataclasses.replace(params, **{owner: body})
-        else:
-            p = dataclasses.replace(params, **{attr: value})
+            changes = {owner: dataclasses.replace(getattr(params, owner), **changes)}
+        p = dataclasses.replace(params, **changes)
         mdl = Model(p)
         return mdl.system(), Energy.of_model(mdl)
 

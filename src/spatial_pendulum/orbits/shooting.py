@@ -418,11 +418,12 @@ def periodic_orbit(system: System, state_guess: Any, period_guess: float, *,
     >>> from spatial_pendulum.model.compiled import Model
     >>> from spatial_pendulum.model.params import PendulumParams
     >>> import math
-    >>> model = Model(PendulumParams.uniform_rods(tilt=math.pi / 2, axis_angle=0.0))
+    >>> rods = dict(mass1=1.0, length1=1.0, mass2=1.0, length2=1.0)
+    >>> model = Model(PendulumParams.uniform_rods(**rods, tilt=math.pi / 2, axis_angle=0.0))
     >>> y0, T = normal_mode_guess(model, 0, 0.01)
     >>> orbit = periodic_orbit(model.system(), y0, T, energy=Energy.of_model(model))
-    >>> orbit.residual < 1e-11, orbit.stable
-    (True, True)
+    >>> bool(orbit.residual < 1e-11), orbit.stable, round(orbit.period, 5)
+    (True, True, 2.34452)
     """
     shooter = _Shooter.of(system, solver, energy)
     n = system.n
