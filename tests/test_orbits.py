@@ -291,3 +291,46 @@ def test_bad_input_is_one_line():
         periodic_orbit(system, linearize(model).equilibrium.y, T, energy=energy)
     with pytest.raises(RunFailed, match="did not converge in 1 Newton"):
         periodic_orbit(system, y0 * 3, T, energy=energy, max_iter=1)
+
+
+def test_a_start_from_a_poincare_section_fixed_point():
+    """An orbit started 1e-3 off the in-phase orbit at 1 J crosses phi = 0 close to
+    the section's fixed point each period: the guess of section_guess converges
+    to the orbit through that crossing, with the in-phase orbit's period (at the
+    guess's energy, which differs from 1 J by the offset's O(1e-3))."""
+    from spatial_pendulum.chaos import poincare_section
+    from spatial_pendulum.orbits import section_guess
+
+    model = _model("double-physical")
+    energy = Energy.of_model(model)
+    orbit = _orbit(model, 0, 1.0)
+    start = np.array(orbit.state) + np.array([1e-3, 0.0, 0.0, 0.0])
+    section = poincare_section(model.system(), start, t_total=12 * orbit.period)
+    y0, T = section_guess(section)
+    assert T == pytest.approx(orbit.period, rel=1e-2)
+    found = periodic_orbit(model.system(), y0, T, energy=energy)
+    same = periodic_orbit(model.system(), orbit.state, orbit.period, energy=energy,
+                          energy_level=found.energy)
+    assert found.period == pytest.approx(same.period, rel=1e-10)
+    # the phase condition keeps it on the plane through the guess normal to the flow
+    f = model.acceleration(y0)
+    assert abs(f @ (found.state - y0)) < 1e-9 * np.linalg.norm(f)
+
+
+def test_continuation_limits_at_and_one_past():
+    from spatial_pendulum.orbits.continuation import MAX_POINTS
+
+    model = _model("double-physical")
+    orbit = _orbit(model, 0, 0.1)
+    system, energy = model.system(), Energy.of_model(model)
+    fam = continue_energy(system, orbit, energy=energy, energy_max=orbit.energy + 10.0,
+                          max_points=3)
+    assert len(fam.orbits) == 3 and fam.stop == "max_points"
+    for bad in (0, MAX_POINTS + 1):
+        with pytest.raises(ParameterError, match="max_points"):
+            continue_energy(system, orbit, energy=energy, energy_max=orbit.energy + 1.0,
+                            max_points=bad)
+    with pytest.raises(ParameterError, match="period doubling or a branch point"):
+        from spatial_pendulum.orbits import Bifurcation
+
+        switch_branch(system, Bifurcation("fold", orbit, 0), energy=energy)
