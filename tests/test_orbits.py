@@ -334,3 +334,36 @@ def test_continuation_limits_at_and_one_past():
         from spatial_pendulum.orbits import Bifurcation
 
         switch_branch(system, Bifurcation("fold", orbit, 0), energy=energy)
+
+
+def test_no_bifurcation_on_the_integrable_vertical_axis():
+    """The seed conserves E and p_theta: all four multipliers stay at 1 along its
+    family, so s - 2 is rounding noise (about 1e-11) that changes sign at random:
+    none of it is reported (it lies within the monodromy's own error, read from
+    M f = f, which must hold exactly and grows near the separatrix), and the
+    family runs up to the separatrix at m2 g l2 = 9.81 J (rod 2 upright), where its
+    period grows without bound."""
+    model = paper_config().model()
+    (family,) = normal_mode_families(model, 20.0)
+    ref = linearize(model).equilibrium.potential
+    assert family.bifurcations == ()
+    s2 = np.array([o.trace for o in family.orbits]) - 2.0
+    assert np.any(s2[1:] * s2[:-1] < 0)  # the noise changes sign: the filter acts
+    energy = Energy.of_model(model)
+    for o in family.orbits:  # within the monodromy's own error: M f = f exactly
+        f = model.acceleration(o.state)
+        error = np.abs(o.monodromy @ f - f).max() / np.abs(f).max()
+        assert abs(o.trace - 2.0) <= max(1e-8 * np.abs(o.monodromy).max(), 10 * error)
+        assert o.energy == pytest.approx(energy.value(o.state), abs=0)
+    top = family.orbits[-1].energy - ref
+    assert 9.0 < top < 9.81
+    assert family.periods[-1] > 2 * family.periods[0]
+
+
+def test_normal_mode_families_refuse_a_forced_model():
+    cfg = PRESETS["seed"].config()
+    from spatial_pendulum.model.forces import Forces, Friction
+
+    forced = Model(cfg.model().params, Forces(friction=Friction(b1=0.1)))
+    with pytest.raises(ParameterError, match=r"free pendulum, Model\(model.params\)"):
+        normal_mode_families(forced, 1.0)

@@ -82,6 +82,13 @@ MAX_POINTS = 2000
 #: solutions scatter by about 1e-5 in s (the two families cross there), so the
 #: location is no better than that there.
 LOCATE_TOL = 1e-7
+#: Sign changes between test values both below this times max(1, max abs(M)), or
+#: below the error of M that :func:`_noise` reads from its exact eigenvectors,
+#: are rounding: s is the trace of the monodromy M (error about 1e-12 max abs(M)
+#: from the flow's); where a symmetry pins the nontrivial pair at 1 too (a
+#: vertical axis: E and p_theta, all four multipliers at 1) s - 2 is such noise
+#: along the whole family.
+TEST_NOISE = 1e-8
 #: A local minimum of s within this of -2 is examined as a passage through -1.
 TOUCH_WINDOW = 0.05
 #: The located minimum is a passage through -1 where s + 2 is below this: s + 2 =
@@ -172,6 +179,24 @@ class Family:
 
 
 # ------------------------------------------------------------------ test functions
+def _noise(shooter: _Shooter, orbit: PeriodicOrbit) -> float:
+    """The error of s, from what is exact about the monodromy M of a Hamiltonian
+    orbit: M f(x) = f(x) and grad H(x)^T M = grad H(x)^T. Ten times the larger
+    relative residual of the two (near a separatrix the tangent vectors grow and
+    shrink again over the period, and the rounding of their growth stays in M;
+    the trace's error is about twice these residuals there), and never below
+    TEST_NOISE times M's size."""
+    M = orbit.monodromy
+    if M is None or shooter.energy is None:
+        return TEST_NOISE
+    x = np.array(orbit.state)
+    f = shooter.field(x)
+    g = shooter.energy.gradient(x)
+    right = float(np.abs(M @ f - f).max() / np.abs(f).max())
+    left = float(np.abs(g @ M - g).max() / max(float(np.abs(g).max()), 1e-300))
+    return max(TEST_NOISE * max(1.0, float(np.abs(M).max())), 10.0 * max(right, left))
+
+
 def _tests(orbit: PeriodicOrbit, resonances: bool) -> dict[BifurcationKind, float]:
     s = orbit.trace
     out: dict[BifurcationKind, float] = {"fold": s - 2.0, "period-doubling": s + 2.0}
@@ -361,10 +386,11 @@ def _detect(shooter: _Shooter, a: _Point, b: _Point, ds: float, index: int, tol:
             max_iter: int, m: int, n: int, resonances: bool) -> list[Bifurcation]:
     ta = _tests(a.solved.orbit, resonances)
     tb = _tests(b.solved.orbit, resonances)
+    noise = max(_noise(shooter, a.solved.orbit), _noise(shooter, b.solved.orbit))
     found = []
     for kind, va in ta.items():
         vb = tb[kind]
-        if va == 0.0 or va * vb >= 0.0:
+        if va * vb >= 0.0 or max(abs(va), abs(vb)) <= noise:
             continue
         solved, tangent = _locate(shooter, a, ds, kind, va, vb, tol, max_iter, m, n,
                                   resonances)
@@ -627,6 +653,10 @@ def normal_mode_families(model: Model, energy_max: float, *, start_energy: float
 
     if not isinstance(model, Model):
         raise ParameterError(f"model must be a Model, got {type(model).__name__}")
+    if model.forced:
+        raise ParameterError("the model has forces on its joints, which do not conserve "
+                             "its energy: the normal-mode families are those of the free "
+                             "pendulum, Model(model.params)")
     e_max = _positive("energy_max", energy_max)
     e0 = _positive("start_energy", start_energy)
     if e0 >= e_max:
