@@ -6,6 +6,7 @@ by central differences of its flows), and the theory of Hamiltonian multipliers.
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -234,6 +235,7 @@ def test_family_to_dict_is_the_issue_json_and_an_orbit_reads_back():
     ref = linearize(model).equilibrium.potential
     families = normal_mode_families(model, 0.5, step=0.05)
     d = families[0].to_dict(ref)
+    assert json.loads(json.dumps(d)) == d  # plain JSON data
     assert set(d) == {"name", "points", "bifurcations"}
     p = d["points"][0]
     assert set(p) == {"energy", "period", "state", "multipliers", "stable"}

@@ -392,8 +392,12 @@ def _detect(shooter: _Shooter, a: _Point, b: _Point, ds: float, index: int, tol:
         vb = tb[kind]
         if va * vb >= 0.0 or max(abs(va), abs(vb)) <= noise:
             continue
-        solved, tangent = _locate(shooter, a, ds, kind, va, vb, tol, max_iter, m, n,
-                                  resonances)
+        try:
+            solved, tangent = _locate(shooter, a, ds, kind, va, vb, tol, max_iter, m, n,
+                                      resonances)
+        except RunFailed:  # not located: reported at the nearer of the two points
+            near = a if abs(va) <= abs(vb) else b
+            solved, tangent = near.solved, near.tangent
         if kind == "fold":
             dEa = float(shooter.energy.gradient(a.solved.xs[0]) @ a.tangent[:n])  # type: ignore[union-attr]
             dEb = float(shooter.energy.gradient(b.solved.xs[0]) @ b.tangent[:n])  # type: ignore[union-attr]
