@@ -268,6 +268,35 @@ def test_continuation_in_tilt_at_fixed_energy():
     assert np.abs(_flow(tilted, last.state, last.period) - last.state).max() < 1e-9
 
 
+def test_a_branch_point_met_in_g_at_fixed_energy_is_the_one_met_in_energy():
+    """Gravity scales out: with t' = t sqrt(g / g0) the motion at g is that at g0
+    with every energy times g0 / g, so at the fixed absolute energy E = V0 + 7.5 J
+    (V0 = -19.62 J the hanging state's at g0 = 9.81) the anti-phase family meets
+    its branch point (E_bp above the hanging state at g0, from the continuation in
+    energy) where (E - V0 g / g0) g0 / g = E_bp: g* = E g0 / (E_bp + V0), with the
+    period T_bp sqrt(g0 / g*). Two different continuations, one law."""
+    model = _model("double-physical")
+    energy = Energy.of_model(model)
+    V0 = linearize(model).equilibrium.potential
+    assert V0 == pytest.approx(-2.0 * 9.81, rel=1e-14)
+    families = normal_mode_families(model, 8.5)
+    (bp,) = [b for b in families[1].bifurcations if b.kind == "branch-point"]
+    E_bp = bp.orbit.energy - V0
+    start = orbit_at_energy(model.system(), families[1], V0 + 7.5, energy=energy)
+    fam = continue_parameter(pendulum_builder(model, "g"), start, start=9.81, end=10.5,
+                             step=0.05)
+    assert fam.stop == "end"
+    (b,) = fam.bifurcations
+    g_star = start.energy * 9.81 / (E_bp + V0)
+    # both locations hold s = 2 to LOCATE_TOL-ish (1e-5 next to a branch point):
+    # E_bp to about 1e-5 J, so g* to about 1e-5 relative
+    assert b.kind == "branch-point"
+    assert b.parameter == pytest.approx(g_star, rel=1e-4)
+    assert fam.parameter[b.index] < b.parameter < fam.parameter[b.index + 1]
+    assert b.orbit.period == pytest.approx(bp.orbit.period * math.sqrt(9.81 / g_star),
+                                           rel=1e-4)
+
+
 def pendulum_builder_params(model: Model, tilt: float) -> PendulumParams:
     import dataclasses
 

@@ -121,6 +121,8 @@ class Bifurcation:
     #: The family's tangent there (internal, for branch switching).
     tangent: np.ndarray | None = field(default=None, repr=False, compare=False)
     segments: int = 1
+    #: The model parameter there, on a family of :func:`continue_parameter`.
+    parameter: float | None = None
 
     def to_dict(self, reference_energy: float = 0.0) -> dict[str, Any]:
         """``{"kind", "energy", "period", "state"}``, energy relative to the reference."""
@@ -535,16 +537,21 @@ def continue_parameter(build: Callable[[float], tuple[System, Energy]],
                        orbit: PeriodicOrbit, *, start: float, end: float,
                        step: float = 0.02, max_points: int = 200, segments: int = 1,
                        tol: float = 1e-10, max_iter: int = 10,
-                       solver: Solver | None = None, name: str = "family",
-                       relative_step: float = 1e-6) -> Family:
+                       resonances: bool = False, solver: Solver | None = None,
+                       name: str = "family") -> Family:
     """Continue ``orbit`` in a model parameter mu from ``start`` to ``end`` at the
-    fixed energy ``orbit.energy`` (see module docstring).
+    fixed energy ``orbit.energy`` [J, absolute].
 
     ``build(mu) -> (system, energy)`` rebuilds the system per value
-    (:func:`pendulum_builder` for the pendulum's). The parameter's columns are
-    central differences with step ``relative_step * max(1, abs(mu))``. Natural
-    steps in mu of ``step`` (halved on failure, never past ``end``), each corrected
-    at fixed energy; ``Family.parameter`` holds mu per orbit.
+    (:func:`pendulum_builder` for the pendulum's). Natural steps in mu of at most
+    ``step`` (never past ``end``), each a shooting at the same energy from the
+    previous orbit; a step is halved where the shooting fails or the period jumps
+    by more than 20 % (another family), and grows back by 1.5. A fold in mu (the
+    family turns back) stops it: the step falls below ``step * 2**-10``.
+    Bifurcations: sign changes of the test functions (module docstring, above the
+    monodromy's error) located by the secant method in mu; a pair passing +1 while
+    the family goes on is a branch point. ``Family.parameter`` holds mu per orbit;
+    the bifurcations carry no tangent (no branch switching from them).
     """
     if not callable(build):
         raise ParameterError(f"build must be a function of the parameter, got {build!r}")
@@ -559,35 +566,85 @@ def continue_parameter(build: Callable[[float], tuple[System, Energy]],
                              f"{end!r}")
     sign = 1.0 if b > a else -1.0
     level = float(orbit.energy)
+
+    def solve_at(mu: float, guess: PeriodicOrbit) -> tuple[PeriodicOrbit, _Shooter]:
+        system, energy = build(mu)
+        found = periodic_orbit(system, guess.state, guess.period, energy=energy,
+                               energy_level=level, segments=m, tol=tol,
+                               max_iter=max_iter, solver=solver)
+        return found, _Shooter.of(system, solver, energy)
+
     mu = a
-    current = orbit
-    orbits = [orbit]
+    current, shooter = solve_at(a, orbit)
+    orbits = [current]
     values = [mu]
+    bifurcations: list[Bifurcation] = []
     h = step
-    stop = "end"
-    while len(orbits) < max_points and sign * (b - mu) > 0:
+    stop = "max_points"
+    while len(orbits) < max_points:
+        if sign * (b - mu) <= 0:
+            stop = "end"
+            break
         trial = mu + sign * min(h, abs(b - mu))
-        system, energy = build(trial)
         try:
-            new = periodic_orbit(system, current.state, current.period, energy=energy,
-                                 energy_level=level, segments=m, tol=tol,
-                                 max_iter=max_iter, solver=solver)
+            new, new_shooter = solve_at(trial, current)
         except RunFailed:
-            h *= 0.5
+            new = None
+        if new is None or abs(new.period - current.period) > 0.2 * current.period:
+            h *= 0.5  # failed, or jumped to another family
             if h < step * 2.0**-10:
                 stop = f"the step fell below {step * 2.0**-10:.3g} at {mu:.6g}"
                 break
             continue
-        if abs(new.period - current.period) > 0.2 * current.period:
-            h *= 0.5  # jumped to another family
-            continue
-        mu, current = trial, new
+        ta, tb = _tests(current, resonances), _tests(new, resonances)
+        noise = max(_noise(shooter, current), _noise(new_shooter, new))
+        for kind, va in ta.items():
+            vb = tb[kind]
+            if va * vb >= 0.0 or max(abs(va), abs(vb)) <= noise:
+                continue
+            located, at = _locate_in_parameter(solve_at, current, mu, trial, kind, va,
+                                               vb, resonances)
+            bifurcations.append(Bifurcation("branch-point" if kind == "fold" else kind,
+                                            located, len(orbits) - 1, None, m, at))
+        mu, current, shooter = trial, new, new_shooter
         orbits.append(new)
         values.append(mu)
         h = min(step, h * 1.5)
-    else:
-        stop = "end" if sign * (b - mu) <= 0 else "max_points"
-    return Family(name, tuple(orbits), (), tuple(values), stop)
+    return Family(name, tuple(orbits), tuple(bifurcations), tuple(values), stop)
+
+
+def _locate_in_parameter(solve_at: Callable[[float, PeriodicOrbit],
+                                            tuple[PeriodicOrbit, _Shooter]],
+                         start: PeriodicOrbit, lo: float, hi: float, kind: BifurcationKind,
+                         flo: float, fhi: float, resonances: bool
+                         ) -> tuple[PeriodicOrbit, float]:
+    """The zero of the test function ``kind`` in mu between lo and hi (Illinois):
+    the orbit there and its mu."""
+    best, at = start, lo
+    side = 0
+    for _ in range(LOCATE_ITER):
+        mu = (lo * fhi - hi * flo) / (fhi - flo)
+        if not min(lo, hi) < mu < max(lo, hi):
+            mu = 0.5 * (lo + hi)
+        try:
+            best, _ = solve_at(mu, best)
+        except RunFailed:
+            break
+        at = mu
+        f = _tests(best, resonances)[kind]
+        if abs(f) <= LOCATE_TOL or abs(hi - lo) <= LOCATE_TOL * max(1.0, abs(mu)):
+            break
+        if f * flo > 0:
+            lo, flo = mu, f
+            if side == -1:
+                fhi *= 0.5
+            side = -1
+        else:
+            hi, fhi = mu, f
+            if side == 1:
+                flo *= 0.5
+            side = 1
+    return best, at
 
 
 def pendulum_builder(model: Model, parameter: str) -> Callable[[float], tuple[System, Energy]]:
