@@ -398,3 +398,25 @@ def test_normal_mode_families_refuse_a_forced_model():
     forced = Model(cfg.model().params, Forces(friction=Friction(b1=0.1)))
     with pytest.raises(ParameterError, match=r"free pendulum, Model\(model.params\)"):
         normal_mode_families(forced, 1.0)
+
+
+@pytest.mark.slow
+def test_the_orbits_benchmark_runs_and_compares_the_same_orbits(tmp_path):
+    """benchmarks/orbits.py --quick end to end: no timing asserted; the premise of
+    its ratio is that the package and the scipy baseline reach the same orbit."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    out = tmp_path / "orbits.json"
+    proc = subprocess.run([sys.executable, str(root / "benchmarks" / "orbits.py"), "--quick",
+                           "--json", str(out)], cwd=root, capture_output=True, text=True,
+                          timeout=600)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    res = json.loads(out.read_text())
+    assert set(res) == {"rounds", "shooting", "families"}
+    for case in res["shooting"].values():
+        assert case["period_difference"] < 1e-10
+        assert case["package_s"] > 0 and case["baseline_s"] > 0
+    assert res["families"]["orbits"] >= 2
