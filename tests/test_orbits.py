@@ -420,3 +420,42 @@ def test_the_orbits_benchmark_runs_and_compares_the_same_orbits(tmp_path):
         assert case["period_difference"] < 1e-10
         assert case["package_s"] > 0 and case["baseline_s"] > 0
     assert res["families"]["orbits"] >= 2
+
+
+def test_a_member_picked_by_its_period():
+    """fix="period": the orbit of the family with the given period has the energy
+    of the orbit that has it (the family's period grows with energy, so one)."""
+    model = _model("double-physical")
+    energy = Energy.of_model(model)
+    known = _orbit(model, 0, 0.5)
+    y0, _ = normal_mode_guess(model, 0, 0.4)
+    found = periodic_orbit(model.system(), y0, known.period, energy=energy, fix="period")
+    assert found.period == pytest.approx(known.period, abs=1e-13)
+    assert found.energy == pytest.approx(known.energy, abs=1e-9)
+
+
+def test_a_limit_cycle_without_an_energy():
+    """Any System: Van der Pol's oscillator (mu = 1) has an isolated limit cycle of
+    period 6.663286859323130 s (the literature's value to 16 digits); without an
+    energy there is no unfolding, and the cycle's nontrivial multiplier is
+    exp(int_0^T div f dt) < 1 (div f = mu (1 - x^2)), checked against scipy."""
+    import numba
+
+    from spatial_pendulum import integrate
+
+    @numba.njit(integrate.RHS_SIGNATURE)
+    def vdp(t, y, p, out):
+        out[0] = y[1]
+        out[1] = p[0] * (1.0 - y[0] ** 2) * y[1] - y[0]
+
+    system = integrate.System(vdp, 2, [1.0])
+    orbit = periodic_orbit(system, [2.0, 0.0], 6.6, segments=2)
+    assert orbit.energy is None and orbit.unfolding == 0.0
+    assert orbit.period == pytest.approx(6.663286859323130, rel=1e-11)
+    sol = solve_ivp(lambda t, y: [y[1], (1 - y[0] ** 2) * y[1] - y[0], 1 - y[0] ** 2],
+                    (0, orbit.period), [*orbit.state, 0.0], method="DOP853", rtol=1e-13,
+                    atol=1e-13)
+    mu = np.sort(np.abs(orbit.multipliers))
+    assert mu[1] == pytest.approx(1.0, abs=1e-9)  # the flow's direction
+    assert mu[0] == pytest.approx(math.exp(sol.y[2, -1]), rel=1e-7)
+    assert orbit.stable
