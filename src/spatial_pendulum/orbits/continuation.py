@@ -66,10 +66,15 @@ from spatial_pendulum.orbits.shooting import (
 )
 
 __all__ = ["MAX_POINTS", "Bifurcation", "Family", "continue_energy", "continue_parameter",
-           "normal_mode_families", "pendulum_builder", "switch_branch"]
+           "normal_mode_families", "orbit_at_energy", "pendulum_builder",
+           "switch_branch"]
 
 BifurcationKind = Literal["fold", "branch-point", "period-doubling", "resonance-1:3",
                           "resonance-1:4"]
+#: Singular values of G's Jacobian below this times the largest span its null
+#: space (the tangent's; a symmetry adds a direction). Regular points have one
+#: of order 1e-2 relative or more, a symmetry's is a rounding error (1e-12).
+NULL_RTOL = 1e-8
 #: The most points one continuation may compute (bounded work).
 MAX_POINTS = 2000
 #: A bifurcation is located when its test function (s is of order 1) is below this,
@@ -77,6 +82,13 @@ MAX_POINTS = 2000
 #: solutions scatter by about 1e-5 in s (the two families cross there), so the
 #: location is no better than that there.
 LOCATE_TOL = 1e-7
+#: Sign changes between test values both below this times max(1, max abs(M)), or
+#: below the error of M that :func:`_noise` reads from its exact eigenvectors,
+#: are rounding: s is the trace of the monodromy M (error about 1e-12 max abs(M)
+#: from the flow's); where a symmetry pins the nontrivial pair at 1 too (a
+#: vertical axis: E and p_theta, all four multipliers at 1) s - 2 is such noise
+#: along the whole family.
+TEST_NOISE = 1e-8
 #: A local minimum of s within this of -2 is examined as a passage through -1.
 TOUCH_WINDOW = 0.05
 #: The located minimum is a passage through -1 where s + 2 is below this: s + 2 =
@@ -109,6 +121,8 @@ class Bifurcation:
     #: The family's tangent there (internal, for branch switching).
     tangent: np.ndarray | None = field(default=None, repr=False, compare=False)
     segments: int = 1
+    #: The model parameter there, on a family of :func:`continue_parameter`.
+    parameter: float | None = None
 
     def to_dict(self, reference_energy: float = 0.0) -> dict[str, Any]:
         """``{"kind", "energy", "period", "state"}``, energy relative to the reference."""
@@ -167,6 +181,24 @@ class Family:
 
 
 # ------------------------------------------------------------------ test functions
+def _noise(shooter: _Shooter, orbit: PeriodicOrbit) -> float:
+    """The error of s, from what is exact about the monodromy M of a Hamiltonian
+    orbit: M f(x) = f(x) and grad H(x)^T M = grad H(x)^T. Ten times the larger
+    relative residual of the two (near a separatrix the tangent vectors grow and
+    shrink again over the period, and the rounding of their growth stays in M;
+    the trace's error is about twice these residuals there), and never below
+    TEST_NOISE times M's size."""
+    M = orbit.monodromy
+    if M is None or shooter.energy is None:
+        return TEST_NOISE
+    x = np.array(orbit.state)
+    f = shooter.field(x)
+    g = shooter.energy.gradient(x)
+    right = float(np.abs(M @ f - f).max() / np.abs(f).max())
+    left = float(np.abs(g @ M - g).max() / max(float(np.abs(g).max()), 1e-300))
+    return max(TEST_NOISE * max(1.0, float(np.abs(M).max())), 10.0 * max(right, left))
+
+
 def _tests(orbit: PeriodicOrbit, resonances: bool) -> dict[BifurcationKind, float]:
     s = orbit.trace
     out: dict[BifurcationKind, float] = {"fold": s - 2.0, "period-doubling": s + 2.0}
@@ -193,16 +225,34 @@ def _null_vectors(J: np.ndarray, k: int) -> np.ndarray:
     return Vt[-k:][::-1]  # the smallest singular value's first
 
 
+def _null_space(J: np.ndarray) -> np.ndarray:
+    """Rows: an orthonormal basis of the null space of J (rows < columns), its
+    singular values below :data:`NULL_RTOL` of the largest counted as zero."""
+    _, sv, Vt = np.linalg.svd(J)
+    rank = int(np.sum(sv > NULL_RTOL * sv[0]))
+    return Vt[rank:]
+
+
 def _tangent(solved: Solved, previous: np.ndarray | None, energy: Energy,
              direction: int) -> np.ndarray:
-    t = _null_vectors(solved.jacobian, 1)[0]
-    if previous is not None:
-        return t if t @ previous >= 0 else -t
+    """The family's unit tangent. Where a symmetry leaves more null directions (a
+    vertical axis: the turn about it), the one nearest the previous tangent, or at
+    the start the one along which the energy changes most (a symmetry's keeps it)."""
+    null = _null_space(solved.jacobian)
     n = solved.xs.shape[1]
-    dE = float(energy.gradient(solved.xs[0]) @ t[:n])
-    if dE == 0.0:
-        dE = float(t[solved.xs.size])  # the period's change
-    return t if dE * direction >= 0 else -t
+    if previous is not None:
+        t = null.T @ (null @ previous)
+    else:
+        g = np.zeros(null.shape[1])
+        g[:n] = energy.gradient(solved.xs[0])
+        t = null.T @ (null @ g)
+        if not np.any(t):
+            t = null[0]
+        t = t * direction
+    norm = float(np.linalg.norm(t))
+    if norm == 0.0:
+        raise RunFailed("the family's tangent vanished")
+    return t / norm
 
 
 def _split(z: np.ndarray, m: int, n: int) -> tuple[np.ndarray, float]:
@@ -338,13 +388,18 @@ def _detect(shooter: _Shooter, a: _Point, b: _Point, ds: float, index: int, tol:
             max_iter: int, m: int, n: int, resonances: bool) -> list[Bifurcation]:
     ta = _tests(a.solved.orbit, resonances)
     tb = _tests(b.solved.orbit, resonances)
+    noise = max(_noise(shooter, a.solved.orbit), _noise(shooter, b.solved.orbit))
     found = []
     for kind, va in ta.items():
         vb = tb[kind]
-        if va == 0.0 or va * vb >= 0.0:
+        if va * vb >= 0.0 or max(abs(va), abs(vb)) <= noise:
             continue
-        solved, tangent = _locate(shooter, a, ds, kind, va, vb, tol, max_iter, m, n,
-                                  resonances)
+        try:
+            solved, tangent = _locate(shooter, a, ds, kind, va, vb, tol, max_iter, m, n,
+                                      resonances)
+        except RunFailed:  # not located: reported at the nearer of the two points
+            near = a if abs(va) <= abs(vb) else b
+            solved, tangent = near.solved, near.tangent
         if kind == "fold":
             dEa = float(shooter.energy.gradient(a.solved.xs[0]) @ a.tangent[:n])  # type: ignore[union-attr]
             dEb = float(shooter.energy.gradient(b.solved.xs[0]) @ b.tangent[:n])  # type: ignore[union-attr]
@@ -482,16 +537,21 @@ def continue_parameter(build: Callable[[float], tuple[System, Energy]],
                        orbit: PeriodicOrbit, *, start: float, end: float,
                        step: float = 0.02, max_points: int = 200, segments: int = 1,
                        tol: float = 1e-10, max_iter: int = 10,
-                       solver: Solver | None = None, name: str = "family",
-                       relative_step: float = 1e-6) -> Family:
+                       resonances: bool = False, solver: Solver | None = None,
+                       name: str = "family") -> Family:
     """Continue ``orbit`` in a model parameter mu from ``start`` to ``end`` at the
-    fixed energy ``orbit.energy`` (see module docstring).
+    fixed energy ``orbit.energy`` [J, absolute].
 
     ``build(mu) -> (system, energy)`` rebuilds the system per value
-    (:func:`pendulum_builder` for the pendulum's). The parameter's columns are
-    central differences with step ``relative_step * max(1, abs(mu))``. Natural
-    steps in mu of ``step`` (halved on failure, never past ``end``), each corrected
-    at fixed energy; ``Family.parameter`` holds mu per orbit.
+    (:func:`pendulum_builder` for the pendulum's). Natural steps in mu of at most
+    ``step`` (never past ``end``), each a shooting at the same energy from the
+    previous orbit; a step is halved where the shooting fails or the period jumps
+    by more than 20 % (another family), and grows back by 1.5. A fold in mu (the
+    family turns back) stops it: the step falls below ``step * 2**-10``.
+    Bifurcations: sign changes of the test functions (module docstring, above the
+    monodromy's error) located by the secant method in mu; a pair passing +1 while
+    the family goes on is a branch point. ``Family.parameter`` holds mu per orbit;
+    the bifurcations carry no tangent (no branch switching from them).
     """
     if not callable(build):
         raise ParameterError(f"build must be a function of the parameter, got {build!r}")
@@ -506,35 +566,85 @@ def continue_parameter(build: Callable[[float], tuple[System, Energy]],
                              f"{end!r}")
     sign = 1.0 if b > a else -1.0
     level = float(orbit.energy)
+
+    def solve_at(mu: float, guess: PeriodicOrbit) -> tuple[PeriodicOrbit, _Shooter]:
+        system, energy = build(mu)
+        found = periodic_orbit(system, guess.state, guess.period, energy=energy,
+                               energy_level=level, segments=m, tol=tol,
+                               max_iter=max_iter, solver=solver)
+        return found, _Shooter.of(system, solver, energy)
+
     mu = a
-    current = orbit
-    orbits = [orbit]
+    current, shooter = solve_at(a, orbit)
+    orbits = [current]
     values = [mu]
+    bifurcations: list[Bifurcation] = []
     h = step
-    stop = "end"
-    while len(orbits) < max_points and sign * (b - mu) > 0:
+    stop = "max_points"
+    while len(orbits) < max_points:
+        if sign * (b - mu) <= 0:
+            stop = "end"
+            break
         trial = mu + sign * min(h, abs(b - mu))
-        system, energy = build(trial)
         try:
-            new = periodic_orbit(system, current.state, current.period, energy=energy,
-                                 energy_level=level, segments=m, tol=tol,
-                                 max_iter=max_iter, solver=solver)
+            new, new_shooter = solve_at(trial, current)
         except RunFailed:
-            h *= 0.5
+            new = None
+        if new is None or abs(new.period - current.period) > 0.2 * current.period:
+            h *= 0.5  # failed, or jumped to another family
             if h < step * 2.0**-10:
                 stop = f"the step fell below {step * 2.0**-10:.3g} at {mu:.6g}"
                 break
             continue
-        if abs(new.period - current.period) > 0.2 * current.period:
-            h *= 0.5  # jumped to another family
-            continue
-        mu, current = trial, new
+        ta, tb = _tests(current, resonances), _tests(new, resonances)
+        noise = max(_noise(shooter, current), _noise(new_shooter, new))
+        for kind, va in ta.items():
+            vb = tb[kind]
+            if va * vb >= 0.0 or max(abs(va), abs(vb)) <= noise:
+                continue
+            located, at = _locate_in_parameter(solve_at, current, mu, trial, kind, va,
+                                               vb, resonances)
+            bifurcations.append(Bifurcation("branch-point" if kind == "fold" else kind,
+                                            located, len(orbits) - 1, None, m, at))
+        mu, current, shooter = trial, new, new_shooter
         orbits.append(new)
         values.append(mu)
         h = min(step, h * 1.5)
-    else:
-        stop = "end" if sign * (b - mu) <= 0 else "max_points"
-    return Family(name, tuple(orbits), (), tuple(values), stop)
+    return Family(name, tuple(orbits), tuple(bifurcations), tuple(values), stop)
+
+
+def _locate_in_parameter(solve_at: Callable[[float, PeriodicOrbit],
+                                            tuple[PeriodicOrbit, _Shooter]],
+                         start: PeriodicOrbit, lo: float, hi: float, kind: BifurcationKind,
+                         flo: float, fhi: float, resonances: bool
+                         ) -> tuple[PeriodicOrbit, float]:
+    """The zero of the test function ``kind`` in mu between lo and hi (Illinois):
+    the orbit there and its mu."""
+    best, at = start, lo
+    side = 0
+    for _ in range(LOCATE_ITER):
+        mu = (lo * fhi - hi * flo) / (fhi - flo)
+        if not min(lo, hi) < mu < max(lo, hi):
+            mu = 0.5 * (lo + hi)
+        try:
+            best, _ = solve_at(mu, best)
+        except RunFailed:
+            break
+        at = mu
+        f = _tests(best, resonances)[kind]
+        if abs(f) <= LOCATE_TOL or abs(hi - lo) <= LOCATE_TOL * max(1.0, abs(mu)):
+            break
+        if f * flo > 0:
+            lo, flo = mu, f
+            if side == -1:
+                fhi *= 0.5
+            side = -1
+        else:
+            hi, fhi = mu, f
+            if side == 1:
+                flo *= 0.5
+            side = 1
+    return best, at
 
 
 def pendulum_builder(model: Model, parameter: str) -> Callable[[float], tuple[System, Energy]]:
@@ -557,15 +667,34 @@ def pendulum_builder(model: Model, parameter: str) -> Callable[[float], tuple[Sy
                              f"body2.<field>, got {parameter!r}")
 
     def build(value: float) -> tuple[System, Energy]:
+        changes: dict[str, Any] = {attr: float(value)}
         if owner:
-            body = dataclasses.replace(getattr(params, owner), **{attr: value})
-            p = dataclasses.replace(params, **{owner: body})
-        else:
-            p = dataclasses.replace(params, **{attr: value})
+            changes = {owner: dataclasses.replace(getattr(params, owner), **changes)}
+        p = dataclasses.replace(params, **changes)
         mdl = Model(p)
         return mdl.system(), Energy.of_model(mdl)
 
     return build
+
+
+def orbit_at_energy(system: System, family: Family, energy_level: float, *,
+                    energy: Energy, segments: int = 1, tol: float = 1e-11,
+                    max_iter: int = 20, solver: Solver | None = None) -> PeriodicOrbit:
+    """The member of ``family`` at ``energy_level`` [J, absolute], corrected at that
+    energy from the family's orbit nearest in energy (which must lie within the
+    family's range of energies)."""
+    if not isinstance(family, Family) or not family.orbits:
+        raise ParameterError("family must be a Family with orbits")
+    E = family.energies
+    level = float(energy_level)
+    if not (math.isfinite(level) and np.nanmin(E) <= level <= np.nanmax(E)):
+        raise ParameterError(f"energy_level must lie in the family's range "
+                             f"[{np.nanmin(E):.6g}, {np.nanmax(E):.6g}] J, got "
+                             f"{energy_level!r}")
+    near = family.orbits[int(np.nanargmin(np.abs(E - level)))]
+    return periodic_orbit(system, near.state, near.period, energy=energy,
+                          energy_level=level, segments=segments, tol=tol,
+                          max_iter=max_iter, solver=solver)
 
 
 # ------------------------------------------------------------------ normal modes
@@ -585,6 +714,10 @@ def normal_mode_families(model: Model, energy_max: float, *, start_energy: float
 
     if not isinstance(model, Model):
         raise ParameterError(f"model must be a Model, got {type(model).__name__}")
+    if model.forced:
+        raise ParameterError("the model has forces on its joints, which do not conserve "
+                             "its energy: the normal-mode families are those of the free "
+                             "pendulum, Model(model.params)")
     e_max = _positive("energy_max", energy_max)
     e0 = _positive("start_energy", start_energy)
     if e0 >= e_max:
@@ -602,7 +735,8 @@ def normal_mode_families(model: Model, energy_max: float, *, start_energy: float
         if kind != "oscillatory":
             continue
         y0, T = normal_mode_guess(model, k, e0, equilibrium=lin.equilibrium)
-        orbit = periodic_orbit(system, y0, T, energy=energy, segments=segments)
+        orbit = periodic_orbit(system, y0, T, energy=energy, energy_level=ref + e0,
+                               segments=segments)
         families.append(continue_energy(system, orbit, energy=energy,
                                         energy_max=ref + e_max, step=step,
                                         step_max=step_max, max_points=max_points,
