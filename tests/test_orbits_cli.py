@@ -626,3 +626,19 @@ def test_the_catalogue_of_errors(argv, content, message, tmp_path, capsys, monke
     assert one_line(err) == f"spatial-pendulum: error: {message}"
     assert sorted(p.name for p in tmp_path.iterdir()) == before
     assert f"`{message}`" in (ROOT / "docs" / "errors.md").read_text(encoding="utf-8")
+
+
+def test_the_help_names_the_shootings_solver(capsys):
+    """The help text is static (cli modules import nothing heavy): it must say the
+    solver the core shoots with."""
+    from spatial_pendulum.orbits.shooting import DEFAULT_SOLVER
+
+    with pytest.raises(SystemExit) as exc:
+        main(["orbits", "--help"])
+    assert exc.value.code == 0
+    text = " ".join(capsys.readouterr().out.split())
+    opts = DEFAULT_SOLVER.options()
+    assert (f"{DEFAULT_SOLVER.name.upper()} at rtol = atol = {opts['rtol']:g}" in text
+            and opts["rtol"] == opts["atol"])
+    for option in ("--out", "--json", "--energy-max", "--format", "--force", "--quiet"):
+        assert option in text

@@ -74,7 +74,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "every family's points (energy above the equilibrium, period, a state on the "
         "orbit, multipliers, stability) and bifurcations. simulate and animate run an "
         "orbit of that file: --orbit FILE --family NAME --point K. The pendulum is "
-        "CONFIG's; its [initial] state and [solver] t_end are not used.",
+        "CONFIG's; its [initial] state and [solver] are not used (the shooting "
+        "integrates the tangent dynamics with DOP853 at rtol = atol = 1e-13).",
     )
     p.add_argument("config", metavar="CONFIG",
                    help="TOML run configuration: its bodies and model (no forces on the "
