@@ -51,10 +51,12 @@ def _families(reference):
     b = [_orbit(reference + e, t, True) for e, t in ((0.1, 1.0), (0.3, 1.05))]
     return (
         SimpleNamespace(name="mode 1", orbits=tuple(a), bifurcations=(
-            SimpleNamespace(kind="fold", orbit=a[2], index=2),
-            SimpleNamespace(kind="period-doubling", orbit=a[4], index=4))),
+            SimpleNamespace(kind="fold", orbit=_orbit(reference + 0.25, 2.2, False), index=1),
+            SimpleNamespace(kind="period-doubling",
+                            orbit=_orbit(reference + 0.45, 2.8, True), index=3))),
         SimpleNamespace(name="mode 2", orbits=tuple(b), bifurcations=(
-            SimpleNamespace(kind="branch-point", orbit=b[1], index=1),)),
+            SimpleNamespace(kind="branch-point", orbit=_orbit(reference + 0.2, 1.02, True),
+                            index=0),)),
     )
 
 
@@ -67,6 +69,25 @@ def test_stretches_of_equal_stability_join_where_it_changes():
     assert stretches([]) == []
 
 
+def test_the_curve_passes_through_each_bifurcation_in_its_place():
+    from spatial_pendulum.viz.orbits import curve
+
+    fam = _families(0.0)[0]
+    path, flags = curve(fam)
+    assert [o.energy for o in path] == [0.1, 0.2, 0.25, 0.3, 0.4, 0.45, 0.5]
+    # a located orbit takes the stability of the orbit before it, whatever its own
+    assert flags == [True, True, True, False, False, False, True]
+    # two in one interval go in the order of their distance from its start
+    two = SimpleNamespace(name="m", orbits=fam.orbits[:2], bifurcations=(
+        SimpleNamespace(kind="fold", orbit=_orbit(0.18, 2.08, True), index=0),
+        SimpleNamespace(kind="fold", orbit=_orbit(0.12, 2.02, True), index=0)))
+    assert [o.energy for o in curve(two)[0]] == [0.1, 0.12, 0.18, 0.2]
+    # one past the last orbit has no place on the curve (its marker is still drawn)
+    past = SimpleNamespace(name="m", orbits=fam.orbits[:2], bifurcations=(
+        SimpleNamespace(kind="fold", orbit=_orbit(0.3, 2.2, True), index=1),))
+    assert len(curve(past)[0]) == 2
+
+
 def test_the_diagram_draws_stable_solid_unstable_dashed_and_bifurcations_by_kind():
     from spatial_pendulum.viz.common import new_figure
     from spatial_pendulum.viz.orbits import plot_bifurcation_diagram
@@ -75,12 +96,15 @@ def test_the_diagram_draws_stable_solid_unstable_dashed_and_bifurcations_by_kind
     fam = _families(ref)
     ax = new_figure((6, 4)).subplots()
     d = plot_bifurcation_diagram(fam, ref, ax=ax)
-    # family 1: stable (points 0-1), unstable (1-3, from the last stable point), stable
+    # family 1: stable up to the fold, unstable from it to the period doubling, then
+    # stable; family 2 stable throughout
     styles = [line.get_linestyle() for line in d.stretches]
     assert styles == ["-", "--", "-", "-"] and d.stable == (True, False, True, True)
     x, y = d.stretches[1].get_data()
-    np.testing.assert_allclose(x, [0.2, 0.3, 0.4], rtol=0, atol=1e-12)  # E - reference
-    np.testing.assert_array_equal(y, [2.1, 2.3, 2.6])
+    np.testing.assert_allclose(x, [0.25, 0.3, 0.4, 0.45], rtol=0, atol=1e-12)  # E - ref
+    np.testing.assert_array_equal(y, [2.2, 2.3, 2.6, 2.8])
+    np.testing.assert_allclose(d.stretches[0].get_xdata(), [0.1, 0.2, 0.25], atol=1e-12)
+    np.testing.assert_allclose(d.stretches[3].get_xdata(), [0.1, 0.2, 0.3], atol=1e-12)
     # one colour per family, both styles of family 1 in its colour
     colours = [line.get_color() for line in d.stretches]
     assert colours[0] == colours[1] == colours[2] != colours[3]
@@ -88,7 +112,7 @@ def test_the_diagram_draws_stable_solid_unstable_dashed_and_bifurcations_by_kind
     assert {k: [m.get_marker() for m in v] for k, v in d.markers.items()} == {
         "fold": ["s"], "period-doubling": ["o"], "branch-point": ["D"]}
     fold = d.markers["fold"][0]
-    np.testing.assert_allclose(np.ravel(fold.get_data()), [0.3, 2.3], atol=1e-12)
+    np.testing.assert_allclose(np.ravel(fold.get_data()), [0.25, 2.2], atol=1e-12)
     assert fold.get_linestyle() == "None" and fold.get_color() == colours[0]
     assert d.markers["branch-point"][0].get_color() == colours[3]
     texts = [t.get_text() for t in d.legend.get_texts()]
@@ -438,27 +462,36 @@ def test_every_state_is_on_its_orbit(orbits_run):
 
 
 def test_the_figure_draws_what_the_json_holds(tmp_path):
-    """The job's figure: as many stretches as the JSON's runs of equal stability,
-    solid where stable and dashed where not, a marker per bifurcation kind found."""
+    """The job's figure: every orbit of every family drawn at its energy above the
+    equilibrium, inside a stretch of its own stability (solid: stable, dashed: not;
+    a stretch's first point may be the last of the one before, or a bifurcation), a
+    marker per bifurcation found, of its kind."""
     from spatial_pendulum.io.config import load_config
     from spatial_pendulum.reports.orbits import figure, orbit_study
-    from spatial_pendulum.viz.orbits import KIND_STYLES, stretches
+    from spatial_pendulum.viz.orbits import KIND_STYLES
 
     study = orbit_study(load_config(RODS), E_MAX)
-    fig = figure(study)
-    ax = fig.axes[0]
+    ax = figure(study).axes[0]
     lines = [ln for ln in ax.get_lines() if ln.get_linestyle() != "None"]
     marks = [ln for ln in ax.get_lines() if ln.get_linestyle() == "None"]
-    runs = [r for f in study.families for r in stretches([o.stable for o in f.orbits])]
-    assert [ln.get_linestyle() for ln in lines] == ["-" if r[2] else "--" for r in runs]
-    assert "--" in [ln.get_linestyle() for ln in lines] or all(r[2] for r in runs)
+    ref = study.reference_energy
+    stable = {(round(o.energy - ref, 12), round(o.period, 12)): o.stable
+              for f in study.families for o in f.orbits}
+    drawn = set()
+    for ln in lines:
+        assert ln.get_linestyle() in ("-", "--")
+        pts = [(round(x, 12), round(y, 12)) for x, y in zip(*ln.get_data(), strict=True)]
+        for p in pts[1:]:
+            if p in stable:
+                assert stable[p] == (ln.get_linestyle() == "-"), p
+        drawn.update(pts)
+    assert set(stable) <= drawn
+    styles = {ln.get_linestyle() for ln in lines}
+    assert styles == ({"-", "--"} if not all(stable.values()) else {"-"})
     found = {b.kind for f in study.families for b in f.bifurcations}
     assert {m.get_marker() for m in marks} == {KIND_STYLES[k].marker for k in found}
-    # every point of a family is drawn, at its energy above the equilibrium
-    x = np.concatenate([ln.get_xdata() for ln in lines[:len(stretches(
-        [o.stable for o in study.families[0].orbits]))]])
-    e0 = np.array([o.energy for o in study.families[0].orbits]) - study.reference_energy
-    assert set(np.round(x, 12)) == set(np.round(e0, 12))
+    assert len(marks) == len({(b.kind, f.name) for f in study.families
+                              for b in f.bifurcations})
 
 
 def test_a_failed_continuation_writes_nothing(tmp_path, capsys, monkeypatch):

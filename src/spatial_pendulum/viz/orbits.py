@@ -9,6 +9,7 @@ Conventions (``ax=None`` / ``fig=None``, Agg canvas, no pyplot):
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -82,6 +83,33 @@ def stretches(stable: Sequence[bool]) -> list[tuple[int, int, bool]]:
     return runs
 
 
+def curve(family: Any) -> tuple[list[Any], list[bool]]:
+    """The orbits a family's curve passes through, in order, and the stability each
+    is drawn with: the family's orbits with each bifurcation's located orbit put in
+    its place (after ``orbits[index]``), drawn with the stability of the orbit
+    before it, so that where the stability changes at a bifurcation the next
+    stretch (which starts one point early, :func:`stretches`) starts on its marker."""
+    orbits = list(family.orbits)
+    after: dict[int, list[Any]] = {}
+    for b in family.bifurcations:
+        if 0 <= b.index < len(orbits) - 1:
+            after.setdefault(b.index, []).append(b.orbit)
+    path: list[Any] = []
+    flags: list[bool] = []
+    for i, o in enumerate(orbits):
+        path.append(o)
+        flags.append(bool(o.stable))
+        for b in sorted(after.get(i, []), key=lambda x: _arc(orbits[i], x)):
+            path.append(b)
+            flags.append(bool(o.stable))
+    return path, flags
+
+
+def _arc(a: Any, b: Any) -> float:
+    """How far the orbit ``b`` lies from ``a`` along the curve (energy, period)."""
+    return math.hypot(float(b.energy) - float(a.energy), float(b.period) - float(a.period))
+
+
 def _energies(orbits: Sequence[Any], reference: float, name: str) -> np.ndarray:
     if any(o.energy is None for o in orbits):
         raise ValueError(f"family {name!r}: an orbit has no energy (a system without "
@@ -94,7 +122,8 @@ def plot_bifurcation_diagram(families: Sequence[Family], reference_energy: float
     """The families' periods [s] against their energies above ``reference_energy``
     [J] (the stable equilibrium's), in ``ax`` (default: a new figure's).
 
-    One colour per family; its stable stretches solid (:data:`STABLE_STYLE`), its
+    One colour per family; its curve through its orbits and its bifurcations' located
+    orbits (:func:`curve`), its stable stretches solid (:data:`STABLE_STYLE`), its
     unstable ones dashed (:data:`UNSTABLE_STYLE`); each bifurcation marked at its
     orbit by the marker of its kind (:data:`KIND_STYLES`), filled with the family's
     colour. The legend names the families, the two line styles and the kinds that
@@ -113,12 +142,12 @@ def plot_bifurcation_diagram(families: Sequence[Family], reference_energy: float
     flags: list[bool] = []
     points: dict[str, list[tuple[float, float, str]]] = {}
     for family, colour in zip(families, colours, strict=True):
-        orbits = list(family.orbits)
+        orbits, stability = curve(family)
         if not orbits:
             continue
         e = _energies(orbits, reference_energy, family.name)
         t = np.array([o.period for o in orbits], dtype=float)
-        for start, stop, stable in stretches([o.stable for o in orbits]):
+        for start, stop, stable in stretches(stability):
             (line,) = ax.plot(e[start:stop], t[start:stop], color=colour, lw=1.4,
                               ls=STABLE_STYLE if stable else UNSTABLE_STYLE)
             drawn.append(line)
