@@ -238,17 +238,36 @@ def test_the_seed_section_is_a_circle_the_double_pendulums_an_area():
 
 
 def test_orbit_dimensions_tell_them_apart():
+    """Over grids 4 to 32 (and more with more crossings): at least 4096 crossings
+    each (9000 s)."""
     seed, dbl = seed_model(), double_model()
     for model, cfg, lo, hi in ((seed, SEED, 0.9, 1.1), (dbl, DOUBLE, 1.6, 2.1)):
         energy = model.energy(cfg.y0)
         y0 = P.section_state(model, energy, 0.0, 0.6) if model is seed else cfg.y0
-        sec = P.poincare_section(model.system(), y0, t_total=3000.0)
+        sec = P.poincare_section(model.system(), y0, t_total=9000.0)
+        assert len(sec) >= 4096
         coords = plane(model, sec)
         bound = P.p_theta_bound(model, energy)
         (d,) = P.orbit_dimensions(coords, sec.orbit, ((-math.pi, math.pi), (-bound, bound)))
         assert lo < d < hi, (cfg.source, d)
     assert np.isnan(P.orbit_dimensions(np.zeros((3, 2)), np.zeros(3, int),
                                        ((0, 1), (0, 1)))[0])
+
+
+def test_orbit_dimensions_need_four_grid_sizes():
+    """Grids s with s^2 <= k / 4 (4 boxes a point): 4096 points give 4, 8, 16, 32, the
+    least 4 grid sizes of a fit; 4095 give three, and no dimension (NaN, which the
+    command leaves out). Points uniform in the square: the slope is that of the counts
+    over exactly those grids (an area: near 2)."""
+    pts = np.random.default_rng(1).uniform(0.0, 1.0, (4096, 2))
+    orbit = np.zeros(4096, int)
+    (d,) = P.orbit_dimensions(pts, orbit, ((0, 1), (0, 1)))
+    box = [(float(pts[:, i].min()) - 1e-9 * np.ptp(pts[:, i]),
+            float(pts[:, i].max()) + 1e-9 * np.ptp(pts[:, i])) for i in range(2)]
+    assert d == P.box_counting_dimension(pts, box, sizes=(4, 8, 16, 32))[0]
+    assert 1.9 < d <= 2.0
+    assert np.isnan(P.orbit_dimensions(pts[:4095], orbit[:4095], ((0, 1), (0, 1)))[0])
+    assert P.MIN_GRID_SIZES == 4
 
 
 # -------------------------------------------------------- initial conditions

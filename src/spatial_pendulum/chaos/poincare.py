@@ -468,6 +468,12 @@ def p_theta_bound(pendulum: Model | PendulumParams, energy: float, *,
     return math.sqrt(2 * a * room) if room > 0 else 0.0
 
 
+#: The grids of :func:`orbit_dimensions`: s x s boxes, s = 4 .. 256.
+GRID_SIZES = (4, 8, 16, 32, 64, 128, 256)
+#: The least number of grid sizes in the scaling range of :func:`orbit_dimensions`.
+MIN_GRID_SIZES = 4
+
+
 def orbit_dimensions(coords: Any, orbit: Any, extent: Sequence[tuple[float, float]], *,
                      min_fraction: float = 0.01, n_orbits: int | None = None) -> np.ndarray:
     """The box-counting dimension of each orbit's crossings ``coords`` (k, 2) (orbit
@@ -475,9 +481,11 @@ def orbit_dimensions(coords: Any, orbit: Any, extent: Sequence[tuple[float, floa
     ``min_fraction`` of ``extent`` on each axis (so that a curve whose points scatter
     by the integration error across a bounding box of 1e-10, the seed's p_theta =
     const, counts as the curve it is). Grids of 4, 8, ... s boxes a side, up to the
-    largest s with s^2 <= k / 4 (at least 8): a 2-D set is only resolved where the
-    points outnumber the boxes. NaN for an orbit with fewer than 16 crossings.
-    ``n_orbits``: the length of the result (default: the largest index + 1)."""
+    largest s with s^2 <= k / 4: a 2-D set is only resolved where the points
+    outnumber the boxes. The slope is fitted only where that leaves at least
+    :data:`MIN_GRID_SIZES` (4) grids, 4 to 32, which takes k >= 4096 crossings; NaN
+    for an orbit with fewer (a slope through two or three grid sizes is no scaling
+    range). ``n_orbits``: the length of the result (default: the largest index + 1)."""
     xy = np.asarray(coords, dtype=float).reshape(-1, 2)
     orb = np.asarray(orbit)
     if n_orbits is None:
@@ -486,7 +494,8 @@ def orbit_dimensions(coords: Any, orbit: Any, extent: Sequence[tuple[float, floa
     for i in range(n_orbits):
         pts = xy[orb == i]
         k = pts.shape[0]
-        if k < 16:
+        sizes = [s for s in GRID_SIZES if 4 * s * s <= k]  # s^2 <= k / 4, in integers
+        if len(sizes) < MIN_GRID_SIZES:
             continue
         box = []
         for axis, (lo, hi) in enumerate(extent):
@@ -497,8 +506,6 @@ def orbit_dimensions(coords: Any, orbit: Any, extent: Sequence[tuple[float, floa
                 a, b = mid - need / 2, mid + need / 2
             pad = 1e-9 * (b - a)
             box.append((a - pad, b + pad))
-        s_max = max(8, 2 ** math.floor(math.log2(math.sqrt(k / 4))))
-        sizes = [s for s in (4, 8, 16, 32, 64, 128, 256) if s <= s_max]
         out[i] = box_counting_dimension(pts, box, sizes=sizes)[0]
     return out
 

@@ -26,7 +26,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "crossings of phi = 0 (mod 2 pi) with phi_dot > 0 on the solver's dense output and "
         "plot them in the canonical plane (theta, p_theta). A regular orbit crosses on a "
         "closed curve (box-counting dimension about 1), a chaotic one scatters over an "
-        "area (about 2); both are printed per orbit.",
+        "area (about 2); it is printed per orbit where the orbit has the 4096 crossings "
+        "that 4 grid sizes (4 to 32 boxes a side) need.",
     )
     add_source(p)
     p.add_argument("--out", required=True, metavar="FIG",
@@ -158,7 +159,10 @@ def run(args: argparse.Namespace) -> None:
     settings = {**section.settings(), "energy": energy, "p_theta": p_theta, "seed": args.seed,
                 "initial_states": section.initial_states.tolist()}
     meta = metadata(source_inputs(cfg, args, solver, settings),
-                    {"crossings": len(section), "box_counting_dimension": dims.tolist(),
+                    {"crossings": len(section),
+                     # null for an orbit with too few crossings for 4 grid sizes
+                     "box_counting_dimension": [None if math.isnan(d) else d
+                                                for d in dims.tolist()],
                      "max_energy_error": d_energy, "max_surface_residual": residual})
     with Transaction() as tx:
         _figure(section, plane, cfg, energy, p_theta, dims, tx.path(fig_path), fmt, meta)
@@ -175,8 +179,8 @@ def run(args: argparse.Namespace) -> None:
     print(f"{len(section)} crossings of phi = 0 (phi_dot > 0) by {section.n_orbits} orbits "
           f"over {t_total:g} s at E = {shown:.6g} J{conserved}")
     for i, (n, d) in enumerate(zip(section.counts(), dims, strict=True)):
-        print(f"  orbit {i:3d}: {n:6d} crossings, box-counting dimension "
-              + ("-" if math.isnan(d) else f"{d:.2f}"))
+        print(f"  orbit {i:3d}: {n:6d} crossings"
+              + ("" if math.isnan(d) else f", box-counting dimension {d:.2f}"))
     print(f"surface residual |phi mod 2 pi| <= {residual:.2e} rad, energy error <= "
           f"{d_energy:.2e} J")
     print("wrote " + ", ".join(str(p) for p in (fig_path, data_path) if p is not None))
