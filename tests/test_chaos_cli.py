@@ -191,8 +191,10 @@ def test_poincare_figure_and_data(tmp_path, capsys):
     assert np.ptp(data["energy"]) < 1e-8
     lines = out.splitlines()
     assert lines[0].startswith(f"{data.size} crossings of phi = 0 (phi_dot > 0) by 3 orbits")
-    dims = [float(line.split()[-1]) for line in lines if line.strip().startswith("orbit")]
-    assert len(dims) == 3 and min(dims) > 1.5  # areas: chaotic
+    orbits = [line for line in lines if line.strip().startswith("orbit")]
+    # fewer than the 4096 crossings of 4 grid sizes each: no box-counting dimension
+    assert len(orbits) == 3 and all(line.endswith(" crossings") for line in orbits)
+    assert "box-counting" not in out and "box-counting" not in text
     code, _, err = run(capsys, "poincare", "--preset", "double-physical", "--orbits", "2",
                        "--t-total", "50", "--out", str(tmp_path / "q.png"), "--data", str(nc),
                        "--quiet")

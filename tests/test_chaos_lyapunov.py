@@ -239,6 +239,54 @@ def test_plane_double_pendulum_spectrum_against_two_trajectories():
     assert one == pytest.approx(spec.exponents[0], rel=0.03, abs=0)
 
 
+def test_blocking_error_of_ar1_series_and_its_limits():
+    """20 AR(1) series x_i = a x_(i-1) + e_i, a = 0.9, m = 2^16 terms: the variance of
+    the mean is var(x) (1 + a) / (1 - a) / m for m >> 1 / (1 - a) (the integrated
+    autocorrelation time 2 tau = 19), sqrt(19) = 4.4 times the naive std / sqrt(m).
+    The last level with 8 blocks has 8 to 15 blocks of 4096 or more terms (200 tau:
+    the correlation is gone); each error is the std of those, 20 to 25 % off, the
+    root mean square over 20 series 5 %: within 15 %. With m = min_blocks there is
+    one level, the plain standard error; with m - 1 none (NaN)."""
+    from scipy.signal import lfilter
+
+    from spatial_pendulum.chaos.lyapunov import blocking_error, blocking_levels
+
+    rng = np.random.default_rng(3)
+    a, m = 0.9, 2 ** 16
+    x = lfilter([1.0], [1.0, -a], rng.standard_normal((m + 1000, 20)), axis=0)[1000:]
+    exact = math.sqrt(1 / (1 - a * a) * (1 + a) / (1 - a) / m)
+    levels = blocking_levels(x, 8)
+    assert levels.shape == (14, 20)  # 2^16 .. 2^3 blocks
+    err = blocking_error(levels)
+    assert math.sqrt(np.mean(err ** 2)) == pytest.approx(exact, rel=0.15, abs=0)
+    # the correlation is seen, not the naive error (4.4 times lower: twice it is 0.46 of
+    # the exact error; the least of the 20 errors, seeded, measured 0.60 of it)
+    assert np.all(err > 2 * levels[0])
+    y = rng.standard_normal((8, 2))
+    np.testing.assert_allclose(blocking_error(blocking_levels(y, 8)),
+                               y.std(axis=0, ddof=1) / math.sqrt(8), rtol=1e-15, atol=0)
+    assert np.isnan(blocking_error(blocking_levels(y[:7], 8))).all()
+
+
+@pytest.mark.slow
+def test_spectrum_error_covers_the_spread_of_repeated_runs():
+    """24 orbits of the plane double pendulum's chaotic sea (initial states 3 mrad
+    apart: independent after a few Lyapunov times), 200 s each: if the error is the
+    standard deviation of lambda_1(200 s), the spread s of the 24 values satisfies
+    s^2 / sigma^2 ~ chi^2_23 / 23, in [0.57^2, 1.47^2] with probability 0.998. So
+    the spread over the root mean square of the reported errors must lie in
+    [0.57, 1.47] (measured 1.13 with 80 orbits, 1.19 for the former ten-batch error;
+    1.12 here)."""
+    lams, errs = [], []
+    for i in range(24):
+        spec = lyapunov_spectrum(PLANE, [math.pi / 2 + 0.003 * i, 0.001 * i, 0.0, 0.0],
+                                 t_total=200.0, k=1)
+        lams.append(spec.exponents[0])
+        errs.append(spec.error[0])
+    ratio = np.std(lams, ddof=1) / math.sqrt(np.mean(np.square(errs)))
+    assert 0.57 < ratio < 1.47, ratio
+
+
 def test_spectrum_is_reproducible():
     a = lyapunov_spectrum(PLANE, PLANE_Y0, t_total=20.0, t_transient=5.0, k=2)
     b = lyapunov_spectrum(PLANE, PLANE_Y0, t_total=20.0, t_transient=5.0, k=2)

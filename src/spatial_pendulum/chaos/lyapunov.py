@@ -52,18 +52,27 @@ QR step (``Integrator.advance`` 20 us, ``set_state`` 5 us, the compiled Gram-Sch
 of :func:`~spatial_pendulum.chaos.tangent.reorthonormalise` 1 us), against 0.15 to
 0.8 ms of integration per simulated second of the pendulum.
 
-**The error.** ``error`` is a batch-means standard error: the ``m`` QR intervals are
-cut into ``n_batches`` (default 10) consecutive batches, each gives an estimate of the
-exponents over its duration, and the error is the standard deviation of the batch
-estimates divided by sqrt(n_batches). It assumes that the batches, each ``t_total /
-n_batches`` long, are much longer than the correlation time of the local expansion
-rates; it is conservative for the exponents that are exactly 0, whose batch estimates
-fluctuate as O(1 / batch length) while their sum telescopes.
+**The error.** ``error`` is the standard error of each exponent from a blocking
+analysis (Flyvbjerg and Petersen, J. Chem. Phys. 91, 461, 1989) of the local rates
+``log R_ii / dt_orth`` of the ``m`` QR intervals, whose time average the exponent is:
+the series is averaged in pairs again and again (blocks of 1, 2, 4, ... intervals),
+and at each level the standard error of the mean of the blocks, ``std / sqrt(blocks)``,
+is computed (``blocking``, one row a level). Correlated rates (a slow, sticky stretch
+of the orbit) make it grow with the block length, anticorrelated ones (the fast,
+bounded part of log |Q|, which telescopes) make it fall, until the blocks are longer
+than the correlation time: the error is the last level, the longest blocks that
+leave at least ``min_blocks`` (default 8) of them, m / 16 to m / 8 intervals each.
+Checked against repeated runs (tests/test_chaos_lyapunov.py): over 80 orbits of the
+plane double pendulum's chaotic sea, 200 s each, the spread of lambda_1 is 0.097 1/s
+and the root mean square of this error 0.086, with 95 % of the orbits within 2
+errors of the mean (the former ten-batch error: 0.082, 92.5 %); over 40 orbits of
+1000 s, 0.039 against 0.040 (95 %, the ten-batch error 87.5 %). For the Lorenz
+system (1000 s) the error is conservative, 0.0084 against a spread of 0.0045: its
+rates' anticorrelation outlasts blocks of 64 s. NaN where ``m < min_blocks``.
 """
 
 from __future__ import annotations
 
-import itertools
 import math
 import numbers
 from collections.abc import Mapping, Sequence
@@ -200,8 +209,8 @@ class LyapunovSpectrum:
         only, k = n; empty otherwise): 0 for a Hamiltonian flow, whose spectrum comes
         in +/- pairs.
     error : ndarray, shape (k,)
-        Batch-means standard error of each exponent [1/s] (NaN with fewer than 2
-        batches).
+        Blocking standard error of each exponent [1/s] (NaN with fewer than
+        ``min_blocks`` QR intervals; module docstring).
     t : ndarray, shape (m,)
         Times of the convergence curve [s] (those of the QR steps; the transient
         excluded: the first is ``t_transient + dt_orth``).
@@ -211,8 +220,11 @@ class LyapunovSpectrum:
     t_total : float
         The averaging time [s] (after the transient).
     settings : mapping
-        t_transient, dt_orth, k, n, n_batches, the solver's method and options, and
+        t_transient, dt_orth, k, n, min_blocks, the solver's method and options, and
         the solver's step counts.
+    blocking : ndarray, shape (levels, k)
+        The blocking analysis: the standard error [1/s] with blocks of 1, 2, 4, ...
+        QR intervals (at least ``min_blocks`` of them); ``error`` is the last row.
     """
 
     exponents: np.ndarray
@@ -222,6 +234,7 @@ class LyapunovSpectrum:
     curve: np.ndarray
     t_total: float
     settings: Mapping[str, Any] = field(default_factory=dict)
+    blocking: np.ndarray = field(default_factory=lambda: np.empty((0, 0)))
 
     @property
     def sum(self) -> float:
@@ -298,21 +311,33 @@ def benettin(system: System, y0: Any, *, t_total: float, t_transient: float, dt_
     return times, logs, run.stats, t0
 
 
-def _batch_error(times: np.ndarray, logs: np.ndarray, t0: float, n_batches: int) -> np.ndarray:
-    m, k = logs.shape
-    b = min(n_batches, m)
-    if b < 2:
-        return np.full(k, np.nan)
-    edges = np.linspace(0, m, b + 1).round().astype(int)
+def blocking_levels(rates: np.ndarray, min_blocks: int) -> np.ndarray:
+    """The blocking analysis of the mean of each column of ``rates`` (m, k): one row a
+    level, ``std(ddof=1) / sqrt(b)`` of its ``b >= min_blocks`` blocks, the rows
+    averaged in pairs from one level to the next (an odd last row dropped); no rows
+    where ``m < min_blocks`` (module docstring)."""
+    x = np.asarray(rates, dtype=float)
+    rows = []
+    while x.shape[0] >= min_blocks:
+        rows.append(x.std(axis=0, ddof=1) / math.sqrt(x.shape[0]))
+        b = x.shape[0] // 2
+        x = 0.5 * (x[0:2 * b:2] + x[1:2 * b:2])
+    return np.array(rows).reshape(len(rows), x.shape[1])
+
+
+def blocking_error(levels: np.ndarray) -> np.ndarray:
+    """The error of a blocking analysis: its last level (NaN without levels)."""
+    return np.array(levels[-1]) if levels.shape[0] else np.full(levels.shape[1], np.nan)
+
+
+def _levels(times: np.ndarray, logs: np.ndarray, t0: float, min_blocks: int) -> np.ndarray:
     starts = np.concatenate([[t0], times])
-    est = np.array([logs[i:j].sum(axis=0) / (starts[j] - starts[i])
-                    for i, j in itertools.pairwise(edges.tolist())])
-    return np.asarray(est.std(axis=0, ddof=1) / math.sqrt(b))
+    return blocking_levels(logs / np.diff(starts)[:, None], min_blocks)
 
 
 def lyapunov_spectrum(system: System, y0: Any, *, t_total: float, t_transient: float = 0.0,
                       dt_orth: float = 1.0, solver: Solver | None = None, k: int | None = None,
-                      n_batches: int = 10, control_tangent: bool = False) -> LyapunovSpectrum:
+                      min_blocks: int = 8, control_tangent: bool = False) -> LyapunovSpectrum:
     """The ``k`` largest Lyapunov exponents of ``system`` from ``y0`` by Benettin's
     method with QR re-orthonormalisation.
 
@@ -334,8 +359,9 @@ def lyapunov_spectrum(system: System, y0: Any, *, t_total: float, t_transient: f
         :data:`DEFAULT_SOLVER`.
     k : int, optional
         Number of exponents, 1 to n (default n).
-    n_batches : int
-        Batches of the error estimate (default 10).
+    min_blocks : int
+        The least number of blocks of a level of the blocking error (default 8,
+        >= 2; module docstring).
     control_tangent : bool
         With DOP853: also control the error of the tangent vectors (default False:
         the steps are those of the trajectory; module docstring).
@@ -352,9 +378,9 @@ def lyapunov_spectrum(system: System, y0: Any, *, t_total: float, t_transient: f
     solver = solver_or_default(solver)
     t_total, t_transient, dt_orth = check_times(t_total, t_transient, dt_orth, solver)
     k = tangent_k(system.n, k)
-    if isinstance(n_batches, bool) or not isinstance(n_batches, numbers.Integral) \
-            or n_batches < 2:
-        raise SolverError(f"n_batches must be an integer >= 2, got {n_batches!r}")
+    if isinstance(min_blocks, bool) or not isinstance(min_blocks, numbers.Integral) \
+            or min_blocks < 2:
+        raise SolverError(f"min_blocks must be an integer >= 2, got {min_blocks!r}")
     times, logs, stats, t0 = benettin(system, y0, t_total=t_total, t_transient=t_transient,
                                          dt_orth=dt_orth, solver=solver, k=k,
                                          control_tangent=bool(control_tangent))
@@ -363,19 +389,21 @@ def lyapunov_spectrum(system: System, y0: Any, *, t_total: float, t_transient: f
     final = curve[-1]
     order = np.argsort(-final, kind="stable")
     exponents = final[order]
-    error = _batch_error(times, logs, t0, int(n_batches))[order]
+    blocking = _levels(times, logs, t0, int(min_blocks))[:, order]
+    error = blocking_error(blocking)
     pair_sums = (exponents[: n // 2] + exponents[::-1][: n // 2] if k == n else np.empty(0))
     settings = MappingProxyType({
         "t_transient": t_transient, "dt_orth": float((times[-1] - t0) / times.size),
-        "k": k, "n": n, "n_batches": min(int(n_batches), times.size),
+        "k": k, "n": n, "min_blocks": int(min_blocks),
         "control_tangent": bool(control_tangent),
         "solver": MappingProxyType(solver_settings(solver)),
         "stats": MappingProxyType(dict(stats)),
     })
-    for a in (exponents, pair_sums, error, times, curve):
+    for a in (exponents, pair_sums, error, times, curve, blocking):
         a.flags.writeable = False
     return LyapunovSpectrum(exponents=exponents, pair_sums=pair_sums, error=error, t=times,
-                            curve=curve, t_total=float(times[-1] - t0), settings=settings)
+                            curve=curve, t_total=float(times[-1] - t0), settings=settings,
+                            blocking=blocking)
 
 
 def perturbed(y: np.ndarray, d0: float, direction: Any) -> np.ndarray:

@@ -91,8 +91,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Integrate the configuration's initial state with k tangent vectors "
         "(the Jacobian of the compiled equations), re-orthonormalised by QR every --dt-orth "
         "seconds, and print the Lyapunov exponents [1/s] in descending order with their "
-        "batch-means error and the pair sums lambda_i + lambda_(n+1-i), which vanish for "
-        "this Hamiltonian flow. A positive largest exponent well above its error means "
+        "blocking error (the standard error of the mean of the local rates over blocks "
+        "of QR intervals, the longest blocks that leave 8) and the pair sums "
+        "lambda_i + lambda_(n+1-i), which vanish for this Hamiltonian flow. A positive "
+        "largest exponent well above its error means "
         "chaos; a regular orbit's exponents decay to 0 like ln(t)/t.",
     )
     add_source(p)
@@ -170,7 +172,7 @@ def run(args: argparse.Namespace) -> None:
             fig, ax = figure(f"Lyapunov exponents of {cfg.source}: convergence over "
                              f"{spec.t_total:g} s",
                              f"{solver.name}: {_options(solver)}; QR every "
-                             f"{spec.settings['dt_orth']:g} s; error: batch means")
+                             f"{spec.settings['dt_orth']:g} s; error: blocking")
             plot_convergence(spec, ax=ax)
             save_figure(fig, tx.path(fig_path), fmt, png_metadata(meta))
     if args.quiet:
