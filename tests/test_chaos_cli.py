@@ -420,3 +420,30 @@ def test_the_catalogue_of_errors(argv, message, capsys, tmp_path, monkeypatch):
     assert (code, err) == (2, f"spatial-pendulum: error: {message}\n")
     assert list(work.iterdir()) == []
     assert f"`{message}`" in (ROOT / "docs" / "errors.md").read_text(encoding="utf-8")
+
+
+# ------------------------------------------------------------ lyapunov --indicators
+def test_lyapunov_indicators_tell_the_torus_from_the_chaotic_sea(tmp_path, capsys):
+    """--indicators over 300 s: the seed's pendulum (vertical axis, integrable) keeps
+    SALI and GALI_2 of order 1 (they tend to constants on a torus; measured 0.77 and
+    0.71) and its 0-1 test near 0 (0.03); the plane double pendulum with both rods
+    horizontal (lambda_1 = 1 1/s) drives SALI below 1e-12 within log(1e12) / lambda_1
+    = 28 s times a factor for the finite-time rate (measured 30 s: below 100 s) and
+    its K near 1 (0.997). Both above 0.9 / below 0.2, the thresholds of
+    tests/test_chaos_indicators.py widened for 300 samples."""
+    results = {}
+    for name in ("seed", "double-mathematical"):
+        path = tmp_path / f"{name}.json"
+        code, out, err = run(capsys, "lyapunov", "--preset", name, "--t-total", "300",
+                             "--indicators", "--json", str(path))
+        assert code == 0, err
+        assert "0-1 test of theta_dot (every 1 s): K = " in out and "GALI_4" in out
+        results[name] = json.loads(path.read_text())["indicators"]
+    seed, dbl = results["seed"], results["double-mathematical"]
+    assert [g["name"] for g in seed["gali"]] == ["GALI_2", "GALI_3", "GALI_4"]
+    assert not seed["sali"]["stopped"] and seed["sali"]["final"] > 0.1
+    assert seed["gali"][0]["final"] > 0.1 and seed["sali"]["t_end"] == 300.0
+    assert dbl["sali"]["stopped"] and dbl["sali"]["t_end"] < 100.0
+    assert all(g["stopped"] for g in dbl["gali"])
+    assert abs(seed["zero_one"]["K"]) < 0.2 and dbl["zero_one"]["K"] > 0.9
+    assert dbl["zero_one"]["n_samples"] == 300 and dbl["zero_one"]["observable"] == "theta_dot"

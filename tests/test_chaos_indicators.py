@@ -274,3 +274,23 @@ def test_zero_one_bad_input_is_named():
     with pytest.raises(SolverError, match=r"n_cut must be <= N // 2 = 100"):
         zero_one_test(logistic(200), n_cut=101)
     assert zero_one_test(logistic(200), n_cut=100, n_c=3).n_cut == 100
+
+
+def test_zero_one_of_an_orbit_samples_it_and_checks_its_input():
+    """The orbit's component sampled every dt on the dense output: the same samples
+    as scipy's solve_ivp at 1e-12 over 100 s of Henon-Heiles give the same K to 1e-6
+    (the samples agree to 1e-8, the correlations are smooth in them)."""
+    from spatial_pendulum.chaos import zero_one_of_orbit
+
+    z = zero_one_of_orbit(HH, HH_CHAOTIC, t_total=100.0, dt=1.0, component=0,
+                          solver=I.DOP853(rtol=1e-12, atol=1e-12))
+    sol = solve_ivp(lambda t, y: [y[2], y[3], -y[0] - 2 * y[0] * y[1],
+                                  -y[1] - y[0] ** 2 + y[1] ** 2],
+                    (0, 100), HH_CHAOTIC, method="DOP853", rtol=1e-12, atol=1e-12,
+                    t_eval=np.arange(1, 101.0))
+    assert z.n_samples == 100
+    assert z.K == pytest.approx(zero_one_test(sol.y[0]).K, rel=0, abs=1e-6)
+    with pytest.raises(SolverError, match=r"at least 100 samples.*got 99"):
+        zero_one_of_orbit(HH, HH_CHAOTIC, t_total=99.0, dt=1.0)
+    with pytest.raises(SolverError, match=r"component must be an integer in \[0, n - 1 = 3\]"):
+        zero_one_of_orbit(HH, HH_CHAOTIC, t_total=100.0, component=4)

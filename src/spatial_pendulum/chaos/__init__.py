@@ -10,6 +10,7 @@ from spatial_pendulum.chaos.indicators import (
     ZeroOneTest,
     gali,
     sali,
+    zero_one_of_orbit,
     zero_one_test,
 )
 from spatial_pendulum.chaos.lyapunov import (
@@ -44,5 +45,6 @@ __all__ = [
     "sali",
     "section_states",
     "tangent_system",
+    "zero_one_of_orbit",
     "zero_one_test",
 ]

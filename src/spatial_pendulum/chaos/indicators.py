@@ -72,10 +72,10 @@ from spatial_pendulum.chaos.lyapunov import (
 )
 from spatial_pendulum.chaos.tangent import _check_system, tangent_state, tangent_system
 from spatial_pendulum.errors import RunFailed
-from spatial_pendulum.integrate import Integrator, Solver, SolverError, System
+from spatial_pendulum.integrate import Integrator, Solver, SolverError, System, solve
 from spatial_pendulum.integrate.budget import FLOAT, Cost
 
-__all__ = ["AlignmentIndex", "ZeroOneTest", "gali", "sali", "zero_one_test"]
+__all__ = ["AlignmentIndex", "ZeroOneTest", "gali", "sali", "zero_one_of_orbit", "zero_one_test"]
 
 #: The index below which a run of :func:`gali` or :func:`sali` stops (ChaosTools').
 THRESHOLD = 1e-12
@@ -406,3 +406,35 @@ def zero_one_test(signal: Any, *, n_c: int = 100, n_cut: int | None = None,
     kc.flags.writeable = False
     c.flags.writeable = False
     return ZeroOneTest(K=float(np.median(kc)), K_c=kc, c=c, n_cut=n_cut, n_samples=big_n)
+
+
+def zero_one_of_orbit(system: System, y0: Any, *, t_total: float, dt: float = 1.0,
+                      component: int = 2, t_transient: float = 0.0,
+                      solver: Solver | None = None, n_c: int = 100,
+                      seed: int = 0) -> ZeroOneTest:
+    """The 0-1 test of one component of the orbit of ``system`` from ``y0``, sampled
+    every ``dt`` [s] over ``t_total`` after the transient (on the solver's dense
+    output): N = round(t_total / dt) samples, at least 100.
+
+    ``component``: the index of the state component, default 2 (the pendulum's
+    theta_dot: bounded, where an angle may wind). ``dt`` about a quarter to half of a
+    typical period (the pendulum's 2 s: default 1 s; :func:`zero_one_test`).
+    """
+    system = _check_system(system, "pair")
+    solver = solver_or_default(solver)
+    t_total = positive("t_total", t_total)
+    t_transient = positive("t_transient", t_transient, zero=True)
+    dt = positive("dt", dt)
+    if isinstance(component, bool) or not isinstance(component, numbers.Integral) \
+            or not 0 <= int(component) < system.n:
+        raise SolverError(f"component must be an integer in [0, n - 1 = {system.n - 1}], "
+                          f"got {component!r}")
+    stops = _times(0.0, t_total, dt, "dt")
+    if stops.size < MIN_SAMPLES:
+        raise SolverError(f"t_total / dt must give at least {MIN_SAMPLES} samples for the "
+                          f"0-1 test, got {stops.size} (t_total = {t_total!r}, dt = {dt!r})")
+    t0, y = after_transient(system, y0, t_transient, solver)
+    sol = solve(system, solver, y, t0 + t_total, t0=t0, saveat=t0 + stops)
+    if not sol.success:
+        raise RunFailed(f"the orbit of the 0-1 test failed: {sol.message}")
+    return zero_one_test(np.asarray(sol.y)[:, int(component)], n_c=n_c, seed=seed)

@@ -114,6 +114,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--two-trajectory", action="store_true",
                    help="also compute the largest exponent from two trajectories 1e-9 apart, "
                    "renormalised (a cross-check of lambda_1)")
+    p.add_argument("--indicators", action="store_true",
+                   help="also compute SALI and GALI_2 .. GALI_k (deviation vectors normalised "
+                   "every --dt-orth, stopped below 1e-12: exponentially fast for chaos, "
+                   "power laws for a torus) and the 0-1 test of theta_dot sampled every "
+                   "--dt-orth (K near 0 regular, near 1 chaotic); in the JSON's "
+                   '"indicators"')
     p.set_defaults(func=run)
 
 
@@ -150,14 +156,24 @@ def run(args: argparse.Namespace) -> None:
             stages("two trajectories")
             two = max_lyapunov(system, cfg.y0, t_total=t_total, t_transient=args.t_transient,
                                solver=solver)
+        indicators = None
+        if args.indicators:
+            stages("SALI, GALI and the 0-1 test")
+            indicators = _indicators(system, cfg.y0, t_total, args, solver)
     finally:
         stages.close()
     settings = {"t_total": t_total, "t_transient": args.t_transient, "dt_orth": args.dt_orth,
-                "k": args.k, "two_trajectory": bool(args.two_trajectory)}
+                "k": args.k, "two_trajectory": bool(args.two_trajectory),
+                "indicators": bool(args.indicators)}
     meta = metadata(source_inputs(cfg, args, solver, settings))
     record: dict[str, Any] = spec.to_dict()
     if two is not None:
         record["max_lyapunov_two_trajectory"] = two
+    if indicators is not None:
+        record["indicators"] = {"sali": indicators[0].to_dict(),
+                                "gali": [g.to_dict() for g in indicators[1]],
+                                "zero_one": {"observable": "theta_dot",
+                                             **indicators[2].to_dict()}}
     record["units"] = {"exponents": "1/s", "pair_sums": "1/s", "error": "1/s", "t_total": "s",
                        "max_lyapunov_two_trajectory": "1/s"}
     record["settings"] = _plain(spec.settings)
@@ -185,9 +201,28 @@ def run(args: argparse.Namespace) -> None:
               + f"; sum {spec.sum:.3g}")
     if two is not None:
         print(f"two-trajectory largest exponent: {two:.6g} 1/s")
+    if indicators is not None:
+        for ind in (indicators[0], *indicators[1]):
+            end = (f"below {ind.threshold:g} at t = {ind.t[-1]:g} s" if ind.stopped
+                   else f"{ind.final:.3g} at t = {ind.t[-1]:g} s")
+            print(f"{ind.name}: {end}")
+        print(f"0-1 test of theta_dot (every {args.dt_orth:g} s): K = {indicators[2].K:.3f}")
     written = [str(p) for p in (json_path, fig_path) if p is not None]
     if written:
         print("wrote " + ", ".join(written))
+
+
+def _indicators(system: Any, y0: Any, t_total: float, args: argparse.Namespace,
+                solver: Any) -> tuple[Any, list[Any], Any]:
+    """SALI, GALI_2 .. GALI_n and the 0-1 test of theta_dot over the run."""
+    from spatial_pendulum.chaos import gali, sali, zero_one_of_orbit
+
+    common = {"t_total": t_total, "dt": args.dt_orth, "t_transient": args.t_transient,
+              "solver": solver}
+    s = sali(system, y0, **common)
+    g = [gali(system, y0, k, **common) for k in range(2, system.n + 1)]
+    z = zero_one_of_orbit(system, y0, component=2, **common)
+    return s, g, z
 
 
 def _options(solver: Any) -> str:
