@@ -3,9 +3,9 @@ hand-written scipy version a researcher would write.
 
 Usage (from the repository root)::
 
-    .venv/bin/python benchmarks/indicators.py            # about 30 s
+    .venv/bin/python benchmarks/indicators.py            # about 10 s
     .venv/bin/python benchmarks/indicators.py --quick    # smoke run (figures not meaningful)
-    .venv/bin/python benchmarks/indicators.py --json PATH  # default benchmarks/build/indicators.json
+    .venv/bin/python benchmarks/indicators.py --json PATH  # default build/indicators.json
 
 Measured: the wall time of ``gali(system, y0, k, t_total=T, dt=1)`` for k = 2 and 4 and
 of ``sali`` on a regular orbit (two uncoupled pendula, so no run stops at the
