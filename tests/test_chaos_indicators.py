@@ -274,6 +274,10 @@ def test_zero_one_bad_input_is_named():
     with pytest.raises(SolverError, match=r"n_cut must be <= N // 2 = 100"):
         zero_one_test(logistic(200), n_cut=101)
     assert zero_one_test(logistic(200), n_cut=100, n_c=3).n_cut == 100
+    # bounded before it starts: 1e15 frequencies x an FFT of 512 points x 10 levels
+    with pytest.raises(SolverError, match=r"zero_one_test: 1000000000000000 frequencies.*"
+                                          r"change n_c or the signal's length"):
+        zero_one_test(logistic(200), n_c=10 ** 15)
 
 
 def test_zero_one_of_an_orbit_samples_it_and_checks_its_input():
