@@ -59,7 +59,7 @@ the series is averaged in pairs again and again (blocks of 1, 2, 4, ... interval
 and at each level the standard error of the mean of the blocks, ``std / sqrt(blocks)``,
 is computed (``blocking``, one row a level). Correlated rates (a slow, sticky stretch
 of the orbit) make it grow with the block length, anticorrelated ones (the fast,
-bounded part of log |Q|, which telescopes) make it fall, until the blocks are longer
+bounded part of ``log abs(Q)``, which telescopes) make it fall, until the blocks are longer
 than the correlation time: the error is the last level, the longest blocks that
 leave at least ``min_blocks`` (default 8) of them, m / 16 to m / 8 intervals each.
 Checked against repeated runs (tests/test_chaos_lyapunov.py): over 80 orbits of the
