@@ -268,7 +268,6 @@ def test_blocking_error_of_ar1_series_and_its_limits():
     assert np.isnan(blocking_error(blocking_levels(y[:7], 8))).all()
 
 
-@pytest.mark.slow
 def test_spectrum_error_covers_the_spread_of_repeated_runs():
     """24 orbits of the plane double pendulum's chaotic sea (initial states 3 mrad
     apart: independent after a few Lyapunov times), 200 s each: if the error is the
