@@ -25,10 +25,18 @@ def register(sub: argparse._SubParsersAction) -> None:
         "that point's values, integrate it for --t-total seconds with one tangent vector "
         "(Benettin's method) and record its finite-time largest Lyapunov exponent [1/s], in "
         "parallel over --workers processes. An axis is NAME:START:STOP:N with NAME one of "
-        "tilt, axis_angle (degrees), energy (J above the hanging equilibrium: the hanging "
-        "state with that kinetic energy in the mobile joint and p_theta = 0) or theta, phi, "
-        "theta_dot, phi_dot (the initial state). Writes MAP.nc (lambda_max with the grid's "
-        "coordinates and the metadata) and a PNG of the map.",
+        "tilt, axis_angle (degrees), energy (J above the hanging equilibrium) or theta, phi, "
+        "theta_dot, phi_dot (the initial state). With an energy axis each cell is --samples "
+        "states drawn (seeded by --seed) on that energy surface, uniformly in the canonical "
+        "coordinates (theta, p_theta) of the Poincare section phi = 0 with phi_dot > 0: theta "
+        "uniform in [-pi, pi), p_theta uniform where the energy allows it (rejection), "
+        "phi_dot from the energy; the map is the fraction of them whose exponent exceeds "
+        "--level. With --one-orbit it is instead the one orbit from the hanging equilibrium "
+        "with that kinetic energy shared equally by the two joints (M11 theta_dot^2 = M22 "
+        "phi_dot^2, both > 0; chaos.poincare.hanging_kick). Without an energy axis each "
+        "point is the one orbit from the configuration's initial state. Writes MAP.nc "
+        "(lambda_max with the grid's coordinates and the metadata; with samples also "
+        "chaotic_fraction and the states) and a PNG of the map.",
     )
     add_source(p)
     p.add_argument("--x", required=True, metavar="AXIS",
@@ -46,10 +54,19 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="time [s] between two QR re-orthonormalisations (default 1)")
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="worker processes (default: every core this process may use)")
-    p.add_argument("--level", type=float, default=0.1, metavar="L",
-                   help="exponent [1/s] above which a point counts as chaotic in the "
-                   "printed summary (default 0.1; a regular orbit's finite-time exponent "
-                   "decays like ln(t)/t, 0.046 at 100 s)")
+    p.add_argument("--level", type=float, default=None, metavar="L",
+                   help="exponent [1/s] above which a state counts as chaotic (default: 4 "
+                   "ln(1 + T) / T over T = --t-total seconds, 4 times a regular orbit's "
+                   "decay: 0.185 at 100 s, 0.106 at 200 s; chaos.maps.regular_level)")
+    p.add_argument("--samples", type=int, default=None, metavar="N",
+                   help="states a cell on the energy surface, with an energy axis "
+                   "(default 16)")
+    p.add_argument("--seed", type=int, default=0, metavar="S",
+                   help="seed of the sampled states (default 0; each cell's own seed "
+                   "follows from it and the cell: chaos.maps.cell_seed)")
+    p.add_argument("--one-orbit", action="store_true",
+                   help="with an energy axis: one orbit a point, the hanging state kicked "
+                   "with that energy in both joints, instead of --samples states")
     p.set_defaults(func=run)
 
 
@@ -81,10 +98,10 @@ def parse_axis(option: str, text: str) -> tuple[str, Any]:
     return parts[0], np.linspace(start, stop, n)
 
 
-def point(tables: dict[str, Any], x_name: str, y_name: str, x: float, y: float) -> Any:
-    """(system, y0) of one point of the grid: the configuration's tables with the
-    point's values (module level, so that the workers can unpickle it)."""
-    from spatial_pendulum.chaos.poincare import hanging_kick
+def _model(tables: dict[str, Any], x_name: str, y_name: str, x: float,
+           y: float) -> tuple[Any, Any, float | None]:
+    """(configuration, model, energy above the hanging equilibrium or None) of one
+    point of the grid: the configuration's tables with the point's values."""
     from spatial_pendulum.io.config import from_dict
     from spatial_pendulum.model.compiled import Model
 
@@ -98,9 +115,39 @@ def point(tables: dict[str, Any], x_name: str, y_name: str, x: float, y: float) 
         else:
             data["initial"][name] = float(value)
     cfg = from_dict(data, source=f"chaos-map point {x_name} = {x:g}, {y_name} = {y:g}")
-    model = Model(cfg.params)
+    return cfg, Model(cfg.params), energy
+
+
+def point(tables: dict[str, Any], x_name: str, y_name: str, x: float, y: float) -> Any:
+    """(system, y0) of one point of the grid (one orbit): the configuration's initial
+    state, or with an energy axis the hanging state kicked with it (module level, so
+    that the workers can unpickle it by reference)."""
+    from spatial_pendulum.chaos.poincare import hanging_kick
+
+    cfg, model, energy = _model(tables, x_name, y_name, x, y)
     y0 = cfg.y0 if energy is None else hanging_kick(model, energy)
     return model.system(), y0
+
+
+def surface_point(tables: dict[str, Any], x_name: str, y_name: str, samples: int, x: float,
+                  y: float, seed: int) -> Any:
+    """(system, states) of one cell: ``samples`` states on the energy surface ``energy``
+    J above the hanging equilibrium, drawn with ``seed`` uniformly in the section's
+    (theta, p_theta) (:func:`~spatial_pendulum.chaos.poincare.section_states` on phi =
+    0, phi_dot > 0). A surface that does not reach the section is a failed cell."""
+    from spatial_pendulum.analysis.linear import hanging_equilibrium
+    from spatial_pendulum.chaos.poincare import section_states
+    from spatial_pendulum.errors import RunFailed
+
+    _, model, energy = _model(tables, x_name, y_name, x, y)
+    assert energy is not None  # the caller has an energy axis
+    total = hanging_equilibrium(model).potential + energy
+    try:
+        states = section_states(model, total, samples, seed=seed)
+    except ValueError as exc:  # no state on the section at this energy
+        raise RunFailed(f"no states at {energy:g} J above the hanging equilibrium: "
+                        f"{exc}") from None
+    return model.system(), states
 
 
 def run(args: argparse.Namespace) -> None:
@@ -110,6 +157,7 @@ def run(args: argparse.Namespace) -> None:
     import numpy as np
 
     from spatial_pendulum.chaos import chaos_map
+    from spatial_pendulum.chaos.maps import chaotic_fraction, grid_cost, regular_level
     from spatial_pendulum.cli.lyapunov import load_source, positive, solver_of, source_inputs
     from spatial_pendulum.errors import ConfigError
     from spatial_pendulum.io.output import (
@@ -132,37 +180,60 @@ def run(args: argparse.Namespace) -> None:
     y_name, gy = parse_axis("--y", args.y)
     if x_name == y_name:
         raise ConfigError(f"--x and --y must vary two different things, got {x_name!r} twice")
-    from spatial_pendulum.chaos.maps import grid_cost
-
-    grid_cost(gx.size, gy.size).check()  # the whole grid, refused up front
     names = {x_name, y_name}
+    surface = "energy" in names and not args.one_orbit
+    if "energy" not in names and (args.samples is not None or args.one_orbit):
+        raise ConfigError(f"--{'samples' if args.samples is not None else 'one-orbit'} needs "
+                          f"an energy axis (--x or --y energy:START:STOP:N), got {x_name} and "
+                          f"{y_name}")
+    if args.one_orbit and args.samples is not None:
+        raise ConfigError(f"--samples and --one-orbit exclude each other, got --samples "
+                          f"{args.samples} and --one-orbit")
+    samples = (16 if args.samples is None else args.samples) if surface else None
+    if samples is not None and samples < 1:
+        raise ConfigError(f"--samples must be an integer >= 1, got {samples}")
+    if args.seed < 0:
+        raise ConfigError(f"--seed must be an integer >= 0, got {args.seed}")
+    grid_cost(gx.size, gy.size, 1, samples or 1).check()  # the whole grid, refused up front
     if "energy" in names and names & set(_STATE):
         raise ConfigError("an energy axis sets the whole initial state; it cannot be combined "
                           f"with an axis of the state ({', '.join(sorted(names & set(_STATE)))})")
     cfg = load_source(args)
     t_total = positive("--t-total", args.t_total)
+    level = regular_level(t_total) if args.level is None else args.level
+    if not math.isfinite(level):
+        raise ConfigError(f"--level must be a finite number [1/s], got {args.level!r}")
     solver = solver_of(cfg, args, t_total)
     check_netcdf_backend()
     out = check_output_path(args.out)
     fig_path = check_output_path(figure, name="--figure")
     tables = {k: v for k, v in cfg.inputs().items() if k != "defaulted"}
-    point(tables, x_name, y_name, float(gx[0]), float(gy[0]))  # a bad value fails here, once
-    total = gx.size * gy.size
+    build = (partial(point, tables, x_name, y_name) if samples is None
+             else partial(surface_point, tables, x_name, y_name, samples))
+    per = samples or 1
+    total = gx.size * gy.size * per
     bar = ProgressBar(not args.quiet, total * t_total, desc="chaos-map")
-    try:
-        ds = chaos_map(partial(point, tables, x_name, y_name), gx, gy, t_total=t_total,
-                       dt_orth=args.dt_orth, solver=solver, x_name=x_name, y_name=y_name,
-                       workers=args.workers, progress=lambda done, n: bar(done * t_total))
+    try:  # a bad value of the first point fails in chaos_map, once, before the workers
+        ds = chaos_map(build, gx, gy, t_total=t_total, dt_orth=args.dt_orth, solver=solver,
+                       x_name=x_name, y_name=y_name, samples=samples, seed=args.seed,
+                       level=level, workers=args.workers,
+                       progress=lambda done, n: bar(done * t_total))
     finally:
         bar.close()
     for name in (x_name, y_name):
         ds[name].attrs["units"] = AXES[name]
+    if samples is not None and ds.sizes["component"] == len(_STATE):
+        ds = ds.assign_coords(component=list(_STATE))
     lam = ds["lambda_max"].values
+    overall = float(chaotic_fraction(lam.reshape(-1), level))
     settings = {"x": args.x, "y": args.y, "t_total": t_total, "dt_orth": args.dt_orth,
-                "workers": args.workers}
+                "workers": args.workers, "level": level, "samples": samples,
+                "seed": args.seed if samples else None,
+                "start": "surface" if samples else ("hanging_kick" if "energy" in names
+                                                    else "initial state")}
     meta = metadata(source_inputs(cfg, args, solver, settings),
-                    {"failed_points": int(np.isnan(lam).sum()),
-                     "chaotic_fraction": float(np.mean(lam > args.level)), "level": args.level})
+                    {"failed_points": int(np.isnan(lam).sum()), "chaotic_fraction": overall,
+                     "level": level})
     import json
 
     ds.attrs["metadata_json"] = json.dumps(meta, default=str)
@@ -170,24 +241,35 @@ def run(args: argparse.Namespace) -> None:
         write_netcdf(tx.path(out), ds)
         fig = new_figure((7.5, 5.6))
         ax = fig.subplots()
-        plot_chaos_map(ds, ax=ax, level=args.level)
-        fig.suptitle(f"Finite-time largest Lyapunov exponent over {t_total:g} s: {cfg.source}",
-                     fontsize="medium")
+        if samples is None:
+            plot_chaos_map(ds, ax=ax, level=level)
+            title = f"Finite-time largest Lyapunov exponent over {t_total:g} s"
+        else:
+            plot_chaos_map(ds, ax=ax, variable="chaotic_fraction", level=0.5)
+            title = (f"Fraction of {samples} states a cell with $\\lambda_{{max}}$ > "
+                     f"{level:.3g} 1/s over {t_total:g} s")
+        fig.suptitle(f"{title}: {cfg.source}", fontsize="medium")
         save_figure(fig, tx.path(fig_path, name="--figure"), fmt, png_metadata(meta))
     if args.quiet:
         return
+
     def most(a: Any, f: Any) -> str:
         return f"{f(a):.3g}" if np.isfinite(a).any() else "-"
 
-    print(f"{total} points, {t_total:g} s each: lambda_max from {most(lam, np.nanmin)} to "
-          f"{most(lam, np.nanmax)} 1/s; {np.mean(lam > args.level):.0%} above "
-          f"{args.level:g} 1/s"
-          + (f"; {int(np.isnan(lam).sum())} failed" if np.isnan(lam).any() else ""))
+    failed = int(np.isnan(lam).sum())
+    cells = f"{gx.size * gy.size} cells x {samples} states" if samples else f"{total} points"
+    print(f"{cells}, {t_total:g} s each: lambda_max from {most(lam, np.nanmin)} to "
+          f"{most(lam, np.nanmax)} 1/s; {overall:.0%} above the level {level:.3g} 1/s"
+          + (f"; {failed} failed" if failed else ""))
     unit = AXES[y_name]
+    share = ds["chaotic_fraction"].values if samples else (lam > level).astype(float)
     for j, xv in enumerate(gx):
-        column = lam[:, j]
-        above = np.flatnonzero(column > args.level)
+        column = share[:, j]
+        above = np.flatnonzero(column > 0)
         onset = f"{gy[above[0]]:.4g} {unit}" if above.size else "-"
-        print(f"  {x_name} = {xv:8.4g} {AXES[x_name]}: first {y_name} above the level "
-              f"{onset}, max {most(column, np.nanmax)} 1/s")
+        peak = (f"largest fraction {most(column, np.nanmax)}" if samples
+                else f"max {most(lam[:, j], np.nanmax)} 1/s")
+        what = "with a chaotic state" if samples else "above the level"
+        print(f"  {x_name} = {xv:8.4g} {AXES[x_name]}: first {y_name} {what} {onset}, "
+              f"{peak}")
     print(f"wrote {out}, {fig_path}")

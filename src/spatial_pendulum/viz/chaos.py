@@ -138,7 +138,10 @@ def plot_chaos_map(ds: Any, *, ax: Any = None, level: float | None = None,
     """A chaos map (the Dataset of :func:`~spatial_pendulum.chaos.chaos_map`): the
     finite-time largest exponent as colours over the grid, with a colour bar and,
     for ``level``, its contour (the border of the chaotic region), in ``ax``
-    (default: a new figure's). Failed points (NaN) stay blank.
+    (default: a new figure's). Failed points (NaN) stay blank. ``variable=
+    "chaotic_fraction"`` (a map of sampled states) draws the fraction of each cell's
+    states that are chaotic, from 0 to 1, and ``level`` is then a fraction (0.5:
+    the border where half the states are chaotic).
 
     Returns the list of artists: the mesh, the colour bar and, where drawn, the
     contour set."""
@@ -147,15 +150,24 @@ def plot_chaos_map(ds: Any, *, ax: Any = None, level: float | None = None,
     y_name, x_name = da.dims
     x, y = np.asarray(ds[x_name].values, float), np.asarray(ds[y_name].values, float)
     values = np.asarray(da.values, dtype=float)
+    fraction = variable == "chaotic_fraction"
     top = float(np.nanmax(values)) if np.isfinite(values).any() else 1.0
     mesh = ax.pcolormesh(x, y, values, shading="nearest", cmap="magma",
-                         vmin=0.0, vmax=max(top, 1e-12))
+                         vmin=0.0, vmax=1.0 if fraction else max(top, 1e-12))
     units = da.attrs.get("units", "1/s")
-    bar = ax.figure.colorbar(mesh, ax=ax, label=f"$\\lambda_{{max}}$ [{units}]")
+    if fraction:
+        bound = ds.attrs.get("level", math.nan)
+        label = f"fraction of the states with $\\lambda_{{max}}$ > {bound:.3g} 1/s"
+        name = "fraction"
+    else:
+        label = f"$\\lambda_{{max}}$ [{units}]"
+        name = "$\\lambda_{max}$"
+    bar = ax.figure.colorbar(mesh, ax=ax, label=label)
     drawn = [mesh, bar]
     if (level is not None and x.size > 1 and y.size > 1 and np.nanmin(values) < level < top):
         drawn.append(ax.contour(x, y, values, levels=[level], colors="cyan", linewidths=1.0))
-        ax.plot([], [], color="cyan", label=f"$\\lambda_{{max}}$ = {level:g} {units}")
+        ax.plot([], [], color="cyan",
+                label=f"{name} = {level:g}" + ("" if fraction else f" {units}"))
         ax.legend(fontsize="small", loc="upper left")
     ax.set_xlabel(MAP_LABELS.get(x_name, x_name))
     ax.set_ylabel(MAP_LABELS.get(y_name, y_name))
