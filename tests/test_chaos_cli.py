@@ -280,7 +280,7 @@ def test_chaos_map(tmp_path, capsys):
     nc = tmp_path / "map.nc"
     code, out, err = run(capsys, "chaos-map", "--preset", "tilted", "--x", "tilt:0:60:3",
                          "--y", "energy:2:16:2", "--t-total", "60", "--workers", "1",
-                         "--out", str(nc))
+                         "--one-orbit", "--out", str(nc))
     assert code == 0, err
     assert err == ""
     import xarray as xr
@@ -304,6 +304,53 @@ def test_chaos_map(tmp_path, capsys):
     assert "6 points, 60 s each" in out and "tilt =       60 deg" in out
 
 
+def test_chaos_map_of_the_energy_surface(tmp_path, capsys):
+    """The issue's case: at tilt 50 deg and 15.8 J the one orbit of hanging_kick is
+    regular, while most states sampled on the same surface are chaotic; the vertical
+    axis (integrable) has none. The map's figure is the fraction."""
+    nc = tmp_path / "s.nc"
+    argv = ["chaos-map", "--preset", "tilted", "--x", "tilt:0:50:2", "--y",
+            "energy:15.8:15.8:1", "--t-total", "200", "--workers", "2"]
+    code, out, err = run(capsys, *argv, "--samples", "8", "--out", str(nc))
+    assert code == 0, err
+    import xarray as xr
+
+    with xr.open_dataset(nc, engine="h5netcdf") as ds:
+        assert ds["lambda_max"].dims == ("energy", "tilt", "sample")
+        assert ds["initial_state"].dims == ("energy", "tilt", "sample", "component")
+        assert ds["component"].values.tolist() == ["theta", "phi", "theta_dot", "phi_dot"]
+        fraction = ds["chaotic_fraction"].values
+        lam = ds["lambda_max"].values
+        level = ds.attrs["level"]
+        meta = json.loads(ds.attrs["metadata_json"])
+    # the default level: 4 ln(1 + T) / T
+    assert level == pytest.approx(4 * math.log(201) / 200, rel=1e-15)
+    np.testing.assert_array_equal(fraction, (lam > level).mean(axis=-1))
+    assert fraction[0, 0] == 0.0  # integrable: every state regular
+    assert fraction[0, 1] >= 0.5  # measured 7 of 8
+    assert meta["inputs"]["settings"]["samples"] == 8
+    assert meta["inputs"]["settings"]["start"] == "surface"
+    assert "2 cells x 8 states, 200 s each" in out
+    # the one orbit of the same cell reads regular
+    code, _, err = run(capsys, *argv, "--one-orbit", "--out", str(tmp_path / "k.nc"))
+    assert code == 0, err
+    with xr.open_dataset(tmp_path / "k.nc", engine="h5netcdf") as ds:
+        assert ds["lambda_max"].dims == ("energy", "tilt")
+        assert float(ds["lambda_max"].values[0, 1]) < level
+    png = tmp_path / "s.png"
+    assert png_description(png)["input_sha256"] == meta["input_sha256"]
+
+
+def test_chaos_map_help_says_how_it_samples(capsys):
+    with pytest.raises(SystemExit):
+        main(["chaos-map", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "p_theta = 0" not in text
+    for phrase in ("uniformly in the canonical coordinates (theta, p_theta)",
+                   "shared equally by the two joints", "--one-orbit", "--samples", "--seed"):
+        assert phrase in text, phrase
+
+
 def test_chaos_map_of_the_initial_state(tmp_path, capsys):
     """Axes of the initial state (phi, phi_dot) replace the configuration's values;
     --figure names the picture (here an SVG)."""
@@ -324,6 +371,14 @@ def test_chaos_map_of_the_initial_state(tmp_path, capsys):
     (["--x", "phi:0:1:3", "--y", "energy:1:2:2"], "an energy axis sets the whole initial"),
     (["--x", "tilt:0:200:3", "--y", "energy:1:2:2"], "tilt"),
     (["--x", "tilt:0:90:3", "--y", "energy:1:2:2", "--out", "m.csv"], "--out must end in .nc"),
+    (["--x", "tilt:0:90:3", "--y", "axis_angle:0:90:2", "--samples", "4"],
+     "--samples needs an energy axis"),
+    (["--x", "tilt:0:90:3", "--y", "energy:1:2:2", "--samples", "4", "--one-orbit"],
+     "--samples and --one-orbit exclude each other"),
+    (["--x", "tilt:0:90:3", "--y", "energy:1:2:2", "--samples", "0"],
+     "--samples must be an integer >= 1, got 0"),
+    (["--x", "tilt:0:90:3", "--y", "energy:1:2:2", "--seed", "-1"],
+     "--seed must be an integer >= 0, got -1"),
 ])
 def test_chaos_map_errors(argv, message, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)

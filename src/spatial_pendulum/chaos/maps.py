@@ -192,11 +192,11 @@ def _chunk(build: Callable[..., Any] | bytes, units: list[Unit], options: dict[s
     return out
 
 
-#: Bytes a point of the map holds here: its task entry (a tuple of three ints, two
-#: floats and a seed, ~230 bytes), its exponent and failure in the map and the
+#: Bytes a point of the map holds here: its task entry (a tuple of three small ints,
+#: two floats and a seed: 88 + 48 + 36 bytes, ~180), its exponent and failure in the map and the
 #: Dataset (4 x 8), and its share of the task lists (~44); its state (n floats, in
 #: the result and the Dataset) where the map samples states.
-_BYTES_PER_POINT = 230 + 4 * FLOAT + 44
+_BYTES_PER_POINT = 180 + 4 * FLOAT + 44
 
 
 def grid_cost(nx: int, ny: int, intervals: int | float = 1, samples: int = 1,
@@ -325,6 +325,7 @@ def chaos_map(build: Callable[..., tuple[System, Any]], grid_x: Sequence[Any],
         workers = available_cores()
     elif isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise SolverError(f"workers must be an integer >= 1, got {workers!r}")
+    ctx = _workers.context(mp_context) if workers != 1 else None  # refused before any work
     first = _built(build, gx[0].item(), gy[0].item(),
                    None if samples is None else cell_seed(seed, 0, 0), samples)
     n = 0 if isinstance(first, str) else int(first[0].n)  # a bad build fails here, once
@@ -342,7 +343,7 @@ def chaos_map(build: Callable[..., tuple[System, Any]], grid_x: Sequence[Any],
         raise SolverError(f"chunk must be an integer >= 1, got {chunk!r}")
     lam = np.full((gy.size, gx.size, per), np.nan)
     why = np.full((gy.size, gx.size, per), "", dtype=object)
-    states = np.full((gy.size, gx.size, per, n), np.nan)
+    drawn: dict[tuple[int, int, int], np.ndarray] = {}
     tasks = [units[a:a + chunk] for a in range(0, total, chunk)]
     done = 0
 
@@ -352,7 +353,7 @@ def chaos_map(build: Callable[..., tuple[System, Any]], grid_x: Sequence[Any],
             lam[i, j, k] = value
             why[i, j, k] = reason
             if state is not None:
-                states[i, j, k] = state
+                drawn[i, j, k] = state
         done += len(rows)
         if progress is not None:
             progress(done, total)
@@ -362,7 +363,7 @@ def chaos_map(build: Callable[..., tuple[System, Any]], grid_x: Sequence[Any],
             collect(_chunk(build, task, options, samples))
     else:
         blob = _workers.by_value(build)  # refused here, in one line, if it cannot go
-        with _workers.pool(min(workers, len(tasks)), mp_context) as pool:
+        with _workers.pool(min(workers, len(tasks)), ctx) as pool:
             pending: set[Future[Any]] = {pool.submit(_chunk, blob, task, options, samples)
                                          for task in tasks}
             try:
@@ -374,6 +375,11 @@ def chaos_map(build: Callable[..., tuple[System, Any]], grid_x: Sequence[Any],
                 for fut in pending:
                     fut.cancel()
                 raise
+    if drawn:  # the state's size, where the first cell had none
+        n = next(iter(drawn.values())).size
+    states = np.full((gy.size, gx.size, per, n), np.nan)
+    for (i, j, k), state in drawn.items():
+        states[i, j, k] = state
     settings = {"t_total": t_total, "t_transient": t_transient, "dt_orth": dt_orth,
                 "solver": solver_settings(solver), "level": level,
                 "method": "Benettin, one tangent vector (finite-time largest exponent)"}

@@ -115,9 +115,9 @@ def context(method: str | None) -> Any:
     return multiprocessing.get_context(method) if clean is None else clean()
 
 
-def pool(workers: int, method: str | None) -> ProcessPoolExecutor:
-    """A pool of ``workers`` processes started by :func:`context`."""
-    return ProcessPoolExecutor(max_workers=workers, mp_context=context(method))
+def pool(workers: int, ctx: Any) -> ProcessPoolExecutor:
+    """A pool of ``workers`` processes of the context ``ctx`` (:func:`context`)."""
+    return ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
 
 
 def by_value(fn: Callable[..., Any], name: str = "build") -> bytes:
