@@ -6,6 +6,7 @@ a build that cannot be pickled is refused in one line before any worker starts."
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -23,6 +24,7 @@ SRC = Path(__file__).resolve().parents[1] / "src"
 #: A script without a guard: a numba right-hand side and a build in __main__ that reads
 #: a global of the script; the map with 2 workers and in this process.
 SCRIPT = '''
+import json
 import sys
 import numba
 import numpy as np
@@ -49,7 +51,7 @@ serial = chaos_map(build, [28.0, 10.0], [8 / 3], workers=1, **grid)
 parallel = chaos_map(build, [28.0, 10.0], [8 / 3], workers=2, chunk=1,
                      mp_context=sys.argv[1], **grid)
 print("equal", np.array_equal(serial["lambda_max"].values, parallel["lambda_max"].values))
-print("values", parallel["lambda_max"].values.tolist())
+print("values", json.dumps(parallel["lambda_max"].values.tolist()))
 '''
 
 
@@ -71,7 +73,7 @@ def test_a_script_without_a_guard_runs_its_map_once(tmp_path):
     assert "equal True" in lines
     # rho = 10 lies below the Lorenz system's onset of chaos (rho ~ 24.74): its orbit
     # falls onto a stable fixed point, a negative exponent; rho = 28 a larger one
-    values = eval(lines[-1].removeprefix("values "))  # noqa: S307 - our own print
+    values = json.loads(lines[-1].removeprefix("values "))
     assert values[0][1] < 0 < values[0][0] - values[0][1]
 
 
@@ -79,7 +81,8 @@ def test_a_script_without_a_guard_runs_its_map_once(tmp_path):
 def test_code_without_a_file_maps_with_a_lambda(tmp_path):
     """As in a notebook: __main__ has no file; build is a lambda; spawned workers."""
     code = SCRIPT.replace(
-        "def build(rho, beta):\n    return I.System(lorenz, 3, [SIGMA, rho, beta]), [1.0, 1.0, 1.0]",
+        "def build(rho, beta):\n    return I.System(lorenz, 3, [SIGMA, rho, beta]), "
+        "[1.0, 1.0, 1.0]",
         "build = lambda rho, beta: (I.System(lorenz, 3, [SIGMA, rho, beta]), [1.0, 1.0, 1.0])")
     assert "build = lambda" in code
     proc = run_python(["-c", code, "spawn"], tmp_path)
