@@ -453,6 +453,12 @@ MESSAGES = [
     (["chaos-map", "--preset", "seed", "--x", "tilt:0:200:3", "--y", "energy:1:2:2", "--out",
       "m.nc"], "chaos-map point tilt = 200, energy = 1: model.tilt must lie in [0, 180] "
      "degrees, got 200 degrees (3.490658504 rad)"),
+    (["chaos-map", "--preset", "seed", "--x", "tilt:0:90:3", "--y", "axis_angle:0:90:2",
+      "--samples", "4", "--out", "m.nc"], "--samples needs an energy axis (--x or --y "
+     "energy:START:STOP:N), got tilt and axis_angle"),
+    (["chaos-map", "--preset", "seed", "--x", "tilt:0:90:3", "--y", "energy:1:2:2",
+      "--samples", "4", "--one-orbit", "--out", "m.nc"],
+     "--samples and --one-orbit exclude each other, got --samples 4 and --one-orbit"),
 ]
 
 
