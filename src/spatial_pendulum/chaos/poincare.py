@@ -352,7 +352,7 @@ def hanging_kick(pendulum: Model | PendulumParams, energy: float) -> np.ndarray:
     M = [[a, b], [b, c]] there, theta_dot = k / sqrt(a), phi_dot = k / sqrt(c) (both
     > 0, so that a theta_dot^2 = c phi_dot^2) and k^2 = energy / (1 + b / sqrt(a c)).
 
-    It is how ``chaos-map`` sets an energy axis: the energy above the hanging
+    It is how ``chaos-map --one-orbit`` sets an energy axis: the energy above the hanging
     equilibrium of each pendulum of the grid. Both joints move: a kick of one joint
     alone can stay on an invariant plane of a symmetric pendulum (the second rod
     swinging across the plane of the first, theta at rest), a motion of one degree
