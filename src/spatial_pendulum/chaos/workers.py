@@ -56,8 +56,8 @@ def _main_left_out() -> Iterator[None]:
         original = spawn.get_preparation_data
         starter = threading.get_ident()
 
-        def preparation_data(name: str) -> dict[str, Any]:
-            data = original(name)
+        def preparation_data(*args: Any, **kwargs: Any) -> dict[str, Any]:
+            data = original(*args, **kwargs)
             if threading.get_ident() == starter:
                 for key in _MAIN_KEYS:
                     data.pop(key, None)
