@@ -508,3 +508,32 @@ def test_lyapunov_indicators_tell_the_torus_from_the_chaotic_sea(tmp_path, capsy
     assert all(g["stopped"] for g in dbl["gali"])
     assert abs(seed["zero_one"]["K"]) < 0.2 and dbl["zero_one"]["K"] > 0.9
     assert dbl["zero_one"]["n_samples"] == 300 and dbl["zero_one"]["observable"] == "theta_dot"
+
+
+def test_lyapunov_indicators_refuse_too_short_a_run_before_any_work(tmp_path, capsys,
+                                                                    monkeypatch):
+    """The 0-1 test needs N = round(--t-total / --dt-orth) >= 100 samples: at the
+    limit (10 s every 0.1 s: N = 100) the command runs and its test has 100 samples;
+    one past (9.9 s: N = 99) it stops in one line naming the command's options,
+    before the spectrum (stubbed to fail here) or any indicator runs."""
+    path = tmp_path / "at.json"
+    code, _, err = run(capsys, "lyapunov", "--preset", "seed", "--t-total", "10",
+                       "--dt-orth", "0.1", "--indicators", "--json", str(path), "--quiet")
+    assert code == 0, err
+    assert json.loads(path.read_text())["indicators"]["zero_one"]["n_samples"] == 100
+
+    import spatial_pendulum.chaos as chaos
+
+    def no_work(*args, **kwargs):
+        raise AssertionError("the spectrum ran before the 0-1 test's length was checked")
+
+    monkeypatch.setattr(chaos, "lyapunov_spectrum", no_work)
+    monkeypatch.setattr(chaos, "sali", no_work)
+    code, _, err = run(capsys, "lyapunov", "--preset", "seed", "--t-total", "9.9",
+                       "--dt-orth", "0.1", "--indicators", "--json",
+                       str(tmp_path / "past.json"))
+    assert code == 2
+    assert err == ("spatial-pendulum: error: --t-total / --dt-orth must give at least 100 "
+                   "samples for the 0-1 test, got 99 (--t-total = 9.9, --dt-orth = 0.1): "
+                   "raise --t-total or lower --dt-orth\n")
+    assert not (tmp_path / "past.json").exists()

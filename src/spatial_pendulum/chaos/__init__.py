@@ -11,6 +11,7 @@ from spatial_pendulum.chaos.indicators import (
     gali,
     sali,
     zero_one_of_orbit,
+    zero_one_samples,
     zero_one_test,
 )
 from spatial_pendulum.chaos.lyapunov import (
@@ -46,5 +47,6 @@ __all__ = [
     "section_states",
     "tangent_system",
     "zero_one_of_orbit",
+    "zero_one_samples",
     "zero_one_test",
 ]

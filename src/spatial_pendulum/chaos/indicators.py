@@ -73,7 +73,7 @@ from spatial_pendulum.chaos.lyapunov import (
 from spatial_pendulum.chaos.tangent import _check_system, tangent_state, tangent_system
 from spatial_pendulum.errors import RunFailed
 from spatial_pendulum.integrate import Integrator, Solver, SolverError, System, solve
-from spatial_pendulum.integrate.budget import FLOAT, Cost
+from spatial_pendulum.integrate.budget import FLOAT, Cost, intervals
 
 __all__ = ["AlignmentIndex", "ZeroOneTest", "gali", "sali", "zero_one_of_orbit", "zero_one_test"]
 
@@ -408,6 +408,26 @@ def zero_one_test(signal: Any, *, n_c: int = 100, n_cut: int | None = None,
     return ZeroOneTest(K=float(np.median(kc)), K_c=kc, c=c, n_cut=n_cut, n_samples=big_n)
 
 
+def zero_one_samples(t_total: Any, dt: Any, *,
+                     names: tuple[str, str] = ("t_total", "dt")) -> int:
+    """The number of samples N = round(t_total / dt) that :func:`zero_one_of_orbit`
+    takes, or a one-line SolverError where it is below :data:`MIN_SAMPLES` (or either
+    number is not finite and > 0): cheap, so that a caller can check before any work.
+
+    ``names``: how the caller's user calls ``t_total`` and ``dt`` in the message
+    (the ``lyapunov`` command: ``("--t-total", "--dt-orth")``).
+    """
+    t_name, dt_name = names
+    t_total = positive(t_name, t_total)
+    dt = positive(dt_name, dt)
+    n = intervals(t_total / dt)
+    if n < MIN_SAMPLES:
+        raise SolverError(f"{t_name} / {dt_name} must give at least {MIN_SAMPLES} samples "
+                          f"for the 0-1 test, got {n} ({t_name} = {t_total!r}, {dt_name} = "
+                          f"{dt!r}): raise {t_name} or lower {dt_name}")
+    return int(n)
+
+
 def zero_one_of_orbit(system: System, y0: Any, *, t_total: float, dt: float = 1.0,
                       component: int = 2, t_transient: float = 0.0,
                       solver: Solver | None = None, n_c: int = 100,
@@ -429,10 +449,8 @@ def zero_one_of_orbit(system: System, y0: Any, *, t_total: float, dt: float = 1.
             or not 0 <= int(component) < system.n:
         raise SolverError(f"component must be an integer in [0, n - 1 = {system.n - 1}], "
                           f"got {component!r}")
+    zero_one_samples(t_total, dt)
     stops = _times(0.0, t_total, dt, "dt")
-    if stops.size < MIN_SAMPLES:
-        raise SolverError(f"t_total / dt must give at least {MIN_SAMPLES} samples for the "
-                          f"0-1 test, got {stops.size} (t_total = {t_total!r}, dt = {dt!r})")
     t0, y = after_transient(system, y0, t_transient, solver)
     sol = solve(system, solver, y, t0 + t_total, t0=t0, saveat=t0 + stops)
     if not sol.success:

@@ -115,11 +115,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="also compute the largest exponent from two trajectories 1e-9 apart, "
                    "renormalised (a cross-check of lambda_1)")
     p.add_argument("--indicators", action="store_true",
-                   help="also compute SALI and GALI_2 .. GALI_k (deviation vectors normalised "
-                   "every --dt-orth, stopped below 1e-12: exponentially fast for chaos, "
-                   "power laws for a torus) and the 0-1 test of theta_dot sampled every "
-                   "--dt-orth (K near 0 regular, near 1 chaotic); in the JSON's "
-                   '"indicators"')
+                   help="also compute SALI and GALI_2 .. GALI_4 (all of them, whatever "
+                   "--k; deviation vectors normalised every --dt-orth, stopped below 1e-12: "
+                   "exponentially fast for chaos, power laws for a torus) and the 0-1 test "
+                   "of theta_dot sampled every --dt-orth (K near 0 regular, near 1 chaotic; "
+                   "it needs --t-total / --dt-orth >= 100 samples, checked before any "
+                   'work); in the JSON\'s "indicators"')
     p.set_defaults(func=run)
 
 
@@ -142,6 +143,10 @@ def run(args: argparse.Namespace) -> None:
         fmt = figure_format(args.out)
     cfg = load_source(args)
     t_total = positive("--t-total", args.t_total)
+    if args.indicators:  # the 0-1 test's least length, before the spectrum runs
+        from spatial_pendulum.chaos import zero_one_samples
+
+        zero_one_samples(t_total, args.dt_orth, names=("--t-total", "--dt-orth"))
     solver = solver_of(cfg, args, t_total)
     json_path = check_output_path(args.json, name="--json") if args.json else None
     fig_path = check_output_path(args.out) if args.out else None
