@@ -14,7 +14,7 @@
 * The tangent dynamics: the Lyapunov spectrum of a linear system (the eigenvalues)
   with the midpoint rule and Gauss4, to the error of each method's stability function
   and the finite-time term, both computed; the pendulum's spectrum with Gauss4 against
-  DOP853's within their batch-means errors.
+  DOP853's within their blocking errors.
 """
 
 from __future__ import annotations
@@ -350,8 +350,14 @@ def test_pendulum_spectrum_with_gauss4_agrees_with_dop853():
     runs' trajectories separate within 30 s, so their estimates are nearly
     independent): each exponent of Gauss4 (dt 5e-3, with the model's jac in the
     tangent field and the tangent system's automatic Jacobian in the Newton matrix)
-    within 4 combined batch-means errors of DOP853's (10 batches: Student's t with 9
-    degrees of freedom exceeds 4 with probability 0.3 %). The sum of the exponents
+    within 4 combined blocking errors of DOP853's. Each error is the last level of
+    the blocking analysis of the 200 one-second QR intervals that leaves >= 8 blocks:
+    12 blocks of 16 s, a standard error with 11 degrees of freedom; the difference
+    over the combined error is then about Student's t with 11 (one error dominating)
+    to 22 (equal errors; Welch) degrees of freedom, beyond 4 with probability 0.2 %
+    at most (0.06 % at 22). The error is honest at this length (the spread of repeated
+    200 s runs over its root mean square: 1.12, tests/test_chaos_lyapunov.py), so 4
+    errors are still 3.5 true standard deviations. The sum of the exponents
     is the mean divergence of the field in (q, q_dot), where the phase volume is that
     in (q, p) (conserved, Liouville) divided by det M(phi): over T it is -ln(det
     M(phi_T) / det M(phi_0)) / T, at most ln(max det M / min det M) / T = 0.83 / T."""

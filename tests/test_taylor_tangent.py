@@ -107,9 +107,12 @@ def test_taylor_run_of_the_tangent_system_against_dop853():
 
 def test_pendulum_spectrum_with_taylor_agrees_with_dop853():
     """200 s of the chaotic pendulum (the two runs' trajectories separate within 30 s:
-    nearly independent estimates): each exponent within 4 combined batch-means errors
-    (10 batches, Student's t with 9 degrees of freedom: 0.3 %). Measured 1.247 +-
-    0.070 against 1.062 +- 0.082 for the largest."""
+    nearly independent estimates): each exponent within 4 combined blocking errors.
+    Each is the standard error of the last blocking level of the 200 one-second QR
+    intervals with >= 8 blocks, 12 blocks of 16 s (11 degrees of freedom): the
+    difference over the combined error is about Student's t with 11 to 22 (Welch)
+    degrees of freedom, beyond 4 with probability 0.2 % at most. Measured 1.062 +-
+    0.084 for DOP853's largest."""
     ref = lyapunov_spectrum(PLANE, PLANE_Y0, t_total=200.0)
     tay = lyapunov_spectrum(PLANE, PLANE_Y0, t_total=200.0, solver=I.Taylor())
     combined = np.hypot(ref.error, tay.error)
