@@ -280,6 +280,40 @@ def test_zero_one_bad_input_is_named():
         zero_one_test(logistic(200), n_c=10 ** 15)
 
 
+def test_zero_one_n_cut_at_and_one_past_its_limit():
+    """n_cut >= 10 lags: at 10 the test runs on lags 1 .. 10 (its K_c are the
+    correlations of those lags with their mean square displacements, recomputed here
+    from the definition by _msd for two of the c); at 9 it is refused in one line."""
+    from spatial_pendulum.chaos.indicators import _msd
+
+    phi = logistic(200)
+    z = zero_one_test(phi, n_cut=10, n_c=5)
+    assert z.n_cut == 10 and z.n_samples == 200
+    lags = np.arange(1.0, 11.0)
+    mean2 = float(np.mean(phi)) ** 2
+    for i in (0, 4):
+        c = z.c[i]
+        pq = np.cumsum(phi * np.exp(1j * np.arange(1, 201) * c))
+        d = _msd(pq, 10) - mean2 * (1 - np.cos(lags * c)) / (1 - math.cos(c))
+        assert z.K_c[i] == pytest.approx(np.corrcoef(lags, d)[0, 1], rel=1e-12, abs=0)
+    with pytest.raises(SolverError, match=r"^n_cut must be an integer >= 10, got 9$"):
+        zero_one_test(phi, n_cut=9)
+
+
+def test_zero_one_samples_at_and_one_past_the_least_length():
+    """zero_one_samples: N = round(t_total / dt), 100 at the limit; 99 refused in one
+    line with the caller's names, before any integration."""
+    from spatial_pendulum.chaos import zero_one_samples
+
+    assert zero_one_samples(10.0, 0.1) == 100
+    assert zero_one_samples(100.0, 1.0) == 100
+    with pytest.raises(SolverError, match=r"^t_total / dt must give at least 100 samples "
+                                          r"for the 0-1 test, got 99 \(t_total = 99.0, "):
+        zero_one_samples(99.0, 1.0)
+    with pytest.raises(SolverError, match=r"^--dt-orth must be a finite number > 0"):
+        zero_one_samples(99.0, 0.0, names=("--t-total", "--dt-orth"))
+
+
 def test_zero_one_of_an_orbit_samples_it_and_checks_its_input():
     """The orbit's component sampled every dt on the dense output: the same samples
     as scipy's solve_ivp at 1e-12 over 100 s of Henon-Heiles give the same K to 1e-6

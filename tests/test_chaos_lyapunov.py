@@ -135,9 +135,13 @@ def _blowup_jac(t, y, p, J):
 
 # -------------------------------------------------------------------- Lorenz
 def test_lorenz_spectrum_matches_the_literature():
-    """1e4 s (1.3 s of CPU): the batch-means error of lambda_1 is about 0.002
-    (0.2 %), so 1 % is five of them; lambda_2 = 0 is checked to 1 % of lambda_1
-    (it converges like 1/T: 1e-4 here)."""
+    """1e4 s (1.3 s of CPU): the blocking error of lambda_1 is about 0.002 (0.2 %;
+    measured 0.0019: the last level of the 10^4 one-second QR intervals with >= 8
+    blocks, 9 blocks of 1024 s), so 1 % is five of them; lambda_2 = 0 is checked to
+    1 % of lambda_1 (it converges like 1/T: 1e-4 here, measured 5e-4). The reference
+    within 4 errors: Student's t with 8 degrees of freedom exceeds 4 with probability
+    0.4 %, less here, where the error is conservative (chaos/lyapunov.py: 1.9 times
+    the spread of repeated runs at 1e3 s); measured 1.2 errors."""
     spec = lyapunov_spectrum(LORENZ, LORENZ_Y0, t_total=1e4, t_transient=10.0)
     lam = spec.exponents
     assert lam[0] == pytest.approx(LORENZ_SPECTRUM[0], rel=0.01, abs=0)
@@ -170,8 +174,10 @@ def test_lorenz_sum_is_the_trace(options):
 
 
 def test_lorenz_max_lyapunov_two_trajectories():
-    """The two-trajectory method over 1e3 s: its statistical error is about 0.007
-    (the spectrum's batch error at 1e3 s), so 3 % (0.027) is four of them."""
+    """The two-trajectory method over 1e3 s: its statistical error is about that of
+    the spectrum's lambda_1 at 1e3 s, whose blocking error is 0.0069 (15 blocks of
+    64 s; conservative for Lorenz: the spread of repeated runs is 0.0045,
+    chaos/lyapunov.py), so 3 % (0.027) is four blocking errors, six spreads."""
     lam = max_lyapunov(LORENZ, LORENZ_Y0, t_total=1e3, t_transient=10.0)
     assert lam == pytest.approx(LORENZ_SPECTRUM[0], rel=0.03, abs=0)
 
@@ -214,7 +220,7 @@ def test_plane_double_pendulum_is_chaotic(plane_spectrum):
 def test_plane_double_pendulum_spectrum_is_hamiltonian(plane_spectrum):
     """A Hamiltonian flow with two degrees of freedom: (lambda, 0, 0, -lambda). The
     pair sums lambda_i + lambda_{n-1-i} are 0 within their errors (the sum of the
-    two batch errors) and below 1 % of lambda_1, and the middle pair is near zero:
+    two blocking errors) and below 1 % of lambda_1, and the middle pair is near zero:
     finite-time exponents converge to 0 like 1/T (3 / T = 0.003 here)."""
     spec = plane_spectrum
     lam, err = spec.exponents, spec.error
@@ -266,6 +272,24 @@ def test_blocking_error_of_ar1_series_and_its_limits():
     np.testing.assert_allclose(blocking_error(blocking_levels(y, 8)),
                                y.std(axis=0, ddof=1) / math.sqrt(8), rtol=1e-15, atol=0)
     assert np.isnan(blocking_error(blocking_levels(y[:7], 8))).all()
+
+
+def test_min_blocks_at_and_one_past_its_limit():
+    """min_blocks = 2, the least that gives a standard deviation: 8 QR intervals of
+    Lorenz give levels of 8, 4 and 2 blocks, and the error is the last, two blocks of
+    4 s: std(ddof=1) / sqrt(2) = abs(a - b) / 2 of their mean rates, here computed
+    from the rates recovered out of the convergence curve (t_i curve_i is the sum of
+    the logs; rounding of sums of 8 logs of order 15: 1e-12). min_blocks = 1, a
+    level of one block and no deviation, is refused in one line."""
+    spec = lyapunov_spectrum(LORENZ, LORENZ_Y0, t_total=8.0, min_blocks=2)
+    assert spec.blocking.shape == (3, 3) and spec.settings["min_blocks"] == 2
+    sums = spec.t[:, None] * spec.curve  # t0 = 0, dt_orth = 1
+    rates = np.diff(np.vstack([np.zeros(3), sums]), axis=0)
+    blocks = rates.reshape(2, 4, 3).mean(axis=1)
+    expected = np.abs(blocks[0] - blocks[1]) / 2
+    np.testing.assert_allclose(np.sort(spec.error), np.sort(expected), rtol=0, atol=1e-12)
+    with pytest.raises(SolverError, match=r"^min_blocks must be an integer >= 2, got 1$"):
+        lyapunov_spectrum(LORENZ, LORENZ_Y0, t_total=8.0, min_blocks=1)
 
 
 def test_spectrum_error_covers_the_spread_of_repeated_runs():
