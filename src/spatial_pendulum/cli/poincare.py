@@ -190,6 +190,7 @@ def _figure(section: Any, plane: Any, cfg: Any, energy: float, p_theta: float | 
             dims: Any, path: Any, fmt: str, meta: dict[str, Any]) -> None:
     import numpy as np
 
+    from spatial_pendulum.io.config import PENDULUM_SECTIONS
     from spatial_pendulum.io.output import png_metadata
     from spatial_pendulum.viz.chaos import figure, plot_section
     from spatial_pendulum.viz.common import caption_text, run_caption, save_figure
@@ -199,7 +200,7 @@ def _figure(section: Any, plane: Any, cfg: Any, energy: float, p_theta: float | 
     finite = dims[np.isfinite(dims)]
     dim = (f"; box-counting dimension per orbit {finite.min():.2f} to {finite.max():.2f}"
            if finite.size else "")
-    inputs = {k: v for k, v in cfg.inputs().items() if k in ("body1", "body2", "model")}
+    inputs = {k: v for k, v in cfg.inputs().items() if k in PENDULUM_SECTIONS}
     fig, ax = figure(f"Poincaré section $\\varphi$ = 0, $\\dot\\varphi$ > 0 of {cfg.source}: "
                      f"{len(section)} crossings of {section.n_orbits} orbits",
                      caption_text([*run_caption(inputs),

@@ -106,6 +106,10 @@ def _integer_options() -> frozenset[str]:
 def _keys_of(section: str) -> tuple[str, ...]:
     return solver_keys() if section == "solver" else SCHEMA[section]
 REQUIRED = {"body1": ("mass", "length"), "body2": ("mass", "length")}
+#: The sections of a configuration that make the pendulum (its bodies and geometry):
+#: what an orbit's file must share with the configuration that runs it, what a
+#: figure's caption quotes of the configuration (io/orbitfile.py, cli/poincare.py).
+PENDULUM_SECTIONS = ("body1", "body2", "model")
 SOLVER_DEFAULTS: dict[str, Any] = {"method": "dop853", "t_end": 10.0}
 #: Defaults of [model] and [initial] (those of [body1], [body2] follow from the
 #: body's mass and length: com = length / 2, the moments of a uniform thin rod).
@@ -458,7 +462,7 @@ def _from_dict(data: dict[str, Any], source: str, base: Path) -> RunConfig:
     b2 = data["body2"]
     model = data.get("model", {})
     init = data.get("initial", {})
-    defaulted = [f"{section}.{key}" for section in ("body1", "body2", "model", "initial")
+    defaulted = [f"{section}.{key}" for section in (*PENDULUM_SECTIONS, "initial")
                  for key in SCHEMA[section] if key not in data.get(section, {})]
     inertia_model = model.get("inertia", MODEL_DEFAULTS["inertia"])
     if not isinstance(inertia_model, str) or inertia_model not in ("full", "paper"):

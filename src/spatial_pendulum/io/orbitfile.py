@@ -9,6 +9,11 @@ depth) and only the point asked for is checked: its ``state`` four finite number
 its ``period`` a finite number > 0. A file whose metadata names the pendulum it was
 computed for (``metadata.inputs.config``) must name the configuration's pendulum:
 an orbit of another pendulum is not periodic in this one.
+
+The library's own conversion of an orbit's data, for any system's dimension n, is
+:meth:`spatial_pendulum.orbits.PeriodicOrbit.from_dict`; this module, in the ``io``
+layer below ``orbits`` (docs/architecture.md), cannot call it and checks the
+pendulum's n = 4 itself.
 """
 
 from __future__ import annotations
@@ -20,11 +25,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from spatial_pendulum.errors import ConfigError
-from spatial_pendulum.io.config import RunConfig, from_dict
+from spatial_pendulum.io.config import PENDULUM_SECTIONS, RunConfig, from_dict
 from spatial_pendulum.io.files import parse_json, read_text_bounded
-
-#: The sections of a configuration that make the pendulum (its bodies and geometry).
-PENDULUM_SECTIONS = ("body1", "body2", "model")
 
 
 @dataclass(frozen=True)
