@@ -313,8 +313,12 @@ def test_orbit_options_need_each_other(tmp_path, capsys):
     out = tmp_path / "r.csv"
     code, _, err = run(capsys, "simulate", RODS, "--out", out, "--point", "3")
     assert code == 2
-    assert one_line(err) == ("spatial-pendulum: error: --point choose an orbit of --orbit "
+    assert one_line(err) == ("spatial-pendulum: error: --point chooses an orbit of --orbit "
                              "FILE; give --orbit too")
+    code, _, err = run(capsys, "simulate", RODS, "--out", out, "--family", "m", "--point", "3")
+    assert code == 2
+    assert one_line(err) == ("spatial-pendulum: error: --family and --point choose an orbit "
+                             "of --orbit FILE; give --orbit too")
     f = _orbit_file(tmp_path / "o.json", [{"name": "m", "points": [_point()]}])
     code, _, err = run(capsys, "simulate", RODS, "--out", out, "--orbit", f)
     assert code == 2
@@ -608,7 +612,7 @@ CATALOGUE = [
     (("orbits", _RODS, "--out", "out", "--json", "out/bifurcation_diagram.png"), None,
      "--json 'out/bifurcation_diagram.png' is the figure's file; choose another name"),
     (("simulate", _RODS, "--out", "r.csv", "--point", "3"), None,
-     "--point choose an orbit of --orbit FILE; give --orbit too"),
+     "--point chooses an orbit of --orbit FILE; give --orbit too"),
     (("simulate", _RODS, "--out", "r.csv", *_ORBIT), "two",
      "--orbit needs --point K, the index of the orbit in its family"),
     (("simulate", _RODS, "--out", "r.csv", *_ORBIT, "--family", "mode 3", "--point", "0"),

@@ -39,7 +39,8 @@ def orbit_of(args: argparse.Namespace) -> Any:
         given = [o for o, v in (("--family", args.family), ("--point", args.point))
                  if v is not None]
         if given:
-            raise ConfigError(f"{' and '.join(given)} choose an orbit of --orbit FILE; give "
+            verb = "choose" if len(given) > 1 else "chooses"
+            raise ConfigError(f"{' and '.join(given)} {verb} an orbit of --orbit FILE; give "
                               "--orbit too")
         return None
     if args.point is None:
