@@ -448,7 +448,7 @@ def test_every_state_is_on_its_orbit(orbits_run):
     _, record, _ = orbits_run
     data = json.loads(record.read_text())
     model = Model(load_config(RODS).params)
-    worst = 0.0
+    worst, at = 0.0, None
     for fam in data["families"]:
         for p in fam["points"]:
             y0 = np.array(p["state"])
@@ -461,8 +461,20 @@ def test_every_state_is_on_its_orbit(orbits_run):
             half = solve_ivp(lambda t, y: model.acceleration(y), (0.0, p["period"] / 2), y0,
                              method="DOP853", rtol=1e-10, atol=1e-10)
             assert np.abs(half.y[:, -1] - y0).max() > 1e-3
-            worst = max(worst, miss)
-    assert worst > 0
+            if miss >= worst:
+                worst, at = miss, (y0, p["period"], grow)
+    # the return test can see a wrong period: the worst point run dT = 1e-5 T longer
+    # is displaced by f(y0) dT (measured 8e-5, 1e5 times the return bound), up to
+    # its miss (the bound) and the second-order term J f dT^2 / 2: 1e-3 of f dT for
+    # abs(J) dT / 2 below 1e-3 (abs(J) ~ 10 1/s, dT ~ 1e-5 s; measured 4e-6 of it)
+    y0, period, grow = at
+    dt = 1e-5 * period
+    longer = solve_ivp(lambda t, y: model.acceleration(y), (0.0, period + dt), y0,
+                       method="DOP853", rtol=1e-12, atol=1e-12)
+    shift = model.acceleration(y0) * dt
+    assert np.abs(shift).max() > 1e3 * 1e-9 * grow
+    np.testing.assert_allclose(longer.y[:, -1] - y0, shift, rtol=0,
+                               atol=1e-9 * grow + 1e-3 * np.abs(shift).max())
 
 
 def test_the_figure_draws_what_the_json_holds(tmp_path):
