@@ -418,6 +418,9 @@ MESSAGES = [
      "max_steps"),
     (["lyapunov", "--preset", "seed", "--method", "dop853", "--k", "7", "--t-total", "2"],
      "k (the number of tangent vectors) must be an integer in [1, n = 4], got 7"),
+    (["lyapunov", "--preset", "seed", "--t-total", "60", "--indicators"],
+     "--t-total / --dt-orth must give at least 100 samples for the 0-1 test, got 60 "
+     "(--t-total = 60.0, --dt-orth = 1.0): raise --t-total or lower --dt-orth"),
     (["lyapunov", "--preset", "seed", "--method", "euler"],
      "method must be one of rk4, dop853, midpoint, gauss4, gauss6, gauss8, vern9, taylor, "
      "got 'euler'"),
