@@ -20,6 +20,9 @@ from spatial_pendulum.io.cases import PRESETS, paper_config
 from spatial_pendulum.model.compiled import Model
 from spatial_pendulum.model.params import PendulumParams
 from spatial_pendulum.orbits import (
+    BRANCH_POINT,
+    FOLD,
+    PERIOD_DOUBLING,
     Energy,
     Family,
     PeriodicOrbit,
@@ -184,7 +187,7 @@ def test_period_doubling_on_the_plane_double_pendulum_and_its_family():
     first = _orbit(model, 0, 1.0)
     family = continue_energy(system, first, energy=energy, energy_max=ref + 8.0, step=0.03,
                              step_max=0.1)
-    doublings = [b for b in family.bifurcations if b.kind == "period-doubling"]
+    doublings = [b for b in family.bifurcations if b.kind is PERIOD_DOUBLING]
     assert len(doublings) == 1
     pd = doublings[0]
     E_pd = pd.orbit.energy - ref
@@ -221,7 +224,7 @@ def test_a_branch_point_on_the_antiphase_family_is_a_sign_change_of_s_minus_2():
     model = _model("double-physical")
     families = normal_mode_families(model, 10.0, step=0.05, step_max=0.3)
     assert [f.name for f in families] == ["mode 0", "mode 1"]
-    bps = [b for b in families[1].bifurcations if b.kind == "branch-point"]
+    bps = [b for b in families[1].bifurcations if b.kind is BRANCH_POINT]
     assert len(bps) == 1
     b = bps[0]
     assert b.orbit.trace == pytest.approx(2.0, abs=1e-4)
@@ -280,7 +283,7 @@ def test_a_branch_point_met_in_g_at_fixed_energy_is_the_one_met_in_energy():
     V0 = linearize(model).equilibrium.potential
     assert V0 == pytest.approx(-2.0 * 9.81, rel=1e-14)
     families = normal_mode_families(model, 8.5)
-    (bp,) = [b for b in families[1].bifurcations if b.kind == "branch-point"]
+    (bp,) = [b for b in families[1].bifurcations if b.kind is BRANCH_POINT]
     E_bp = bp.orbit.energy - V0
     start = orbit_at_energy(model.system(), families[1], V0 + 7.5, energy=energy)
     fam = continue_parameter(pendulum_builder(model, "g"), start, start=9.81, end=10.5,
@@ -290,7 +293,7 @@ def test_a_branch_point_met_in_g_at_fixed_energy_is_the_one_met_in_energy():
     g_star = start.energy * 9.81 / (E_bp + V0)
     # both locations hold s = 2 to LOCATE_TOL-ish (1e-5 next to a branch point):
     # E_bp to about 1e-5 J, so g* to about 1e-5 relative
-    assert b.kind == "branch-point"
+    assert b.kind is BRANCH_POINT
     assert b.parameter == pytest.approx(g_star, rel=1e-4)
     assert fam.parameter[b.index] < b.parameter < fam.parameter[b.index + 1]
     assert b.orbit.period == pytest.approx(bp.orbit.period * math.sqrt(9.81 / g_star),
@@ -364,7 +367,7 @@ def test_continuation_limits_at_and_one_past():
     with pytest.raises(ParameterError, match="period doubling or a branch point"):
         from spatial_pendulum.orbits import Bifurcation
 
-        switch_branch(system, Bifurcation("fold", orbit, 0), energy=energy)
+        switch_branch(system, Bifurcation(FOLD, orbit, 0), energy=energy)
 
 
 def test_no_bifurcation_on_the_integrable_vertical_axis():

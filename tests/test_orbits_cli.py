@@ -15,6 +15,7 @@ import pytest
 
 from spatial_pendulum.cli.main import main
 from spatial_pendulum.errors import ConfigError
+from spatial_pendulum.orbits.continuation import BRANCH_POINT, FOLD, PERIOD_DOUBLING
 
 ROOT = Path(__file__).resolve().parents[1]
 RODS = ROOT / "examples" / "double_pendulum_rods.toml"
@@ -51,11 +52,11 @@ def _families(reference):
     b = [_orbit(reference + e, t, True) for e, t in ((0.1, 1.0), (0.3, 1.05))]
     return (
         SimpleNamespace(name="mode 1", orbits=tuple(a), bifurcations=(
-            SimpleNamespace(kind="fold", orbit=_orbit(reference + 0.25, 2.2, False), index=1),
-            SimpleNamespace(kind="period-doubling",
+            SimpleNamespace(kind=FOLD, orbit=_orbit(reference + 0.25, 2.2, False), index=1),
+            SimpleNamespace(kind=PERIOD_DOUBLING,
                             orbit=_orbit(reference + 0.45, 2.8, True), index=3))),
         SimpleNamespace(name="mode 2", orbits=tuple(b), bifurcations=(
-            SimpleNamespace(kind="branch-point", orbit=_orbit(reference + 0.2, 1.02, True),
+            SimpleNamespace(kind=BRANCH_POINT, orbit=_orbit(reference + 0.2, 1.02, True),
                             index=0),)),
     )
 
@@ -79,12 +80,12 @@ def test_the_curve_passes_through_each_bifurcation_in_its_place():
     assert flags == [True, True, True, False, False, False, True]
     # two in one interval go in the order of their distance from its start
     two = SimpleNamespace(name="m", orbits=fam.orbits[:2], bifurcations=(
-        SimpleNamespace(kind="fold", orbit=_orbit(0.18, 2.08, True), index=0),
-        SimpleNamespace(kind="fold", orbit=_orbit(0.12, 2.02, True), index=0)))
+        SimpleNamespace(kind=FOLD, orbit=_orbit(0.18, 2.08, True), index=0),
+        SimpleNamespace(kind=FOLD, orbit=_orbit(0.12, 2.02, True), index=0)))
     assert [o.energy for o in curve(two)[0]] == [0.1, 0.12, 0.18, 0.2]
     # one past the last orbit has no place on the curve (its marker is still drawn)
     past = SimpleNamespace(name="m", orbits=fam.orbits[:2], bifurcations=(
-        SimpleNamespace(kind="fold", orbit=_orbit(0.3, 2.2, True), index=1),))
+        SimpleNamespace(kind=FOLD, orbit=_orbit(0.3, 2.2, True), index=1),))
     assert len(curve(past)[0]) == 2
 
 
@@ -122,15 +123,34 @@ def test_the_diagram_draws_stable_solid_unstable_dashed_and_bifurcations_by_kind
     assert ax.get_ylabel() == "period $T$ [s]"
 
 
-def test_a_kind_the_figure_does_not_know_gets_a_marker_and_its_name():
-    from spatial_pendulum.viz.orbits import OTHER_KIND, plot_bifurcation_diagram
+def test_a_kind_declares_its_own_marker_and_label():
+    """The figure reads the marker and the legend's words from the kind object (no
+    table of names in viz): a kind the package does not define is drawn as it says."""
+    from spatial_pendulum.orbits.continuation import BifurcationKind
+    from spatial_pendulum.viz.orbits import plot_bifurcation_diagram
 
+    own = BifurcationKind("resonance-2:5", 0.618, "P", "my resonance 2:5")
     a = [_orbit(1.0, 2.0, True), _orbit(2.0, 2.5, True)]
     fam = SimpleNamespace(name="m", orbits=tuple(a), bifurcations=(
-        SimpleNamespace(kind="resonance 1:3", orbit=a[1], index=1),))
+        SimpleNamespace(kind=own, orbit=a[1], index=1),))
     d = plot_bifurcation_diagram([fam], 0.0)
-    assert d.markers["resonance 1:3"][0].get_marker() == OTHER_KIND.marker
-    assert d.legend.get_texts()[-1].get_text() == "resonance 1:3"
+    assert d.markers["resonance-2:5"][0].get_marker() == "P"
+    assert d.legend.get_texts()[-1].get_text() == "my resonance 2:5"
+
+
+def test_the_kinds_keep_their_json_names_and_distinct_markers():
+    from spatial_pendulum.orbits.continuation import KINDS
+
+    assert [k.name for k in KINDS] == ["fold", "branch-point", "period-doubling",
+                                       "resonance-1:3", "resonance-1:4"]
+    assert len({k.marker for k in KINDS}) == len(KINDS)
+    # the trace s = mu + 1/mu of the pair at each kind's multiplier
+    roots = {k.name: k.root for k in KINDS}
+    for name, mu in (("fold", 1.0), ("period-doubling", -1.0),
+                     ("resonance-1:3", np.exp(2j * np.pi / 3)),
+                     ("resonance-1:4", 1j)):
+        assert roots[name] == pytest.approx((mu + 1 / mu).real, abs=1e-15)
+    assert [k.name for k in KINDS if k.switches] == ["branch-point", "period-doubling"]
 
 
 def test_an_orbit_without_an_energy_is_refused_by_the_diagram():
@@ -468,8 +488,6 @@ def test_the_figure_draws_what_the_json_holds(tmp_path):
     marker per bifurcation found, of its kind."""
     from spatial_pendulum.io.config import load_config
     from spatial_pendulum.reports.orbits import figure, orbit_study
-    from spatial_pendulum.viz.orbits import KIND_STYLES
-
     study = orbit_study(load_config(RODS), E_MAX)
     ax = figure(study).axes[0]
     lines = [ln for ln in ax.get_lines() if ln.get_linestyle() != "None"]
@@ -489,7 +507,7 @@ def test_the_figure_draws_what_the_json_holds(tmp_path):
     styles = {ln.get_linestyle() for ln in lines}
     assert styles == ({"-", "--"} if not all(stable.values()) else {"-"})
     found = {b.kind for f in study.families for b in f.bifurcations}
-    assert {m.get_marker() for m in marks} == {KIND_STYLES[k].marker for k in found}
+    assert {m.get_marker() for m in marks} == {k.marker for k in found}
     assert len(marks) == len({(b.kind, f.name) for f in study.families
                               for b in f.bifurcations})
 

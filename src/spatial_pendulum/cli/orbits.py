@@ -136,7 +136,7 @@ def _summary(fam: Any, reference: float) -> str:
         return f"{fam.name}: no orbit"
     first, last = orbits[0], orbits[-1]
     stable = sum(1 for o in orbits if o.stable)
-    kinds = ", ".join(f"{b.kind} at {b.orbit.energy - reference:.4g} J"
+    kinds = ", ".join(f"{b.kind.name} at {b.orbit.energy - reference:.4g} J"
                       for b in fam.bifurcations) or "no bifurcation"
     return (f"{fam.name}: {len(orbits)} orbits, period {first.period:.6g} to "
             f"{last.period:.6g} s, energy {first.energy - reference:.4g} to "

@@ -6,7 +6,14 @@ with the detection of bifurcations and branch switching
 """
 
 from spatial_pendulum.orbits.continuation import (
+    BRANCH_POINT,
+    FOLD,
+    KINDS,
+    PERIOD_DOUBLING,
+    RESONANCE_1_3,
+    RESONANCE_1_4,
     Bifurcation,
+    BifurcationKind,
     Family,
     continue_energy,
     continue_parameter,
@@ -24,7 +31,14 @@ from spatial_pendulum.orbits.shooting import (
 )
 
 __all__ = [
+    "BRANCH_POINT",
+    "FOLD",
+    "KINDS",
+    "PERIOD_DOUBLING",
+    "RESONANCE_1_3",
+    "RESONANCE_1_4",
     "Bifurcation",
+    "BifurcationKind",
     "Energy",
     "Family",
     "PeriodicOrbit",

@@ -45,7 +45,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
@@ -65,12 +65,61 @@ from spatial_pendulum.orbits.shooting import (
     periodic_orbit,
 )
 
-__all__ = ["MAX_POINTS", "Bifurcation", "Family", "continue_energy", "continue_parameter",
-           "normal_mode_families", "orbit_at_energy", "pendulum_builder",
-           "switch_branch"]
+__all__ = ["BRANCH_POINT", "FOLD", "KINDS", "MAX_POINTS", "PERIOD_DOUBLING",
+           "RESONANCE_1_3", "RESONANCE_1_4", "Bifurcation", "BifurcationKind", "Family",
+           "continue_energy", "continue_parameter", "normal_mode_families",
+           "orbit_at_energy", "pendulum_builder", "switch_branch"]
 
-BifurcationKind = Literal["fold", "branch-point", "period-doubling", "resonance-1:3",
-                          "resonance-1:4"]
+
+@dataclass(frozen=True)
+class BifurcationKind:
+    """A kind of bifurcation: its name (the JSON's ``"kind"``), the trace
+    ``s = mu + 1/mu`` of the monodromy's nontrivial pair at which it occurs (its test
+    function is ``s - root``), whether :func:`switch_branch` follows the family that
+    branches off there (``switches``; its period about ``multiple`` times the
+    orbit's), and how a figure marks it (a matplotlib ``marker`` and the
+    legend's ``label``).
+
+    Attributes
+    ----------
+    name : str
+    root : float
+    marker : str
+    label : str
+    switches : bool
+    multiple : int
+    """
+
+    name: str
+    root: float
+    marker: str
+    label: str
+    switches: bool = False
+    multiple: int = 1
+
+    def test(self, orbit: PeriodicOrbit) -> float:
+        """The test function at ``orbit``: ``orbit.trace - root`` (zero at the kind)."""
+        return orbit.trace - self.root
+
+    def __str__(self) -> str:
+        return self.name
+
+
+#: A multiplier pair at +1 where the energy turns along the family.
+FOLD = BifurcationKind("fold", 2.0, "s", "fold (multiplier +1)")
+#: A multiplier pair at +1 where the family goes on: another family crosses it.
+BRANCH_POINT = BifurcationKind("branch-point", 2.0, "D", "branch point (multiplier +1)",
+                               switches=True)
+#: A multiplier pair at -1: a family of twice the period branches off.
+PERIOD_DOUBLING = BifurcationKind("period-doubling", -2.0, "o",
+                                  "period doubling (multiplier -1)", switches=True,
+                                  multiple=2)
+#: The pair at the cube roots of unity (s = -1), an option.
+RESONANCE_1_3 = BifurcationKind("resonance-1:3", -1.0, "^", "resonance 1:3")
+#: The pair at the fourth roots of unity (s = 0), an option.
+RESONANCE_1_4 = BifurcationKind("resonance-1:4", 0.0, "v", "resonance 1:4")
+#: Every kind the continuation reports.
+KINDS = (FOLD, BRANCH_POINT, PERIOD_DOUBLING, RESONANCE_1_3, RESONANCE_1_4)
 #: Singular values of G's Jacobian below this times the largest span its null
 #: space (the tangent's; a symmetry adds a direction). Regular points have one
 #: of order 1e-2 relative or more, a symmetry's is a rounding error (1e-12).
@@ -107,7 +156,9 @@ class Bifurcation:
 
     Attributes
     ----------
-    kind : {"fold", "branch-point", "period-doubling", "resonance-1:3", "resonance-1:4"}
+    kind : BifurcationKind
+        :data:`FOLD`, :data:`BRANCH_POINT`, :data:`PERIOD_DOUBLING`,
+        :data:`RESONANCE_1_3` or :data:`RESONANCE_1_4`; JSON writes its ``name``.
     orbit : PeriodicOrbit
         The orbit at the bifurcation.
     index : int
@@ -124,9 +175,14 @@ class Bifurcation:
     #: The model parameter there, on a family of :func:`continue_parameter`.
     parameter: float | None = None
 
+    def __post_init__(self) -> None:
+        if not isinstance(self.kind, BifurcationKind):
+            raise ParameterError(f"kind must be a BifurcationKind (orbits.FOLD, ...), got "
+                                 f"{self.kind!r}")
+
     def to_dict(self, reference_energy: float = 0.0) -> dict[str, Any]:
         """``{"kind", "energy", "period", "state"}``, energy relative to the reference."""
-        return {"kind": self.kind, "energy": _relative(self.orbit, reference_energy),
+        return {"kind": self.kind.name, "energy": _relative(self.orbit, reference_energy),
                 "period": float(self.orbit.period),
                 "state": [float(v) for v in self.orbit.state]}
 
@@ -200,12 +256,10 @@ def _noise(shooter: _Shooter, orbit: PeriodicOrbit) -> float:
 
 
 def _tests(orbit: PeriodicOrbit, resonances: bool) -> dict[BifurcationKind, float]:
-    s = orbit.trace
-    out: dict[BifurcationKind, float] = {"fold": s - 2.0, "period-doubling": s + 2.0}
-    if resonances:
-        out["resonance-1:3"] = s + 1.0
-        out["resonance-1:4"] = s
-    return out
+    """The test functions at ``orbit``; a zero of FOLD's is a fold or a branch point
+    (told apart by the energy along the family, :func:`_detect`)."""
+    kinds = (FOLD, PERIOD_DOUBLING) + ((RESONANCE_1_3, RESONANCE_1_4) if resonances else ())
+    return {kind: kind.test(orbit) for kind in kinds}
 
 
 # ------------------------------------------------------------------ the stepper
@@ -400,11 +454,11 @@ def _detect(shooter: _Shooter, a: _Point, b: _Point, ds: float, index: int, tol:
         except RunFailed:  # not located: reported at the nearer of the two points
             near = a if abs(va) <= abs(vb) else b
             solved, tangent = near.solved, near.tangent
-        if kind == "fold":
+        if kind is FOLD:
             dEa = float(shooter.energy.gradient(a.solved.xs[0]) @ a.tangent[:n])  # type: ignore[union-attr]
             dEb = float(shooter.energy.gradient(b.solved.xs[0]) @ b.tangent[:n])  # type: ignore[union-attr]
-            kind = "fold" if dEa * dEb < 0 else "branch-point"
-        found.append(Bifurcation(kind, solved.orbit, index, tangent, m))  # type: ignore[arg-type]
+            kind = FOLD if dEa * dEb < 0 else BRANCH_POINT
+        found.append(Bifurcation(kind, solved.orbit, index, tangent, m))
     return found
 
 
@@ -441,7 +495,7 @@ def _touch(shooter: _Shooter, a: _Point, b: _Point, c: _Point, tol: float,
         return None
     t = _null_vectors(solved.jacobian, 1)[0]
     t = t if t @ a.tangent >= 0 else -t
-    return Bifurcation("period-doubling", solved.orbit, index if sigma < b.ds else index + 1,
+    return Bifurcation(PERIOD_DOUBLING, solved.orbit, index if sigma < b.ds else index + 1,
                        t, m)
 
 
@@ -492,14 +546,14 @@ def switch_branch(system: System, bifurcation: Bifurcation, *, energy: Energy,
     if not isinstance(bifurcation, Bifurcation):
         raise ParameterError(f"bifurcation must be a Bifurcation, got "
                              f"{type(bifurcation).__name__}")
-    if bifurcation.kind not in ("period-doubling", "branch-point"):
+    if not bifurcation.kind.switches:
         raise ParameterError(f"switch_branch follows a period doubling or a branch point, "
-                             f"got a {bifurcation.kind}")
+                             f"got a {bifurcation.kind.name}")
     amplitude = _positive("amplitude", amplitude)
     shooter = _Shooter.of(system, solver, energy)
     orbit = bifurcation.orbit
     m = bifurcation.segments
-    double = bifurcation.kind == "period-doubling"
+    double = bifurcation.kind.multiple == 2
     m2 = 2 * m if double else m
     n = system.n
     from spatial_pendulum.orbits.shooting import _initial_segments
@@ -604,7 +658,7 @@ def continue_parameter(build: Callable[[float], tuple[System, Energy]],
                 continue
             located, at = _locate_in_parameter(solve_at, current, mu, trial, kind, va,
                                                vb, resonances)
-            bifurcations.append(Bifurcation("branch-point" if kind == "fold" else kind,
+            bifurcations.append(Bifurcation(BRANCH_POINT if kind is FOLD else kind,
                                             located, len(orbits) - 1, None, m, at))
         mu, current, shooter = trial, new, new_shooter
         orbits.append(new)

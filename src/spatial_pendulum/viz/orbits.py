@@ -1,7 +1,8 @@
 """The bifurcation diagram of families of periodic orbits
 (:mod:`spatial_pendulum.orbits`): each family's period against its energy above a
 reference (the stable equilibrium), its stable stretches drawn solid and its
-unstable ones dashed, its bifurcations marked by kind.
+unstable ones dashed, its bifurcations marked by kind (each kind declares its
+marker and legend label).
 
 Conventions (``ax=None`` / ``fig=None``, Agg canvas, no pyplot):
 :mod:`~spatial_pendulum.viz.common`.
@@ -29,39 +30,11 @@ PERIOD_LABEL = "period $T$ [s]"
 
 
 @dataclass(frozen=True)
-class KindStyle:
-    """How a bifurcation of one kind is marked: its marker and its legend's words."""
-
-    marker: str
-    label: str
-
-
-#: The marker of each kind of bifurcation that
-#: :class:`~spatial_pendulum.orbits.continuation.Bifurcation` reports (its ``kind``),
-#: a figure's choice; a kind not listed is drawn with :data:`OTHER_KIND`'s marker
-#: and its own name.
-KIND_STYLES = {
-    "fold": KindStyle("s", "fold (multiplier +1)"),
-    "branch-point": KindStyle("D", "branch point (multiplier +1)"),
-    "period-doubling": KindStyle("o", "period doubling (multiplier -1)"),
-    "resonance-1:3": KindStyle("^", "resonance 1:3"),
-    "resonance-1:4": KindStyle("v", "resonance 1:4"),
-}
-OTHER_KIND = KindStyle("X", "")
-
-
-def kind_style(kind: str) -> KindStyle:
-    """The marker and legend label of a bifurcation of ``kind``."""
-    style = KIND_STYLES.get(kind)
-    return style if style is not None else KindStyle(OTHER_KIND.marker, kind)
-
-
-@dataclass(frozen=True)
 class Diagram:
     """What :func:`plot_bifurcation_diagram` drew: the stretches of the families
     (Line2D, in the order of the families, ``stable`` telling which), the markers of
     the bifurcations (by kind: one Line2D per family that has one of that kind) and
-    the legend."""
+    the legend. ``markers`` is keyed by the kind's ``name``."""
 
     stretches: tuple[Any, ...]
     stable: tuple[bool, ...]
@@ -125,9 +98,10 @@ def plot_bifurcation_diagram(families: Sequence[Family], reference_energy: float
     One colour per family; its curve through its orbits and its bifurcations' located
     orbits (:func:`curve`), its stable stretches solid (:data:`STABLE_STYLE`), its
     unstable ones dashed (:data:`UNSTABLE_STYLE`); each bifurcation marked at its
-    orbit by the marker of its kind (:data:`KIND_STYLES`), filled with the family's
-    colour. The legend names the families, the two line styles and the kinds that
-    occur.
+    orbit by the marker its kind declares (``kind.marker``, a
+    :class:`~spatial_pendulum.orbits.continuation.BifurcationKind`), filled with the
+    family's colour. The legend names the families, the two line styles and the kinds
+    that occur (``kind.label``).
 
     Returns
     -------
@@ -140,7 +114,7 @@ def plot_bifurcation_diagram(families: Sequence[Family], reference_energy: float
     colours = [f"C{i % 10}" for i in range(len(families))]
     drawn: list[Any] = []
     flags: list[bool] = []
-    points: dict[str, list[tuple[float, float, str]]] = {}
+    points: dict[Any, list[tuple[float, float, str]]] = {}
     for family, colour in zip(families, colours, strict=True):
         orbits, stability = curve(family)
         if not orbits:
@@ -157,19 +131,18 @@ def plot_bifurcation_diagram(families: Sequence[Family], reference_energy: float
             points.setdefault(b.kind, []).append((be, float(b.orbit.period), colour))
     markers: dict[str, list[Any]] = {}
     for kind, where in points.items():
-        style = kind_style(kind)
         for colour in dict.fromkeys(p[2] for p in where):
             mine = [p for p in where if p[2] == colour]
             (mark,) = ax.plot([p[0] for p in mine], [p[1] for p in mine], ls="",
-                              marker=style.marker, ms=7, color=colour,
+                              marker=kind.marker, ms=7, color=colour,
                               markeredgecolor="black", markeredgewidth=0.8, zorder=3)
-            markers.setdefault(kind, []).append(mark)
+            markers.setdefault(kind.name, []).append(mark)
     handles = [Line2D([], [], color=c, lw=1.4, label=f.name)
                for f, c in zip(families, colours, strict=True)]
     handles += [Line2D([], [], color="0.2", ls=STABLE_STYLE, label="stable"),
                 Line2D([], [], color="0.2", ls=UNSTABLE_STYLE, label="unstable")]
-    handles += [Line2D([], [], ls="", marker=kind_style(k).marker, color="0.5",
-                       markeredgecolor="black", label=kind_style(k).label) for k in points]
+    handles += [Line2D([], [], ls="", marker=k.marker, color="0.5",
+                       markeredgecolor="black", label=k.label) for k in points]
     legend = ax.legend(handles=handles, fontsize="small", loc="best")
     ax.set_xlabel(ENERGY_LABEL)
     ax.set_ylabel(PERIOD_LABEL)
