@@ -484,3 +484,58 @@ def test_exact_command_prints_and_writes_the_issue_json(tmp_path, capsys):
     capsys.readouterr()
     assert main(["exact", str(cfg)]) == 2
     assert "p_theta is not conserved" in capsys.readouterr().err
+
+
+#: The seed's mode-0 orbit at 8 J above the hanging state, as the shooting of
+#: spatial_pendulum.orbits returns it: at its right turning point, where phi_dot is
+#: the shooting's rounding (3.5e-15) and so is p_theta.
+SEED_TURNING = (-0.07572281660192286, 2.253623430454918, 4.0361782925237095e-14,
+                3.50087661569602e-15)
+
+
+@pytest.mark.parametrize("phi_dot", [0.0, 1e-14, -1e-14, 1e-9])
+def test_a_state_at_a_turning_point_to_rounding_is_that_turning_point(phi_dot):
+    """With phi_dot this small, E - U(phi0) = D phi_dot^2 / 2 puts the turning point
+    within G0 / abs(U') <= 1e-18 rad of phi0, below the rounding of the float
+    offsets that bracket it (4.4e-16): the bracket's end at phi0 used to land on
+    the wrong side of the zero ('f(a) and f(b) must have different signs'). phi0
+    is now the turning point (exactly), and the period is that of phi_dot = 0: the
+    energies differ by G0 <= 1e-18 J, so the periods by dT/dE * G0 ~ 1e-18 s,
+    below their rounding (a few ulps of 2.17 s)."""
+    from spatial_pendulum.io.cases import paper_config
+
+    model = paper_config().model()
+    y = list(SEED_TURNING)
+    at_rest = exact.orbit(model, [*y[:3], 0.0])
+    o = exact.orbit(model, [*y[:3], phi_dot])
+    assert o.motion == at_rest.motion == "libration"
+    assert o.phi_turning_points[1] == y[1]  # phi0 itself, to the bit
+    assert o.period == pytest.approx(at_rest.period, rel=4 * np.finfo(float).eps, abs=0)
+    # and the shooting's own state (phi_dot 3.5e-15) now reduces too
+    assert exact.orbit(model, SEED_TURNING).period == pytest.approx(
+        at_rest.period, rel=4 * np.finfo(float).eps, abs=0)
+
+
+def test_a_state_just_off_a_turning_point_keeps_its_own_turning_point():
+    """phi_dot = 1e-5: E - U(phi0) = G0 ~ 1e-10 J puts the turning point
+    G0 / U'(phi0) ~ 3e-11 rad past phi0 (first order: the error is of order
+    (G0 / U')^2 U'' / U' ~ 1e-21 rad, so the offset holds to ~1e-10 relative, and
+    the float rounding of phi0 adds 4.4e-16 / 3e-11 ~ 1e-5), well beyond
+    TURNING_ATOL: the bracketing finds it. Its period agrees with the times between
+    alternate zeros of phi_dot of DOP853 at rtol 1e-13 (PERIOD_RTOL)."""
+    from spatial_pendulum.io.cases import paper_config
+
+    model = paper_config().model()
+    y = np.array(SEED_TURNING)
+    y[3] = 1e-5
+    o = exact.orbit(model, y)
+    red = exact.Reduction(model.params, float(model.p_theta(y)))
+    A, B, C = red.entries(math.cos(y[1]), math.sin(y[1]))
+    G0 = 0.5 * (C - B * B / A) * y[3] ** 2
+    dU = float(red.terms(y[1])[0, 5])
+    assert dU > 0  # U rises beyond phi0: the right turning point lies past it
+    assert float(o.phi_turning_points[1]) - y[1] == pytest.approx(G0 / dU, rel=1e-4)
+    times, _ = _phi_dot_zeros(model, y, 3.6 * o.period)
+    assert len(times) >= 6
+    measured = (times[5] - times[1]) / 2  # two periods: four half periods
+    assert measured == pytest.approx(o.period, rel=PERIOD_RTOL, abs=0)

@@ -117,10 +117,9 @@ def test_vertical_axis_periods_are_the_exact_quadrature(dE):
     lin = linearize(model)
     mode = lin.kinds.index("oscillatory")
     orbit = _orbit(model, mode, dE)
-    # the reduction is given a state a quarter period on (scipy's flow), away from
-    # the turning point where the shooting's state lies: exact.orbit's bracketing
-    # of the turning points fails at 8 J from a state at one (phi_dot ~ 1e-14)
-    reference = exact.orbit(model, _flow(model, orbit.state, orbit.period / 4))
+    # the shooting's state lies at a turning point (phi_dot ~ 1e-14): the
+    # reduction takes it as that turning point (analysis.exact.TURNING_ATOL)
+    reference = exact.orbit(model, orbit.state)
     assert reference.motion == "libration"
     assert model.p_theta(orbit.state) == pytest.approx(0.0, abs=1e-12)
     assert orbit.period == pytest.approx(reference.period, rel=1e-10, abs=0)

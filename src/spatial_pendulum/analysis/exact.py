@@ -84,6 +84,14 @@ SEPARATRIX_RTOL = 1e-14
 #: A state at rest in phi whose |U'| is below this (relative to max |U'|) is an
 #: equilibrium (the rounding of U' at an exact critical point is ~1e-16).
 EQUILIBRIUM_RTOL = 1e-12
+#: A state whose turning point lies closer than this [rad] (E - U(phi0) below
+#: abs(U'(phi0)) times it) is at that turning point. The turning points are
+#: bracketed by float offsets of up to 2 pi from a maximum of U, rounded to 4.4e-16
+#: (half an ulp of 2 pi), so a zero within a few of those of phi0 cannot be
+#: bracketed from phi0; and taking phi0 as the turning point (E - U(phi0) set to 0)
+#: changes the energy by at most abs(U') times this, as a change of phi0 by a few
+#: ulps would: the period changes linearly with it, by ~1e-15 relative.
+TURNING_ATOL = 8 * 4.4e-16
 #: Fourier modes: start, cap; converged when the modes in the upper half of the
 #: spectrum fall below SPECTRAL_TOL relative to the largest one, or when the
 #: period changes by less than PERIOD_RTOL on doubling.
@@ -581,6 +589,8 @@ def orbit(system: Model | PendulumParams, y0: Sequence[float] | np.ndarray) -> O
     dU0 = float(red.terms(ph0)[0, 5])
     A0, B0, C0 = red.entries(math.cos(ph0), math.sin(ph0))
     G0 = 0.5 * (C0 - B0 * B0 / A0) * phd0 * phd0  # E - U(phi0), exactly >= 0
+    if G0 <= abs(dU0) * TURNING_ATOL:  # at a turning point to rounding (phi_dot ~ 1e-9)
+        G0 = 0.0
 
     def dU(phi: float) -> float:
         return float(red.terms(phi)[0, 5])
