@@ -206,7 +206,7 @@ def test_period_doubling_on_the_plane_double_pendulum_and_its_family():
                              step=0.03, step_max=0.1, segments=2, max_points=60)
     assert branch.stop == "energy_max"
     last = branch.orbits[-1]
-    assert last.energy - ref > E_pd + 1.0
+    assert last.energy - ref == pytest.approx(E_pd + 1.0, rel=0, abs=1e-10)
     assert np.abs(_flow(model, last.state, last.period) - last.state).max() < 1e-9
     half = np.abs(_flow(model, last.state, last.period / 2) - last.state).max()
     assert half > 1e-2
@@ -231,6 +231,38 @@ def test_a_branch_point_on_the_antiphase_family_is_a_sign_change_of_s_minus_2():
     assert not families[1].orbits[-1].stable
 
 
+# ---------------------------------------------------------------- energy_max
+@pytest.mark.parametrize("e_max", [0.5, 1.0])
+def test_a_family_ends_at_energy_max_and_not_beyond(e_max):
+    """The step that passes energy_max is replaced by the family's member at
+    energy_max: the last orbit's energy, by the independent formula of
+    tests/helpers.py (T + V from the rotation matrices), is energy_max to the
+    corrector's energy residual (10 tol = 1e-10 J) plus the formulas' rounding
+    (1e-13 J); every orbit before lies below it (at energy_max and none one
+    past); the last orbit is periodic under scipy's flow (1e-10) and is the
+    member a shooting at energy_max finds from the family's orbit before it (the
+    same period to the shootings' tolerances: dT/dE ~ 0.1 s/J times 1e-10 J)."""
+    from helpers import independent_energy_p_theta
+
+    model = _model("double-physical")
+    energy = Energy.of_model(model)
+    ref = linearize(model).equilibrium.potential
+    first = _orbit(model, 0, 0.05)
+    fam = continue_energy(model.system(), first, energy=energy, energy_max=ref + e_max,
+                          step=0.05, step_max=0.3)
+    assert fam.stop == "energy_max"
+    states = np.array([o.state for o in fam.orbits])
+    E, _ = independent_energy_p_theta(model.params, states)
+    assert E[-1] - ref == pytest.approx(e_max, rel=0, abs=1e-10)
+    assert np.all(E[:-1] - ref < e_max)
+    last = fam.orbits[-1]
+    assert np.abs(_flow(model, last.state, last.period) - last.state).max() < 1e-10
+    prev = fam.orbits[-2]
+    other = periodic_orbit(model.system(), prev.state, prev.period, energy=energy,
+                           energy_level=ref + e_max)
+    assert other.period == pytest.approx(last.period, rel=1e-9)
+
+
 # ---------------------------------------------------------------- data
 def test_family_to_dict_is_the_issue_json_and_an_orbit_reads_back():
     model = _model("double-physical")
@@ -244,7 +276,7 @@ def test_family_to_dict_is_the_issue_json_and_an_orbit_reads_back():
     assert len(p["state"]) == 4 and len(p["multipliers"]) == 4
     assert all(len(m) == 2 for m in p["multipliers"])
     assert p["energy"] == pytest.approx(1e-3, abs=1e-12)  # the start, J above
-    assert d["points"][-1]["energy"] > 0.5
+    assert d["points"][-1]["energy"] == pytest.approx(0.5, rel=0, abs=1e-10)
     back = PeriodicOrbit.from_dict(families[0].orbits[-1].to_dict())
     assert back.period == families[0].orbits[-1].period
     from spatial_pendulum.simulation.simulate import simulate

@@ -431,8 +431,11 @@ def test_energies_are_above_the_stable_equilibrium(orbits_run):
         # keeps the energy of its linear guess, whose nonlinear potential is off by
         # O(a^2) relative, a ~ 0.01 rad the amplitude (measured 9e-6)
         assert e[0] == pytest.approx(2.5e-5 * 4 * G, rel=1e-4)
-        # continued to E_MAX: the last point the first past it, by less than a step
-        assert e[-2] <= E_MAX < e[-1] < E_MAX + 1.0
+        # continued up to E_MAX and no further: the last orbit corrected at E_MAX
+        # (its energy residual below 10 tol = 1e-10 J, continue_energy), the one
+        # before below it; the JSON's energies round-trip exactly
+        assert e[-1] == pytest.approx(E_MAX, rel=0, abs=1e-10)
+        assert e.max() <= E_MAX + 1e-10 and e[-2] < E_MAX
 
 
 def test_the_smallest_orbits_have_the_linear_periods(orbits_run):

@@ -10,8 +10,9 @@ corrects by Newton on G(z) = 0 with ``t . (z - z_prev) = ds`` (Keller's
 pseudo-arclength condition), so a fold in energy is passed like any other point.
 The step ``ds`` grows by 1.5 after a correction in at most 3 iterations, is halved
 after a failed one (or a turn of the tangent by more than 30 degrees), and the
-continuation stops at ``energy_max``, after ``max_points`` or when ``ds`` falls
-below ``step * 2**-10``.
+continuation stops at ``energy_max`` (a step past it is replaced by the orbit at
+``energy_max`` itself, so the family ends there), after ``max_points`` or when
+``ds`` falls below ``step * 2**-10``.
 
 **In a parameter at fixed energy.** The unknowns gain the parameter mu and the
 equations ``H_mu(x_0) = E``; the columns in mu are central differences of the flow
@@ -359,7 +360,9 @@ def continue_energy(system: System, orbit: PeriodicOrbit, *, energy: Energy,
     energy : Energy
         The system's energy (the family exists because it is conserved).
     energy_max : float
-        Stop at the first point above it [J, absolute].
+        The last orbit's energy [J, absolute]: where a step passes it, its orbit is
+        replaced by the family's member at ``energy_max`` (from the two on either
+        side, corrected at that energy to 10 ``tol``) and the continuation ends.
     step, step_max : float
         The first and the largest arclength step, in the norm of z = (x_0 .. x_{m-1},
         T, lambda) (rad, rad/s, s).
@@ -415,8 +418,21 @@ def continue_energy(system: System, orbit: PeriodicOrbit, *, energy: Energy,
         if float(t_new @ point.tangent) < math.cos(math.radians(30.0)):
             ds *= 0.5
             continue
-        new = _Point(solved, t_new, ds)
-        bifurcations.extend(_detect(shooter, point, new, ds, len(points) - 1, tol,
+        last = False
+        e_new = solved.orbit.energy
+        e_old = point.solved.orbit.energy
+        assert e_new is not None and e_old is not None
+        if e_old <= e_max < e_new:  # past energy_max: the member at energy_max instead
+            try:
+                solved = _at_energy(shooter, point, solved, e_max, tol, max_iter * 2)
+            except RunFailed:
+                ds *= 0.5
+                continue
+            t_new = _tangent(solved, point.tangent, energy, direction)
+            last = True
+        step_taken = float(point.tangent @ (_Point(solved, t_new).z - point.z))
+        new = _Point(solved, t_new, step_taken)
+        bifurcations.extend(_detect(shooter, point, new, step_taken, len(points) - 1, tol,
                                     max_iter, m, n, resonances))
         points.append(new)
         point = new
@@ -428,14 +444,33 @@ def continue_energy(system: System, orbit: PeriodicOrbit, *, energy: Energy,
         if solved.iterations <= 3:
             ds = min(step_max, ds * 1.5)
         o = solved.orbit
-        assert o.energy is not None
-        if o.energy > e_max:
+        if last:
             stop = "energy_max"
             break
         if o.period > t_max:
             stop = f"the period exceeded {t_max:.6g} s"
             break
     return Family(name, tuple(p.solved.orbit for p in points), tuple(bifurcations), (), stop)
+
+
+def _at_energy(shooter: _Shooter, a: _Point, b: Solved, level: float, tol: float,
+               max_iter: int) -> Solved:
+    """The member of the family at the energy ``level`` between the point a (below
+    it) and the corrected orbit b (above it): from the linear interpolation of their
+    z in the energy, corrected by Newton with ``H(x_0) = level`` in place of the
+    arclength condition (so to 10 ``tol`` in energy, :func:`_correct`)."""
+    energy = shooter.energy
+    assert energy is not None
+    ea, eb = a.solved.orbit.energy, b.orbit.energy
+    assert ea is not None and eb is not None
+    w = (level - ea) / (eb - ea)
+    xs = (1.0 - w) * a.solved.xs + w * b.xs
+    T = (1.0 - w) * a.solved.T + w * b.T
+
+    def condition(x0: np.ndarray, _T: float) -> tuple[float, np.ndarray, float]:
+        return energy.value(x0) - level, energy.gradient(x0), 0.0
+
+    return _correct(shooter, xs, T, condition, tol, max_iter)
 
 
 def _detect(shooter: _Shooter, a: _Point, b: _Point, ds: float, index: int, tol: float,
