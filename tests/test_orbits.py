@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -54,12 +55,17 @@ def _flow(model: Model, y0, t: float) -> np.ndarray:
 def _monodromy_fd(model: Model, orbit: PeriodicOrbit, h: float = 1e-5) -> np.ndarray:
     """The monodromy by central differences of scipy's flows: error O(h^2 abs(phi''')) +
     O(1e-13 / h), about 1e-8 for h = 1e-5."""
+    return _jacobian_fd(model, orbit.state, orbit.period, h)
+
+
+def _jacobian_fd(model: Model, y0, t: float, h: float = 1e-5) -> np.ndarray:
+    """D phi_t(y0) by central differences of scipy's flows (as _monodromy_fd)."""
     M = np.empty((4, 4))
     for j in range(4):
         e = np.zeros(4)
         e[j] = h
-        M[:, j] = (_flow(model, orbit.state + e, orbit.period)
-                   - _flow(model, orbit.state - e, orbit.period)) / (2 * h)
+        M[:, j] = (_flow(model, np.asarray(y0) + e, t)
+                   - _flow(model, np.asarray(y0) - e, t)) / (2 * h)
     return M
 
 
@@ -229,6 +235,50 @@ def test_a_branch_point_on_the_antiphase_family_is_a_sign_change_of_s_minus_2():
     assert b.orbit.trace == pytest.approx(2.0, abs=1e-4)
     assert families[1].orbits[b.index].trace < 2 < families[1].orbits[b.index + 1].trace
     assert not families[1].orbits[-1].stable
+
+
+def test_the_in_phase_period_doublings_of_the_rods_are_tangencies_of_s_at_minus_2():
+    """The rods' in-phase family (examples/double_pendulum_rods.toml, mode 0) meets
+    s = -2 at 12.11 and 16.88 J without s changing sign: a passage of its pair
+    through -1 along the unit circle, not a narrow unstable window. Why: its orbits
+    have the half-period symmetry x(t + T/2) = -x(t) (q -> -q maps the pendulum onto
+    itself), so with S = -I (symplectic, commuting with the flow) the monodromy is
+    M = Q^2, Q = S D phi_{T/2}. Q's trivial pair is (1, 1) too (Q f = f), so with q =
+    trace(Q) - 2 the trace of Q's nontrivial block, trace(M) - 2 = q^2 - 2:
+    s + 2 = q^2 >= 0 exactly, and M's pair is at -1 where q crosses 0 (Q's at
+    +-i), generically and transversally. Checked with scipy's DOP853 (rtol 1e-13)
+    central-difference Jacobians over T and T/2 (error ~1e-8 an entry, so 1e-7 on
+    traces) at the located orbits and 0.01 J either side: the symmetry to 1e-10,
+    s + 2 = q^2 to 1e-7, s >= -2 - 1e-7, q of opposite signs on the two sides (0.01
+    J from the bifurcation abs(q) ~ 1e-3, far above its error) and every orbit
+    stable (its pair on the unit circle)."""
+    from spatial_pendulum.io.config import load_config
+
+    root = Path(__file__).resolve().parents[1]
+    model = load_config(root / "examples" / "double_pendulum_rods.toml").model()
+    energy = Energy.of_model(model)
+    system = model.system()
+    ref = linearize(model).equilibrium.potential
+    (mode0, _) = normal_mode_families(model, 17.5)
+    pds = [b for b in mode0.bifurcations if b.kind is PERIOD_DOUBLING]
+    assert [round(b.orbit.energy - ref, 1) for b in pds] == [12.1, 16.9]
+    assert all(o.stable for o in mode0.orbits)
+    for pd in pds:
+        qs = []
+        for dE in (-0.01, 0.0, 0.01):
+            o = pd.orbit if dE == 0 else periodic_orbit(
+                system, pd.orbit.state, pd.orbit.period, energy=energy,
+                energy_level=pd.orbit.energy + dE)
+            half = _flow(model, o.state, o.period / 2)
+            assert np.abs(half + o.state).max() < 1e-10
+            s_fd = np.trace(_monodromy_fd(model, o)) - 2.0
+            q = -np.trace(_jacobian_fd(model, o.state, o.period / 2)) - 2.0
+            assert s_fd + 2.0 == pytest.approx(q * q, abs=1e-7)
+            assert s_fd >= -2.0 - 1e-7
+            assert o.stable and np.abs(np.abs(o.multipliers) - 1.0).max() < 1e-6
+            qs.append(q)
+        assert qs[0] * qs[2] < 0 and min(abs(qs[0]), abs(qs[2])) > 1e-4
+        assert abs(qs[1]) < 1e-5  # the located orbit: s + 2 < 1e-10, q ~ 1e-5 or less
 
 
 # ---------------------------------------------------------------- energy_max

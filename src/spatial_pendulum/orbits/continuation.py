@@ -31,7 +31,10 @@ stable and a period-doubled family branches off, as on the plane double
 pendulum's normal-mode families): then ``s + 2 = (angle - pi)^2`` touches 0
 without a sign change, and a local minimum of s next to -2 is located by Brent's
 method in the arclength and accepted as a period doubling where it reaches -2
-(:data:`TOUCH_TOL`).
+(:data:`TOUCH_TOL`). Where the orbits have the half-period symmetry
+x(t + T/2) = -x(t) (the plane double pendulum's normal modes) this touch is exact:
+M = Q^2 with Q = -D phi_{T/2}, so s + 2 = (trace(Q) - 2)^2 >= 0, and the orbits on
+either side stay stable (docs/orbits.md).
 
 **Branch switching.** At a bifurcation the Jacobian of G (for a period doubling:
 of G on the doubled orbit, twice the segments over 2T) has a two-dimensional null
