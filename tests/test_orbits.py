@@ -381,6 +381,69 @@ def test_a_branch_point_met_in_g_at_fixed_energy_is_the_one_met_in_energy():
                                            rel=1e-4)
 
 
+def test_continuation_in_tilt_passes_the_fold_where_the_family_meets_the_equilibrium():
+    """At the fixed energy E = V0(90 deg) + 1 J the in-phase family of the rods
+    exists only where the hanging state lies below E: lowering the tilt raises its
+    potential V0(tilt) (the axis leans, gravity's share in the swing plane drops),
+    the orbits shrink, and at V0(tilt*) = E the family meets the equilibrium and
+    comes back out of it on the other side (amplitude a -> -a: the tilt has a
+    minimum there, tilt = tilt* + c a^2). The pseudo-arclength continuation passes
+    it: the tilt falls, turns at a reported fold and rises again. References from
+    analysis.linear, not from the orbits: tilt* solves V0(tilt*) = E (brentq to
+    1e-14), and the orbit there has the linear period 2 pi / omega_0(tilt*). The
+    fold is located where d tilt / ds = 0 by linear interpolation between two
+    points 0.05 apart (an O(ds^2) error in s, so a few 1e-7 rad in the tilt
+    through the curvature; 5e-9 measured) and its orbit, a 1e-4 rad amplitude,
+    has the linear period to O(a^2) (4e-8 measured)."""
+    import dataclasses
+
+    from scipy.optimize import brentq
+
+    model = _model("double-physical")
+    orbit = _orbit(model, 0, 1.0)
+    fam = continue_parameter(pendulum_builder(model, "tilt"), orbit, start=math.pi / 2,
+                             end=math.radians(60.0), step=0.05, max_points=14)
+
+    def lin(tilt):
+        return linearize(Model(dataclasses.replace(model.params, tilt=tilt)))
+
+    tilt_star = brentq(lambda t: lin(t).equilibrium.potential - orbit.energy,
+                       math.radians(60.0), math.radians(89.0), xtol=1e-14)
+    (fold,) = fam.bifurcations
+    assert fold.kind is FOLD
+    assert fold.parameter == pytest.approx(tilt_star, abs=1e-6)
+    assert fold.orbit.period == pytest.approx(2 * math.pi / lin(tilt_star).frequencies[0],
+                                              rel=1e-6)
+    mu = np.array(fam.parameter)
+    i = fold.index
+    assert np.all(np.diff(mu[:i + 1]) < 0) and np.all(np.diff(mu[i + 1:]) > 0)
+    assert min(mu) > tilt_star and fam.stop == "max_points"  # never reaches 60 deg
+    assert len(mu) - i > 3  # passed: the family goes on past the fold
+    for o, t in zip(fam.orbits, mu, strict=True):
+        assert o.parameter == t
+        assert o.energy == pytest.approx(orbit.energy, abs=1e-9)
+    last = fam.orbits[-1]
+    tilted = Model(dataclasses.replace(model.params, tilt=float(mu[-1])))
+    assert np.abs(_flow(tilted, last.state, last.period) - last.state).max() < 1e-9
+
+
+def test_switch_branch_refuses_a_bifurcation_met_in_a_parameter_in_one_line():
+    """Not yet supported (continuation.py, _switch_in_parameter): refused in one line
+    naming the kind and the parameter, rather than an orbit of the old family."""
+    model = _model("double-physical")
+    energy = Energy.of_model(model)
+    V0 = linearize(model).equilibrium.potential
+    families = normal_mode_families(model, 8.5)
+    start = orbit_at_energy(model.system(), families[1], V0 + 7.5, energy=energy)
+    build = pendulum_builder(model, "g")
+    fam = continue_parameter(build, start, start=9.81, end=10.5, step=0.05)
+    (b,) = fam.bifurcations
+    system, en = build(b.parameter)
+    with pytest.raises(ParameterError, match=r"branch-point met in a parameter") as info:
+        switch_branch(system, b, energy=en)
+    assert "\n" not in str(info.value)
+
+
 def pendulum_builder_params(model: Model, tilt: float) -> PendulumParams:
     import dataclasses
 

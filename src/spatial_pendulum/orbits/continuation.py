@@ -16,7 +16,10 @@ continuation stops at ``energy_max`` (a step past it is replaced by the orbit at
 
 **In a parameter at fixed energy.** The unknowns gain the parameter mu and the
 equations ``H_mu(x_0) = E``; the columns in mu are central differences of the flow
-and of H (the system rebuilt per value by the caller's ``build(mu)``).
+and of H (the system rebuilt per value by the caller's ``build(mu)``). The same
+stepper (:func:`_follow`) continues both curves (:class:`_EnergyCurve`,
+:class:`_ParameterCurve`), so a fold in mu is passed too; a turn of the curve's
+coordinate (energy or mu) without a sign change of s - 2 is reported as a fold.
 
 **Bifurcations.** With two degrees of freedom the monodromy of a Hamiltonian orbit
 has the trivial pair (1, 1) and a nontrivial pair (mu, 1/mu), so its trace minus 2,
@@ -46,6 +49,7 @@ Munoz-Almaraz et al., Physica D 181 (2003) describe both.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -57,12 +61,17 @@ from spatial_pendulum.errors import ParameterError, RunFailed
 from spatial_pendulum.integrate import Solver, System
 from spatial_pendulum.model.compiled import Model
 from spatial_pendulum.orbits.shooting import (
+    EQUILIBRIUM_SPEED,
     MAX_SEGMENTS,
     Energy,
     PeriodicOrbit,
     Solved,
     _correct,
+    _equations,
+    _initial_segments,
     _integer,
+    _newton_step,
+    _orbit,
     _positive,
     _Shooter,
     normal_mode_guess,
@@ -152,6 +161,9 @@ TOUCH_WINDOW = 0.05
 TOUCH_TOL = 1e-7
 #: Secant iterations of the location.
 LOCATE_ITER = 30
+#: The relative step of the central differences in a model parameter (the flow's
+#: error 1e-12 over it, the truncation's h^2: both about 1e-8 relative).
+PARAMETER_STEP = 1e-5
 
 
 @dataclass(frozen=True)
@@ -178,6 +190,9 @@ class Bifurcation:
     segments: int = 1
     #: The model parameter there, on a family of :func:`continue_parameter`.
     parameter: float | None = None
+    #: The curve it lies on and its point there (internal, for branch switching).
+    curve: Any = field(default=None, repr=False, compare=False)
+    point: Any = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not isinstance(self.kind, BifurcationKind):
@@ -266,16 +281,19 @@ def _tests(orbit: PeriodicOrbit, resonances: bool) -> dict[BifurcationKind, floa
     return {kind: kind.test(orbit) for kind in kinds}
 
 
-# ------------------------------------------------------------------ the stepper
+# ------------------------------------------------------------------ the curves
 @dataclass
 class _Point:
-    solved: Solved
-    tangent: np.ndarray  # unit, in z = (xs, T, lambda)
-    ds: float = 0.0      # the arclength step that reached it
+    """A corrected point of a curve: its orbit, z, the rows of the Jacobian whose
+    null space is the tangent, its unit tangent and the arclength step that
+    reached it."""
 
-    @property
-    def z(self) -> np.ndarray:
-        return np.concatenate([self.solved.xs.reshape(-1), [self.solved.T, 0.0]])
+    orbit: PeriodicOrbit
+    z: np.ndarray
+    jacobian: np.ndarray
+    iterations: int
+    tangent: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    ds: float = 0.0
 
 
 def _null_vectors(J: np.ndarray, k: int) -> np.ndarray:
@@ -291,51 +309,385 @@ def _null_space(J: np.ndarray) -> np.ndarray:
     return Vt[rank:]
 
 
-def _tangent(solved: Solved, previous: np.ndarray | None, energy: Energy,
-             direction: int) -> np.ndarray:
-    """The family's unit tangent. Where a symmetry leaves more null directions (a
-    vertical axis: the turn about it), the one nearest the previous tangent, or at
-    the start the one along which the energy changes most (a symmetry's keeps it)."""
-    null = _null_space(solved.jacobian)
-    n = solved.xs.shape[1]
-    if previous is not None:
-        t = null.T @ (null @ previous)
-    else:
-        g = np.zeros(null.shape[1])
-        g[:n] = energy.gradient(solved.xs[0])
-        t = null.T @ (null @ g)
-        if not np.any(t):
-            t = null[0]
-        t = t * direction
+def _split(z: np.ndarray, m: int, n: int) -> tuple[np.ndarray, float]:
+    return z[:m * n].reshape(m, n).copy(), float(z[m * n])
+
+
+def _orient(null: np.ndarray, previous: np.ndarray | None,
+            start: np.ndarray) -> np.ndarray:
+    """The unit tangent in the null space: the previous tangent projected on it, or
+    at the start ``start`` projected on it (the null space's first vector where
+    that vanishes)."""
+    t = null.T @ (null @ (start if previous is None else previous))
+    if previous is None and not np.any(t):
+        t = null[0]
     norm = float(np.linalg.norm(t))
     if norm == 0.0:
         raise RunFailed("the family's tangent vanished")
     return t / norm
 
 
-def _split(z: np.ndarray, m: int, n: int) -> tuple[np.ndarray, float]:
-    return z[:m * n].reshape(m, n).copy(), float(z[m * n])
+@dataclass(frozen=True)
+class _EnergyCurve:
+    """The family at fixed model parameters, z = (x_0 .. x_{m-1}, T, lambda); its
+    coordinate (the continuation's stop and a fold's sign) is the energy."""
+
+    shooter: _Shooter
+    m: int
+    n: int
+
+    def point(self, solved: Solved) -> _Point:
+        z = np.concatenate([solved.xs.reshape(-1), [solved.T, 0.0]])
+        return _Point(solved.orbit, z, solved.jacobian, solved.iterations)
+
+    def correct(self, start: np.ndarray, tangent: np.ndarray, ds: float, tol: float,
+                max_iter: int) -> _Point:
+        """Newton on G = 0 and ``tangent . (z - start) = ds`` from ``start + ds tangent``."""
+        xs, T = _split(start + ds * tangent, self.m, self.n)
+
+        def arclength(z: np.ndarray) -> tuple[float, np.ndarray]:
+            return float(tangent @ (z - start)) - ds, tangent
+
+        return self.point(_correct(self.shooter, xs, T, None, tol, max_iter, extra=arclength,
+                                   x_ref=start[:self.n]))
+
+    def at(self, a: _Point, b: _Point, level: float, tol: float, max_iter: int) -> _Point:
+        """The member at the energy ``level`` between a and b (either side of it): the
+        linear interpolation of their z in the energy, corrected with H(x_0) = level
+        in place of the arclength condition (so to 10 tol in energy, :func:`_correct`)."""
+        energy = self.shooter.energy
+        assert energy is not None
+        w = (level - self.coordinate(a)) / (self.coordinate(b) - self.coordinate(a))
+        xs, T = _split((1.0 - w) * a.z + w * b.z, self.m, self.n)
+
+        def condition(x0: np.ndarray, _T: float) -> tuple[float, np.ndarray, float]:
+            return energy.value(x0) - level, energy.gradient(x0), 0.0
+
+        return self.point(_correct(self.shooter, xs, T, condition, tol, max_iter))
+
+    def coordinate(self, p: _Point) -> float:
+        assert p.orbit.energy is not None
+        return float(p.orbit.energy)
+
+    def slope(self, p: _Point) -> float:
+        """d energy / d arclength along p's tangent."""
+        assert self.shooter.energy is not None
+        return float(self.shooter.energy.gradient(p.z[:self.n]) @ p.tangent[:self.n])
+
+    def tangent(self, p: _Point, previous: np.ndarray | None, direction: int) -> np.ndarray:
+        """Where a symmetry leaves more null directions (a vertical axis: the turn
+        about it), the one nearest the previous tangent, or at the start the one
+        along which the energy changes most (a symmetry's keeps it)."""
+        assert self.shooter.energy is not None
+        g = np.zeros(p.z.size)
+        g[:self.n] = self.shooter.energy.gradient(p.z[:self.n]) * direction
+        return _orient(_null_space(p.jacobian), previous, g)
+
+    def noise(self, p: _Point) -> float:
+        return _noise(self.shooter, p.orbit)
+
+    def parameter(self, p: _Point) -> float | None:
+        return None
 
 
-def _corrector(shooter: _Shooter, start: np.ndarray, tangent: np.ndarray, ds: float,
-               tol: float, max_iter: int, m: int, n: int) -> Solved:
-    """Newton on G = 0 and ``tangent . (z - start) = ds`` from ``start + ds tangent``."""
-    z0 = start + ds * tangent
-    xs, T = _split(z0, m, n)
+@dataclass(frozen=True)
+class _ParameterCurve:
+    """The family at a fixed energy ``level`` in a model parameter mu, z = (x_0 ..
+    x_{m-1}, T, lambda, mu): the matching and phase equations of the system
+    ``build(mu)`` with the unfolding, and ``H_mu(x_0) = level`` (m n + 2 equations,
+    m n + 3 unknowns); the columns in mu are central differences (step
+    :data:`PARAMETER_STEP` times max(1, abs(mu))) of the segments' flows and of H.
+    Its coordinate is mu."""
 
-    def arclength(z: np.ndarray) -> tuple[float, np.ndarray]:
-        return float(tangent @ (z - start)) - ds, tangent
+    build: Callable[[float], tuple[System, Energy]]
+    solver: Solver | None
+    level: float
+    m: int
+    n: int
 
-    return _correct(shooter, xs, T, None, tol, max_iter, extra=arclength,
-                    x_ref=start[:n])
+    def shooter(self, mu: float) -> _Shooter:
+        system, energy = self.build(float(mu))
+        return _Shooter.of(system, self.solver, energy)
+
+    def _system(self, mu: float, xs: np.ndarray, T: float, x_ref: np.ndarray,
+                f_ref: np.ndarray) -> tuple[_Shooter, np.ndarray, np.ndarray, float, float]:
+        """(shooter, residual, Jacobian (m n + 2) x (m n + 3), periodicity, lambda
+        scale) at (xs, T, mu)."""
+        m, n = self.m, self.n
+        sh = self.shooter(mu)
+        energy = sh.energy
+        assert energy is not None
+
+        def condition(x0: np.ndarray, _T: float) -> tuple[float, np.ndarray, float]:
+            return energy.value(x0) - self.level, energy.gradient(x0), 0.0
+
+        eq = _equations(sh, xs, T, x_ref, f_ref, condition)
+        h = PARAMETER_STEP * max(1.0, abs(mu))
+        col = np.zeros(m * n + 2)
+        for sign in (1.0, -1.0):
+            other = self.shooter(mu + sign * h)
+            assert other.energy is not None
+            for i in range(m):
+                end, _, _ = other.segment(xs[i], T / m, False)
+                col[i * n:(i + 1) * n] += sign * end
+            col[m * n + 1] += sign * other.energy.value(xs[0])
+        J = np.column_stack([eq.jacobian, col / (2.0 * h)])
+        return sh, eq.residual, J, eq.periodicity, eq.lam_scale
+
+    def _newton(self, z: np.ndarray, extra: Callable[[np.ndarray], tuple[float, np.ndarray]],
+                tol: float, max_iter: int) -> _Point:
+        """Newton on the curve's equations and ``extra(z) = 0`` (the arclength
+        condition, or mu fixed), the phase condition through the first iterate; the
+        convergence and stall rules of :func:`~spatial_pendulum.orbits.shooting._correct`."""
+        m, n = self.m, self.n
+        xs, T = _split(z, m, n)
+        mu = float(z[-1])
+        x_ref = xs[0].copy()
+        f_ref = self.shooter(mu).field(x_ref)
+        speed = float(np.linalg.norm(f_ref))
+        if not speed > EQUILIBRIUM_SPEED:
+            raise ParameterError(f"the state {x_ref.tolist()} is an equilibrium")
+        f_ref = f_ref / speed
+        previous = math.inf
+        for it in range(1, max_iter + 1):
+            zz = np.concatenate([xs.reshape(-1), [T, 0.0, mu]])
+            sh, r, J, periodicity, lam_scale = self._system(mu, xs, T, x_ref, f_ref)
+            value, grad = extra(zz)
+            r = np.append(r, value)
+            Jf = np.vstack([J, grad])
+            step = _newton_step(Jf, r)
+            lam = abs(float(step[m * n + 1]))
+            converged = (periodicity <= tol and lam * lam_scale <= tol
+                         and float(np.abs(r).max()) <= tol * 10)
+            stalled = periodicity <= 10 * tol and periodicity > 0.5 * previous
+            previous = periodicity
+            if converged or stalled:
+                orbit = _orbit(sh, xs, T, periodicity, lam, it)
+                orbit = dataclasses.replace(orbit, parameter=mu)
+                return _Point(orbit, zz, J, it)
+            xs = xs + step[:m * n].reshape(m, n)
+            T = T + float(step[m * n])
+            mu = mu + float(step[m * n + 2])
+            if not (T > 0 and math.isfinite(T) and math.isfinite(mu)
+                    and np.all(np.isfinite(xs))):
+                raise RunFailed(f"the shooting diverged after {it} Newton iterations")
+        raise RunFailed(f"the shooting did not converge in {max_iter} Newton iterations: "
+                        f"periodicity residual {periodicity:.3g} (tol {tol:g})")
+
+    def correct(self, start: np.ndarray, tangent: np.ndarray, ds: float, tol: float,
+                max_iter: int) -> _Point:
+        def arclength(z: np.ndarray) -> tuple[float, np.ndarray]:
+            return float(tangent @ (z - start)) - ds, tangent
+
+        return self._newton(start + ds * tangent, arclength, tol, max_iter)
+
+    def at(self, a: _Point, b: _Point, level: float, tol: float, max_iter: int) -> _Point:
+        """The member at mu = ``level`` between a and b."""
+        w = (level - a.z[-1]) / (b.z[-1] - a.z[-1])
+        z = (1.0 - w) * a.z + w * b.z
+        z[-1] = level
+        e = np.zeros(z.size)
+        e[-1] = 1.0
+
+        def fixed(zz: np.ndarray) -> tuple[float, np.ndarray]:
+            return float(zz[-1] - level), e
+
+        return self._newton(z, fixed, tol, max_iter)
+
+    def coordinate(self, p: _Point) -> float:
+        return float(p.z[-1])
+
+    def slope(self, p: _Point) -> float:
+        """d mu / d arclength along p's tangent: it changes sign at a fold in mu."""
+        return float(p.tangent[-1])
+
+    def tangent(self, p: _Point, previous: np.ndarray | None, direction: int) -> np.ndarray:
+        e = np.zeros(p.z.size)
+        e[-1] = direction
+        return _orient(_null_space(p.jacobian), previous, e)
+
+    def noise(self, p: _Point) -> float:
+        return _noise(self.shooter(p.z[-1]), p.orbit)
+
+    def parameter(self, p: _Point) -> float | None:
+        return float(p.z[-1])
+
+
+_Curve = _EnergyCurve | _ParameterCurve
+
+
+# ------------------------------------------------------------------ the stepper
+def _follow(curve: _Curve, first: _Point, *, limit: float, direction: int, step: float,
+            step_max: float, max_points: int, period_max: float, tol: float,
+            max_iter: int, resonances: bool) -> tuple[list[_Point], list[Bifurcation], str]:
+    """Pseudo-arclength continuation of ``curve`` from ``first`` (module
+    docstring): the one predictor-corrector and step control of both
+    :func:`continue_energy` and :func:`continue_parameter`. It ends on the member at
+    ``limit`` of the curve's coordinate (energy or mu) where a step passes it in
+    the direction ``direction`` (+1: upwards)."""
+    first.tangent = curve.tangent(first, None, direction)
+    point = first
+    points = [point]
+    bifurcations: list[Bifurcation] = []
+    ds = step
+    stop = "max_points"
+    while len(points) < max_points:
+        if ds < step * 2.0**-10:
+            stop = f"the step fell below {step * 2.0**-10:.3g} at " \
+                   f"{curve.coordinate(points[-1]):.6g}"
+            break
+        try:
+            new = curve.correct(point.z, point.tangent, ds, tol, max_iter)
+        except RunFailed:
+            ds *= 0.5
+            continue
+        new.tangent = curve.tangent(new, point.tangent, direction)
+        if float(new.tangent @ point.tangent) < math.cos(math.radians(30.0)):
+            ds *= 0.5
+            continue
+        last = False
+        before, after = curve.coordinate(point), curve.coordinate(new)
+        if direction * (before - limit) <= 0.0 < direction * (after - limit):
+            try:  # past the limit: the member at the limit instead
+                new = curve.at(point, new, limit, tol, max_iter * 2)
+            except RunFailed:
+                ds *= 0.5
+                continue
+            new.tangent = curve.tangent(new, point.tangent, direction)
+            last = True
+        new.ds = float(point.tangent @ (new.z - point.z))
+        bifurcations.extend(_detect(curve, point, new, len(points) - 1, tol, max_iter,
+                                    resonances))
+        points.append(new)
+        point = new
+        if len(points) >= 3:
+            touch = _touch(curve, points[-3], points[-2], points[-1], tol, max_iter,
+                           len(points) - 3)
+            if touch is not None:
+                bifurcations.append(touch)
+        if new.iterations <= 3:
+            ds = min(step_max, ds * 1.5)
+        if last:
+            stop = "limit"
+            break
+        if new.orbit.period > period_max:
+            stop = f"the period exceeded {period_max:.6g} s"
+            break
+    return points, bifurcations, stop
+
+
+def _bifurcation(curve: _Curve, kind: BifurcationKind, p: _Point, index: int
+                 ) -> Bifurcation:
+    return Bifurcation(kind, p.orbit, index, p.tangent, curve.m, curve.parameter(p),
+                       curve, p)
+
+
+def _detect(curve: _Curve, a: _Point, b: _Point, index: int, tol: float, max_iter: int,
+            resonances: bool) -> list[Bifurcation]:
+    ta = _tests(a.orbit, resonances)
+    tb = _tests(b.orbit, resonances)
+    noise = max(curve.noise(a), curve.noise(b))
+    found = []
+    for kind, va in ta.items():
+        vb = tb[kind]
+        if va * vb >= 0.0 or max(abs(va), abs(vb)) <= noise:
+            continue
+        try:
+            located = _locate(curve, a, b.ds, kind, va, vb, tol, max_iter, resonances)
+        except RunFailed:  # not located: reported at the nearer of the two points
+            located = a if abs(va) <= abs(vb) else b
+        if kind is FOLD:
+            kind = FOLD if curve.slope(a) * curve.slope(b) < 0 else BRANCH_POINT
+        found.append(_bifurcation(curve, kind, located, index))
+    ka, kb = curve.slope(a), curve.slope(b)
+    if ka * kb < 0 and not any(f.kind is FOLD for f in found):
+        # the coordinate turns back without s - 2 changing sign (a family in a
+        # parameter shrinking onto an equilibrium and coming back out of it): the
+        # fold where d coordinate / ds = 0, linearly between a and b (O(ds^2)),
+        # corrected there; at the nearer point where that fails
+        sigma = b.ds * ka / (ka - kb)
+        try:
+            p = curve.correct(a.z, a.tangent, sigma, tol, 4 * max_iter)
+            p.tangent = curve.tangent(p, a.tangent, 1)
+        except (RunFailed, ParameterError):
+            p = a if abs(ka) <= abs(kb) else b
+        found.append(_bifurcation(curve, FOLD, p, index))
+    return found
+
+
+def _touch(curve: _Curve, a: _Point, b: _Point, c: _Point, tol: float,
+           max_iter: int, index: int) -> Bifurcation | None:
+    """A period doubling where the nontrivial pair passes through -1 on the unit
+    circle (its angle through pi): s has a minimum of exactly -2 there, no sign
+    change. Where s at b is a local minimum within :data:`TOUCH_WINDOW` of -2, the
+    minimum is located (bounded Brent in the arclength from a) and accepted when
+    ``s + 2 <= TOUCH_TOL``."""
+    sa, sb, sc = a.orbit.trace, b.orbit.trace, c.orbit.trace
+    if not (sb < sa and sb < sc and -2.0 < sb < -2.0 + TOUCH_WINDOW):
+        return None
+    from scipy.optimize import minimize_scalar
+
+    span = b.ds + c.ds
+    cache: dict[float, _Point] = {}
+
+    def s_of(sigma: float) -> float:
+        p = curve.correct(a.z, a.tangent, float(sigma), tol, 4 * max_iter)
+        cache[float(sigma)] = p
+        return p.orbit.trace
+
+    try:
+        res = minimize_scalar(s_of, bounds=(0.0, span), method="bounded",
+                              options={"xatol": 1e-9 * span, "maxiter": 60})
+    except RunFailed:
+        return None
+    sigma = float(res.x)
+    p = cache.get(sigma) or curve.correct(a.z, a.tangent, sigma, tol, 4 * max_iter)
+    if p.orbit.trace + 2.0 > TOUCH_TOL:
+        return None
+    t = _null_vectors(p.jacobian, 1)[0]
+    p.tangent = t if t @ a.tangent >= 0 else -t
+    return _bifurcation(curve, PERIOD_DOUBLING, p, index if sigma < b.ds else index + 1)
+
+
+def _locate(curve: _Curve, a: _Point, ds: float, kind: BifurcationKind, va: float,
+            vb: float, tol: float, max_iter: int, resonances: bool) -> _Point:
+    """The zero of the test function ``kind`` in the arclength in (0, ds) from a
+    (Illinois), with its tangent."""
+    lo, hi, flo, fhi = 0.0, ds, va, vb
+    best: _Point | None = None
+    side = 0
+    for _ in range(LOCATE_ITER):
+        s = (lo * fhi - hi * flo) / (fhi - flo)
+        if not lo < s < hi:
+            s = 0.5 * (lo + hi)
+        try:
+            p = curve.correct(a.z, a.tangent, s, tol, max_iter)
+        except RunFailed:  # next to a branch point Newton converges linearly
+            p = curve.correct(a.z, a.tangent, s, tol, 4 * max_iter)
+        f = _tests(p.orbit, resonances)[kind]
+        best = p
+        if abs(f) <= LOCATE_TOL or hi - lo <= LOCATE_TOL * ds:
+            break
+        if f * flo > 0:
+            lo, flo = s, f
+            if side == -1:
+                fhi *= 0.5
+            side = -1
+        else:
+            hi, fhi = s, f
+            if side == 1:
+                flo *= 0.5
+            side = 1
+    assert best is not None
+    t = _null_vectors(best.jacobian, 1)[0]
+    best.tangent = t if t @ a.tangent >= 0 else -t
+    return best
 
 
 def _start(shooter: _Shooter, orbit: PeriodicOrbit, m: int, tol: float,
            max_iter: int) -> Solved:
     if not isinstance(orbit, PeriodicOrbit):
         raise ParameterError(f"orbit must be a PeriodicOrbit, got {type(orbit).__name__}")
-    from spatial_pendulum.orbits.shooting import _initial_segments
-
     level = shooter.energy.value(orbit.state) if shooter.energy is not None else 0.0
     xs = _initial_segments(shooter, np.array(orbit.state), orbit.period, m)
     energy = shooter.energy
@@ -401,175 +753,13 @@ def continue_energy(system: System, orbit: PeriodicOrbit, *, energy: Energy,
         raise ParameterError(f"energy_max must be finite, got {energy_max!r}")
     first = _start(shooter, orbit, m, tol, max_iter * 2)
     t_max = (20.0 * first.T if period_max is None else _positive("period_max", period_max))
-    n = system.n
-    point = _Point(first, _tangent(first, None, energy, direction))
-    points = [point]
-    bifurcations: list[Bifurcation] = []
-    ds = step
-    stop = "max_points"
-    while len(points) < max_points:
-        if ds < step * 2.0**-10:
-            stop = f"the step fell below {step * 2.0**-10:.3g} at energy " \
-                   f"{points[-1].solved.orbit.energy:.6g} J"
-            break
-        try:
-            solved = _corrector(shooter, point.z, point.tangent, ds, tol, max_iter, m, n)
-        except RunFailed:
-            ds *= 0.5
-            continue
-        t_new = _tangent(solved, point.tangent, energy, direction)
-        if float(t_new @ point.tangent) < math.cos(math.radians(30.0)):
-            ds *= 0.5
-            continue
-        last = False
-        e_new = solved.orbit.energy
-        e_old = point.solved.orbit.energy
-        assert e_new is not None and e_old is not None
-        if e_old <= e_max < e_new:  # past energy_max: the member at energy_max instead
-            try:
-                solved = _at_energy(shooter, point, solved, e_max, tol, max_iter * 2)
-            except RunFailed:
-                ds *= 0.5
-                continue
-            t_new = _tangent(solved, point.tangent, energy, direction)
-            last = True
-        step_taken = float(point.tangent @ (_Point(solved, t_new).z - point.z))
-        new = _Point(solved, t_new, step_taken)
-        bifurcations.extend(_detect(shooter, point, new, step_taken, len(points) - 1, tol,
-                                    max_iter, m, n, resonances))
-        points.append(new)
-        point = new
-        if len(points) >= 3:
-            touch = _touch(shooter, points[-3], points[-2], points[-1], tol, max_iter, m,
-                           len(points) - 3)
-            if touch is not None:
-                bifurcations.append(touch)
-        if solved.iterations <= 3:
-            ds = min(step_max, ds * 1.5)
-        o = solved.orbit
-        if last:
-            stop = "energy_max"
-            break
-        if o.period > t_max:
-            stop = f"the period exceeded {t_max:.6g} s"
-            break
-    return Family(name, tuple(p.solved.orbit for p in points), tuple(bifurcations), (), stop)
-
-
-def _at_energy(shooter: _Shooter, a: _Point, b: Solved, level: float, tol: float,
-               max_iter: int) -> Solved:
-    """The member of the family at the energy ``level`` between the point a (below
-    it) and the corrected orbit b (above it): from the linear interpolation of their
-    z in the energy, corrected by Newton with ``H(x_0) = level`` in place of the
-    arclength condition (so to 10 ``tol`` in energy, :func:`_correct`)."""
-    energy = shooter.energy
-    assert energy is not None
-    ea, eb = a.solved.orbit.energy, b.orbit.energy
-    assert ea is not None and eb is not None
-    w = (level - ea) / (eb - ea)
-    xs = (1.0 - w) * a.solved.xs + w * b.xs
-    T = (1.0 - w) * a.solved.T + w * b.T
-
-    def condition(x0: np.ndarray, _T: float) -> tuple[float, np.ndarray, float]:
-        return energy.value(x0) - level, energy.gradient(x0), 0.0
-
-    return _correct(shooter, xs, T, condition, tol, max_iter)
-
-
-def _detect(shooter: _Shooter, a: _Point, b: _Point, ds: float, index: int, tol: float,
-            max_iter: int, m: int, n: int, resonances: bool) -> list[Bifurcation]:
-    ta = _tests(a.solved.orbit, resonances)
-    tb = _tests(b.solved.orbit, resonances)
-    noise = max(_noise(shooter, a.solved.orbit), _noise(shooter, b.solved.orbit))
-    found = []
-    for kind, va in ta.items():
-        vb = tb[kind]
-        if va * vb >= 0.0 or max(abs(va), abs(vb)) <= noise:
-            continue
-        try:
-            solved, tangent = _locate(shooter, a, ds, kind, va, vb, tol, max_iter, m, n,
-                                      resonances)
-        except RunFailed:  # not located: reported at the nearer of the two points
-            near = a if abs(va) <= abs(vb) else b
-            solved, tangent = near.solved, near.tangent
-        if kind is FOLD:
-            dEa = float(shooter.energy.gradient(a.solved.xs[0]) @ a.tangent[:n])  # type: ignore[union-attr]
-            dEb = float(shooter.energy.gradient(b.solved.xs[0]) @ b.tangent[:n])  # type: ignore[union-attr]
-            kind = FOLD if dEa * dEb < 0 else BRANCH_POINT
-        found.append(Bifurcation(kind, solved.orbit, index, tangent, m))
-    return found
-
-
-def _touch(shooter: _Shooter, a: _Point, b: _Point, c: _Point, tol: float,
-           max_iter: int, m: int, index: int) -> Bifurcation | None:
-    """A period doubling where the nontrivial pair passes through -1 on the unit
-    circle (its angle through pi): s has a minimum of exactly -2 there, no sign
-    change. Where s at b is a local minimum within :data:`TOUCH_WINDOW` of -2, the
-    minimum is located (bounded Brent in the arclength from a) and accepted when
-    ``s + 2 <= TOUCH_TOL``."""
-    sa, sb, sc = a.solved.orbit.trace, b.solved.orbit.trace, c.solved.orbit.trace
-    if not (sb < sa and sb < sc and -2.0 < sb < -2.0 + TOUCH_WINDOW):
-        return None
-    from scipy.optimize import minimize_scalar
-
-    n = a.solved.xs.shape[1]
-    span = b.ds + c.ds
-    cache: dict[float, Solved] = {}
-
-    def s_of(sigma: float) -> float:
-        solved = _corrector(shooter, a.z, a.tangent, float(sigma), tol, 4 * max_iter, m, n)
-        cache[float(sigma)] = solved
-        return solved.orbit.trace
-
-    try:
-        res = minimize_scalar(s_of, bounds=(0.0, span), method="bounded",
-                              options={"xatol": 1e-9 * span, "maxiter": 60})
-    except RunFailed:
-        return None
-    sigma = float(res.x)
-    solved = cache.get(sigma) or _corrector(shooter, a.z, a.tangent, sigma, tol,
-                                            4 * max_iter, m, n)
-    if solved.orbit.trace + 2.0 > TOUCH_TOL:
-        return None
-    t = _null_vectors(solved.jacobian, 1)[0]
-    t = t if t @ a.tangent >= 0 else -t
-    return Bifurcation(PERIOD_DOUBLING, solved.orbit, index if sigma < b.ds else index + 1,
-                       t, m)
-
-
-def _locate(shooter: _Shooter, a: _Point, ds: float, kind: BifurcationKind, va: float,
-            vb: float, tol: float, max_iter: int, m: int, n: int,
-            resonances: bool) -> tuple[Solved, np.ndarray]:
-    """The zero of the test function ``kind`` in the arclength in (0, ds) from a
-    (Illinois)."""
-    lo, hi, flo, fhi = 0.0, ds, va, vb
-    best: tuple[Solved, float] | None = None
-    side = 0
-    for _ in range(LOCATE_ITER):
-        s = (lo * fhi - hi * flo) / (fhi - flo)
-        if not lo < s < hi:
-            s = 0.5 * (lo + hi)
-        try:
-            solved = _corrector(shooter, a.z, a.tangent, s, tol, max_iter, m, n)
-        except RunFailed:  # next to a branch point Newton converges linearly
-            solved = _corrector(shooter, a.z, a.tangent, s, tol, 4 * max_iter, m, n)
-        f = _tests(solved.orbit, resonances)[kind]
-        best = (solved, f)
-        if abs(f) <= LOCATE_TOL or hi - lo <= LOCATE_TOL * ds:
-            break
-        if f * flo > 0:
-            lo, flo = s, f
-            if side == -1:
-                fhi *= 0.5
-            side = -1
-        else:
-            hi, fhi = s, f
-            if side == 1:
-                flo *= 0.5
-            side = 1
-    assert best is not None
-    t = _null_vectors(best[0].jacobian, 1)[0]
-    return best[0], (t if t @ a.tangent >= 0 else -t)
+    curve = _EnergyCurve(shooter, m, system.n)
+    points, bifurcations, stop = _follow(
+        curve, curve.point(first), limit=e_max, direction=direction, step=step,
+        step_max=step_max, max_points=max_points, period_max=t_max, tol=tol,
+        max_iter=max_iter, resonances=resonances)
+    stop = "energy_max" if stop == "limit" else stop
+    return Family(name, tuple(p.orbit for p in points), tuple(bifurcations), (), stop)
 
 
 # ------------------------------------------------------------------ branch switching
@@ -588,14 +778,14 @@ def switch_branch(system: System, bifurcation: Bifurcation, *, energy: Energy,
         raise ParameterError(f"switch_branch follows a period doubling or a branch point, "
                              f"got a {bifurcation.kind.name}")
     amplitude = _positive("amplitude", amplitude)
+    if bifurcation.parameter is not None:
+        return _switch_in_parameter(bifurcation, amplitude, tol, max_iter)
     shooter = _Shooter.of(system, solver, energy)
     orbit = bifurcation.orbit
     m = bifurcation.segments
     double = bifurcation.kind.multiple == 2
     m2 = 2 * m if double else m
     n = system.n
-    from spatial_pendulum.orbits.shooting import _initial_segments
-
     T2 = orbit.period * (2 if double else 1)
     if m2 > MAX_SEGMENTS:
         raise ParameterError(f"the doubled orbit needs {m2} segments, more than "
@@ -620,30 +810,44 @@ def switch_branch(system: System, bifurcation: Bifurcation, *, energy: Energy,
         t = null[1] - (null[1] @ old) * old
     t = t / np.linalg.norm(t)
     z = np.concatenate([base.xs.reshape(-1), [base.T, 0.0]])
-    solved = _corrector(shooter, z, t, amplitude, tol, max_iter, m2, n)
-    return solved.orbit
+    return _EnergyCurve(shooter, m2, n).correct(z, t, amplitude, tol, max_iter).orbit
+
+
+def _switch_in_parameter(bifurcation: Bifurcation, amplitude: float, tol: float,
+                         max_iter: int) -> PeriodicOrbit:
+    """Branch switching on a family of :func:`continue_parameter`: not yet. The
+    predictor along the second null vector of the (z, mu) Jacobian at a located
+    branch point (its singular value about 1e-6 of the largest, the location's
+    scatter) still carried a large component in mu and the corrector went back
+    onto the old family (the anti-phase family's branch point met in g), so it is
+    refused rather than returning an orbit of the old family."""
+    raise ParameterError(f"switch_branch does not yet follow a {bifurcation.kind.name} "
+                         f"met in a parameter (at {bifurcation.parameter!r}): continue "
+                         f"in energy at that parameter value and switch there")
 
 
 # ------------------------------------------------------------------ in a parameter
 def continue_parameter(build: Callable[[float], tuple[System, Energy]],
                        orbit: PeriodicOrbit, *, start: float, end: float,
-                       step: float = 0.02, max_points: int = 200, segments: int = 1,
-                       tol: float = 1e-10, max_iter: int = 10,
-                       resonances: bool = False, solver: Solver | None = None,
-                       name: str = "family") -> Family:
-    """Continue ``orbit`` in a model parameter mu from ``start`` to ``end`` at the
-    fixed energy ``orbit.energy`` [J, absolute].
+                       step: float = 0.02, step_max: float | None = None,
+                       max_points: int = 200, segments: int = 1, tol: float = 1e-10,
+                       max_iter: int = 10, resonances: bool = False,
+                       solver: Solver | None = None, name: str = "family") -> Family:
+    """Continue ``orbit`` in a model parameter mu from ``start`` towards ``end`` at
+    the fixed energy ``orbit.energy`` [J, absolute], by pseudo-arclength.
 
     ``build(mu) -> (system, energy)`` rebuilds the system per value
-    (:func:`pendulum_builder` for the pendulum's). Natural steps in mu of at most
-    ``step`` (never past ``end``), each a shooting at the same energy from the
-    previous orbit; a step is halved where the shooting fails or the period jumps
-    by more than 20 % (another family), and grows back by 1.5. A fold in mu (the
-    family turns back) stops it: the step falls below ``step * 2**-10``.
-    Bifurcations: sign changes of the test functions (module docstring, above the
-    monodromy's error) located by the secant method in mu; a pair passing +1 while
-    the family goes on is a branch point. ``Family.parameter`` holds mu per orbit;
-    the bifurcations carry no tangent (no branch switching from them).
+    (:func:`pendulum_builder` for the pendulum's). The unknowns are z = (x_0 ..
+    x_{m-1}, T, lambda, mu), the equations the unfolded shooting of ``build(mu)``
+    and ``H_mu(x_0) = orbit.energy``; the predictor, corrector, step control (first
+    step ``step``, at most ``step_max``, default 4 ``step``), bifurcation tests and
+    location are :func:`continue_energy`'s (one stepper), so a fold in mu (the
+    family turns back: reported as a ``fold``, the sign of d mu / ds changes) is
+    passed and the family goes on. It ends on the member at ``end`` (mu exactly)
+    where a step passes it, after ``max_points``, or where the step falls below
+    ``step * 2**-10``. ``Family.parameter`` holds mu per orbit (and
+    ``PeriodicOrbit.parameter``); the bifurcations carry mu and their tangent
+    (:func:`switch_branch` refuses them for now).
     """
     if not callable(build):
         raise ParameterError(f"build must be a function of the parameter, got {build!r}")
@@ -652,91 +856,30 @@ def continue_parameter(build: Callable[[float], tuple[System, Energy]],
     m = _integer("segments", segments, 1, MAX_SEGMENTS)
     max_points = _integer("max_points", max_points, 1, MAX_POINTS)
     step = _positive("step", step)
+    step_max = 4.0 * step if step_max is None else max(step, _positive("step_max", step_max))
     a, b = float(start), float(end)
     if not (math.isfinite(a) and math.isfinite(b)) or a == b:
         raise ParameterError(f"start and end must be finite and differ, got {start!r}, "
                              f"{end!r}")
-    sign = 1.0 if b > a else -1.0
-    level = float(orbit.energy)
+    system, _ = build(a)
+    curve = _ParameterCurve(build, solver, float(orbit.energy), m, system.n)
+    sh = curve.shooter(a)
+    xs = _initial_segments(sh, np.array(orbit.state), orbit.period, m)
+    z = np.concatenate([xs.reshape(-1), [orbit.period, 0.0, a]])
+    e = np.zeros(z.size)
+    e[-1] = 1.0
 
-    def solve_at(mu: float, guess: PeriodicOrbit) -> tuple[PeriodicOrbit, _Shooter]:
-        system, energy = build(mu)
-        found = periodic_orbit(system, guess.state, guess.period, energy=energy,
-                               energy_level=level, segments=m, tol=tol,
-                               max_iter=max_iter, solver=solver)
-        return found, _Shooter.of(system, solver, energy)
+    def fixed(zz: np.ndarray) -> tuple[float, np.ndarray]:
+        return float(zz[-1] - a), e
 
-    mu = a
-    current, shooter = solve_at(a, orbit)
-    orbits = [current]
-    values = [mu]
-    bifurcations: list[Bifurcation] = []
-    h = step
-    stop = "max_points"
-    while len(orbits) < max_points:
-        if sign * (b - mu) <= 0:
-            stop = "end"
-            break
-        trial = mu + sign * min(h, abs(b - mu))
-        try:
-            new, new_shooter = solve_at(trial, current)
-        except RunFailed:
-            new = None
-        if new is None or abs(new.period - current.period) > 0.2 * current.period:
-            h *= 0.5  # failed, or jumped to another family
-            if h < step * 2.0**-10:
-                stop = f"the step fell below {step * 2.0**-10:.3g} at {mu:.6g}"
-                break
-            continue
-        ta, tb = _tests(current, resonances), _tests(new, resonances)
-        noise = max(_noise(shooter, current), _noise(new_shooter, new))
-        for kind, va in ta.items():
-            vb = tb[kind]
-            if va * vb >= 0.0 or max(abs(va), abs(vb)) <= noise:
-                continue
-            located, at = _locate_in_parameter(solve_at, current, mu, trial, kind, va,
-                                               vb, resonances)
-            bifurcations.append(Bifurcation(BRANCH_POINT if kind is FOLD else kind,
-                                            located, len(orbits) - 1, None, m, at))
-        mu, current, shooter = trial, new, new_shooter
-        orbits.append(new)
-        values.append(mu)
-        h = min(step, h * 1.5)
-    return Family(name, tuple(orbits), tuple(bifurcations), tuple(values), stop)
-
-
-def _locate_in_parameter(solve_at: Callable[[float, PeriodicOrbit],
-                                            tuple[PeriodicOrbit, _Shooter]],
-                         start: PeriodicOrbit, lo: float, hi: float, kind: BifurcationKind,
-                         flo: float, fhi: float, resonances: bool
-                         ) -> tuple[PeriodicOrbit, float]:
-    """The zero of the test function ``kind`` in mu between lo and hi (Illinois):
-    the orbit there and its mu."""
-    best, at = start, lo
-    side = 0
-    for _ in range(LOCATE_ITER):
-        mu = (lo * fhi - hi * flo) / (fhi - flo)
-        if not min(lo, hi) < mu < max(lo, hi):
-            mu = 0.5 * (lo + hi)
-        try:
-            best, _ = solve_at(mu, best)
-        except RunFailed:
-            break
-        at = mu
-        f = _tests(best, resonances)[kind]
-        if abs(f) <= LOCATE_TOL or abs(hi - lo) <= LOCATE_TOL * max(1.0, abs(mu)):
-            break
-        if f * flo > 0:
-            lo, flo = mu, f
-            if side == -1:
-                fhi *= 0.5
-            side = -1
-        else:
-            hi, fhi = mu, f
-            if side == 1:
-                flo *= 0.5
-            side = 1
-    return best, at
+    first = curve._newton(z, fixed, tol, 2 * max_iter)
+    points, bifurcations, stop = _follow(
+        curve, first, limit=b, direction=1 if b > a else -1, step=step,
+        step_max=step_max, max_points=max_points, period_max=20.0 * orbit.period,
+        tol=tol, max_iter=max_iter, resonances=resonances)
+    stop = "end" if stop == "limit" else stop
+    return Family(name, tuple(p.orbit for p in points), tuple(bifurcations),
+                  tuple(float(p.z[-1]) for p in points), stop)
 
 
 def pendulum_builder(model: Model, parameter: str) -> Callable[[float], tuple[System, Energy]]:

@@ -171,6 +171,9 @@ class PeriodicOrbit:
     unfolding: float = 0.0
     iterations: int = 0
     monodromy: np.ndarray | None = field(default=None, repr=False, compare=False)
+    #: The model parameter of an orbit of a continuation in one
+    #: (:func:`~spatial_pendulum.orbits.continue_parameter`), else None.
+    parameter: float | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "state", _readonly(self.state))
