@@ -427,9 +427,22 @@ def test_continuation_in_tilt_passes_the_fold_where_the_family_meets_the_equilib
     assert np.abs(_flow(tilted, last.state, last.period) - last.state).max() < 1e-9
 
 
-def test_switch_branch_refuses_a_bifurcation_met_in_a_parameter_in_one_line():
-    """Not yet supported (continuation.py, _switch_in_parameter): refused in one line
-    naming the kind and the parameter, rather than an orbit of the old family."""
+def test_switching_branch_at_a_branch_point_met_in_g():
+    """The anti-phase family's branch point met in g at a fixed energy (the test
+    above): past it the old family is unstable (s > 2). switch_branch returns an
+    orbit of the other family through it, at the same energy, on the stable side:
+    the new family is born at the branch point as a pitchfork in g (g - g* of the
+    order of the amplitude squared). Checked with scipy: the new orbit returns over
+    its period under the flow of the model at its g (1e-9), its energy by the
+    formula of tests/helpers.py is the fixed one (1e-9 J), and by the
+    central-difference monodromies (error 1e-7 on s) it has s < 2 while the old
+    family's member at the same g and energy (a shooting from the bifurcation's
+    orbit) has s > 2: two different orbits. The new family continues in g at that
+    energy."""
+    import dataclasses
+
+    from helpers import independent_energy_p_theta
+
     model = _model("double-physical")
     energy = Energy.of_model(model)
     V0 = linearize(model).equilibrium.potential
@@ -438,10 +451,25 @@ def test_switch_branch_refuses_a_bifurcation_met_in_a_parameter_in_one_line():
     build = pendulum_builder(model, "g")
     fam = continue_parameter(build, start, start=9.81, end=10.5, step=0.05)
     (b,) = fam.bifurcations
+    assert b.kind is BRANCH_POINT
     system, en = build(b.parameter)
-    with pytest.raises(ParameterError, match=r"branch-point met in a parameter") as info:
-        switch_branch(system, b, energy=en)
-    assert "\n" not in str(info.value)
+    new = switch_branch(system, b, energy=en, amplitude=1e-2)
+    g_new = new.parameter
+    assert g_new is not None and 0 < abs(g_new - b.parameter) < 1e-3
+    at = Model(dataclasses.replace(model.params, g=g_new))
+    assert np.abs(_flow(at, new.state, new.period) - new.state).max() < 1e-9
+    E_new, _ = independent_energy_p_theta(at.params, new.state)
+    assert E_new[0] == pytest.approx(start.energy, abs=1e-9)
+    old = periodic_orbit(at.system(), b.orbit.state, b.orbit.period,
+                         energy=Energy.of_model(at), energy_level=start.energy)
+    s_new = np.trace(_monodromy_fd(at, new)) - 2.0
+    s_old = np.trace(_monodromy_fd(at, old)) - 2.0
+    assert s_new < 2.0 - 1e-5 and s_old > 2.0 + 1e-5
+    branch = continue_parameter(build, new, start=g_new, end=g_new + 0.1, step=0.02,
+                                max_points=6)
+    assert len(branch.orbits) == 6
+    assert all(o.energy == pytest.approx(start.energy, abs=1e-9) for o in branch.orbits)
+    assert all(o.trace < 2.0 for o in branch.orbits)
 
 
 def pendulum_builder_params(model: Model, tilt: float) -> PendulumParams:

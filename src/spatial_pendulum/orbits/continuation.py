@@ -161,6 +161,10 @@ TOUCH_WINDOW = 0.05
 TOUCH_TOL = 1e-7
 #: Secant iterations of the location.
 LOCATE_ITER = 30
+#: At a located bifurcation, a smallest singular value of G's Jacobian below this
+#: times the largest makes its null space two-dimensional (a branch point: 1e-6
+#: measured there, regular points 1e-2 or more, NULL_RTOL).
+BRANCH_RTOL = 1e-4
 #: The relative step of the central differences in a model parameter (the flow's
 #: error 1e-12 over it, the truncation's h^2: both about 1e-8 relative).
 PARAMETER_STEP = 1e-5
@@ -679,8 +683,14 @@ def _locate(curve: _Curve, a: _Point, ds: float, kind: BifurcationKind, va: floa
                 flo *= 0.5
             side = 1
     assert best is not None
-    t = _null_vectors(best.jacobian, 1)[0]
-    best.tangent = t if t @ a.tangent >= 0 else -t
+    # the old family's tangent: a.tangent projected on the null space, which next
+    # to a branch point is two-dimensional (the smallest singular value below
+    # BRANCH_RTOL of the largest: the new family's direction too, which the
+    # smallest singular vector alone may be)
+    _, sv, Vt = np.linalg.svd(best.jacobian)
+    null = Vt[-2:] if sv[-1] < BRANCH_RTOL * sv[0] else Vt[-1:]
+    t = null.T @ (null @ a.tangent)
+    best.tangent = t / np.linalg.norm(t)
     return best
 
 
@@ -815,15 +825,22 @@ def switch_branch(system: System, bifurcation: Bifurcation, *, energy: Energy,
 
 def _switch_in_parameter(bifurcation: Bifurcation, amplitude: float, tol: float,
                          max_iter: int) -> PeriodicOrbit:
-    """Branch switching on a family of :func:`continue_parameter`: not yet. The
-    predictor along the second null vector of the (z, mu) Jacobian at a located
-    branch point (its singular value about 1e-6 of the largest, the location's
-    scatter) still carried a large component in mu and the corrector went back
-    onto the old family (the anti-phase family's branch point met in g), so it is
-    refused rather than returning an orbit of the old family."""
-    raise ParameterError(f"switch_branch does not yet follow a {bifurcation.kind.name} "
-                         f"met in a parameter (at {bifurcation.parameter!r}): continue "
-                         f"in energy at that parameter value and switch there")
+    """Branch switching at a branch point of a family of :func:`continue_parameter`:
+    the Jacobian of its equations in (z, mu) has a two-dimensional null space there
+    (the old family's tangent and the new one's); the predictor goes along the one
+    orthogonal to the old tangent, the corrector is the family's. The new orbit's
+    ``parameter`` is its mu."""
+    curve, point, old = bifurcation.curve, bifurcation.point, bifurcation.tangent
+    if bifurcation.kind.multiple != 1 or curve is None or point is None or old is None:
+        raise ParameterError(f"switch_branch follows a branch point of a family in a "
+                             f"parameter, got a {bifurcation.kind.name}")
+    old = old / np.linalg.norm(old)
+    null = _null_vectors(point.jacobian, 2)
+    t = null[0] - (null[0] @ old) * old
+    if np.linalg.norm(t) < 0.5:  # the smallest is the old tangent: the other one
+        t = null[1] - (null[1] @ old) * old
+    t = t / np.linalg.norm(t)
+    return curve.correct(point.z, t, amplitude, tol, max_iter).orbit
 
 
 # ------------------------------------------------------------------ in a parameter
@@ -847,7 +864,7 @@ def continue_parameter(build: Callable[[float], tuple[System, Energy]],
     where a step passes it, after ``max_points``, or where the step falls below
     ``step * 2**-10``. ``Family.parameter`` holds mu per orbit (and
     ``PeriodicOrbit.parameter``); the bifurcations carry mu and their tangent
-    (:func:`switch_branch` refuses them for now).
+    (:func:`switch_branch` follows a branch point's other family).
     """
     if not callable(build):
         raise ParameterError(f"build must be a function of the parameter, got {build!r}")
