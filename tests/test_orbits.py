@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,6 +21,9 @@ from spatial_pendulum.io.cases import PRESETS, paper_config
 from spatial_pendulum.model.compiled import Model
 from spatial_pendulum.model.params import PendulumParams
 from spatial_pendulum.orbits import (
+    BRANCH_POINT,
+    FOLD,
+    PERIOD_DOUBLING,
     Energy,
     Family,
     PeriodicOrbit,
@@ -51,12 +55,17 @@ def _flow(model: Model, y0, t: float) -> np.ndarray:
 def _monodromy_fd(model: Model, orbit: PeriodicOrbit, h: float = 1e-5) -> np.ndarray:
     """The monodromy by central differences of scipy's flows: error O(h^2 abs(phi''')) +
     O(1e-13 / h), about 1e-8 for h = 1e-5."""
+    return _jacobian_fd(model, orbit.state, orbit.period, h)
+
+
+def _jacobian_fd(model: Model, y0, t: float, h: float = 1e-5) -> np.ndarray:
+    """D phi_t(y0) by central differences of scipy's flows (as _monodromy_fd)."""
     M = np.empty((4, 4))
     for j in range(4):
         e = np.zeros(4)
         e[j] = h
-        M[:, j] = (_flow(model, orbit.state + e, orbit.period)
-                   - _flow(model, orbit.state - e, orbit.period)) / (2 * h)
+        M[:, j] = (_flow(model, np.asarray(y0) + e, t)
+                   - _flow(model, np.asarray(y0) - e, t)) / (2 * h)
     return M
 
 
@@ -114,10 +123,9 @@ def test_vertical_axis_periods_are_the_exact_quadrature(dE):
     lin = linearize(model)
     mode = lin.kinds.index("oscillatory")
     orbit = _orbit(model, mode, dE)
-    # the reduction is given a state a quarter period on (scipy's flow), away from
-    # the turning point where the shooting's state lies: exact.orbit's bracketing
-    # of the turning points fails at 8 J from a state at one (phi_dot ~ 1e-14)
-    reference = exact.orbit(model, _flow(model, orbit.state, orbit.period / 4))
+    # the shooting's state lies at a turning point (phi_dot ~ 1e-14): the
+    # reduction takes it as that turning point (analysis.exact.TURNING_ATOL)
+    reference = exact.orbit(model, orbit.state)
     assert reference.motion == "libration"
     assert model.p_theta(orbit.state) == pytest.approx(0.0, abs=1e-12)
     assert orbit.period == pytest.approx(reference.period, rel=1e-10, abs=0)
@@ -184,7 +192,7 @@ def test_period_doubling_on_the_plane_double_pendulum_and_its_family():
     first = _orbit(model, 0, 1.0)
     family = continue_energy(system, first, energy=energy, energy_max=ref + 8.0, step=0.03,
                              step_max=0.1)
-    doublings = [b for b in family.bifurcations if b.kind == "period-doubling"]
+    doublings = [b for b in family.bifurcations if b.kind is PERIOD_DOUBLING]
     assert len(doublings) == 1
     pd = doublings[0]
     E_pd = pd.orbit.energy - ref
@@ -204,7 +212,7 @@ def test_period_doubling_on_the_plane_double_pendulum_and_its_family():
                              step=0.03, step_max=0.1, segments=2, max_points=60)
     assert branch.stop == "energy_max"
     last = branch.orbits[-1]
-    assert last.energy - ref > E_pd + 1.0
+    assert last.energy - ref == pytest.approx(E_pd + 1.0, rel=0, abs=1e-10)
     assert np.abs(_flow(model, last.state, last.period) - last.state).max() < 1e-9
     half = np.abs(_flow(model, last.state, last.period / 2) - last.state).max()
     assert half > 1e-2
@@ -221,12 +229,88 @@ def test_a_branch_point_on_the_antiphase_family_is_a_sign_change_of_s_minus_2():
     model = _model("double-physical")
     families = normal_mode_families(model, 10.0, step=0.05, step_max=0.3)
     assert [f.name for f in families] == ["mode 0", "mode 1"]
-    bps = [b for b in families[1].bifurcations if b.kind == "branch-point"]
+    bps = [b for b in families[1].bifurcations if b.kind is BRANCH_POINT]
     assert len(bps) == 1
     b = bps[0]
     assert b.orbit.trace == pytest.approx(2.0, abs=1e-4)
     assert families[1].orbits[b.index].trace < 2 < families[1].orbits[b.index + 1].trace
     assert not families[1].orbits[-1].stable
+
+
+def test_the_in_phase_period_doublings_of_the_rods_are_tangencies_of_s_at_minus_2():
+    """The rods' in-phase family (examples/double_pendulum_rods.toml, mode 0) meets
+    s = -2 at 12.11 and 16.88 J without s changing sign: a passage of its pair
+    through -1 along the unit circle, not a narrow unstable window. Why: its orbits
+    have the half-period symmetry x(t + T/2) = -x(t) (q -> -q maps the pendulum onto
+    itself), so with S = -I (symplectic, commuting with the flow) the monodromy is
+    M = Q^2, Q = S D phi_{T/2}. Q's trivial pair is (1, 1) too (Q f = f), so with q =
+    trace(Q) - 2 the trace of Q's nontrivial block, trace(M) - 2 = q^2 - 2:
+    s + 2 = q^2 >= 0 exactly, and M's pair is at -1 where q crosses 0 (Q's at
+    +-i), generically and transversally. Checked with scipy's DOP853 (rtol 1e-13)
+    central-difference Jacobians over T and T/2 (error ~1e-8 an entry, so 1e-7 on
+    traces) at the located orbits and 0.01 J either side: the symmetry to 1e-10,
+    s + 2 = q^2 to 1e-7, s >= -2 - 1e-7, q of opposite signs on the two sides (0.01
+    J from the bifurcation abs(q) ~ 1e-3, far above its error) and every orbit
+    stable (its pair on the unit circle)."""
+    from spatial_pendulum.io.config import load_config
+
+    root = Path(__file__).resolve().parents[1]
+    model = load_config(root / "examples" / "double_pendulum_rods.toml").model()
+    energy = Energy.of_model(model)
+    system = model.system()
+    ref = linearize(model).equilibrium.potential
+    (mode0, _) = normal_mode_families(model, 17.5)
+    pds = [b for b in mode0.bifurcations if b.kind is PERIOD_DOUBLING]
+    assert [round(b.orbit.energy - ref, 1) for b in pds] == [12.1, 16.9]
+    assert all(o.stable for o in mode0.orbits)
+    for pd in pds:
+        qs = []
+        for dE in (-0.01, 0.0, 0.01):
+            o = pd.orbit if dE == 0 else periodic_orbit(
+                system, pd.orbit.state, pd.orbit.period, energy=energy,
+                energy_level=pd.orbit.energy + dE)
+            half = _flow(model, o.state, o.period / 2)
+            assert np.abs(half + o.state).max() < 1e-10
+            s_fd = np.trace(_monodromy_fd(model, o)) - 2.0
+            q = -np.trace(_jacobian_fd(model, o.state, o.period / 2)) - 2.0
+            assert s_fd + 2.0 == pytest.approx(q * q, abs=1e-7)
+            assert s_fd >= -2.0 - 1e-7
+            assert o.stable and np.abs(np.abs(o.multipliers) - 1.0).max() < 1e-6
+            qs.append(q)
+        assert qs[0] * qs[2] < 0 and min(abs(qs[0]), abs(qs[2])) > 1e-4
+        assert abs(qs[1]) < 1e-5  # the located orbit: s + 2 < 1e-10, q ~ 1e-5 or less
+
+
+# ---------------------------------------------------------------- energy_max
+@pytest.mark.parametrize("e_max", [0.5, 1.0])
+def test_a_family_ends_at_energy_max_and_not_beyond(e_max):
+    """The step that passes energy_max is replaced by the family's member at
+    energy_max: the last orbit's energy, by the independent formula of
+    tests/helpers.py (T + V from the rotation matrices), is energy_max to the
+    corrector's energy residual (10 tol = 1e-10 J) plus the formulas' rounding
+    (1e-13 J); every orbit before lies below it (at energy_max and none one
+    past); the last orbit is periodic under scipy's flow (1e-10) and is the
+    member a shooting at energy_max finds from the family's orbit before it (the
+    same period to the shootings' tolerances: dT/dE ~ 0.1 s/J times 1e-10 J)."""
+    from helpers import independent_energy_p_theta
+
+    model = _model("double-physical")
+    energy = Energy.of_model(model)
+    ref = linearize(model).equilibrium.potential
+    first = _orbit(model, 0, 0.05)
+    fam = continue_energy(model.system(), first, energy=energy, energy_max=ref + e_max,
+                          step=0.05, step_max=0.3)
+    assert fam.stop == "energy_max"
+    states = np.array([o.state for o in fam.orbits])
+    E, _ = independent_energy_p_theta(model.params, states)
+    assert E[-1] - ref == pytest.approx(e_max, rel=0, abs=1e-10)
+    assert np.all(E[:-1] - ref < e_max)
+    last = fam.orbits[-1]
+    assert np.abs(_flow(model, last.state, last.period) - last.state).max() < 1e-10
+    prev = fam.orbits[-2]
+    other = periodic_orbit(model.system(), prev.state, prev.period, energy=energy,
+                           energy_level=ref + e_max)
+    assert other.period == pytest.approx(last.period, rel=1e-9)
 
 
 # ---------------------------------------------------------------- data
@@ -242,7 +326,7 @@ def test_family_to_dict_is_the_issue_json_and_an_orbit_reads_back():
     assert len(p["state"]) == 4 and len(p["multipliers"]) == 4
     assert all(len(m) == 2 for m in p["multipliers"])
     assert p["energy"] == pytest.approx(1e-3, abs=1e-12)  # the start, J above
-    assert d["points"][-1]["energy"] > 0.5
+    assert d["points"][-1]["energy"] == pytest.approx(0.5, rel=0, abs=1e-10)
     back = PeriodicOrbit.from_dict(families[0].orbits[-1].to_dict())
     assert back.period == families[0].orbits[-1].period
     from spatial_pendulum.simulation.simulate import simulate
@@ -280,7 +364,7 @@ def test_a_branch_point_met_in_g_at_fixed_energy_is_the_one_met_in_energy():
     V0 = linearize(model).equilibrium.potential
     assert V0 == pytest.approx(-2.0 * 9.81, rel=1e-14)
     families = normal_mode_families(model, 8.5)
-    (bp,) = [b for b in families[1].bifurcations if b.kind == "branch-point"]
+    (bp,) = [b for b in families[1].bifurcations if b.kind is BRANCH_POINT]
     E_bp = bp.orbit.energy - V0
     start = orbit_at_energy(model.system(), families[1], V0 + 7.5, energy=energy)
     fam = continue_parameter(pendulum_builder(model, "g"), start, start=9.81, end=10.5,
@@ -290,11 +374,102 @@ def test_a_branch_point_met_in_g_at_fixed_energy_is_the_one_met_in_energy():
     g_star = start.energy * 9.81 / (E_bp + V0)
     # both locations hold s = 2 to LOCATE_TOL-ish (1e-5 next to a branch point):
     # E_bp to about 1e-5 J, so g* to about 1e-5 relative
-    assert b.kind == "branch-point"
+    assert b.kind is BRANCH_POINT
     assert b.parameter == pytest.approx(g_star, rel=1e-4)
     assert fam.parameter[b.index] < b.parameter < fam.parameter[b.index + 1]
     assert b.orbit.period == pytest.approx(bp.orbit.period * math.sqrt(9.81 / g_star),
                                            rel=1e-4)
+
+
+def test_continuation_in_tilt_passes_the_fold_where_the_family_meets_the_equilibrium():
+    """At the fixed energy E = V0(90 deg) + 1 J the in-phase family of the rods
+    exists only where the hanging state lies below E: lowering the tilt raises its
+    potential V0(tilt) (the axis leans, gravity's share in the swing plane drops),
+    the orbits shrink, and at V0(tilt*) = E the family meets the equilibrium and
+    comes back out of it on the other side (amplitude a -> -a: the tilt has a
+    minimum there, tilt = tilt* + c a^2). The pseudo-arclength continuation passes
+    it: the tilt falls, turns at a reported fold and rises again. References from
+    analysis.linear, not from the orbits: tilt* solves V0(tilt*) = E (brentq to
+    1e-14), and the orbit there has the linear period 2 pi / omega_0(tilt*). The
+    fold is located where d tilt / ds = 0 by linear interpolation between two
+    points 0.05 apart (an O(ds^2) error in s, so a few 1e-7 rad in the tilt
+    through the curvature; 5e-9 measured) and its orbit, a 1e-4 rad amplitude,
+    has the linear period to O(a^2) (4e-8 measured)."""
+    import dataclasses
+
+    from scipy.optimize import brentq
+
+    model = _model("double-physical")
+    orbit = _orbit(model, 0, 1.0)
+    fam = continue_parameter(pendulum_builder(model, "tilt"), orbit, start=math.pi / 2,
+                             end=math.radians(60.0), step=0.05, max_points=14)
+
+    def lin(tilt):
+        return linearize(Model(dataclasses.replace(model.params, tilt=tilt)))
+
+    tilt_star = brentq(lambda t: lin(t).equilibrium.potential - orbit.energy,
+                       math.radians(60.0), math.radians(89.0), xtol=1e-14)
+    (fold,) = fam.bifurcations
+    assert fold.kind is FOLD
+    assert fold.parameter == pytest.approx(tilt_star, abs=1e-6)
+    assert fold.orbit.period == pytest.approx(2 * math.pi / lin(tilt_star).frequencies[0],
+                                              rel=1e-6)
+    mu = np.array(fam.parameter)
+    i = fold.index
+    assert np.all(np.diff(mu[:i + 1]) < 0) and np.all(np.diff(mu[i + 1:]) > 0)
+    assert min(mu) > tilt_star and fam.stop == "max_points"  # never reaches 60 deg
+    assert len(mu) - i > 3  # passed: the family goes on past the fold
+    for o, t in zip(fam.orbits, mu, strict=True):
+        assert o.parameter == t
+        assert o.energy == pytest.approx(orbit.energy, abs=1e-9)
+    last = fam.orbits[-1]
+    tilted = Model(dataclasses.replace(model.params, tilt=float(mu[-1])))
+    assert np.abs(_flow(tilted, last.state, last.period) - last.state).max() < 1e-9
+
+
+def test_switching_branch_at_a_branch_point_met_in_g():
+    """The anti-phase family's branch point met in g at a fixed energy (the test
+    above): past it the old family is unstable (s > 2). switch_branch returns an
+    orbit of the other family through it, at the same energy, on the stable side:
+    the new family is born at the branch point as a pitchfork in g (g - g* of the
+    order of the amplitude squared). Checked with scipy: the new orbit returns over
+    its period under the flow of the model at its g (1e-9), its energy by the
+    formula of tests/helpers.py is the fixed one (1e-9 J), and by the
+    central-difference monodromies (error 1e-7 on s) it has s < 2 while the old
+    family's member at the same g and energy (a shooting from the bifurcation's
+    orbit) has s > 2: two different orbits. The new family continues in g at that
+    energy."""
+    import dataclasses
+
+    from helpers import independent_energy_p_theta
+
+    model = _model("double-physical")
+    energy = Energy.of_model(model)
+    V0 = linearize(model).equilibrium.potential
+    families = normal_mode_families(model, 8.5)
+    start = orbit_at_energy(model.system(), families[1], V0 + 7.5, energy=energy)
+    build = pendulum_builder(model, "g")
+    fam = continue_parameter(build, start, start=9.81, end=10.5, step=0.05)
+    (b,) = fam.bifurcations
+    assert b.kind is BRANCH_POINT
+    system, en = build(b.parameter)
+    new = switch_branch(system, b, energy=en, amplitude=1e-2)
+    g_new = new.parameter
+    assert g_new is not None and 0 < abs(g_new - b.parameter) < 1e-3
+    at = Model(dataclasses.replace(model.params, g=g_new))
+    assert np.abs(_flow(at, new.state, new.period) - new.state).max() < 1e-9
+    E_new, _ = independent_energy_p_theta(at.params, new.state)
+    assert E_new[0] == pytest.approx(start.energy, abs=1e-9)
+    old = periodic_orbit(at.system(), b.orbit.state, b.orbit.period,
+                         energy=Energy.of_model(at), energy_level=start.energy)
+    s_new = np.trace(_monodromy_fd(at, new)) - 2.0
+    s_old = np.trace(_monodromy_fd(at, old)) - 2.0
+    assert s_new < 2.0 - 1e-5 and s_old > 2.0 + 1e-5
+    branch = continue_parameter(build, new, start=g_new, end=g_new + 0.1, step=0.02,
+                                max_points=6)
+    assert len(branch.orbits) == 6
+    assert all(o.energy == pytest.approx(start.energy, abs=1e-9) for o in branch.orbits)
+    assert all(o.trace < 2.0 for o in branch.orbits)
 
 
 def pendulum_builder_params(model: Model, tilt: float) -> PendulumParams:
@@ -364,7 +539,7 @@ def test_continuation_limits_at_and_one_past():
     with pytest.raises(ParameterError, match="period doubling or a branch point"):
         from spatial_pendulum.orbits import Bifurcation
 
-        switch_branch(system, Bifurcation("fold", orbit, 0), energy=energy)
+        switch_branch(system, Bifurcation(FOLD, orbit, 0), energy=energy)
 
 
 def test_no_bifurcation_on_the_integrable_vertical_axis():
