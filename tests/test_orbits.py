@@ -472,6 +472,49 @@ def test_switching_branch_at_a_branch_point_met_in_g():
     assert all(o.trace < 2.0 for o in branch.orbits)
 
 
+@pytest.mark.slow
+def test_switching_branch_at_the_branch_point_met_in_energy():
+    """The anti-phase family (mode 1) of the plane double pendulum with rods meets a
+    branch point near 8.02 J above the hanging state (s crosses 2 there). The orbit
+    switch_branch returns must lie on the other family, not the old one: an orbit
+    of the old family's tangent (an arbitrary vector of the two-dimensional null
+    space) would be the old family's member again. Checked with scipy's DOP853 at
+    rtol 1e-13: the new orbit returns over its period (1e-9) at the bifurcation's
+    energy (1e-9 J, the formula of tests/helpers.py); the old family's member at
+    that energy (orbit_at_energy, a shooting on the old family) lies far from it in
+    the state (well above the shooting's 1e-11: the predictor's amplitude 1e-2 in
+    z moves it by that order off the old family's states) and, by the
+    central-difference monodromies (error about 1e-7 on s, _monodromy_fd), the two
+    lie on either side of s = 2 (the old family is unstable past the branch point,
+    the new one is born stable). The new family continues in energy, its orbits
+    on the stable side, each far from the old family's member at its energy."""
+    from helpers import independent_energy_p_theta
+
+    model = _model("double-physical")
+    system, energy = model.system(), Energy.of_model(model)
+    V0 = linearize(model).equilibrium.potential
+    families = normal_mode_families(model, 8.5)
+    (b,) = [b for b in families[1].bifurcations if b.kind is BRANCH_POINT]
+    assert 7.9 < b.orbit.energy - V0 < 8.1
+    new = switch_branch(system, b, energy=energy, amplitude=1e-2)
+    assert np.abs(_flow(model, new.state, new.period) - new.state).max() < 1e-9
+    E_new, _ = independent_energy_p_theta(model.params, new.state)
+    assert E_new[0] == pytest.approx(b.orbit.energy, abs=1e-9)
+    old = orbit_at_energy(system, families[1], new.energy, energy=energy)
+    assert np.abs(np.array(new.state) - np.array(old.state)).max() > 1e-4
+    s_new = np.trace(_monodromy_fd(model, new)) - 2.0
+    s_old = np.trace(_monodromy_fd(model, old)) - 2.0
+    assert s_new < 2.0 - 1e-5 and s_old > 2.0 + 1e-5
+    branch = continue_energy(system, new, energy=energy, energy_max=new.energy + 0.3,
+                             step=0.02, max_points=5)
+    assert len(branch.orbits) == 5
+    assert np.all(np.diff(branch.energies) > 0)
+    for o in branch.orbits[1:]:
+        assert o.trace < 2.0
+        twin = orbit_at_energy(system, families[1], o.energy, energy=energy)
+        assert np.abs(np.array(o.state) - np.array(twin.state)).max() > 1e-4
+
+
 def pendulum_builder_params(model: Model, tilt: float) -> PendulumParams:
     import dataclasses
 
