@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from spatial_pendulum.cli.main import main
-from spatial_pendulum.errors import ConfigError
+from spatial_pendulum.errors import ConfigError, ParameterError
 from spatial_pendulum.orbits.continuation import BRANCH_POINT, FOLD, PERIOD_DOUBLING
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -40,9 +40,13 @@ def one_line(err):
 
 
 # ------------------------------------------------------------------ the figure
-def _orbit(energy, period, stable):
+def _orbit(energy, period, stable, state=None):
+    """A stand-in orbit; its state (what orders bifurcations within an interval)
+    defaults to (energy, period, 0, 0), so that it lies along its family's chord."""
+    if state is None:
+        state = [0.0 if energy is None else energy, period, 0.0, 0.0]
     return SimpleNamespace(energy=energy, period=period, stable=stable,
-                           state=np.zeros(4))
+                           state=np.array(state, dtype=float))
 
 
 def _families(reference):
@@ -83,6 +87,16 @@ def test_the_curve_passes_through_each_bifurcation_in_its_place():
         SimpleNamespace(kind=FOLD, orbit=_orbit(0.18, 2.08, True), index=0),
         SimpleNamespace(kind=FOLD, orbit=_orbit(0.12, 2.02, True), index=0)))
     assert [o.energy for o in curve(two)[0]] == [0.1, 0.12, 0.18, 0.2]
+    # the order is that of the states' fraction of the chord, not of a distance in
+    # (energy, period) that adds joules to seconds: x lies at 0.8 of the chord but
+    # nearest the start in (energy, period), y at 0.2 but far in both
+    a, b = _orbit(0.0, 1.0, True, [0, 0, 0, 0]), _orbit(1.0, 1.0, True, [1, 0, 0, 0])
+    x = _orbit(0.01, 1.0, True, [0.8, 0, 0, 0])
+    y = _orbit(0.5, 5.0, True, [0.2, 0, 0, 0])
+    mixed = SimpleNamespace(name="m", orbits=(a, b), bifurcations=(
+        SimpleNamespace(kind=FOLD, orbit=x, index=0),
+        SimpleNamespace(kind=FOLD, orbit=y, index=0)))
+    assert curve(mixed)[0] == [a, y, x, b]
     # one past the last orbit has no place on the curve (its marker is still drawn)
     past = SimpleNamespace(name="m", orbits=fam.orbits[:2], bifurcations=(
         SimpleNamespace(kind=FOLD, orbit=_orbit(0.3, 2.2, True), index=1),))
@@ -156,9 +170,11 @@ def test_the_kinds_keep_their_json_names_and_distinct_markers():
 def test_an_orbit_without_an_energy_is_refused_by_the_diagram():
     from spatial_pendulum.viz.orbits import plot_bifurcation_diagram
 
-    fam = SimpleNamespace(name="m", orbits=(_orbit(None, 1.0, True),), bifurcations=())
-    with pytest.raises(ValueError, match="family 'm': an orbit has no energy"):
+    fam = SimpleNamespace(name="m", orbits=(_orbit(1.0, 1.0, True), _orbit(None, 1.0, True)),
+                          bifurcations=())
+    with pytest.raises(ParameterError, match="family 'm': orbit 1 has no energy") as err:
         plot_bifurcation_diagram([fam], 0.0)
+    assert "\n" not in str(err.value)
 
 
 # ------------------------------------------------------------------ --energy-max

@@ -10,13 +10,13 @@ Conventions (``ax=None`` / ``fig=None``, Agg canvas, no pyplot):
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from spatial_pendulum.errors import ParameterError
 from spatial_pendulum.viz.common import new_axes
 
 if TYPE_CHECKING:
@@ -63,30 +63,39 @@ def curve(family: Any) -> tuple[list[Any], list[bool]]:
     before it, so that where the stability changes at a bifurcation the next
     stretch (which starts one point early, :func:`stretches`) starts on its marker."""
     orbits = list(family.orbits)
-    after: dict[int, list[Any]] = {}
+    after: dict[int, list[tuple[float, Any]]] = {}
     for b in family.bifurcations:
         if 0 <= b.index < len(orbits) - 1:
-            after.setdefault(b.index, []).append(b.orbit)
+            after.setdefault(b.index, []).append(
+                (_fraction(orbits[b.index], orbits[b.index + 1], b.orbit), b.orbit))
     path: list[Any] = []
     flags: list[bool] = []
     for i, o in enumerate(orbits):
         path.append(o)
         flags.append(bool(o.stable))
-        for b in sorted(after.get(i, []), key=lambda x: _arc(orbits[i], x)):
+        for _, b in sorted(after.get(i, []), key=lambda x: x[0]):
             path.append(b)
             flags.append(bool(o.stable))
     return path, flags
 
 
-def _arc(a: Any, b: Any) -> float:
-    """How far the orbit ``b`` lies from ``a`` along the curve (energy, period)."""
-    return math.hypot(float(b.energy) - float(a.energy), float(b.period) - float(a.period))
+def _fraction(a: Any, b: Any, x: Any) -> float:
+    """Where the orbit ``x`` lies between the family's orbits ``a`` and ``b`` (0 at
+    a, 1 at b): the projection of its state on the chord from a's state to b's (the
+    family's arclength in the state, one unit: no joules added to seconds)."""
+    chord = np.asarray(b.state, dtype=float) - np.asarray(a.state, dtype=float)
+    length = float(chord @ chord)
+    if length == 0.0:
+        return 0.0
+    return float(chord @ (np.asarray(x.state, dtype=float) - np.asarray(a.state)) / length)
 
 
 def _energies(orbits: Sequence[Any], reference: float, name: str) -> np.ndarray:
-    if any(o.energy is None for o in orbits):
-        raise ValueError(f"family {name!r}: an orbit has no energy (a system without "
-                         "one); the diagram plots period against energy")
+    missing = [i for i, o in enumerate(orbits) if o.energy is None]
+    if missing:
+        raise ParameterError(f"family {name!r}: orbit {missing[0]} has no energy (a "
+                             "system without one); the diagram plots period against "
+                             "energy")
     return np.array([o.energy for o in orbits], dtype=float) - float(reference)
 
 
