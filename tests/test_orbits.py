@@ -585,6 +585,138 @@ def test_continuation_limits_at_and_one_past():
         switch_branch(system, Bifurcation(FOLD, orbit, 0), energy=energy)
 
 
+def test_the_continuations_check_tol_and_max_iter_before_any_work():
+    """tol > 0 and max_iter in [1, MAX_ITER], as periodic_orbit checks them: at each
+    limit accepted (max_points=1: the first orbit only), one past it refused with one
+    line naming the parameter; the bad calls fail before any shooting (a build that
+    counts its calls is never called)."""
+    from spatial_pendulum.orbits import Bifurcation
+
+    model = _model("double-physical")
+    orbit = _orbit(model, 0, 0.1)
+    system, energy = model.system(), Energy.of_model(model)
+    up = orbit.energy + 1.0
+    for ok in ({"max_iter": 1}, {"max_iter": MAX_ITER}, {"tol": 1e-11}):
+        fam = continue_energy(system, orbit, energy=energy, energy_max=up, max_points=1,
+                              **ok)
+        assert len(fam.orbits) == 1
+    calls = []
+
+    def build(mu):
+        calls.append(mu)
+        return pendulum_builder(model, "g")(mu)
+
+    bifurcation = Bifurcation(BRANCH_POINT, orbit, 0)
+    for bad in ({"max_iter": 0}, {"max_iter": MAX_ITER + 1}, {"tol": 0.0},
+                {"tol": -1e-11}, {"tol": math.nan}, {"max_iter": 2.0}):
+        name = next(iter(bad))
+        for call in (
+                lambda: continue_energy(system, orbit, energy=energy, energy_max=up, **bad),
+                lambda: continue_parameter(build, orbit, start=9.81, end=10.0, **bad),
+                lambda: switch_branch(system, bifurcation, energy=energy, **bad)):
+            with pytest.raises(ParameterError) as err:
+                call()
+            assert "\n" not in str(err.value) and name in str(err.value)
+    assert calls == []
+
+
+def test_direction_minus_one_is_bounded_below():
+    """With direction=-1 energy_max is the family's lower end: it must lie below the
+    orbit's energy (and above it for direction=1), and not below energy_min, the
+    reference equilibrium's energy (the family shrinks onto the equilibrium there).
+    At energy_min it is accepted, one step below refused; the family going down
+    ends at energy_max."""
+    model = _model("double-physical")
+    orbit = _orbit(model, 0, 0.5)
+    system, energy = model.system(), Energy.of_model(model)
+    V0 = linearize(model).equilibrium.potential
+    for direction, e_max, what in ((1, orbit.energy - 0.1, "above"),
+                                   (-1, orbit.energy + 0.1, "below"),
+                                   (1, orbit.energy, "above")):
+        with pytest.raises(ParameterError, match=f"energy_max .* must lie {what}"):
+            continue_energy(system, orbit, energy=energy, energy_max=e_max,
+                            direction=direction)
+    with pytest.raises(ParameterError, match="energy_min"):
+        continue_energy(system, orbit, energy=energy, energy_max=V0 - 1e-9, direction=-1,
+                        energy_min=V0)
+    fam = continue_energy(system, orbit, energy=energy, energy_max=V0, direction=-1,
+                          energy_min=V0, max_points=1)
+    assert len(fam.orbits) == 1
+    fam = continue_energy(system, orbit, energy=energy, energy_max=V0 + 0.3, direction=-1,
+                          energy_min=V0, step=0.05)
+    assert fam.stop == "energy_max"
+    assert fam.orbits[-1].energy == pytest.approx(V0 + 0.3, abs=1e-9)
+    assert np.all(np.diff(fam.energies) < 0)
+
+
+def test_the_continuations_refuse_a_system_that_is_not_of_dimension_4():
+    """The bifurcation tests read s = mu + 1/mu of the one nontrivial pair (n = 4):
+    a harmonic oscillator (n = 2, H = (x^2 + v^2) / 2) is refused by each, one line
+    naming n."""
+    import numba
+
+    from spatial_pendulum import integrate
+    from spatial_pendulum.orbits import Bifurcation
+
+    @numba.njit(integrate.RHS_SIGNATURE)
+    def sho(t, y, p, out):
+        out[0] = y[1]
+        out[1] = -y[0]
+
+    system = integrate.System(sho, 2, [0.0])
+    energy = Energy(lambda y: 0.5 * float(y @ y), lambda y: np.array(y, dtype=float))
+    orbit = periodic_orbit(system, [1.0, 0.0], 2 * math.pi, energy=energy)
+    assert orbit.period == pytest.approx(2 * math.pi, rel=1e-10)
+    for call in (
+            lambda: continue_energy(system, orbit, energy=energy, energy_max=1.0),
+            lambda: continue_parameter(lambda mu: (system, energy), orbit, start=0.0,
+                                       end=1.0),
+            lambda: switch_branch(system, Bifurcation(BRANCH_POINT, orbit, 0),
+                                  energy=energy)):
+        with pytest.raises(ParameterError, match="dimension 4.*got n = 2") as err:
+            call()
+        assert "\n" not in str(err.value)
+
+
+def test_non_numbers_are_one_line_parameter_errors():
+    model = _model("double-physical")
+    orbit = _orbit(model, 0, 0.1)
+    system, energy = model.system(), Energy.of_model(model)
+    fam = continue_energy(system, orbit, energy=energy, energy_max=orbit.energy + 0.05,
+                          max_points=3)
+    build = pendulum_builder(model, "g")
+    for call, name in (
+            (lambda: orbit_at_energy(system, fam, "x", energy=energy), "energy_level"),
+            (lambda: orbit_at_energy(system, fam, None, energy=energy), "energy_level"),
+            (lambda: continue_parameter(build, orbit, start="a", end=10.0), "start"),
+            (lambda: continue_parameter(build, orbit, start=9.81, end=[1]), "end"),
+            (lambda: continue_energy(system, orbit, energy=energy, energy_max="1"),
+             "energy_max")):
+        with pytest.raises(ParameterError, match=name) as err:
+            call()
+        assert "\n" not in str(err.value)
+
+
+def test_the_reason_a_family_stopped_says_its_energy_is_absolute(monkeypatch):
+    """Family.stop names the energy where the step fell below step 2**-10 as
+    absolute (J): every correction past the first made to fail, the step halves
+    ten times at the first orbit, whose absolute energy the message holds."""
+    from spatial_pendulum.orbits import continuation
+
+    model = _model("double-physical")
+    orbit = _orbit(model, 0, 0.1)
+    system, energy = model.system(), Energy.of_model(model)
+
+    def fail(self, *a, **k):
+        raise RunFailed("made to fail")
+
+    monkeypatch.setattr(continuation._EnergyCurve, "correct", fail)
+    fam = continue_energy(system, orbit, energy=energy, energy_max=orbit.energy + 1.0)
+    assert len(fam.orbits) == 1
+    assert fam.stop == (f"the step fell below {0.02 * 2.0**-10:.3g} at energy "
+                        f"{fam.orbits[0].energy:.6g} J (absolute)")
+
+
 def test_no_bifurcation_on_the_integrable_vertical_axis():
     """The seed conserves E and p_theta: all four multipliers stay at 1 along its
     family, so s - 2 is rounding noise (about 1e-11) that changes sign at random:

@@ -51,6 +51,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -62,6 +63,7 @@ from spatial_pendulum.integrate import Solver, System
 from spatial_pendulum.model.compiled import Model
 from spatial_pendulum.orbits.shooting import (
     EQUILIBRIUM_SPEED,
+    MAX_ITER,
     MAX_SEGMENTS,
     Energy,
     PeriodicOrbit,
@@ -228,7 +230,8 @@ class Family:
         The continuation parameter at each orbit where it is a model parameter
         (:func:`continue_parameter`), empty otherwise.
     stop : str
-        Why the continuation ended.
+        Why the continuation ended (an energy in it is absolute, J, and says so;
+        :meth:`to_dict`'s are relative to its reference).
     """
 
     name: str
@@ -390,6 +393,11 @@ class _EnergyCurve:
     def noise(self, p: _Point) -> float:
         return _noise(self.shooter, p.orbit)
 
+    def describe(self, p: _Point) -> str:
+        """Where p lies, for Family.stop: its energy, absolute (the family knows no
+        reference; Family.to_dict's energies are relative to the one it is given)."""
+        return f"energy {self.coordinate(p):.6g} J (absolute)"
+
     def parameter(self, p: _Point) -> float | None:
         return None
 
@@ -513,6 +521,10 @@ class _ParameterCurve:
     def noise(self, p: _Point) -> float:
         return _noise(self.shooter(p.z[-1]), p.orbit)
 
+    def describe(self, p: _Point) -> str:
+        """Where p lies, for Family.stop: its parameter value."""
+        return f"parameter {self.coordinate(p):.6g}"
+
     def parameter(self, p: _Point) -> float | None:
         return float(p.z[-1])
 
@@ -538,7 +550,7 @@ def _follow(curve: _Curve, first: _Point, *, limit: float, direction: int, step:
     while len(points) < max_points:
         if ds < step * 2.0**-10:
             stop = f"the step fell below {step * 2.0**-10:.3g} at " \
-                   f"{curve.coordinate(points[-1]):.6g}"
+                   f"{curve.describe(points[-1])}"
             break
         try:
             new = curve.correct(point.z, point.tangent, ds, tol, max_iter)
@@ -694,6 +706,34 @@ def _locate(curve: _Curve, a: _Point, ds: float, kind: BifurcationKind, va: floa
     return best
 
 
+def _work(tol: Any, max_iter: Any) -> tuple[float, int]:
+    """``tol`` (> 0) and ``max_iter`` (1 to MAX_ITER) checked as
+    :func:`~spatial_pendulum.orbits.periodic_orbit` checks them, before any work."""
+    return _positive("tol", tol), _integer("max_iter", max_iter, 1, MAX_ITER)
+
+
+#: The dimension of the systems whose families are followed: the test functions
+#: read s = mu + 1/mu of the one nontrivial pair of a Hamiltonian system with two
+#: degrees of freedom (PeriodicOrbit.trace).
+DIMENSION = 4
+
+
+def _two_degrees(system: Any, what: str) -> None:
+    n = getattr(system, "n", None)
+    if n != DIMENSION:
+        raise ParameterError(f"{what} follows families of systems of dimension "
+                             f"{DIMENSION} (two degrees of freedom: the bifurcation tests "
+                             f"read the one nontrivial multiplier pair), got n = {n}")
+
+
+def _number(name: str, value: Any) -> float:
+    """A finite real number, or a one-line ParameterError naming it."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or \
+            not math.isfinite(float(value)):
+        raise ParameterError(f"{name} must be a finite number, got {value!r}")
+    return float(value)
+
+
 def _start(shooter: _Shooter, orbit: PeriodicOrbit, m: int, tol: float,
            max_iter: int) -> Solved:
     if not isinstance(orbit, PeriodicOrbit):
@@ -714,7 +754,8 @@ def continue_energy(system: System, orbit: PeriodicOrbit, *, energy: Energy,
                     max_points: int = 200, segments: int = 1, direction: int = 1,
                     period_max: float | None = None, tol: float = 1e-11,
                     max_iter: int = 8, resonances: bool = False,
-                    solver: Solver | None = None, name: str = "family") -> Family:
+                    solver: Solver | None = None, name: str = "family",
+                    energy_min: float | None = None) -> Family:
     """Continue the family of ``orbit`` in energy up to ``energy_max`` [J, absolute].
 
     Parameters
@@ -736,7 +777,12 @@ def continue_energy(system: System, orbit: PeriodicOrbit, *, energy: Energy,
     segments : int
         Shooting segments.
     direction : {1, -1}
-        Start towards higher (1) or lower (-1) energy.
+        Start towards higher (1) or lower (-1) energy; ``energy_max`` must lie on
+        that side of the orbit's energy (with -1 it is the family's lower end).
+    energy_min : float, optional
+        The reference equilibrium's energy [J, absolute], the lowest of a
+        normal-mode family: with ``direction=-1`` an ``energy_max`` below it is
+        refused (the family ends on the equilibrium there).
     period_max : float, optional
         Stop where the period exceeds it (default 20 times the first), e.g. on
         the way to a separatrix.
@@ -752,15 +798,28 @@ def continue_energy(system: System, orbit: PeriodicOrbit, *, energy: Energy,
     shooter = _Shooter.of(system, solver, energy)
     if energy is None:
         raise ParameterError("continue_energy needs energy (the system's Energy)")
+    _two_degrees(system, "continue_energy")
+    tol, max_iter = _work(tol, max_iter)
     m = _integer("segments", segments, 1, MAX_SEGMENTS)
     max_points = _integer("max_points", max_points, 1, MAX_POINTS)
     step = _positive("step", step)
     step_max = max(step, _positive("step_max", step_max))
     if direction not in (1, -1) or isinstance(direction, bool):
         raise ParameterError(f"direction must be 1 or -1, got {direction!r}")
-    e_max = float(energy_max)
-    if not math.isfinite(e_max):
-        raise ParameterError(f"energy_max must be finite, got {energy_max!r}")
+    e_max = _number("energy_max", energy_max)
+    if not isinstance(orbit, PeriodicOrbit):
+        raise ParameterError(f"orbit must be a PeriodicOrbit, got {type(orbit).__name__}")
+    e0 = float(energy.value(np.array(orbit.state)))
+    if direction * (e_max - e0) <= 0.0:
+        raise ParameterError(f"energy_max ({e_max:.6g} J) must lie "
+                             f"{'above' if direction == 1 else 'below'} the orbit's energy "
+                             f"({e0:.6g} J) for direction={direction}")
+    if energy_min is not None:
+        floor = _number("energy_min", energy_min)
+        if e_max < floor:
+            raise ParameterError(f"energy_max ({e_max:.6g} J) must not lie below "
+                                 f"energy_min ({floor:.6g} J), the reference "
+                                 f"equilibrium's energy")
     first = _start(shooter, orbit, m, tol, max_iter * 2)
     t_max = (20.0 * first.T if period_max is None else _positive("period_max", period_max))
     curve = _EnergyCurve(shooter, m, system.n)
@@ -788,9 +847,11 @@ def switch_branch(system: System, bifurcation: Bifurcation, *, energy: Energy,
         raise ParameterError(f"switch_branch follows a period doubling or a branch point, "
                              f"got a {bifurcation.kind.name}")
     amplitude = _positive("amplitude", amplitude)
+    tol, max_iter = _work(tol, max_iter)
     if bifurcation.parameter is not None:
         return _switch_in_parameter(bifurcation, amplitude, tol, max_iter)
     shooter = _Shooter.of(system, solver, energy)
+    _two_degrees(system, "switch_branch")
     orbit = bifurcation.orbit
     m = bifurcation.segments
     double = bifurcation.kind.multiple == 2
@@ -870,15 +931,16 @@ def continue_parameter(build: Callable[[float], tuple[System, Energy]],
         raise ParameterError(f"build must be a function of the parameter, got {build!r}")
     if not isinstance(orbit, PeriodicOrbit) or orbit.energy is None:
         raise ParameterError("orbit must be a PeriodicOrbit with an energy")
+    tol, max_iter = _work(tol, max_iter)
     m = _integer("segments", segments, 1, MAX_SEGMENTS)
     max_points = _integer("max_points", max_points, 1, MAX_POINTS)
     step = _positive("step", step)
     step_max = 4.0 * step if step_max is None else max(step, _positive("step_max", step_max))
-    a, b = float(start), float(end)
-    if not (math.isfinite(a) and math.isfinite(b)) or a == b:
-        raise ParameterError(f"start and end must be finite and differ, got {start!r}, "
-                             f"{end!r}")
+    a, b = _number("start", start), _number("end", end)
+    if a == b:
+        raise ParameterError(f"start and end must differ, got {start!r}, {end!r}")
     system, _ = build(a)
+    _two_degrees(system, "continue_parameter")
     curve = _ParameterCurve(build, solver, float(orbit.energy), m, system.n)
     sh = curve.shooter(a)
     xs = _initial_segments(sh, np.array(orbit.state), orbit.period, m)
@@ -938,8 +1000,8 @@ def orbit_at_energy(system: System, family: Family, energy_level: float, *,
     if not isinstance(family, Family) or not family.orbits:
         raise ParameterError("family must be a Family with orbits")
     E = family.energies
-    level = float(energy_level)
-    if not (math.isfinite(level) and np.nanmin(E) <= level <= np.nanmax(E)):
+    level = _number("energy_level", energy_level)
+    if not np.nanmin(E) <= level <= np.nanmax(E):
         raise ParameterError(f"energy_level must lie in the family's range "
                              f"[{np.nanmin(E):.6g}, {np.nanmax(E):.6g}] J, got "
                              f"{energy_level!r}")
