@@ -717,6 +717,22 @@ def test_the_reason_a_family_stopped_says_its_energy_is_absolute(monkeypatch):
                         f"{fam.orbits[0].energy:.6g} J (absolute)")
 
 
+def test_from_dict_checks_the_shape_against_n():
+    orbit = PeriodicOrbit(np.array([0.1, 0.0, 0.0, 0.2]), 2.0, np.ones(4, complex), -1.0)
+    data = orbit.to_dict()
+    back = PeriodicOrbit.from_dict(data, n=4)
+    assert np.array_equal(back.state, orbit.state) and back.period == 2.0
+    for n, what in ((3, "state must have shape \\(3,\\)"), (5, "shape \\(5,\\)")):
+        with pytest.raises(ParameterError, match=what):
+            PeriodicOrbit.from_dict(data, n=n)
+    short = dict(data, multipliers=data["multipliers"][:3])
+    with pytest.raises(ParameterError, match="multipliers must hold 4"):
+        PeriodicOrbit.from_dict(short, n=4)
+    assert PeriodicOrbit.from_dict(short).multipliers.size == 3  # no n: no check
+    with pytest.raises(ParameterError, match="n must be an integer"):
+        PeriodicOrbit.from_dict(data, n=0)
+
+
 def test_no_bifurcation_on_the_integrable_vertical_axis():
     """The seed conserves E and p_theta: all four multipliers stay at 1 along its
     family, so s - 2 is rounding noise (about 1e-11) that changes sign at random:

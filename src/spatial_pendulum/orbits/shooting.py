@@ -203,19 +203,26 @@ class PeriodicOrbit:
                 "energy": None if self.energy is None else float(self.energy)}
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any]) -> PeriodicOrbit:
+    def from_dict(cls, data: Mapping[str, Any], *, n: int | None = None) -> PeriodicOrbit:
         """The orbit of :meth:`to_dict`'s data (its state and period are what a
-        simulation needs: ``simulate(params, y0=orbit.state, t_end=orbit.period)``)."""
+        simulation needs: ``simulate(params, y0=orbit.state, t_end=orbit.period)``).
+        With ``n`` (the system's dimension) the state must have n components and the
+        multipliers, where given, n."""
         if not isinstance(data, Mapping):
             raise ParameterError(f"an orbit must be a mapping, got {type(data).__name__}")
         missing = [k for k in ("period", "state") if k not in data]
         if missing:
             raise ParameterError(f"an orbit needs {', '.join(missing)}; got keys "
                                  f"{sorted(data)}")
-        state = _state("state", data["state"])
+        if n is not None:
+            n = _integer("n", n, 1, 10**6)
+        state = _state("state", data["state"], n)
         period = _positive("period", data["period"])
         mults = np.array([complex(float(a), float(b)) for a, b in data.get("multipliers", ())]
                          or np.full(state.size, np.nan), dtype=np.complex128)
+        if n is not None and mults.size != n:
+            raise ParameterError(f"multipliers must hold {n} pairs [re, im], got "
+                                 f"{mults.size}")
         energy = data.get("energy")
         return cls(state, period, mults, None if energy is None else float(energy))
 
