@@ -499,7 +499,9 @@ def test_switching_branch_at_the_branch_point_met_in_energy():
     new = switch_branch(system, b, energy=energy, amplitude=1e-2)
     assert np.abs(_flow(model, new.state, new.period) - new.state).max() < 1e-9
     E_new, _ = independent_energy_p_theta(model.params, new.state)
-    assert E_new[0] == pytest.approx(b.orbit.energy, abs=1e-9)
+    assert E_new[0] == pytest.approx(new.energy, abs=1e-9)
+    # the predictor's 1e-2 along the new tangent moves the energy by O(1e-2 ^ 2) J
+    assert abs(new.energy - b.orbit.energy) < 1e-3
     old = orbit_at_energy(system, families[1], new.energy, energy=energy)
     assert np.abs(np.array(new.state) - np.array(old.state)).max() > 1e-4
     s_new = np.trace(_monodromy_fd(model, new)) - 2.0
