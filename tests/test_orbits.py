@@ -735,6 +735,55 @@ def test_from_dict_checks_the_shape_against_n():
         PeriodicOrbit.from_dict(data, n=0)
 
 
+def test_stability_of_a_hamiltonian_orbit_is_judged_on_its_nontrivial_pair():
+    """With an energy and n = 4, stable means abs(s) <= 2 + TRACE_TOL on the
+    nontrivial pair; the trivial pair's split (a Jordan block at 1, split by
+    sqrt of the flow's error, more near a separatrix) is not judged. Constructed
+    multipliers: a trivial pair split by 1e-3 (abs(mu) - 1 = 100 STABILITY_TOL)
+    with an elliptic nontrivial pair (angle 0.1) is stable with an energy and
+    unstable without one (the all-multipliers rule); a real nontrivial pair at
+    1.01 (s - 2 = 1e-4) is unstable either way; at s - 2 = TRACE_TOL / 2 (mu =
+    1 + 2.2e-3) stable, at 2 TRACE_TOL unstable."""
+    from spatial_pendulum.orbits.shooting import TRACE_TOL
+
+    def orbit(mults, energy):
+        return PeriodicOrbit(np.array([0.1, 0.0, 0.0, 0.0]), 2.0,
+                             np.array(mults, complex), energy)
+
+    d = 1e-3
+    trivial = [1 + d, 1 / (1 + d)]
+    elliptic = [np.exp(0.1j), np.exp(-0.1j)]
+    assert orbit(trivial + elliptic, -1.0).stable
+    assert not orbit(trivial + elliptic, None).stable
+    assert not orbit([1, 1, 1.01, 1 / 1.01], -1.0).stable
+    for excess, stable in ((TRACE_TOL / 2, True), (2 * TRACE_TOL, False)):
+        # mu + 1/mu = 2 + excess
+        mu = 1 + excess / 2 + math.sqrt(excess + excess**2 / 4)
+        assert orbit([1, 1, mu, 1 / mu], -1.0).stable is stable
+    # the elliptic pair's mirror at -1: s = -2 - 1e-4 (a real pair near -1) unstable
+    assert not orbit([1, 1, -1.01, -1 / 1.01], -1.0).stable
+
+
+def test_the_seeds_orbits_next_to_the_separatrix_are_stable():
+    """The seed (vertical axis) is integrable (E and p_theta): the p_theta = 0
+    family's four multipliers are exactly 1 (parabolic, not hyperbolic: the orbits
+    nearby stay near it up to a drift linear in time), so every orbit of it is
+    linearly stable, up to the separatrix at 9.81 J above the hanging state where
+    the monodromy's error grows. Its orbits within 0.01 J of the separatrix are
+    reported stable, and their s stays within TRACE_TOL of 2 (the error it is
+    derived from)."""
+    from spatial_pendulum.orbits.shooting import TRACE_TOL
+
+    model = paper_config().model()
+    (family,) = normal_mode_families(model, 20.0)
+    ref = linearize(model).equilibrium.potential
+    near = [o for o in family.orbits if o.energy - ref > 9.80]
+    assert len(near) >= 5 and max(o.energy - ref for o in near) > 9.8099
+    for o in near:
+        assert abs(o.trace - 2.0) < TRACE_TOL
+        assert o.stable
+
+
 def test_no_bifurcation_on_the_integrable_vertical_axis():
     """The seed conserves E and p_theta: all four multipliers stay at 1 along its
     family, so s - 2 is rounding noise (about 1e-11) that changes sign at random:

@@ -63,7 +63,7 @@ from spatial_pendulum.errors import ParameterError, RunFailed
 from spatial_pendulum.integrate import DOP853, Solver, System, solve
 from spatial_pendulum.model.compiled import Model
 
-__all__ = ["MAX_ITER", "MAX_SEGMENTS", "STABILITY_TOL", "Energy", "PeriodicOrbit",
+__all__ = ["MAX_ITER", "MAX_SEGMENTS", "STABILITY_TOL", "TRACE_TOL", "Energy", "PeriodicOrbit",
            "normal_mode_guess", "periodic_orbit", "section_guess"]
 
 #: Floquet multipliers with abs(mu) <= 1 + STABILITY_TOL count as on the unit circle.
@@ -72,6 +72,16 @@ __all__ = ["MAX_ITER", "MAX_SEGMENTS", "STABILITY_TOL", "Energy", "PeriodicOrbit
 #: a stable orbit stays on the circle to about e times the monodromy's norm. 1e-5
 #: is above the first and far below the multipliers of unstable orbits of interest.
 STABILITY_TOL = 1e-5
+#: A Hamiltonian orbit with two degrees of freedom (an energy, n = 4) is stable
+#: where ``abs(s) <= 2 + TRACE_TOL``, s = mu + 1/mu of its nontrivial pair
+#: (:attr:`PeriodicOrbit.trace`). s is the sum of the multipliers minus 2, and
+#: the trivial pair's split 1 + d, 1 / (1 + d) adds only d^2 to it (d grows like
+#: sqrt(c e) near a separatrix, e the flow's error, c the shear: it alone would
+#: fail the all-multipliers rule there). s's own error near the seed's separatrix
+#: (all four exact multipliers at 1) is 7e-6 measured at 9.80999 J above the
+#: hanging state, 1e-12 away from it: 1e-5 is above that; an unstable pair at the
+#: threshold has mu = 1 + 3.2e-3.
+TRACE_TOL = 1e-5
 #: The most Newton iterations and segments a call may ask for (bounded work).
 MAX_ITER = 100
 MAX_SEGMENTS = 64
@@ -183,7 +193,13 @@ class PeriodicOrbit:
 
     @property
     def stable(self) -> bool:
-        """Linearly stable: every multiplier has ``abs(mu) <= 1 + STABILITY_TOL``."""
+        """Linearly stable. An orbit with an energy and four multipliers (two
+        degrees of freedom): its nontrivial pair on the unit circle,
+        ``abs(trace) <= 2 + TRACE_TOL`` (the trivial pair, a Jordan block whose
+        numerical split grows near a separatrix, is not judged). Otherwise every
+        multiplier has ``abs(mu) <= 1 + STABILITY_TOL``."""
+        if self.energy is not None and self.multipliers.size == 4:
+            return bool(abs(self.trace) <= 2.0 + TRACE_TOL)
         return bool(np.all(np.abs(self.multipliers) <= 1.0 + STABILITY_TOL))
 
     @property
