@@ -784,6 +784,35 @@ def test_the_seeds_orbits_next_to_the_separatrix_are_stable():
         assert o.stable
 
 
+@pytest.mark.parametrize(("body", "kw"), [("body1", "mass1"), ("body2", "mass2")])
+def test_a_mass_change_scales_the_bodys_inertia(body, kw):
+    """pendulum_builder(model, "body1.mass")(m) is the same uniform rod of mass m:
+    its energy equals that of PendulumParams.uniform_rods built with that mass
+    (J = m L^2 / 12 recomputed there, an independent construction), at random
+    states to rounding; a builder that kept J would differ (by the rotational
+    energy of the moments' change)."""
+    import dataclasses
+
+    model = _model("double-physical")
+    masses = dict(mass1=1.0, length1=1.0, mass2=1.0, length2=1.0)
+    built = pendulum_builder(model, f"{body}.mass")
+    _, energy = built(2.5)
+    params = model.params
+    reference = Model(PendulumParams.uniform_rods(**{**masses, kw: 2.5}, g=params.g,
+                                                  tilt=params.tilt,
+                                                  axis_angle=params.axis_angle))
+    kept = Model(dataclasses.replace(params, **{body: dataclasses.replace(
+        getattr(params, body), mass=2.5)}))
+    rng = np.random.default_rng(3)
+    for y in rng.uniform(-2, 2, (5, 4)):
+        assert energy.value(y) == pytest.approx(reference.energy(y), rel=1e-13, abs=1e-13)
+        # the kept moments miss (dJ) omega^2 / 2 of rotational energy: far above
+        # the rounding of the comparison above
+        assert abs(kept.energy(y) - reference.energy(y)) > 1e-9
+    assert built(1.0)[1].value(np.ones(4)) == pytest.approx(model.energy(np.ones(4)),
+                                                            rel=1e-14)
+
+
 def test_no_bifurcation_on_the_integrable_vertical_axis():
     """The seed conserves E and p_theta: all four multipliers stay at 1 along its
     family, so s - 2 is rounding noise (about 1e-11) that changes sign at random:

@@ -964,8 +964,11 @@ def continue_parameter(build: Callable[[float], tuple[System, Energy]],
 def pendulum_builder(model: Model, parameter: str) -> Callable[[float], tuple[System, Energy]]:
     """``build(value) -> (system, energy)`` of ``model`` with one parameter changed:
     ``"tilt"``, ``"axis_angle"``, ``"g"`` (the fields of PendulumParams) or
-    ``"body1.mass"``-style fields of a body (as stored; a rod's moments are not
-    recomputed from its mass)."""
+    ``"body1.mass"``-style fields of a body, as stored. A body's ``mass`` changes the
+    body, not its material: its central moments of inertia (``inertia_z``,
+    ``inertia``) scale with the mass, ``J * value / mass`` (a body of the same shape
+    and size: a uniform rod of M1 keeps J = M1 L1^2 / 12); its length and centre of
+    mass stay. Change an inertia field itself for another shape."""
     import dataclasses
 
     params = model.params
@@ -983,7 +986,15 @@ def pendulum_builder(model: Model, parameter: str) -> Callable[[float], tuple[Sy
     def build(value: float) -> tuple[System, Energy]:
         changes: dict[str, Any] = {attr: float(value)}
         if owner:
-            changes = {owner: dataclasses.replace(getattr(params, owner), **changes)}
+            body = getattr(params, owner)
+            if attr == "mass":  # the same body of another mass: J scales with m
+                ratio = float(value) / body.mass
+                for f in dataclasses.fields(body):
+                    if f.name.startswith("inertia"):
+                        j = getattr(body, f.name)
+                        changes[f.name] = (tuple(ratio * v for v in j)
+                                           if isinstance(j, tuple) else ratio * j)
+            changes = {owner: dataclasses.replace(body, **changes)}
         p = dataclasses.replace(params, **changes)
         mdl = Model(p)
         return mdl.system(), Energy.of_model(mdl)
