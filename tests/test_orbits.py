@@ -813,6 +813,34 @@ def test_a_mass_change_scales_the_bodys_inertia(body, kw):
                                                             rel=1e-14)
 
 
+def test_a_stall_of_the_matching_alone_is_not_accepted():
+    """A constructed stall: the harmonic oscillator's orbit through (1, 0) is exact
+    (period 2 pi, periodicity residual at rounding from the first iterate), but an
+    energy whose gradient is given as zero leaves Newton blind to the energy
+    condition H = 2 (the guess has H = 1/2): the matching residual stalls at its
+    floor while the energy's residual stays 1.5. That is not convergence: RunFailed
+    after max_iter. With the true gradient the same call converges on H = 2
+    (amplitude 2, the same period)."""
+    import numba
+
+    from spatial_pendulum import integrate
+
+    @numba.njit(integrate.RHS_SIGNATURE)
+    def sho(t, y, p, out):
+        out[0] = y[1]
+        out[1] = -y[0]
+
+    system = integrate.System(sho, 2, [0.0])
+    blind = Energy(lambda y: 0.5 * float(y @ y), lambda y: np.zeros(2))
+    with pytest.raises(RunFailed, match="did not converge in 6 Newton"):
+        periodic_orbit(system, [1.0, 0.0], 2 * math.pi, energy=blind, energy_level=2.0,
+                       max_iter=6)
+    true = Energy(lambda y: 0.5 * float(y @ y), lambda y: np.array(y, dtype=float))
+    orbit = periodic_orbit(system, [1.0, 0.0], 2 * math.pi, energy=true, energy_level=2.0)
+    assert orbit.energy == pytest.approx(2.0, abs=1e-10)
+    assert orbit.period == pytest.approx(2 * math.pi, rel=1e-10)
+
+
 def test_no_bifurcation_on_the_integrable_vertical_axis():
     """The seed conserves E and p_theta: all four multipliers stay at 1 along its
     family, so s - 2 is rounding noise (about 1e-11) that changes sign at random:

@@ -471,7 +471,9 @@ class _ParameterCurve:
             lam = abs(float(step[m * n + 1]))
             converged = (periodicity <= tol and lam * lam_scale <= tol
                          and float(np.abs(r).max()) <= tol * 10)
-            stalled = periodicity <= 10 * tol and periodicity > 0.5 * previous
+            stalled = (periodicity <= 10 * tol and periodicity > 0.5 * previous
+                       and float(np.abs(r[m * n:]).max()) <= 10 * tol
+                       and lam * lam_scale <= 10 * tol)
             previous = periodicity
             if converged or stalled:
                 orbit = _orbit(sh, xs, T, periodicity, lam, it)

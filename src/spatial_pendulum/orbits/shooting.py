@@ -426,7 +426,8 @@ def periodic_orbit(system: System, state_guess: Any, period_guess: float, *,
     tol : float
         Converged when the matching residuals are below ``tol`` (absolute, in the
         state's units) and the unfolding's drift below ``tol``; or when they stall
-        below ``10 tol`` (the floor of the integration's own error).
+        below ``10 tol`` (the floor of the integration's own error) with the
+        other equations' residuals and the drift below ``10 tol`` too.
     max_iter : int
         Newton iterations, 1 to :data:`MAX_ITER`.
     solver : integrate.Solver, optional
@@ -529,8 +530,12 @@ def _correct(shooter: _Shooter, xs: np.ndarray, T: float,
             lam = abs(float(step[m * n + 1]))
         converged = (eq.periodicity <= tol and lam * eq.lam_scale <= tol
                      and float(np.abs(r).max()) <= tol * 10)
-        # the floor of the flow's own error: Newton stalls within 10 tol
-        stalled = eq.periodicity <= 10 * tol and eq.periodicity > 0.5 * previous
+        # the floor of the flow's own error: Newton stalls within 10 tol; the
+        # other equations (phase, energy or arclength) and the unfolding's drift
+        # must hold to 10 tol too, or a stall of the matching alone is accepted
+        stalled = (eq.periodicity <= 10 * tol and eq.periodicity > 0.5 * previous
+                   and float(np.abs(r[m * n:]).max()) <= 10 * tol
+                   and lam * eq.lam_scale <= 10 * tol)
         previous = eq.periodicity
         if converged or stalled:
             if np.linalg.norm(shooter.field(xs[0])) < 1e-6 * speed:
