@@ -613,9 +613,10 @@ def test_the_continuations_check_tol_and_max_iter_before_any_work():
                 {"tol": -1e-11}, {"tol": math.nan}, {"max_iter": 2.0}):
         name = next(iter(bad))
         for call in (
-                lambda: continue_energy(system, orbit, energy=energy, energy_max=up, **bad),
-                lambda: continue_parameter(build, orbit, start=9.81, end=10.0, **bad),
-                lambda: switch_branch(system, bifurcation, energy=energy, **bad)):
+                lambda b=bad: continue_energy(system, orbit, energy=energy, energy_max=up,
+                                              **b),
+                lambda b=bad: continue_parameter(build, orbit, start=9.81, end=10.0, **b),
+                lambda b=bad: switch_branch(system, bifurcation, energy=energy, **b)):
             with pytest.raises(ParameterError) as err:
                 call()
             assert "\n" not in str(err.value) and name in str(err.value)
@@ -675,7 +676,7 @@ def test_the_continuations_refuse_a_system_that_is_not_of_dimension_4():
                                        end=1.0),
             lambda: switch_branch(system, Bifurcation(BRANCH_POINT, orbit, 0),
                                   energy=energy)):
-        with pytest.raises(ParameterError, match="dimension 4.*got n = 2") as err:
+        with pytest.raises(ParameterError, match=r"dimension 4.*got n = 2") as err:
             call()
         assert "\n" not in str(err.value)
 

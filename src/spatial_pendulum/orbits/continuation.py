@@ -289,11 +289,11 @@ def _tests(orbit: PeriodicOrbit, resonances: bool) -> dict[BifurcationKind, floa
 
 
 # ------------------------------------------------------------------ the curves
-@dataclass
+@dataclass(frozen=True)
 class _Point:
-    """A corrected point of a curve: its orbit, z, the rows of the Jacobian whose
-    null space is the tangent, its unit tangent and the arclength step that
-    reached it."""
+    """A corrected point of a curve (a value): its orbit, z, the rows of the
+    Jacobian whose null space is the tangent, its unit tangent and the arclength
+    step that reached it (``dataclasses.replace`` gives it those two)."""
 
     orbit: PeriodicOrbit
     z: np.ndarray
@@ -543,7 +543,7 @@ def _follow(curve: _Curve, first: _Point, *, limit: float, direction: int, step:
     :func:`continue_energy` and :func:`continue_parameter`. It ends on the member at
     ``limit`` of the curve's coordinate (energy or mu) where a step passes it in
     the direction ``direction`` (+1: upwards)."""
-    first.tangent = curve.tangent(first, None, direction)
+    first = dataclasses.replace(first, tangent=curve.tangent(first, None, direction))
     point = first
     points = [point]
     bifurcations: list[Bifurcation] = []
@@ -559,7 +559,7 @@ def _follow(curve: _Curve, first: _Point, *, limit: float, direction: int, step:
         except RunFailed:
             ds *= 0.5
             continue
-        new.tangent = curve.tangent(new, point.tangent, direction)
+        new = dataclasses.replace(new, tangent=curve.tangent(new, point.tangent, direction))
         if float(new.tangent @ point.tangent) < math.cos(math.radians(30.0)):
             ds *= 0.5
             continue
@@ -571,9 +571,10 @@ def _follow(curve: _Curve, first: _Point, *, limit: float, direction: int, step:
             except RunFailed:
                 ds *= 0.5
                 continue
-            new.tangent = curve.tangent(new, point.tangent, direction)
+            new = dataclasses.replace(new, tangent=curve.tangent(new, point.tangent,
+                                                                 direction))
             last = True
-        new.ds = float(point.tangent @ (new.z - point.z))
+        new = dataclasses.replace(new, ds=float(point.tangent @ (new.z - point.z)))
         bifurcations.extend(_detect(curve, point, new, len(points) - 1, tol, max_iter,
                                     resonances))
         points.append(new)
@@ -626,7 +627,7 @@ def _detect(curve: _Curve, a: _Point, b: _Point, index: int, tol: float, max_ite
         sigma = b.ds * ka / (ka - kb)
         try:
             p = curve.correct(a.z, a.tangent, sigma, tol, 4 * max_iter)
-            p.tangent = curve.tangent(p, a.tangent, 1)
+            p = dataclasses.replace(p, tangent=curve.tangent(p, a.tangent, 1))
         except (RunFailed, ParameterError):
             p = a if abs(ka) <= abs(kb) else b
         found.append(_bifurcation(curve, FOLD, p, index))
@@ -663,7 +664,7 @@ def _touch(curve: _Curve, a: _Point, b: _Point, c: _Point, tol: float,
     if p.orbit.trace + 2.0 > TOUCH_TOL:
         return None
     t = _null_vectors(p.jacobian, 1)[0]
-    p.tangent = t if t @ a.tangent >= 0 else -t
+    p = dataclasses.replace(p, tangent=t if t @ a.tangent >= 0 else -t)
     return _bifurcation(curve, PERIOD_DOUBLING, p, index if sigma < b.ds else index + 1)
 
 
@@ -704,8 +705,7 @@ def _locate(curve: _Curve, a: _Point, ds: float, kind: BifurcationKind, va: floa
     _, sv, Vt = np.linalg.svd(best.jacobian)
     null = Vt[-2:] if sv[-1] < BRANCH_RTOL * sv[0] else Vt[-1:]
     t = null.T @ (null @ a.tangent)
-    best.tangent = t / np.linalg.norm(t)
-    return best
+    return dataclasses.replace(best, tangent=t / np.linalg.norm(t))
 
 
 def _work(tol: Any, max_iter: Any) -> tuple[float, int]:
