@@ -704,7 +704,7 @@ def test_the_reason_a_family_stopped_says_its_energy_is_absolute(monkeypatch):
     """Family.stop names the energy where the step fell below step 2**-10 as
     absolute (J): every correction past the first made to fail, the step halves
     ten times at the first orbit, whose absolute energy the message holds."""
-    from spatial_pendulum.orbits import continuation
+    from spatial_pendulum.orbits import curves
 
     model = _model("double-physical")
     orbit = _orbit(model, 0, 0.1)
@@ -713,7 +713,7 @@ def test_the_reason_a_family_stopped_says_its_energy_is_absolute(monkeypatch):
     def fail(self, *a, **k):
         raise RunFailed("made to fail")
 
-    monkeypatch.setattr(continuation._EnergyCurve, "correct", fail)
+    monkeypatch.setattr(curves.EnergyCurve, "correct", fail)
     fam = continue_energy(system, orbit, energy=energy, energy_max=orbit.energy + 1.0)
     assert len(fam.orbits) == 1
     assert fam.stop == (f"the step fell below {0.02 * 2.0**-10:.3g} at energy "

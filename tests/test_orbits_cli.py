@@ -15,7 +15,7 @@ import pytest
 
 from spatial_pendulum.cli.main import main
 from spatial_pendulum.errors import ConfigError, ParameterError
-from spatial_pendulum.orbits.continuation import BRANCH_POINT, FOLD, PERIOD_DOUBLING
+from spatial_pendulum.orbits.bifurcations import BRANCH_POINT, FOLD, PERIOD_DOUBLING
 
 ROOT = Path(__file__).resolve().parents[1]
 RODS = ROOT / "examples" / "double_pendulum_rods.toml"
@@ -140,7 +140,7 @@ def test_the_diagram_draws_stable_solid_unstable_dashed_and_bifurcations_by_kind
 def test_a_kind_declares_its_own_marker_and_label():
     """The figure reads the marker and the legend's words from the kind object (no
     table of names in viz): a kind the package does not define is drawn as it says."""
-    from spatial_pendulum.orbits.continuation import BifurcationKind
+    from spatial_pendulum.orbits.bifurcations import BifurcationKind
     from spatial_pendulum.viz.orbits import plot_bifurcation_diagram
 
     own = BifurcationKind("resonance-2:5", 0.618, "P", "my resonance 2:5")
@@ -153,7 +153,7 @@ def test_a_kind_declares_its_own_marker_and_label():
 
 
 def test_the_kinds_keep_their_json_names_and_distinct_markers():
-    from spatial_pendulum.orbits.continuation import KINDS
+    from spatial_pendulum.orbits.bifurcations import KINDS
 
     assert [k.name for k in KINDS] == ["fold", "branch-point", "period-doubling",
                                        "resonance-1:3", "resonance-1:4"]
@@ -548,13 +548,13 @@ def test_the_figure_draws_what_the_json_holds(tmp_path):
 
 
 def test_a_failed_continuation_writes_nothing(tmp_path, capsys, monkeypatch):
-    import spatial_pendulum.orbits.continuation as continuation
+    import spatial_pendulum.orbits.families as families
     from spatial_pendulum.errors import RunFailed
 
     def fails(*args, **kwargs):
         raise RunFailed("the shooting did not converge in 20 Newton iterations")
 
-    monkeypatch.setattr(continuation, "normal_mode_families", fails)
+    monkeypatch.setattr(families, "normal_mode_families", fails)
     out, record = tmp_path / "out", tmp_path / "o.json"
     code, _, err = run(capsys, "orbits", RODS, "--out", out, "--json", record)
     assert code == 3

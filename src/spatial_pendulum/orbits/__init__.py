@@ -1,11 +1,16 @@
 """Periodic orbits of any :class:`~spatial_pendulum.integrate.System`: multiple
 shooting with the Floquet multipliers from the tangent dynamics
-(:mod:`~spatial_pendulum.orbits.shooting`), and the continuation of their families
-with the detection of bifurcations and branch switching
-(:mod:`~spatial_pendulum.orbits.continuation`). See ``docs/orbits.md``.
+(:mod:`~spatial_pendulum.orbits.shooting`), the kinds of bifurcation and their test
+functions (:mod:`~spatial_pendulum.orbits.bifurcations`), the curves the
+continuation follows (:mod:`~spatial_pendulum.orbits.curves`), the continuation of
+their families with the location of bifurcations and branch switching
+(:mod:`~spatial_pendulum.orbits.continuation`), and the pendulum's normal-mode
+families and parameter builder (:mod:`~spatial_pendulum.orbits.families`). Imports
+go one way: shooting, bifurcations, curves, continuation, families. See
+``docs/orbits.md``.
 """
 
-from spatial_pendulum.orbits.continuation import (
+from spatial_pendulum.orbits.bifurcations import (
     BRANCH_POINT,
     FOLD,
     KINDS,
@@ -14,14 +19,15 @@ from spatial_pendulum.orbits.continuation import (
     RESONANCE_1_4,
     Bifurcation,
     BifurcationKind,
+)
+from spatial_pendulum.orbits.continuation import (
     Family,
     continue_energy,
     continue_parameter,
-    normal_mode_families,
     orbit_at_energy,
-    pendulum_builder,
     switch_branch,
 )
+from spatial_pendulum.orbits.families import normal_mode_families, pendulum_builder
 from spatial_pendulum.orbits.shooting import (
     Energy,
     PeriodicOrbit,

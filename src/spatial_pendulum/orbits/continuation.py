@@ -1,5 +1,5 @@
-"""Families of periodic orbits: pseudo-arclength continuation, bifurcations and
-branch switching.
+"""Families of periodic orbits: pseudo-arclength continuation in energy and in a
+model parameter, the location of bifurcations along them and branch switching.
 
 **In energy.** With the unfolding (:mod:`~spatial_pendulum.orbits.shooting`) the
 matching and phase equations G(z) = 0 in z = (x_0 .. x_{m-1}, T, lambda) are m n + 1
@@ -17,27 +17,16 @@ continuation stops at ``energy_max`` (a step past it is replaced by the orbit at
 **In a parameter at fixed energy.** The unknowns gain the parameter mu and the
 equations ``H_mu(x_0) = E``; the columns in mu are central differences of the flow
 and of H (the system rebuilt per value by the caller's ``build(mu)``). The same
-stepper (:func:`_follow`) continues both curves (:class:`_EnergyCurve`,
-:class:`_ParameterCurve`), so a fold in mu is passed too; a turn of the curve's
-coordinate (energy or mu) without a sign change of s - 2 is reported as a fold.
+stepper (:func:`_follow`) continues both curves
+(:class:`~spatial_pendulum.orbits.curves.EnergyCurve`,
+:class:`~spatial_pendulum.orbits.curves.ParameterCurve`), so a fold in mu is passed
+too; a turn of the curve's coordinate (energy or mu) without a sign change of
+s - 2 is reported as a fold.
 
-**Bifurcations.** With two degrees of freedom the monodromy of a Hamiltonian orbit
-has the trivial pair (1, 1) and a nontrivial pair (mu, 1/mu), so its trace minus 2,
-``s = mu + 1/mu``, tells them apart: the orbit is stable for s in (-2, 2). The test
-functions are ``s - 2`` (a multiplier pair at +1: a fold where the energy turns
-along the family, a branch point otherwise) and ``s + 2`` (at -1: a period
-doubling); and, as an option, ``s + 1`` and ``s`` (the resonances 1:3 and 1:4). A
-sign change between two points is located by the Illinois variant of the secant
-method in the arclength from the first, each trial a corrected orbit. A pair can
-also pass through -1 along the unit circle (its angle through pi: the orbit stays
-stable and a period-doubled family branches off, as on the plane double
-pendulum's normal-mode families): then ``s + 2 = (angle - pi)^2`` touches 0
-without a sign change, and a local minimum of s next to -2 is located by Brent's
-method in the arclength and accepted as a period doubling where it reaches -2
-(:data:`TOUCH_TOL`). Where the orbits have the half-period symmetry
-x(t + T/2) = -x(t) (the plane double pendulum's normal modes) this touch is exact:
-M = Q^2 with Q = -D phi_{T/2}, so s + 2 = (trace(Q) - 2)^2 >= 0, and the orbits on
-either side stay stable (docs/orbits.md).
+**Bifurcations** (their kinds and test functions:
+:mod:`~spatial_pendulum.orbits.bifurcations`) are located between the points of
+the family by :func:`_detect` (a sign change of a test function) and :func:`_touch`
+(a pair passing through -1 on the unit circle).
 
 **Branch switching.** At a bifurcation the Jacobian of G (for a period doubling:
 of G on the doubled orbit, twice the segments over 2T) has a two-dimensional null
@@ -53,92 +42,46 @@ import dataclasses
 import math
 import numbers
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from spatial_pendulum.errors import ParameterError, RunFailed
 from spatial_pendulum.integrate import Solver, System
-from spatial_pendulum.model.compiled import Model
+from spatial_pendulum.orbits.bifurcations import (
+    BRANCH_POINT,
+    FOLD,
+    PERIOD_DOUBLING,
+    Bifurcation,
+    BifurcationKind,
+    relative_energy,
+    tests,
+)
+from spatial_pendulum.orbits.curves import (
+    Curve,
+    EnergyCurve,
+    ParameterCurve,
+    Point,
+    null_vectors,
+)
 from spatial_pendulum.orbits.shooting import (
-    EQUILIBRIUM_SPEED,
     MAX_ITER,
     MAX_SEGMENTS,
     Energy,
     PeriodicOrbit,
     Solved,
     _correct,
-    _equations,
     _initial_segments,
     _integer,
-    _newton_step,
-    _orbit,
     _positive,
     _Shooter,
-    normal_mode_guess,
     periodic_orbit,
 )
 
-__all__ = ["BRANCH_POINT", "FOLD", "KINDS", "MAX_POINTS", "PERIOD_DOUBLING",
-           "RESONANCE_1_3", "RESONANCE_1_4", "Bifurcation", "BifurcationKind", "Family",
-           "continue_energy", "continue_parameter", "normal_mode_families",
-           "orbit_at_energy", "pendulum_builder", "switch_branch"]
+__all__ = ["MAX_POINTS", "Family", "continue_energy", "continue_parameter", "orbit_at_energy",
+           "switch_branch"]
 
-
-@dataclass(frozen=True)
-class BifurcationKind:
-    """A kind of bifurcation: its name (the JSON's ``"kind"``), the trace
-    ``s = mu + 1/mu`` of the monodromy's nontrivial pair at which it occurs (its test
-    function is ``s - root``), whether :func:`switch_branch` follows the family that
-    branches off there (``switches``; its period about ``multiple`` times the
-    orbit's), and how a figure marks it (a matplotlib ``marker`` and the
-    legend's ``label``).
-
-    Attributes
-    ----------
-    name : str
-    root : float
-    marker : str
-    label : str
-    switches : bool
-    multiple : int
-    """
-
-    name: str
-    root: float
-    marker: str
-    label: str
-    switches: bool = False
-    multiple: int = 1
-
-    def test(self, orbit: PeriodicOrbit) -> float:
-        """The test function at ``orbit``: ``orbit.trace - root`` (zero at the kind)."""
-        return orbit.trace - self.root
-
-    def __str__(self) -> str:
-        return self.name
-
-
-#: A multiplier pair at +1 where the energy turns along the family.
-FOLD = BifurcationKind("fold", 2.0, "s", "fold (multiplier +1)")
-#: A multiplier pair at +1 where the family goes on: another family crosses it.
-BRANCH_POINT = BifurcationKind("branch-point", 2.0, "D", "branch point (multiplier +1)",
-                               switches=True)
-#: A multiplier pair at -1: a family of twice the period branches off.
-PERIOD_DOUBLING = BifurcationKind("period-doubling", -2.0, "o",
-                                  "period doubling (multiplier -1)", switches=True,
-                                  multiple=2)
-#: The pair at the cube roots of unity (s = -1), an option.
-RESONANCE_1_3 = BifurcationKind("resonance-1:3", -1.0, "^", "resonance 1:3")
-#: The pair at the fourth roots of unity (s = 0), an option.
-RESONANCE_1_4 = BifurcationKind("resonance-1:4", 0.0, "v", "resonance 1:4")
-#: Every kind the continuation reports.
-KINDS = (FOLD, BRANCH_POINT, PERIOD_DOUBLING, RESONANCE_1_3, RESONANCE_1_4)
-#: Singular values of G's Jacobian below this times the largest span its null
-#: space (the tangent's; a symmetry adds a direction). Regular points have one
-#: of order 1e-2 relative or more, a symmetry's is a rounding error (1e-12).
-NULL_RTOL = 1e-8
 #: The most points one continuation may compute (bounded work).
 MAX_POINTS = 2000
 #: A bifurcation is located when its test function (s is of order 1) is below this,
@@ -146,13 +89,6 @@ MAX_POINTS = 2000
 #: solutions scatter by about 1e-5 in s (the two families cross there), so the
 #: location is no better than that there.
 LOCATE_TOL = 1e-7
-#: Sign changes between test values both below this times max(1, max abs(M)), or
-#: below the error of M that :func:`_noise` reads from its exact eigenvectors,
-#: are rounding: s is the trace of the monodromy M (error about 1e-12 max abs(M)
-#: from the flow's); where a symmetry pins the nontrivial pair at 1 too (a
-#: vertical axis: E and p_theta, all four multipliers at 1) s - 2 is such noise
-#: along the whole family.
-TEST_NOISE = 1e-8
 #: A local minimum of s within this of -2 is examined as a passage through -1.
 TOUCH_WINDOW = 0.05
 #: The located minimum is a passage through -1 where s + 2 is below this: s + 2 =
@@ -167,53 +103,6 @@ LOCATE_ITER = 30
 #: times the largest makes its null space two-dimensional (a branch point: 1e-6
 #: measured there, regular points 1e-2 or more, NULL_RTOL).
 BRANCH_RTOL = 1e-4
-#: The relative step of the central differences in a model parameter (the flow's
-#: error 1e-12 over it, the truncation's h^2: both about 1e-8 relative).
-PARAMETER_STEP = 1e-5
-
-
-@dataclass(frozen=True)
-class Bifurcation:
-    """A bifurcation located on a family.
-
-    Attributes
-    ----------
-    kind : BifurcationKind
-        :data:`FOLD`, :data:`BRANCH_POINT`, :data:`PERIOD_DOUBLING`,
-        :data:`RESONANCE_1_3` or :data:`RESONANCE_1_4`; JSON writes its ``name``.
-    orbit : PeriodicOrbit
-        The orbit at the bifurcation.
-    index : int
-        The family's point after which it lies (between ``orbits[index]`` and
-        ``orbits[index + 1]``).
-    """
-
-    kind: BifurcationKind
-    orbit: PeriodicOrbit
-    index: int
-    #: The family's tangent there (internal, for branch switching).
-    tangent: np.ndarray | None = field(default=None, repr=False, compare=False)
-    segments: int = 1
-    #: The model parameter there, on a family of :func:`continue_parameter`.
-    parameter: float | None = None
-    #: The curve it lies on and its point there (internal, for branch switching).
-    curve: Any = field(default=None, repr=False, compare=False)
-    point: Any = field(default=None, repr=False, compare=False)
-
-    def __post_init__(self) -> None:
-        if not isinstance(self.kind, BifurcationKind):
-            raise ParameterError(f"kind must be a BifurcationKind (orbits.FOLD, ...), got "
-                                 f"{self.kind!r}")
-
-    def to_dict(self, reference_energy: float = 0.0) -> dict[str, Any]:
-        """``{"kind", "energy", "period", "state"}``, energy relative to the reference."""
-        return {"kind": self.kind.name, "energy": _relative(self.orbit, reference_energy),
-                "period": float(self.orbit.period),
-                "state": [float(v) for v in self.orbit.state]}
-
-
-def _relative(orbit: PeriodicOrbit, reference: float) -> float | None:
-    return None if orbit.energy is None else float(orbit.energy - reference)
 
 
 @dataclass(frozen=True)
@@ -247,7 +136,7 @@ class Family:
         points = []
         for o in self.orbits:
             d = o.to_dict()
-            points.append({"energy": _relative(o, reference_energy), "period": d["period"],
+            points.append({"energy": relative_energy(o, reference_energy), "period": d["period"],
                            "state": d["state"], "multipliers": d["multipliers"],
                            "stable": d["stable"]})
         return {"name": self.name, "points": points,
@@ -262,282 +151,10 @@ class Family:
         return np.array([o.period for o in self.orbits])
 
 
-# ------------------------------------------------------------------ test functions
-def _noise(shooter: _Shooter, orbit: PeriodicOrbit) -> float:
-    """The error of s, from what is exact about the monodromy M of a Hamiltonian
-    orbit: M f(x) = f(x) and grad H(x)^T M = grad H(x)^T. Ten times the larger
-    relative residual of the two (near a separatrix the tangent vectors grow and
-    shrink again over the period, and the rounding of their growth stays in M;
-    the trace's error is about twice these residuals there), and never below
-    TEST_NOISE times M's size."""
-    M = orbit.monodromy
-    if M is None or shooter.energy is None:
-        return TEST_NOISE
-    x = np.array(orbit.state)
-    f = shooter.field(x)
-    g = shooter.energy.gradient(x)
-    right = float(np.abs(M @ f - f).max() / np.abs(f).max())
-    left = float(np.abs(g @ M - g).max() / max(float(np.abs(g).max()), 1e-300))
-    return max(TEST_NOISE * max(1.0, float(np.abs(M).max())), 10.0 * max(right, left))
-
-
-def _tests(orbit: PeriodicOrbit, resonances: bool) -> dict[BifurcationKind, float]:
-    """The test functions at ``orbit``; a zero of FOLD's is a fold or a branch point
-    (told apart by the energy along the family, :func:`_detect`)."""
-    kinds = (FOLD, PERIOD_DOUBLING) + ((RESONANCE_1_3, RESONANCE_1_4) if resonances else ())
-    return {kind: kind.test(orbit) for kind in kinds}
-
-
-# ------------------------------------------------------------------ the curves
-@dataclass(frozen=True)
-class _Point:
-    """A corrected point of a curve (a value): its orbit, z, the rows of the
-    Jacobian whose null space is the tangent, its unit tangent and the arclength
-    step that reached it (``dataclasses.replace`` gives it those two)."""
-
-    orbit: PeriodicOrbit
-    z: np.ndarray
-    jacobian: np.ndarray
-    iterations: int
-    tangent: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    ds: float = 0.0
-
-
-def _null_vectors(J: np.ndarray, k: int) -> np.ndarray:
-    _, _, Vt = np.linalg.svd(J)
-    return Vt[-k:][::-1]  # the smallest singular value's first
-
-
-def _null_space(J: np.ndarray) -> np.ndarray:
-    """Rows: an orthonormal basis of the null space of J (rows < columns), its
-    singular values below :data:`NULL_RTOL` of the largest counted as zero."""
-    _, sv, Vt = np.linalg.svd(J)
-    rank = int(np.sum(sv > NULL_RTOL * sv[0]))
-    return Vt[rank:]
-
-
-def _split(z: np.ndarray, m: int, n: int) -> tuple[np.ndarray, float]:
-    return z[:m * n].reshape(m, n).copy(), float(z[m * n])
-
-
-def _orient(null: np.ndarray, previous: np.ndarray | None,
-            start: np.ndarray) -> np.ndarray:
-    """The unit tangent in the null space: the previous tangent projected on it, or
-    at the start ``start`` projected on it (the null space's first vector where
-    that vanishes)."""
-    t = null.T @ (null @ (start if previous is None else previous))
-    if previous is None and not np.any(t):
-        t = null[0]
-    norm = float(np.linalg.norm(t))
-    if norm == 0.0:
-        raise RunFailed("the family's tangent vanished")
-    return t / norm
-
-
-@dataclass(frozen=True)
-class _EnergyCurve:
-    """The family at fixed model parameters, z = (x_0 .. x_{m-1}, T, lambda); its
-    coordinate (the continuation's stop and a fold's sign) is the energy."""
-
-    shooter: _Shooter
-    m: int
-    n: int
-
-    def point(self, solved: Solved) -> _Point:
-        z = np.concatenate([solved.xs.reshape(-1), [solved.T, 0.0]])
-        return _Point(solved.orbit, z, solved.jacobian, solved.iterations)
-
-    def correct(self, start: np.ndarray, tangent: np.ndarray, ds: float, tol: float,
-                max_iter: int) -> _Point:
-        """Newton on G = 0 and ``tangent . (z - start) = ds`` from ``start + ds tangent``."""
-        xs, T = _split(start + ds * tangent, self.m, self.n)
-
-        def arclength(z: np.ndarray) -> tuple[float, np.ndarray]:
-            return float(tangent @ (z - start)) - ds, tangent
-
-        return self.point(_correct(self.shooter, xs, T, None, tol, max_iter, extra=arclength,
-                                   x_ref=start[:self.n]))
-
-    def at(self, a: _Point, b: _Point, level: float, tol: float, max_iter: int) -> _Point:
-        """The member at the energy ``level`` between a and b (either side of it): the
-        linear interpolation of their z in the energy, corrected with H(x_0) = level
-        in place of the arclength condition (so to 10 tol in energy, :func:`_correct`)."""
-        energy = self.shooter.energy
-        assert energy is not None
-        w = (level - self.coordinate(a)) / (self.coordinate(b) - self.coordinate(a))
-        xs, T = _split((1.0 - w) * a.z + w * b.z, self.m, self.n)
-
-        def condition(x0: np.ndarray, _T: float) -> tuple[float, np.ndarray, float]:
-            return energy.value(x0) - level, energy.gradient(x0), 0.0
-
-        return self.point(_correct(self.shooter, xs, T, condition, tol, max_iter))
-
-    def coordinate(self, p: _Point) -> float:
-        assert p.orbit.energy is not None
-        return float(p.orbit.energy)
-
-    def slope(self, p: _Point) -> float:
-        """d energy / d arclength along p's tangent."""
-        assert self.shooter.energy is not None
-        return float(self.shooter.energy.gradient(p.z[:self.n]) @ p.tangent[:self.n])
-
-    def tangent(self, p: _Point, previous: np.ndarray | None, direction: int) -> np.ndarray:
-        """Where a symmetry leaves more null directions (a vertical axis: the turn
-        about it), the one nearest the previous tangent, or at the start the one
-        along which the energy changes most (a symmetry's keeps it)."""
-        assert self.shooter.energy is not None
-        g = np.zeros(p.z.size)
-        g[:self.n] = self.shooter.energy.gradient(p.z[:self.n]) * direction
-        return _orient(_null_space(p.jacobian), previous, g)
-
-    def noise(self, p: _Point) -> float:
-        return _noise(self.shooter, p.orbit)
-
-    def describe(self, p: _Point) -> str:
-        """Where p lies, for Family.stop: its energy, absolute (the family knows no
-        reference; Family.to_dict's energies are relative to the one it is given)."""
-        return f"energy {self.coordinate(p):.6g} J (absolute)"
-
-    def parameter(self, p: _Point) -> float | None:
-        return None
-
-
-@dataclass(frozen=True)
-class _ParameterCurve:
-    """The family at a fixed energy ``level`` in a model parameter mu, z = (x_0 ..
-    x_{m-1}, T, lambda, mu): the matching and phase equations of the system
-    ``build(mu)`` with the unfolding, and ``H_mu(x_0) = level`` (m n + 2 equations,
-    m n + 3 unknowns); the columns in mu are central differences (step
-    :data:`PARAMETER_STEP` times max(1, abs(mu))) of the segments' flows and of H.
-    Its coordinate is mu."""
-
-    build: Callable[[float], tuple[System, Energy]]
-    solver: Solver | None
-    level: float
-    m: int
-    n: int
-
-    def shooter(self, mu: float) -> _Shooter:
-        system, energy = self.build(float(mu))
-        return _Shooter.of(system, self.solver, energy)
-
-    def _system(self, mu: float, xs: np.ndarray, T: float, x_ref: np.ndarray,
-                f_ref: np.ndarray) -> tuple[_Shooter, np.ndarray, np.ndarray, float, float]:
-        """(shooter, residual, Jacobian (m n + 2) x (m n + 3), periodicity, lambda
-        scale) at (xs, T, mu)."""
-        m, n = self.m, self.n
-        sh = self.shooter(mu)
-        energy = sh.energy
-        assert energy is not None
-
-        def condition(x0: np.ndarray, _T: float) -> tuple[float, np.ndarray, float]:
-            return energy.value(x0) - self.level, energy.gradient(x0), 0.0
-
-        eq = _equations(sh, xs, T, x_ref, f_ref, condition)
-        h = PARAMETER_STEP * max(1.0, abs(mu))
-        col = np.zeros(m * n + 2)
-        for sign in (1.0, -1.0):
-            other = self.shooter(mu + sign * h)
-            assert other.energy is not None
-            for i in range(m):
-                end, _, _ = other.segment(xs[i], T / m, False)
-                col[i * n:(i + 1) * n] += sign * end
-            col[m * n + 1] += sign * other.energy.value(xs[0])
-        J = np.column_stack([eq.jacobian, col / (2.0 * h)])
-        return sh, eq.residual, J, eq.periodicity, eq.lam_scale
-
-    def _newton(self, z: np.ndarray, extra: Callable[[np.ndarray], tuple[float, np.ndarray]],
-                tol: float, max_iter: int) -> _Point:
-        """Newton on the curve's equations and ``extra(z) = 0`` (the arclength
-        condition, or mu fixed), the phase condition through the first iterate; the
-        convergence and stall rules of :func:`~spatial_pendulum.orbits.shooting._correct`."""
-        m, n = self.m, self.n
-        xs, T = _split(z, m, n)
-        mu = float(z[-1])
-        x_ref = xs[0].copy()
-        f_ref = self.shooter(mu).field(x_ref)
-        speed = float(np.linalg.norm(f_ref))
-        if not speed > EQUILIBRIUM_SPEED:
-            raise ParameterError(f"the state {x_ref.tolist()} is an equilibrium")
-        f_ref = f_ref / speed
-        previous = math.inf
-        for it in range(1, max_iter + 1):
-            zz = np.concatenate([xs.reshape(-1), [T, 0.0, mu]])
-            sh, r, J, periodicity, lam_scale = self._system(mu, xs, T, x_ref, f_ref)
-            value, grad = extra(zz)
-            r = np.append(r, value)
-            Jf = np.vstack([J, grad])
-            step = _newton_step(Jf, r)
-            lam = abs(float(step[m * n + 1]))
-            converged = (periodicity <= tol and lam * lam_scale <= tol
-                         and float(np.abs(r).max()) <= tol * 10)
-            stalled = (periodicity <= 10 * tol and periodicity > 0.5 * previous
-                       and float(np.abs(r[m * n:]).max()) <= 10 * tol
-                       and lam * lam_scale <= 10 * tol)
-            previous = periodicity
-            if converged or stalled:
-                orbit = _orbit(sh, xs, T, periodicity, lam, it)
-                orbit = dataclasses.replace(orbit, parameter=mu)
-                return _Point(orbit, zz, J, it)
-            xs = xs + step[:m * n].reshape(m, n)
-            T = T + float(step[m * n])
-            mu = mu + float(step[m * n + 2])
-            if not (T > 0 and math.isfinite(T) and math.isfinite(mu)
-                    and np.all(np.isfinite(xs))):
-                raise RunFailed(f"the shooting diverged after {it} Newton iterations")
-        raise RunFailed(f"the shooting did not converge in {max_iter} Newton iterations: "
-                        f"periodicity residual {periodicity:.3g} (tol {tol:g})")
-
-    def correct(self, start: np.ndarray, tangent: np.ndarray, ds: float, tol: float,
-                max_iter: int) -> _Point:
-        def arclength(z: np.ndarray) -> tuple[float, np.ndarray]:
-            return float(tangent @ (z - start)) - ds, tangent
-
-        return self._newton(start + ds * tangent, arclength, tol, max_iter)
-
-    def at(self, a: _Point, b: _Point, level: float, tol: float, max_iter: int) -> _Point:
-        """The member at mu = ``level`` between a and b."""
-        w = (level - a.z[-1]) / (b.z[-1] - a.z[-1])
-        z = (1.0 - w) * a.z + w * b.z
-        z[-1] = level
-        e = np.zeros(z.size)
-        e[-1] = 1.0
-
-        def fixed(zz: np.ndarray) -> tuple[float, np.ndarray]:
-            return float(zz[-1] - level), e
-
-        return self._newton(z, fixed, tol, max_iter)
-
-    def coordinate(self, p: _Point) -> float:
-        return float(p.z[-1])
-
-    def slope(self, p: _Point) -> float:
-        """d mu / d arclength along p's tangent: it changes sign at a fold in mu."""
-        return float(p.tangent[-1])
-
-    def tangent(self, p: _Point, previous: np.ndarray | None, direction: int) -> np.ndarray:
-        e = np.zeros(p.z.size)
-        e[-1] = direction
-        return _orient(_null_space(p.jacobian), previous, e)
-
-    def noise(self, p: _Point) -> float:
-        return _noise(self.shooter(p.z[-1]), p.orbit)
-
-    def describe(self, p: _Point) -> str:
-        """Where p lies, for Family.stop: its parameter value."""
-        return f"parameter {self.coordinate(p):.6g}"
-
-    def parameter(self, p: _Point) -> float | None:
-        return float(p.z[-1])
-
-
-_Curve = _EnergyCurve | _ParameterCurve
-
-
 # ------------------------------------------------------------------ the stepper
-def _follow(curve: _Curve, first: _Point, *, limit: float, direction: int, step: float,
+def _follow(curve: Curve, first: Point, *, limit: float, direction: int, step: float,
             step_max: float, max_points: int, period_max: float, tol: float,
-            max_iter: int, resonances: bool) -> tuple[list[_Point], list[Bifurcation], str]:
+            max_iter: int, resonances: bool) -> tuple[list[Point], list[Bifurcation], str]:
     """Pseudo-arclength continuation of ``curve`` from ``first`` (module
     docstring): the one predictor-corrector and step control of both
     :func:`continue_energy` and :func:`continue_parameter`. It ends on the member at
@@ -580,10 +197,10 @@ def _follow(curve: _Curve, first: _Point, *, limit: float, direction: int, step:
         points.append(new)
         point = new
         if len(points) >= 3:
-            touch = _touch(curve, points[-3], points[-2], points[-1], tol, max_iter,
-                           len(points) - 3)
-            if touch is not None:
-                bifurcations.append(touch)
+            touched = _touch(curve, points[-3], points[-2], points[-1], tol, max_iter,
+                            len(points) - 3)
+            if touched is not None:
+                bifurcations.append(touched)
         if new.iterations <= 3:
             ds = min(step_max, ds * 1.5)
         if last:
@@ -595,16 +212,16 @@ def _follow(curve: _Curve, first: _Point, *, limit: float, direction: int, step:
     return points, bifurcations, stop
 
 
-def _bifurcation(curve: _Curve, kind: BifurcationKind, p: _Point, index: int
+def _bifurcation(curve: Curve, kind: BifurcationKind, p: Point, index: int
                  ) -> Bifurcation:
     return Bifurcation(kind, p.orbit, index, p.tangent, curve.m, curve.parameter(p),
                        curve, p)
 
 
-def _detect(curve: _Curve, a: _Point, b: _Point, index: int, tol: float, max_iter: int,
+def _detect(curve: Curve, a: Point, b: Point, index: int, tol: float, max_iter: int,
             resonances: bool) -> list[Bifurcation]:
-    ta = _tests(a.orbit, resonances)
-    tb = _tests(b.orbit, resonances)
+    ta = tests(a.orbit, resonances)
+    tb = tests(b.orbit, resonances)
     noise = max(curve.noise(a), curve.noise(b))
     found = []
     for kind, va in ta.items():
@@ -634,7 +251,7 @@ def _detect(curve: _Curve, a: _Point, b: _Point, index: int, tol: float, max_ite
     return found
 
 
-def _touch(curve: _Curve, a: _Point, b: _Point, c: _Point, tol: float,
+def _touch(curve: Curve, a: Point, b: Point, c: Point, tol: float,
            max_iter: int, index: int) -> Bifurcation | None:
     """A period doubling where the nontrivial pair passes through -1 on the unit
     circle (its angle through pi): s has a minimum of exactly -2 there, no sign
@@ -647,7 +264,7 @@ def _touch(curve: _Curve, a: _Point, b: _Point, c: _Point, tol: float,
     from scipy.optimize import minimize_scalar
 
     span = b.ds + c.ds
-    cache: dict[float, _Point] = {}
+    cache: dict[float, Point] = {}
 
     def s_of(sigma: float) -> float:
         p = curve.correct(a.z, a.tangent, float(sigma), tol, 4 * max_iter)
@@ -663,17 +280,17 @@ def _touch(curve: _Curve, a: _Point, b: _Point, c: _Point, tol: float,
     p = cache.get(sigma) or curve.correct(a.z, a.tangent, sigma, tol, 4 * max_iter)
     if p.orbit.trace + 2.0 > TOUCH_TOL:
         return None
-    t = _null_vectors(p.jacobian, 1)[0]
+    t = null_vectors(p.jacobian, 1)[0]
     p = dataclasses.replace(p, tangent=t if t @ a.tangent >= 0 else -t)
     return _bifurcation(curve, PERIOD_DOUBLING, p, index if sigma < b.ds else index + 1)
 
 
-def _locate(curve: _Curve, a: _Point, ds: float, kind: BifurcationKind, va: float,
-            vb: float, tol: float, max_iter: int, resonances: bool) -> _Point:
+def _locate(curve: Curve, a: Point, ds: float, kind: BifurcationKind, va: float,
+            vb: float, tol: float, max_iter: int, resonances: bool) -> Point:
     """The zero of the test function ``kind`` in the arclength in (0, ds) from a
     (Illinois), with its tangent."""
     lo, hi, flo, fhi = 0.0, ds, va, vb
-    best: _Point | None = None
+    best: Point | None = None
     side = 0
     for _ in range(LOCATE_ITER):
         s = (lo * fhi - hi * flo) / (fhi - flo)
@@ -683,7 +300,7 @@ def _locate(curve: _Curve, a: _Point, ds: float, kind: BifurcationKind, va: floa
             p = curve.correct(a.z, a.tangent, s, tol, max_iter)
         except RunFailed:  # next to a branch point Newton converges linearly
             p = curve.correct(a.z, a.tangent, s, tol, 4 * max_iter)
-        f = _tests(p.orbit, resonances)[kind]
+        f = tests(p.orbit, resonances)[kind]
         best = p
         if abs(f) <= LOCATE_TOL or hi - lo <= LOCATE_TOL * ds:
             break
@@ -706,6 +323,7 @@ def _locate(curve: _Curve, a: _Point, ds: float, kind: BifurcationKind, va: floa
     null = Vt[-2:] if sv[-1] < BRANCH_RTOL * sv[0] else Vt[-1:]
     t = null.T @ (null @ a.tangent)
     return dataclasses.replace(best, tangent=t / np.linalg.norm(t))
+
 
 
 def _work(tol: Any, max_iter: Any) -> tuple[float, int]:
@@ -824,7 +442,7 @@ def continue_energy(system: System, orbit: PeriodicOrbit, *, energy: Energy,
                                  f"equilibrium's energy")
     first = _start(shooter, orbit, m, tol, max_iter * 2)
     t_max = (20.0 * first.T if period_max is None else _positive("period_max", period_max))
-    curve = _EnergyCurve(shooter, m, system.n)
+    curve = EnergyCurve(shooter, m, system.n)
     points, bifurcations, stop = _follow(
         curve, curve.point(first), limit=e_max, direction=direction, step=step,
         step_max=step_max, max_points=max_points, period_max=t_max, tol=tol,
@@ -877,13 +495,13 @@ def switch_branch(system: System, bifurcation: Bifurcation, *, energy: Energy,
     if double:  # the old family's tangent on the doubled orbit
         old = np.concatenate([np.tile(old[:m * n], 2), [2.0 * old[m * n], old[m * n + 1]]])
     old = old / np.linalg.norm(old)
-    null = _null_vectors(base.jacobian, 2)
+    null = null_vectors(base.jacobian, 2)
     t = null[0] - (null[0] @ old) * old
     if np.linalg.norm(t) < 0.5:  # the smallest is the old tangent: the other one
         t = null[1] - (null[1] @ old) * old
     t = t / np.linalg.norm(t)
     z = np.concatenate([base.xs.reshape(-1), [base.T, 0.0]])
-    return _EnergyCurve(shooter, m2, n).correct(z, t, amplitude, tol, max_iter).orbit
+    return EnergyCurve(shooter, m2, n).correct(z, t, amplitude, tol, max_iter).orbit
 
 
 def _switch_in_parameter(bifurcation: Bifurcation, amplitude: float, tol: float,
@@ -898,7 +516,7 @@ def _switch_in_parameter(bifurcation: Bifurcation, amplitude: float, tol: float,
         raise ParameterError(f"switch_branch follows a branch point of a family in a "
                              f"parameter, got a {bifurcation.kind.name}")
     old = old / np.linalg.norm(old)
-    null = _null_vectors(point.jacobian, 2)
+    null = null_vectors(point.jacobian, 2)
     t = null[0] - (null[0] @ old) * old
     if np.linalg.norm(t) < 0.5:  # the smallest is the old tangent: the other one
         t = null[1] - (null[1] @ old) * old
@@ -917,9 +535,10 @@ def continue_parameter(build: Callable[[float], tuple[System, Energy]],
     the fixed energy ``orbit.energy`` [J, absolute], by pseudo-arclength.
 
     ``build(mu) -> (system, energy)`` rebuilds the system per value
-    (:func:`pendulum_builder` for the pendulum's). The unknowns are z = (x_0 ..
-    x_{m-1}, T, lambda, mu), the equations the unfolded shooting of ``build(mu)``
-    and ``H_mu(x_0) = orbit.energy``; the predictor, corrector, step control (first
+    (:func:`~spatial_pendulum.orbits.families.pendulum_builder` for the
+    pendulum's). The unknowns are z = (x_0 .. x_{m-1}, T, lambda, mu), the
+    equations the unfolded shooting of ``build(mu)`` and
+    ``H_mu(x_0) = orbit.energy``; the predictor, corrector, step control (first
     step ``step``, at most ``step_max``, default 4 ``step``), bifurcation tests and
     location are :func:`continue_energy`'s (one stepper), so a fold in mu (the
     family turns back: reported as a ``fold``, the sign of d mu / ds changes) is
@@ -943,7 +562,7 @@ def continue_parameter(build: Callable[[float], tuple[System, Energy]],
         raise ParameterError(f"start and end must differ, got {start!r}, {end!r}")
     system, _ = build(a)
     _two_degrees(system, "continue_parameter")
-    curve = _ParameterCurve(build, solver, float(orbit.energy), m, system.n)
+    curve = ParameterCurve(build, solver, float(orbit.energy), m, system.n)
     sh = curve.shooter(a)
     xs = _initial_segments(sh, np.array(orbit.state), orbit.period, m)
     z = np.concatenate([xs.reshape(-1), [orbit.period, 0.0, a]])
@@ -953,7 +572,7 @@ def continue_parameter(build: Callable[[float], tuple[System, Energy]],
     def fixed(zz: np.ndarray) -> tuple[float, np.ndarray]:
         return float(zz[-1] - a), e
 
-    first = curve._newton(z, fixed, tol, 2 * max_iter)
+    first = curve.newton(z, fixed, tol, 2 * max_iter)
     points, bifurcations, stop = _follow(
         curve, first, limit=b, direction=1 if b > a else -1, step=step,
         step_max=step_max, max_points=max_points, period_max=20.0 * orbit.period,
@@ -961,48 +580,6 @@ def continue_parameter(build: Callable[[float], tuple[System, Energy]],
     stop = "end" if stop == "limit" else stop
     return Family(name, tuple(p.orbit for p in points), tuple(bifurcations),
                   tuple(float(p.z[-1]) for p in points), stop)
-
-
-def pendulum_builder(model: Model, parameter: str) -> Callable[[float], tuple[System, Energy]]:
-    """``build(value) -> (system, energy)`` of ``model`` with one parameter changed:
-    ``"tilt"``, ``"axis_angle"``, ``"g"`` (the fields of PendulumParams) or
-    ``"body1.mass"``-style fields of a body, as stored. A body's ``mass`` changes the
-    body, not its material: its central moments of inertia (``inertia_z``,
-    ``inertia``) scale with the mass, ``J * value / mass`` (a body of the same shape
-    and size: a uniform rod of M1 keeps J = M1 L1^2 / 12); its length and centre of
-    mass stay. Change an inertia field itself for another shape."""
-    import dataclasses
-
-    params = model.params
-    names = [f.name for f in dataclasses.fields(params)]
-    owner, _, attr = parameter.rpartition(".")
-    if owner:
-        if owner not in ("body1", "body2") or attr not in \
-                [f.name for f in dataclasses.fields(getattr(params, owner))]:
-            raise ParameterError(f"parameter must be a field of PendulumParams or of "
-                                 f"body1/body2, got {parameter!r}")
-    elif attr not in names:
-        raise ParameterError(f"parameter must be one of {names} or body1.<field>, "
-                             f"body2.<field>, got {parameter!r}")
-
-    def build(value: float) -> tuple[System, Energy]:
-        changes: dict[str, Any] = {attr: float(value)}
-        if owner:
-            body = getattr(params, owner)
-            if attr == "mass":  # the same body of another mass: J scales with m
-                ratio = float(value) / body.mass
-                for f in dataclasses.fields(body):
-                    if f.name.startswith("inertia"):
-                        j = getattr(body, f.name)
-                        changes[f.name] = (tuple(ratio * v for v in j)
-                                           if isinstance(j, tuple) else ratio * j)
-            changes = {owner: dataclasses.replace(body, **changes)}
-        p = dataclasses.replace(params, **changes)
-        mdl = Model(p)
-        return mdl.system(), Energy.of_model(mdl)
-
-    return build
-
 
 def orbit_at_energy(system: System, family: Family, energy_level: float, *,
                     energy: Energy, segments: int = 1, tol: float = 1e-11,
@@ -1023,50 +600,3 @@ def orbit_at_energy(system: System, family: Family, energy_level: float, *,
                           energy_level=level, segments=segments, tol=tol,
                           max_iter=max_iter, solver=solver)
 
-
-# ------------------------------------------------------------------ normal modes
-def normal_mode_families(model: Model, energy_max: float, *, start_energy: float = 1e-3,
-                         step: float = 0.02, step_max: float = 0.2,
-                         max_points: int = 200, segments: int = 1,
-                         equilibrium: Any = None, resonances: bool = False
-                         ) -> tuple[Family, ...]:
-    """The families of the normal modes of ``model``'s stable equilibrium (default
-    the hanging one), each continued from ``start_energy`` up to ``energy_max`` J
-    above it. Named ``"mode 0"``, ``"mode 1"`` (ascending linear frequency).
-
-    The reference energy of :meth:`Family.to_dict` is the equilibrium's potential,
-    ``linearize(model).equilibrium.potential``.
-    """
-    from spatial_pendulum.analysis.linear import linearize
-
-    if not isinstance(model, Model):
-        raise ParameterError(f"model must be a Model, got {type(model).__name__}")
-    if model.forced:
-        raise ParameterError("the model has forces on its joints, which do not conserve "
-                             "its energy: the normal-mode families are those of the free "
-                             "pendulum, Model(model.params)")
-    e_max = _positive("energy_max", energy_max)
-    e0 = _positive("start_energy", start_energy)
-    if e0 >= e_max:
-        raise ParameterError(f"start_energy ({e0:g} J) must be below energy_max "
-                             f"({e_max:g} J)")
-    lin = linearize(model, equilibrium)
-    if not lin.stable:
-        raise ParameterError("the equilibrium is unstable: its normal modes are not all "
-                             "oscillations")
-    energy = Energy.of_model(model)
-    system = model.system()
-    ref = lin.equilibrium.potential
-    families = []
-    for k, kind in enumerate(lin.kinds):
-        if kind != "oscillatory":
-            continue
-        y0, T = normal_mode_guess(model, k, e0, equilibrium=lin.equilibrium)
-        orbit = periodic_orbit(system, y0, T, energy=energy, energy_level=ref + e0,
-                               segments=segments)
-        families.append(continue_energy(system, orbit, energy=energy,
-                                        energy_max=ref + e_max, step=step,
-                                        step_max=step_max, max_points=max_points,
-                                        segments=segments, resonances=resonances,
-                                        name=f"mode {k}"))
-    return tuple(families)

@@ -1,6 +1,6 @@
 """The job of ``spatial-pendulum orbits``: the normal-mode families of a
 configuration's stable equilibrium continued in energy
-(:func:`spatial_pendulum.orbits.continuation.normal_mode_families`), written as the
+(:func:`spatial_pendulum.orbits.families.normal_mode_families`), written as the
 bifurcation diagram (:mod:`spatial_pendulum.viz.orbits`) and as JSON, together or
 not at all.
 
@@ -170,7 +170,7 @@ def orbit_study(cfg: RunConfig, energy_max: float | None = None) -> OrbitStudy:
                           "[motor], ...)")
     from spatial_pendulum.analysis.linear import linearize
     from spatial_pendulum.model.compiled import Model
-    from spatial_pendulum.orbits.continuation import normal_mode_families
+    from spatial_pendulum.orbits.families import normal_mode_families
 
     model = Model(cfg.params)
     energies = EnergyRange.of(model)

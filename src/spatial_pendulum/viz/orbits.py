@@ -108,7 +108,7 @@ def plot_bifurcation_diagram(families: Sequence[Family], reference_energy: float
     orbits (:func:`curve`), its stable stretches solid (:data:`STABLE_STYLE`), its
     unstable ones dashed (:data:`UNSTABLE_STYLE`); each bifurcation marked at its
     orbit by the marker its kind declares (``kind.marker``, a
-    :class:`~spatial_pendulum.orbits.continuation.BifurcationKind`), filled with the
+    :class:`~spatial_pendulum.orbits.bifurcations.BifurcationKind`), filled with the
     family's colour. The legend names the families, the two line styles and the kinds
     that occur (``kind.label``).
 
