@@ -128,7 +128,7 @@ def test_partial_keeps_a_labelled_file_on_sigterm(tmp_path):
     _wait_for_rows(out_dir)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 143
+    assert proc.returncode == 143, err
     assert "stopped by SIGTERM; already written:" in one_line(err)
     assert files(out_dir) == ["run.csv", "run.csv.json"]
     meta = json.loads((out_dir / "run.csv.json").read_text())

@@ -88,17 +88,44 @@ def pendulums(draw, vertical: bool = False, inertia_model=models) -> PendulumPar
     jz = lo + draw(unit) * (hi - lo)
     tilt = 0.0 if vertical else draw(st.floats(0.0, math.pi))
     try:
-        return PendulumParams(
+        return conditioned(PendulumParams(
             Body1(m1, l1, com1, j1),
             Body2(m2, l2, com2, (jx, jy, jz)),
             g=draw(st.floats(0.0, 20.0)),
             tilt=tilt,
             axis_angle=draw(st.floats(0.0, math.pi)),
             inertia_model=draw(inertia_model),
-        )
+        ))
     except ParameterError:  # a (near-)singular mass matrix: not this test's subject
         assume(False)
         raise
+
+
+#: The largest condition number of M(phi) over phi that a drawn pendulum may have.
+#: The bound's K (module docstring) was measured on pendulums drawn uniformly from
+#: these ranges, whose M(phi) has a condition number of at most 2.6e3 (300 draws:
+#: median 26, 99 % below 760). Shrinking toward zeros, hypothesis also finds
+#: pendulums with a body's mass on the fixed axis and no moment about it (rod 1's
+#: moment 4e-8 kg m^2, rod 2 a point mass crossing the axis: condition 6e6 to 6e8).
+#: There the theta acceleration is stiff, DOP853's step is set by stability, not by
+#: the tolerance, and the drift is no longer K tol S sqrt(N + 1) (at 6e8 the step
+#: falls below the resolution of t, a failure the run reports in one line): outside
+#: the bound's hypothesis, so not drawn. 1e4 keeps every uniform draw.
+MAX_CONDITION = 1e4
+
+
+def condition(params: PendulumParams) -> float:
+    """The largest condition number of M(phi) on a 2 deg grid of phi (from the
+    independent tests/rigid_body.py)."""
+    phis = np.linspace(-math.pi, math.pi, 181)
+    return max(float(np.linalg.cond(m)) for m in _mass_matrices(params, np.column_stack(
+        [np.zeros_like(phis), phis])))
+
+
+def conditioned(params: PendulumParams) -> PendulumParams:
+    """``params``, or the example rejected where M(phi) is near-singular."""
+    assume(condition(params) <= MAX_CONDITION)
+    return params
 
 
 def states(rate: float = 10.0):
