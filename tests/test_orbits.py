@@ -232,7 +232,15 @@ def test_a_branch_point_on_the_antiphase_family_is_a_sign_change_of_s_minus_2():
     bps = [b for b in families[1].bifurcations if b.kind is BRANCH_POINT]
     assert len(bps) == 1
     b = bps[0]
-    assert b.orbit.trace == pytest.approx(2.0, abs=1e-4)
+    # At a branch point the shooting Jacobian is singular (its null space is two-
+    # dimensional), so the corrector fixes the orbit along the second null direction
+    # only to about sqrt(tol) = 3e-6 of the state, and s = trace - 2, whose slope
+    # there is O(10) per unit of state, to about 1e-5 .. 1e-4 after the secant's
+    # stop on the bracket's width: measured 2.1e-5 on the locked versions and 1.8e-4
+    # on the oldest (make test-oldest). 1e-3 bounds both; the neighbours read s - 2 =
+    # -0.41 and +0.97, so a location that stopped short misses by far more, and the
+    # sign change is checked on them below.
+    assert b.orbit.trace == pytest.approx(2.0, abs=1e-3)
     assert families[1].orbits[b.index].trace < 2 < families[1].orbits[b.index + 1].trace
     assert not families[1].orbits[-1].stable
 
