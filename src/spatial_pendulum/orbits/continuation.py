@@ -494,14 +494,20 @@ def switch_branch(system: System, bifurcation: Bifurcation, *, energy: Energy,
                              "continue_energy")
     if double:  # the old family's tangent on the doubled orbit
         old = np.concatenate([np.tile(old[:m * n], 2), [2.0 * old[m * n], old[m * n + 1]]])
+    t = _new_direction(base.jacobian, old)
+    z = np.concatenate([base.xs.reshape(-1), [base.T, 0.0]])
+    return EnergyCurve(shooter, m2, n).correct(z, t, amplitude, tol, max_iter).orbit
+
+
+def _new_direction(jacobian: np.ndarray, old: np.ndarray) -> np.ndarray:
+    """The unit direction of the new family at a branch point: in the Jacobian's
+    two-dimensional null space, orthogonal to the old family's tangent ``old``."""
     old = old / np.linalg.norm(old)
-    null = null_vectors(base.jacobian, 2)
+    null = null_vectors(jacobian, 2)
     t = null[0] - (null[0] @ old) * old
     if np.linalg.norm(t) < 0.5:  # the smallest is the old tangent: the other one
         t = null[1] - (null[1] @ old) * old
-    t = t / np.linalg.norm(t)
-    z = np.concatenate([base.xs.reshape(-1), [base.T, 0.0]])
-    return EnergyCurve(shooter, m2, n).correct(z, t, amplitude, tol, max_iter).orbit
+    return t / np.linalg.norm(t)
 
 
 def _switch_in_parameter(bifurcation: Bifurcation, amplitude: float, tol: float,
@@ -515,12 +521,7 @@ def _switch_in_parameter(bifurcation: Bifurcation, amplitude: float, tol: float,
     if bifurcation.kind.multiple != 1 or curve is None or point is None or old is None:
         raise ParameterError(f"switch_branch follows a branch point of a family in a "
                              f"parameter, got a {bifurcation.kind.name}")
-    old = old / np.linalg.norm(old)
-    null = null_vectors(point.jacobian, 2)
-    t = null[0] - (null[0] @ old) * old
-    if np.linalg.norm(t) < 0.5:  # the smallest is the old tangent: the other one
-        t = null[1] - (null[1] @ old) * old
-    t = t / np.linalg.norm(t)
+    t = _new_direction(point.jacobian, old)
     return curve.correct(point.z, t, amplitude, tol, max_iter).orbit
 
 
